@@ -1,0 +1,34 @@
+"""mjchain: universal controllers for 3-D chained nonholonomic systems, checked in physics.
+
+The public API is small; modules are named by concept (`mjchain.transform`,
+`mjchain.references`, `mjchain.controllers`, `mjchain.scenario`, `mjchain.modes`, …).
+"""
+
+__version__ = "0.1.0"
+
+from .controllers import Gains as Gains
+from .controllers import UniversalController as UniversalController
+from .controllers import control_law as control_law
+from .references import Circle as Circle
+from .references import Line as Line
+from .references import Point as Point
+from .result import ModeResult as ModeResult
+from .result import TimeSeries as TimeSeries
+from .scenario import Scenario as Scenario
+from .scenario import ScenarioError as ScenarioError
+from .scenario import load_scenario as load_scenario
+
+__all__ = [
+    "Circle",
+    "Gains",
+    "Line",
+    "ModeResult",
+    "Point",
+    "Scenario",
+    "ScenarioError",
+    "TimeSeries",
+    "UniversalController",
+    "__version__",
+    "control_law",
+    "load_scenario",
+]

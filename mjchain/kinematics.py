@@ -1,0 +1,29 @@
+"""Unicycle kinematics: the continuous right-hand side and the exact zero-order-hold step."""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["arc_step", "unicycle_rhs"]
+
+
+def unicycle_rhs(theta: float, v: float, omega: float) -> tuple[float, float, float]:
+    """``(ẋ, ẏ, θ̇) = (v cos θ, v sin θ, ω)`` (m/s, m/s, rad/s)."""
+    return v * math.cos(theta), v * math.sin(theta), omega
+
+
+def arc_step(
+    x: float, y: float, theta: float, v: float, omega: float, h: float
+) -> tuple[float, float, float]:
+    """Exact unicycle motion over ``h`` s under constant ``(v m/s, ω rad/s)``: a closed-form arc.
+
+    Written through the chord ``2 sin(ωh/2)/ω = h sinc(ωh/2)`` so that it stays exact and
+    well-conditioned as ``ω → 0`` (a straight segment).
+    """
+    half = 0.5 * omega * h
+    if abs(half) > 1e-6:
+        chord = h * math.sin(half) / half
+    else:  # series of sin(a)/a, error < 1e-25
+        chord = h * (1.0 - half * half / 6.0)
+    mid = theta + half
+    return x + v * chord * math.cos(mid), y + v * chord * math.sin(mid), theta + omega * h

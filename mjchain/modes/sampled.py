@@ -1,0 +1,54 @@
+"""``sampled`` mode: the digital controller at ``control_rate`` on exact unicycle kinematics.
+
+Zero-order hold: the ``(v, ω)`` computed at tick ``k`` is held over ``[k dt, (k+1) dt)`` and the
+unicycle is advanced in closed form over the hold (`mjchain.kinematics.arc_step`). This separates
+sampling effects from physics effects.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from ..digital import DigitalController
+from ..kinematics import arc_step
+from ..result import CHANNELS, ModeResult, Recorder
+from ..scenario import Scenario
+
+__all__ = ["run"]
+
+
+def run(scenario: Scenario) -> ModeResult:
+    """Run ``scenario`` in sampled mode."""
+    wall0 = time.perf_counter()
+    dt, n = scenario.dt, scenario.n_ticks
+    ctrl = DigitalController(scenario.controller, scenario.reference, dt)
+    start = scenario.spec.robot.start
+    x, y = start.x, start.y
+    theta = ctrl.initial_heading(start.theta)
+    rec = Recorder(CHANNELS)
+    status, message, t = "ok", "", 0.0
+    isfinite = math.isfinite
+    try:
+        for k in range(n + 1):
+            t = k * dt
+            ev, r = ctrl.tick(t, x, y, theta)
+            rec.append(r)
+            if not (isfinite(ev.v) and isfinite(ev.omega) and isfinite(ctrl.x2d)):
+                status, message = "diverged", f"non-finite control at t = {t:.6g} s"
+                break
+            if k == n:
+                break
+            x, y, theta = arc_step(x, y, theta, ev.v, ev.omega, dt)
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted at t = {t:.6g} s"
+    return ModeResult(
+        mode="sampled",
+        status=status,
+        end_time=t,
+        series=rec.series(),
+        info={"control_rate": scenario.spec.control_rate, "hold": "zero-order",
+              "integration": "closed-form unicycle arcs"},
+        message=message,
+        wall_time=time.perf_counter() - wall0,
+    )

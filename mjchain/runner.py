@@ -1,0 +1,211 @@
+"""Run a scenario in its modes, build the summary, and write the run folder.
+
+A run folder ``DIR/`` holds ``summary.json`` (and, with the logger, ``run.mcap``). It is written
+under a temporary name and renamed into place when complete, so a folder that exists is a
+finished one; an existing folder is replaced only with ``force``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import sys
+import time
+from collections.abc import Iterable
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .metrics import compare_series, mode_metrics
+from .modes import get_mode
+from .result import ModeResult, empty_series
+from .scenario import Scenario
+
+__all__ = ["OutputError", "RunResult", "default_out_dir", "execute", "run_scenario", "versions"]
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+
+
+class OutputError(Exception):
+    """The output folder cannot be used (exists without --force, or cannot be written)."""
+
+    exit_code = 2
+
+
+def versions() -> dict[str, str]:
+    """Exact versions of mjchain and the numerical stack (recorded with every result)."""
+    import numpy
+    import scipy
+
+    out = {
+        "mjchain": __version__,
+        "python": sys.version.split()[0],
+        "numpy": numpy.__version__,
+        "scipy": scipy.__version__,
+    }
+    try:
+        import mujoco
+
+        out["mujoco"] = mujoco.__version__
+    except ImportError:  # pragma: no cover - mujoco is a hard dependency
+        out["mujoco"] = "not installed"
+    return out
+
+
+@dataclass
+class RunResult:
+    """A scenario's results, one `ModeResult` per mode that ran."""
+
+    scenario: Scenario
+    results: dict[str, ModeResult] = field(default_factory=dict)
+
+    def summary(self) -> dict[str, Any]:
+        """The content of ``summary.json``."""
+        return build_summary(self.scenario, self.results)
+
+    @property
+    def interrupted(self) -> bool:
+        return any(r.status == "interrupted" for r in self.results.values())
+
+
+def controller_summary(scenario: Scenario) -> dict[str, Any]:
+    spec = scenario.spec.controller.model_dump(exclude_none=True)
+    spec["K"] = scenario.controller.gains.K
+    return spec
+
+
+def build_summary(scenario: Scenario, results: dict[str, ModeResult]) -> dict[str, Any]:
+    """Summary of a run from its scenario and mode results (shared by run and compare)."""
+    a = scenario.spec.analysis
+    modes: dict[str, Any] = {}
+    for name, r in results.items():
+        entry: dict[str, Any] = {"status": r.status, "end_time": r.end_time}
+        if r.message:
+            entry["message"] = r.message
+        entry.update(mode_metrics(r.series, a.settle_time, a.peak_threshold))
+        entry.update({k: v for k, v in r.info.items() if k in _SUMMARY_INFO})
+        entry["wall_time"] = r.wall_time
+        entry["info"] = {k: v for k, v in r.info.items() if k not in _SUMMARY_INFO}
+        modes[name] = entry
+    out: dict[str, Any] = {
+        "scenario": {
+            "name": scenario.name,
+            "file": str(scenario.path) if scenario.path is not None else None,
+            "sha256": scenario.sha256,
+        },
+        "controller": controller_summary(scenario),
+        "reference": scenario.spec.reference.model_dump(),
+        "seed": scenario.spec.seed,
+        "analysis": a.model_dump(),
+        "warnings": list(scenario.warnings),
+        "modes": modes,
+    }
+    comparison = {}
+    for other in ("sampled", "ideal"):
+        if "mujoco" in results and other in results:
+            comparison[f"mujoco_vs_{other}"] = compare_series(
+                results["mujoco"].series, results[other].series
+            )
+    if "sampled" in results and "ideal" in results:
+        comparison["sampled_vs_ideal"] = compare_series(
+            results["sampled"].series, results["ideal"].series
+        )
+    out["comparison"] = comparison
+    return out
+
+
+_SUMMARY_INFO = ("saturated_ticks",)
+
+
+@contextmanager
+def sigterm_as_interrupt():
+    """Within the block, SIGTERM raises KeyboardInterrupt (main thread only)."""
+    def handler(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def run_scenario(scenario: Scenario, modes: Iterable[str] | None = None) -> RunResult:
+    """Run ``scenario`` in ``modes`` (default: the scenario's own list), in order."""
+    run = RunResult(scenario)
+    for name in modes if modes is not None else scenario.modes:
+        try:
+            result = get_mode(name)(scenario)
+        except KeyboardInterrupt:
+            result = ModeResult(name, "interrupted", 0.0, empty_series(), message="interrupted")
+        run.results[name] = result
+        if result.status == "interrupted":
+            break
+    return run
+
+
+def default_out_dir(scenario: Scenario) -> Path:
+    """``results/runs/<name>/`` under the current folder."""
+    return Path("results") / "runs" / scenario.name
+
+
+def prepare_out_dir(out_dir: Path, force: bool) -> Path:
+    """Check ``out_dir`` can be (re)placed and return a fresh temporary sibling to fill."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not force:
+        raise OutputError(f"{out_dir}: output folder exists; pass --force to replace it")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OutputError(f"{out_dir}: expected a folder, got a file")
+    tmp = out_dir.with_name(f".{out_dir.name}.tmp-{os.getpid()}-{time.monotonic_ns()}")
+    try:
+        tmp.mkdir(parents=True)
+    except OSError as exc:
+        raise OutputError(f"{out_dir}: cannot be written: {exc.strerror}") from None
+    return tmp
+
+
+def commit_out_dir(tmp: Path, out_dir: Path) -> None:
+    """Move the completed ``tmp`` into place, replacing ``out_dir`` only after it is complete."""
+    old = None
+    if out_dir.exists():
+        old = out_dir.with_name(f".{out_dir.name}.old-{os.getpid()}-{time.monotonic_ns()}")
+        out_dir.rename(old)
+    tmp.rename(out_dir)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def write_json(path: Path, data: Any) -> None:
+    path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+
+
+def execute(
+    scenario: Scenario, modes: Iterable[str], out_dir: Path, *, force: bool = False
+) -> tuple[RunResult, dict[str, Any]]:
+    """Run ``scenario`` and write its run folder ``out_dir`` atomically.
+
+    The folder is checked before anything runs (exists without ``force``: `OutputError`).
+    SIGTERM is handled like SIGINT: the current mode stops, is marked ``interrupted``, and what
+    ran is still written.
+    """
+    out_dir = Path(out_dir)
+    tmp = prepare_out_dir(out_dir, force)
+    try:
+        with sigterm_as_interrupt():
+            run = run_scenario(scenario, modes)
+        summary = run.summary()
+        summary["versions"] = versions()
+        write_json(tmp / "summary.json", summary)
+        commit_out_dir(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return run, summary

@@ -1,0 +1,554 @@
+"""Scenario files: YAML, validated once at load into frozen, typed objects.
+
+Every user mistake raises `ScenarioError`, whose message names the file, the field path (with
+its line and column where known), what was expected and what came. The CLI turns it into exit
+code 2 with no traceback.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from .controllers import Gains, UniversalController, gain_violations
+from .references import Circle, Line, Point, Reference
+
+__all__ = [
+    "MAX_FILE_BYTES",
+    "MAX_TICKS",
+    "MODE_NAMES",
+    "Scenario",
+    "ScenarioError",
+    "ScenarioFile",
+    "load_scenario",
+    "scenario_json_schema",
+]
+
+MODE_NAMES = ("ideal", "sampled", "mujoco")
+MAX_TICKS = 10_000_000  # duration × control_rate: bounds memory (one row per control tick)
+MAX_FILE_BYTES = 1 << 20  # 1 MiB: a scenario is a page of YAML
+MAX_YAML_NODES = 100_000  # bound on the alias-expanded document (alias bombs)
+
+# Message templates, reused by the tests.
+MSG_FIELD = "{file}: {field}{where}: expected {expected}, got {got}"
+MSG_FILE = "{file}: {problem}"
+
+
+class ScenarioError(Exception):
+    """A scenario file is unreadable or invalid. ``str(err)`` is the user-facing message."""
+
+    exit_code = 2
+
+
+# --------------------------------------------------------------------------- typed schema
+
+Real = Annotated[float, Field(strict=True)]
+PositiveReal = Annotated[float, Field(strict=True, gt=0)]
+NonNegReal = Annotated[float, Field(strict=True, ge=0)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class Pose(_Model):
+    """A planar pose: x, y in m, theta in rad."""
+
+    x: Real
+    y: Real
+    theta: Real
+
+
+class RobotSpec(_Model):
+    start: Pose
+
+
+class LineSpec(_Model):
+    kind: Literal["line"]
+    start: Pose
+    speed: Real = Field(description="m/s")
+
+
+class CircleSpec(_Model):
+    kind: Literal["circle"]
+    start: Pose
+    speed: Real = Field(description="m/s")
+    radius: Real = Field(description="m, positive = counter-clockwise, nonzero")
+
+    @field_validator("radius")
+    @classmethod
+    def _nonzero(cls, r: float) -> float:
+        if r == 0.0:
+            raise ValueError("a nonzero radius (m)")
+        return r
+
+
+class PointSpec(_Model):
+    kind: Literal["point"]
+    start: Pose
+
+
+def _nonzero_x2d0(v: float) -> float:
+    if v == 0.0:
+        raise ValueError("a nonzero x2d(0)")
+    return v
+
+
+class _GainsSpec(_Model):
+    k1: PositiveReal
+    k2: PositiveReal
+    k3: PositiveReal
+
+
+class ExponentialSpec(_GainsSpec):
+    kind: Literal["exponential"]
+    x2d0: Real = 1.0
+
+    @field_validator("x2d0")
+    @classmethod
+    def _check_x2d0(cls, v: float) -> float:
+        return _nonzero_x2d0(v)
+
+
+class KExponentialSpec(_GainsSpec):
+    kind: Literal["k_exponential"]
+    epsilon: Annotated[float, Field(strict=True, gt=0, lt=1)] = 0.5
+
+
+class PracticalSpec(_GainsSpec):
+    kind: Literal["practical"]
+    k4: NonNegReal
+    delta: PositiveReal | None = Field(None, description="the paper's error bound δ (m)")
+    x2d0: Real = 1.0
+
+    @field_validator("x2d0")
+    @classmethod
+    def _check_x2d0(cls, v: float) -> float:
+        return _nonzero_x2d0(v)
+
+
+class AnalysisSpec(_Model):
+    settle_time: NonNegReal = Field(5.0, description="s; peaking is looked for after it")
+    peak_threshold: PositiveReal = Field(1.0, description="on max(|u1 − u1r|, |u2 − u2r|)")
+
+
+class IdealSpec(_Model):
+    """The continuous-time mode's solver and its work bound."""
+
+    method: Literal["DOP853", "RK45", "Radau", "BDF", "LSODA"] = "DOP853"
+    rtol: PositiveReal = 1e-10
+    atol: PositiveReal = 1e-12
+    max_evaluations: Annotated[int, Field(strict=True, gt=0)] = Field(
+        2_000_000, description="right-hand-side evaluations before the run is 'stalled'"
+    )
+
+
+class PoseNoiseSpec(_Model):
+    position: NonNegReal = Field(0.0, description="m, std of Gaussian noise on x and y")
+    heading: NonNegReal = Field(0.0, description="rad, std of Gaussian noise on theta")
+
+
+class MujocoSpec(_Model):
+    """The MuJoCo mode's physics settings (every field optional)."""
+
+    model: str | None = Field(None, description="MJCF path, relative to the scenario file")
+    timestep: PositiveReal | None = Field(None, description="s; default the model's")
+    friction: PositiveReal | None = Field(None, description="wheel-floor sliding friction")
+    force_limit: PositiveReal | None = Field(None, description="N·m, wheel torque limit")
+    pose_noise: PoseNoiseSpec = PoseNoiseSpec()
+    latency_ticks: Annotated[int, Field(strict=True, ge=0)] = 0
+
+
+ReferenceSpec = Annotated[LineSpec | CircleSpec | PointSpec, Field(discriminator="kind")]
+ControllerSpec = Annotated[
+    ExponentialSpec | KExponentialSpec | PracticalSpec, Field(discriminator="kind")
+]
+
+
+class ScenarioFile(_Model):
+    """The YAML document of a scenario (angles in rad, lengths in m, times in s)."""
+
+    name: Annotated[str, Field(strict=True, pattern=r"^[a-z0-9_-]+$", max_length=100)]
+    description: Annotated[str, Field(strict=True)] = ""
+    duration: PositiveReal = Field(description="s")
+    control_rate: PositiveReal = Field(description="Hz, the digital controller's rate")
+    modes: tuple[Literal["ideal", "sampled", "mujoco"], ...] | None = None
+    seed: Annotated[int, Field(strict=True, ge=0)] = 0
+    allow_unproven_gains: Annotated[bool, Field(strict=True)] = False
+    robot: RobotSpec
+    reference: ReferenceSpec
+    controller: ControllerSpec
+    analysis: AnalysisSpec = AnalysisSpec()
+    ideal: IdealSpec = IdealSpec()
+    mujoco: MujocoSpec = MujocoSpec()
+
+
+def scenario_json_schema() -> dict[str, Any]:
+    """JSON Schema of the scenario format (for editors' autocompletion)."""
+    schema = ScenarioFile.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "mjchain scenario"
+    return schema
+
+
+# --------------------------------------------------------------------------- runtime object
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario, ready to run.
+
+    Attributes:
+        spec: the validated document.
+        path: the file it came from (None if built in memory).
+        text: the file's text; ``sha256`` its hash.
+        reference: the closed-form reference; ``controller``: the universal controller.
+        warnings: messages the summary records (e.g. unproven gains allowed).
+    """
+
+    spec: ScenarioFile
+    path: Path | None
+    text: str
+    sha256: str
+    reference: Reference
+    controller: UniversalController
+    warnings: tuple[str, ...]
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def dt(self) -> float:
+        """The control period (s)."""
+        return 1.0 / self.spec.control_rate
+
+    @property
+    def n_ticks(self) -> int:
+        """Number of control periods in the horizon (ticks are 0 … n_ticks)."""
+        return round(self.spec.duration * self.spec.control_rate)
+
+    @property
+    def modes(self) -> tuple[str, ...]:
+        return self.spec.modes if self.spec.modes is not None else MODE_NAMES
+
+    @classmethod
+    def from_text(cls, text: str, path: Path | str | None = None) -> Scenario:
+        """Parse and validate YAML ``text``; ``path`` names it in errors and resolves models."""
+        label = str(path) if path is not None else "<scenario>"
+        node = _compose(text, label)
+        data = _construct(node, label)
+        try:
+            spec = ScenarioFile.model_validate(data)
+        except ValidationError as exc:
+            raise ScenarioError(_format_validation(exc, label, node)) from None
+        return cls._build(spec, Path(path) if path is not None else None, text, label, node)
+
+    @classmethod
+    def _build(cls, spec: ScenarioFile, path, text, label, node) -> Scenario:
+        def fail(field: str, expected: str, got: Any) -> ScenarioError:
+            return ScenarioError(
+                MSG_FIELD.format(
+                    file=label, field=field, where=_where(node, field.split(".")),
+                    expected=expected, got=got,
+                )
+            )
+
+        ticks = spec.duration * spec.control_rate
+        if ticks > MAX_TICKS:
+            raise fail(
+                "duration",
+                f"duration × control_rate ≤ {MAX_TICKS} control ticks",
+                f"{spec.duration} s × {spec.control_rate} Hz = {ticks:.0f}",
+            )
+        if ticks < 1:
+            raise fail("duration", "at least one control period", f"{ticks:g} ticks")
+        if spec.analysis.settle_time > spec.duration:
+            raise fail(
+                "analysis.settle_time",
+                f"a time within the duration (≤ {spec.duration} s)",
+                spec.analysis.settle_time,
+            )
+
+        c = spec.controller
+        k4 = getattr(c, "k4", None)
+        problems = gain_violations(c.k1, c.k2, c.k3, k4, getattr(c, "delta", None))
+        warnings: list[str] = []
+        if problems:
+            if not spec.allow_unproven_gains:
+                raise fail(
+                    "controller",
+                    "gains meeting the theorems' conditions (or allow_unproven_gains: true)",
+                    "; ".join(problems),
+                )
+            warnings += [f"unproven gains allowed: {p}" for p in problems]
+
+        s = spec.reference.start
+        ref: Reference
+        match spec.reference:
+            case LineSpec(speed=v):
+                ref = Line(s.x, s.y, s.theta, v)
+            case CircleSpec(speed=v, radius=r):
+                ref = Circle(s.x, s.y, s.theta, v, r)
+            case PointSpec():
+                ref = Point(s.x, s.y, s.theta)
+        controller = UniversalController(
+            kind=c.kind,
+            gains=Gains(c.k1, c.k2, c.k3, float(k4) if k4 is not None else 0.0),
+            x2d0=getattr(c, "x2d0", 1.0),
+            epsilon=getattr(c, "epsilon", 0.5),
+        )
+        digest = hashlib.sha256(text.encode()).hexdigest()
+        return cls(spec, path, text, digest, ref, controller, tuple(warnings))
+
+    def model_path(self) -> Path | None:
+        """The MJCF path the ``mujoco`` block names, resolved; None for the bundled robot.
+
+        A relative path is tried against the scenario file's folder, then the project root.
+        """
+        m = self.spec.mujoco.model
+        if m is None:
+            return None
+        p = Path(m)
+        if p.is_absolute():
+            return p
+        candidates = []
+        if self.path is not None:
+            candidates.append(self.path.parent / p)
+        candidates.append(Path(__file__).resolve().parent.parent / p)
+        for c in candidates:
+            if c.exists():
+                return c
+        return candidates[0]
+
+
+def load_scenario(path: Path | str) -> Scenario:
+    """Read and validate one scenario file. Raises `ScenarioError` for any user mistake."""
+    path = Path(path)
+    label = str(path)
+    try:
+        if path.is_dir():
+            raise ScenarioError(MSG_FILE.format(file=label, problem="is a directory, not a file"))
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ScenarioError(
+                MSG_FILE.format(
+                    file=label, problem=f"expected at most {MAX_FILE_BYTES} bytes, got {size}"
+                )
+            )
+        text = path.read_text(encoding="utf-8")
+    except ScenarioError:
+        raise
+    except FileNotFoundError:
+        raise ScenarioError(MSG_FILE.format(file=label, problem="no such file")) from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            MSG_FILE.format(file=label, problem=f"expected UTF-8 text, got {exc.reason}")
+        ) from None
+    except OSError as exc:
+        raise ScenarioError(
+            MSG_FILE.format(file=label, problem=f"cannot be read: {exc.strerror}")
+        ) from None
+    return Scenario.from_text(text, path)
+
+
+def find_scenarios(paths: list[Path | str]) -> list[Path]:
+    """Expand files and folders (recursively, ``*.yaml``/``*.yml``) into scenario file paths."""
+    out: list[Path] = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            found = sorted([*p.rglob("*.yaml"), *p.rglob("*.yml")])
+            if not found:
+                raise ScenarioError(
+                    MSG_FILE.format(file=p, problem="expected scenario files (*.yaml), found none")
+                )
+            out += found
+        else:
+            out.append(p)
+    return out
+
+
+# --------------------------------------------------------------------------- YAML, safely
+
+
+class _Loader(yaml.SafeLoader):
+    """Safe loading only: tags that would build Python objects are errors."""
+
+
+def _compose(text: str, label: str) -> yaml.Node:
+    try:
+        node = yaml.compose(text, Loader=_Loader)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = exc.problem or str(exc)
+        raise ScenarioError(
+            MSG_FILE.format(file=label, problem=f"YAML syntax error{where}: {problem}")
+        ) from None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(MSG_FILE.format(file=label, problem=f"YAML error: {exc}")) from None
+    if node is None:
+        raise ScenarioError(
+            MSG_FILE.format(file=label, problem="expected a YAML mapping, got an empty document")
+        )
+    _check_tree(node, label)
+    return node
+
+
+def _check_tree(root: yaml.Node, label: str) -> None:
+    """Bound the alias-expanded size and reject duplicate keys."""
+    count = 0
+    stack: list[yaml.Node] = [root]
+    while stack:
+        node = stack.pop()
+        count += 1
+        if count > MAX_YAML_NODES:
+            raise ScenarioError(
+                MSG_FILE.format(
+                    file=label,
+                    problem=f"expected at most {MAX_YAML_NODES} YAML nodes once aliases are "
+                    "expanded, got more (an alias bomb?)",
+                )
+            )
+        if isinstance(node, yaml.MappingNode):
+            seen: set[str] = set()
+            for k, v in node.value:
+                if isinstance(k, yaml.ScalarNode):
+                    if k.value in seen:
+                        m = k.start_mark
+                        raise ScenarioError(
+                            MSG_FILE.format(
+                                file=label,
+                                problem=f"duplicate key '{k.value}' (line {m.line + 1}, "
+                                f"column {m.column + 1})",
+                            )
+                        )
+                    seen.add(k.value)
+                stack.append(v)
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend(node.value)
+
+
+def _construct(node: yaml.Node, label: str) -> Any:
+    loader = _Loader("")
+    try:
+        data = loader.construct_document(node)
+    except yaml.constructor.ConstructorError as exc:
+        mark = exc.problem_mark
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        raise ScenarioError(
+            MSG_FILE.format(
+                file=label, problem=f"unsupported YAML{where}: {exc.problem} (safe loading only)"
+            )
+        ) from None
+    finally:
+        loader.dispose()
+    if not isinstance(data, dict):
+        raise ScenarioError(
+            MSG_FILE.format(
+                file=label, problem=f"expected a YAML mapping, got {type(data).__name__}"
+            )
+        )
+    return data
+
+
+def _node_at(root: yaml.Node, path: list[str]) -> yaml.Node | None:
+    node = root
+    for key in path:
+        if isinstance(node, yaml.MappingNode):
+            nxt = next((v for k, v in node.value if getattr(k, "value", None) == key), None)
+        elif isinstance(node, yaml.SequenceNode) and key.isdigit() and int(key) < len(node.value):
+            nxt = node.value[int(key)]
+        else:
+            nxt = None
+        if nxt is None:
+            return node if node is not root else None
+        node = nxt
+    return node
+
+
+def _where(root: yaml.Node | None, path: list[str]) -> str:
+    if root is None:
+        return ""
+    node = _node_at(root, path)
+    if node is None:
+        return ""
+    m = node.start_mark
+    return f" (line {m.line + 1}, column {m.column + 1})"
+
+
+def _iter_errors(exc: ValidationError) -> Iterator[tuple[str, str, Any]]:
+    for err in exc.errors(include_url=False):
+        loc = [str(p) for p in err["loc"]]
+        # drop the discriminator tag pydantic puts in the path ("reference.circle.radius")
+        if len(loc) >= 2 and loc[0] in ("reference", "controller") and loc[1] in (
+            "line", "circle", "point", "exponential", "k_exponential", "practical"
+        ):
+            loc = [loc[0], *loc[2:]]
+        yield ".".join(loc), err, err.get("input")
+
+
+_EXPECTED = {
+    "missing": "a value (this field is required)",
+    "extra_forbidden": "no such field (unknown key)",
+    "float_type": "a number",
+    "int_type": "an integer",
+    "bool_type": "true or false",
+    "string_type": "a string",
+    "finite_number": "a finite number",
+    "model_type": "a mapping",
+    "dict_type": "a mapping",
+    "tuple_type": "a list",
+}
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, float) and not math.isfinite(value):
+        return repr(value)
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _format_validation(exc: ValidationError, label: str, root: yaml.Node) -> str:
+    lines = []
+    for field, err, got in _iter_errors(exc):
+        kind = err["type"]
+        if kind == "missing":
+            got_text = "nothing"
+        elif kind == "union_tag_invalid" or kind == "union_tag_not_found":
+            ctx = err.get("ctx", {})
+            got_text = _describe(ctx.get("tag", got))
+            kind_expected = f"kind one of {ctx.get('expected_tags', '')}"
+            lines.append(
+                MSG_FIELD.format(
+                    file=label, field=f"{field}.kind", where=_where(root, [*field.split("."),
+                                                                           "kind"]),
+                    expected=kind_expected, got=got_text,
+                )
+            )
+            continue
+        else:
+            got_text = _describe(got)
+        expected = _EXPECTED.get(kind)
+        if expected is None:
+            msg = err["msg"]
+            for prefix in ("Value error, ", "Input should be ", "String should "):
+                if msg.startswith(prefix):
+                    msg = msg[len(prefix):]
+            expected = msg
+        lines.append(
+            MSG_FIELD.format(
+                file=label, field=field or "(top level)", where=_where(root, field.split(".")),
+                expected=expected, got=got_text,
+            )
+        )
+    return "\n".join(lines)

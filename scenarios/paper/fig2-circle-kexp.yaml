@@ -1,0 +1,20 @@
+name: paper-fig2-circle-kexp
+description: Circle tracking with the universal K-exponential controller (seed Fig. 2)
+duration: 30.0
+control_rate: 100.0
+robot:
+  start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}
+reference:
+  kind: circle
+  start: {x: 0.0, y: 0.0, theta: -0.5235987755982988}
+  speed: 1.0
+  radius: 1.0
+controller:
+  kind: k_exponential
+  k1: 0.2
+  k2: 2.0
+  k3: 1.5
+  epsilon: 0.5
+analysis:
+  settle_time: 5.0
+  peak_threshold: 1.0
