@@ -92,6 +92,9 @@ def control_law(x1e, x2e, x3e, x2r, u1r, u2r, x2d, gains: Gains) -> ControlOutpu
     return ControlOutput(u1, u2, x2d_dot, V, W, z, e2, rate)
 
 
+K4_BOUND_RTOL = 1e-9  # k4 at the bound passes despite rounding (the paper sets k4 = 1.4 = bound)
+
+
 def practical_k4_bound(k1: float, k3: float, delta: float) -> float:
     """Theorem 2's upper bound on ``k4``: ``(2 k3 − k1) δ / k1``."""
     return (2.0 * k3 - k1) * delta / k1
@@ -114,7 +117,7 @@ def gain_violations(
         out.append(f"k3 > k1 required, got k3 = {k3}, k1 = {k1}")
     if k4 is not None and delta is not None and k1 > 0:
         bound = practical_k4_bound(k1, k3, delta)
-        if not 0 <= k4 <= bound:
+        if not 0 <= k4 <= bound * (1 + K4_BOUND_RTOL):
             out.append(f"0 ≤ k4 ≤ (2 k3 − k1) δ / k1 = {bound:g} required, got k4 = {k4}")
     return out
 

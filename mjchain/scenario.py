@@ -102,9 +102,11 @@ def _nonzero_x2d0(v: float) -> float:
 
 
 class _GainsSpec(_Model):
-    k1: PositiveReal
-    k2: PositiveReal
-    k3: PositiveReal
+    """Gains; the theorems' conditions are checked when the scenario is built."""
+
+    k1: Real
+    k2: Real
+    k3: Real
 
 
 class ExponentialSpec(_GainsSpec):
@@ -146,7 +148,7 @@ class IdealSpec(_Model):
     rtol: PositiveReal = 1e-10
     atol: PositiveReal = 1e-12
     max_evaluations: Annotated[int, Field(strict=True, gt=0)] = Field(
-        2_000_000, description="right-hand-side evaluations before the run is 'stalled'"
+        500_000, description="right-hand-side evaluations before the run is 'stalled'"
     )
 
 
@@ -270,12 +272,6 @@ class Scenario:
             )
         if ticks < 1:
             raise fail("duration", "at least one control period", f"{ticks:g} ticks")
-        if spec.analysis.settle_time > spec.duration:
-            raise fail(
-                "analysis.settle_time",
-                f"a time within the duration (≤ {spec.duration} s)",
-                spec.analysis.settle_time,
-            )
 
         c = spec.controller
         k4 = getattr(c, "k4", None)
@@ -497,7 +493,7 @@ def _iter_errors(exc: ValidationError) -> Iterator[tuple[str, str, Any]]:
 
 _EXPECTED = {
     "missing": "a value (this field is required)",
-    "extra_forbidden": "no such field (unknown key)",
+    "extra_forbidden": "only the format's keys (see `mjchain schema`)",
     "float_type": "a number",
     "int_type": "an integer",
     "bool_type": "true or false",
@@ -536,6 +532,8 @@ def _format_validation(exc: ValidationError, label: str, root: yaml.Node) -> str
                 )
             )
             continue
+        elif kind == "extra_forbidden":
+            got_text = f"unknown key '{field.rsplit('.', 1)[-1]}'"
         else:
             got_text = _describe(got)
         expected = _EXPECTED.get(kind)

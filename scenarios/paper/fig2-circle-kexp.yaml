@@ -1,14 +1,14 @@
 name: paper-fig2-circle-kexp
-description: Circle tracking with the universal K-exponential controller (seed Fig. 2)
-duration: 30.0
-control_rate: 100.0
+description: Circle tracking with the universal K-exponential controller (Theorem 1) (seed Fig. 2)
+duration: 30.0  # s
+control_rate: 100.0  # Hz
 robot:
-  start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}
+  start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}  # (−1 m, −1 m, π/4)
 reference:
   kind: circle
-  start: {x: 0.0, y: 0.0, theta: -0.5235987755982988}
-  speed: 1.0
-  radius: 1.0
+  start: {x: 0.0, y: 0.0, theta: -0.5235987755982988}  # (0, 0, −π/6)
+  speed: 1.0  # m/s (not given in the paper; SPEC §5)
+  radius: 1.0  # m, counter-clockwise, so ωr = 1 rad/s
 controller:
   kind: k_exponential
   k1: 0.2
@@ -16,5 +16,5 @@ controller:
   k3: 1.5
   epsilon: 0.5
 analysis:
-  settle_time: 5.0
+  settle_time: 5.0  # s
   peak_threshold: 1.0

@@ -1,0 +1,20 @@
+name: paper-circle-exp
+description: Circle tracking with the universal exponential regulator (§2.1) (paper settings, no figure in the seed)
+duration: 30.0  # s
+control_rate: 100.0  # Hz
+robot:
+  start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}  # (−1 m, −1 m, π/4)
+reference:
+  kind: circle
+  start: {x: 0.0, y: 0.0, theta: -0.5235987755982988}  # (0, 0, −π/6)
+  speed: 1.0  # m/s (not given in the paper; SPEC §5)
+  radius: 1.0  # m, counter-clockwise, so ωr = 1 rad/s
+controller:
+  kind: exponential
+  k1: 0.2
+  k2: 2.0
+  k3: 1.5
+  x2d0: 1.0
+analysis:
+  settle_time: 5.0  # s
+  peak_threshold: 1.0

@@ -1,0 +1,56 @@
+"""Closed-form references satisfy the unicycle equations (SPEC §2)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mjchain.references import Circle, Line, Point
+
+REFS = [
+    Line(0.0, 0.0, -math.pi / 6, 1.0),
+    Line(2.0, -1.0, 2.5, -0.7),
+    Circle(0.0, 0.0, -math.pi / 6, 1.0, 1.0),
+    Circle(1.0, 2.0, 0.4, 0.5, -2.0),
+    Point(0.3, -0.2, 1.0),
+]
+
+
+@pytest.mark.parametrize("ref", REFS, ids=lambda r: f"{r.kind}")
+def test_reference_is_a_unicycle_trajectory(ref):
+    """ẋr = vr cos θr, ẏr = vr sin θr, θ̇r = ωr; central differences, to 1e-8."""
+    t = np.linspace(0, 20, 41)
+    h = 1e-5
+    a, b, c = ref.at(t - h), ref.at(t), ref.at(t + h)
+    np.testing.assert_allclose((c.x - a.x) / (2 * h), b.v * np.cos(b.theta), atol=1e-8)
+    np.testing.assert_allclose((c.y - a.y) / (2 * h), b.v * np.sin(b.theta), atol=1e-8)
+    np.testing.assert_allclose((c.theta - a.theta) / (2 * h), b.omega, atol=1e-8)
+    # chained: ẋ2r = u2r, ẋ3r = x2r u1r
+    np.testing.assert_allclose((c.x2 - a.x2) / (2 * h), b.u2, atol=1e-7)
+    np.testing.assert_allclose((c.x3 - a.x3) / (2 * h), b.x2 * b.u1, atol=1e-7)
+
+
+@pytest.mark.parametrize("ref", REFS, ids=lambda r: f"{r.kind}")
+def test_scalar_and_array_agree(ref):
+    t = np.array([0.0, 0.5, 7.25])
+    arr = ref.at(t)
+    for i, ti in enumerate(t):
+        sc = ref.at(float(ti))
+        for name in sc._fields:
+            assert getattr(sc, name) == pytest.approx(getattr(arr, name)[i], abs=1e-14)
+
+
+def test_circle_geometry():
+    """Starts at its start pose, stays on a circle of |R| about the right centre, CCW for R > 0."""
+    c = Circle(0.0, 0.0, -math.pi / 6, 1.0, 1.0)
+    s0 = c.at(0.0)
+    assert (s0.x, s0.y, s0.theta) == pytest.approx((0.0, 0.0, -math.pi / 6), abs=1e-15)
+    centre = (-math.sin(-math.pi / 6), math.cos(-math.pi / 6))  # left of the heading
+    s = c.at(np.linspace(0, 10, 200))
+    np.testing.assert_allclose(np.hypot(s.x - centre[0], s.y - centre[1]), 1.0, atol=1e-14)
+    assert s.omega[0] == 1.0
+
+
+def test_circle_rejects_zero_radius():
+    with pytest.raises(ValueError):
+        Circle(0, 0, 0, 1.0, 0.0)
