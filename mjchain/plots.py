@@ -1,0 +1,141 @@
+"""Figures in the paper's layout, modes overlaid, plus a peaking panel (headless, Agg, PNG).
+
+(a) tracking errors ``x1e, x2e, x3e`` over time; (b) controls ``v, ω`` over time with the
+reference's dashed; (c) the locus: each mode's path over the reference path; (d) peaking:
+``max(|u1 − u1r|, |u2 − u2r|)`` and the oscillator rate ``|k3 z / W|`` on log scales, with the
+detected onset marked. Every axes carries a ``gid`` naming its panel (tests check them).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .metrics import control_deviation, peaking_onset
+
+__all__ = ["MODE_STYLE", "PANELS", "plot_run", "save_run_figure"]
+
+MODE_STYLE = {
+    "ideal": {"color": "#1f77b4", "ls": "-", "lw": 1.6},
+    "sampled": {"color": "#ff7f0e", "ls": "--", "lw": 1.3},
+    "mujoco": {"color": "#2ca02c", "ls": "-", "lw": 1.1},
+}
+PANELS = (
+    "a-x1e", "a-x2e", "a-x3e", "b-v", "b-omega", "d-deviation", "c-locus", "d-rate",
+)
+_TINY = 1e-18  # floor for log-scale panels
+
+
+def _style(mode: str) -> dict[str, Any]:
+    return MODE_STYLE.get(mode, {"color": "k", "ls": ":", "lw": 1.0})
+
+
+def plot_run(
+    modes: Mapping[str, Mapping[str, np.ndarray]],
+    *,
+    title: str,
+    settle_time: float,
+    peak_threshold: float,
+):
+    """Build the figure for one run.
+
+    Args:
+        modes: mode name → time series (channels of `mjchain.result.CHANNELS`).
+        title: the scenario's name and controller.
+        settle_time: s; peak_threshold: on ``|u − ur|``.
+
+    Returns:
+        a matplotlib ``Figure``.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(15, 9.5))
+    gs = fig.add_gridspec(3, 3, left=0.06, right=0.985, bottom=0.06, top=0.92, wspace=0.25,
+                          hspace=0.32)
+    ax = {
+        "a-x1e": fig.add_subplot(gs[0, 0]),
+        "b-v": fig.add_subplot(gs[0, 1]),
+        "c-locus": fig.add_subplot(gs[0:2, 2]),
+    }
+    ax["a-x2e"] = fig.add_subplot(gs[1, 0], sharex=ax["a-x1e"])
+    ax["a-x3e"] = fig.add_subplot(gs[2, 0], sharex=ax["a-x1e"])
+    ax["b-omega"] = fig.add_subplot(gs[1, 1], sharex=ax["b-v"])
+    ax["d-deviation"] = fig.add_subplot(gs[2, 1], sharex=ax["b-v"])
+    ax["d-rate"] = fig.add_subplot(gs[2, 2], sharex=ax["b-v"])
+    for gid, a in ax.items():
+        a.set_gid(gid)
+        a.grid(True, alpha=0.3)
+
+    first = next(iter(modes.values()), None)
+    for mode, ts in modes.items():
+        st = _style(mode)
+        t = ts["t"]
+        for ch, unit in (("x1e", "rad"), ("x2e", "m"), ("x3e", "m")):
+            ax[f"a-{ch}"].plot(t, ts[ch], label=mode, **st)
+            ax[f"a-{ch}"].set_ylabel(f"{ch} ({unit})")
+        ax["b-v"].plot(t, ts["v"], label=mode, **st)
+        ax["b-omega"].plot(t, ts["omega"], label=mode, **st)
+        ax["c-locus"].plot(ts["x"], ts["y"], label=mode, **st)
+        dev = control_deviation(ts)
+        ax["d-deviation"].semilogy(t, np.maximum(dev, _TINY), label=mode, **st)
+        ax["d-rate"].semilogy(t, np.maximum(np.abs(ts["rate"]), _TINY), label=mode, **st)
+        onset = peaking_onset(ts, settle_time, peak_threshold)
+        if onset is not None:
+            for key in ("d-deviation", "d-rate"):
+                ax[key].axvline(onset, color=st["color"], ls=":", lw=1.5)
+            ax["d-deviation"].annotate(
+                f"{mode} onset {onset:.2f} s", (onset, peak_threshold),
+                textcoords="offset points", xytext=(4, 6), color=st["color"], fontsize=8,
+            )
+    if first is not None:
+        t = first["t"]
+        ax["b-v"].plot(t, first["vr"], color="k", ls=":", lw=1.0, label="reference")
+        ax["b-omega"].plot(t, first["omegar"], color="k", ls=":", lw=1.0, label="reference")
+        ax["c-locus"].plot(first["xr"], first["yr"], color="k", ls=":", lw=1.2,
+                           label="reference")
+        ax["c-locus"].plot(first["x"][:1], first["y"][:1], "ko", ms=4, label="robot start")
+        ax["c-locus"].plot(first["xr"][:1], first["yr"][:1], "ks", ms=4, mfc="none",
+                           label="reference start")
+    ax["d-deviation"].axhline(peak_threshold, color="r", lw=0.8, ls="--", label="threshold")
+    for key in ("d-deviation", "d-rate"):
+        ax[key].axvspan(0, settle_time, color="0.9", zorder=0)
+
+    ax["a-x1e"].set_title("(a) tracking errors")
+    ax["b-v"].set_title("(b) controls")
+    ax["c-locus"].set_title("(c) locus")
+    ax["d-deviation"].set_title("(d) peaking: control deviation")
+    ax["d-rate"].set_title("(d) peaking: oscillator rate")
+    ax["b-v"].set_ylabel("v (m/s)")
+    ax["b-omega"].set_ylabel("ω (rad/s)")
+    ax["d-deviation"].set_ylabel("max|u − ur|")
+    ax["d-rate"].set_ylabel("|k3 z / W| (rad/s)")
+    for key in ("a-x3e", "d-deviation", "d-rate"):
+        ax[key].set_xlabel("t (s)")
+    ax["c-locus"].set_xlabel("x (m)")
+    ax["c-locus"].set_ylabel("y (m)")
+    ax["c-locus"].set_aspect("equal", adjustable="datalim")
+    for key in ("a-x1e", "b-v", "c-locus", "d-deviation"):
+        ax[key].legend(fontsize=8, loc="best")
+    fig.suptitle(title)
+    return fig
+
+
+def save_run_figure(fig, path: Path | str, dpi: int = 110) -> Path:
+    """Write ``fig`` as PNG (to a temporary name, then renamed)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".part")
+    fig.savefig(tmp, format="png", dpi=dpi)
+    tmp.replace(path)
+    return path
+
+
+def title_for(summary: Mapping[str, Any]) -> str:
+    """``name — controller on reference`` from a run summary."""
+    c, r = summary["controller"], summary["reference"]
+    return f"{summary['scenario']['name']} — {c['kind']} controller, {r['kind']} reference"
