@@ -1,0 +1,436 @@
+"""Thin stateful wrapper around the MuJoCo differential-drive robot (the "physics" object).
+
+The robot's physical parameters live ONLY in the MJCF file (``models/diffdrive.xml``); this
+module reads them by element name:
+
+* wheel radius, m      -- ``size[0]`` of the collision geoms ``left_wheel_geom`` and
+  ``right_wheel_geom``;
+* track width, m       -- distance between the bodies ``left_wheel`` and ``right_wheel``;
+* wheel-speed limit    -- ``ctrlrange`` of the velocity servos ``left_wheel_motor``/
+  ``right_wheel_motor``, rad/s;
+* torque limit, N m    -- ``forcerange`` of the same actuators.
+
+The robot's reference point is the midpoint of the wheel axle (site ``base``), which is also the
+origin of the ``chassis`` body frame moved by the free joint ``root``.
+
+Typical control loop (100 Hz control, 500 Hz physics)::
+
+    robot = DiffDriveRobot()
+    robot.reset(0.0, 0.0, 0.0)
+    nsub = round(0.01 / robot.timestep)
+    while robot.time < 30.0:
+        x, y, yaw = robot.pose()
+        robot.set_wheel_speeds(omega_l, omega_r)
+        robot.step(nsub)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+__all__ = [
+    "DEFAULT_MODEL",
+    "DiffDriveRobot",
+    "RobotGeometry",
+    "RobotModelError",
+]
+
+DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "models" / "diffdrive.xml"
+
+# Element names the code relies on (names only -- every number comes from the model).
+CHASSIS_BODY = "chassis"
+ROOT_JOINT = "root"
+BASE_SITE = "base"
+CASTER_GEOM = "caster"
+WHEEL_BODIES = ("left_wheel", "right_wheel")
+WHEEL_JOINTS = ("left_wheel", "right_wheel")
+WHEEL_GEOMS = ("left_wheel_geom", "right_wheel_geom")
+WHEEL_MOTORS = ("left_wheel_motor", "right_wheel_motor")
+
+# Seconds of passive simulation used once in __init__ to find the resting height/tilt.
+_SETTLE_TIME = 1.0
+
+_WARNING_NAMES = tuple(
+    (name[len("mjWARN_") :], int(value))
+    for name, value in mujoco.mjtWarning.__members__.items()
+    if name != "mjNWARNING"
+)
+
+
+class RobotModelError(ValueError):
+    """The robot model could not be loaded, or lacks an element/property the code needs.
+
+    Attributes:
+        path: the model file (as given).
+        message: the underlying reason -- MuJoCo's own error text when loading failed.
+    """
+
+    def __init__(self, path, message: str):
+        self.path = str(path)
+        self.message = str(message)
+        super().__init__(f"robot model {self.path}: {self.message}")
+
+
+@dataclass(frozen=True)
+class RobotGeometry:
+    """Robot parameters read from the model.
+
+    Attributes:
+        wheel_radius: m.
+        track_width: distance between the two wheels (contact points), m.
+        wheel_speed_limit: symmetric actuator ctrlrange bound, rad/s.
+        torque_limit: symmetric actuator forcerange bound, N m (``inf`` if not force-limited).
+    """
+
+    wheel_radius: float
+    track_width: float
+    wheel_speed_limit: float
+    torque_limit: float
+
+
+def _id(model, path, objtype, name: str, what: str) -> int:
+    i = mujoco.mj_name2id(model, objtype, name)
+    if i < 0:
+        raise RobotModelError(path, f"required {what} {name!r} not found in the model")
+    return i
+
+
+def _quat_mul(a, b):
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
+def _yaw(w, x, y, z) -> float:
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+class DiffDriveRobot:
+    """A differential-drive robot simulated in MuJoCo.
+
+    Args:
+        model_path: MJCF file (default: the packaged ``models/diffdrive.xml``).
+        timestep: override of the physics timestep, s.
+        friction: override of the wheel-floor sliding friction coefficient (dimensionless, >= 0).
+            The wheel geoms have contact priority, so this is exactly the contact's coefficient.
+        force_limit: override of the actuator torque limit, N m (> 0; ``math.inf`` = unlimited).
+
+    Raises:
+        RobotModelError: missing/invalid file (carrying MuJoCo's message), a required named
+            element missing or of the wrong kind, or a model that does not come to rest.
+        ValueError: an invalid override value.
+
+    Attributes:
+        model, data: the underlying ``mujoco.MjModel`` / ``mujoco.MjData`` (read-only use
+            recommended; e.g. for rendering).
+        geometry: :class:`RobotGeometry` read from the (overridden) model.
+        model_path: the file loaded.
+    """
+
+    def __init__(self, model_path=DEFAULT_MODEL, *, timestep=None, friction=None, force_limit=None):
+        self.model_path = Path(model_path)
+        try:
+            model = mujoco.MjModel.from_xml_path(str(model_path))
+        except ValueError as exc:  # MuJoCo reports parse/compile errors as ValueError
+            raise RobotModelError(model_path, str(exc)) from exc
+        self.model = model
+        self._resolve_elements()
+        self._apply_overrides(timestep, friction, force_limit)
+        self.geometry = self._read_geometry()
+        self.data = mujoco.MjData(model)
+        # Cached views into MjData (valid for the lifetime of self.data).
+        d = self.data
+        self._qpos = d.qpos
+        self._qvel = d.qvel
+        self._ctrl = d.ctrl
+        self._warning = d.warning
+        self._settle()
+        self.reset(0.0, 0.0, 0.0)
+
+    # ------------------------------------------------------------------ setup
+    def _resolve_elements(self) -> None:
+        m, path = self.model, self.model_path
+        obj = mujoco.mjtObj
+        chassis = _id(m, path, obj.mjOBJ_BODY, CHASSIS_BODY, "body")
+        root = _id(m, path, obj.mjOBJ_JOINT, ROOT_JOINT, "joint")
+        if m.jnt_type[root] != mujoco.mjtJoint.mjJNT_FREE or m.jnt_bodyid[root] != chassis:
+            raise RobotModelError(
+                path, f"joint {ROOT_JOINT!r} must be a free joint of body {CHASSIS_BODY!r}"
+            )
+        site = _id(m, path, obj.mjOBJ_SITE, BASE_SITE, "site")
+        if m.site_bodyid[site] != chassis:
+            raise RobotModelError(path, f"site {BASE_SITE!r} must belong to body {CHASSIS_BODY!r}")
+        self._caster_geom = _id(m, path, obj.mjOBJ_GEOM, CASTER_GEOM, "geom")
+        self._wheel_bodies = tuple(_id(m, path, obj.mjOBJ_BODY, n, "body") for n in WHEEL_BODIES)
+        self._wheel_geoms = tuple(_id(m, path, obj.mjOBJ_GEOM, n, "geom") for n in WHEEL_GEOMS)
+        joints = tuple(_id(m, path, obj.mjOBJ_JOINT, n, "joint") for n in WHEEL_JOINTS)
+        motors = tuple(_id(m, path, obj.mjOBJ_ACTUATOR, n, "actuator") for n in WHEEL_MOTORS)
+        for body, jnt, geom, act, jname in zip(
+            self._wheel_bodies, joints, self._wheel_geoms, motors, WHEEL_JOINTS, strict=True
+        ):
+            if m.body_parentid[body] != chassis:
+                raise RobotModelError(
+                    path, f"wheel body {m.body(body).name!r} must be a child of {CHASSIS_BODY!r}"
+                )
+            if m.jnt_type[jnt] != mujoco.mjtJoint.mjJNT_HINGE or m.jnt_bodyid[jnt] != body:
+                raise RobotModelError(path, f"joint {jname!r} must be a hinge of its wheel body")
+            if m.geom_bodyid[geom] != body:
+                raise RobotModelError(
+                    path, f"geom {m.geom(geom).name!r} must belong to its wheel body"
+                )
+            if (
+                m.actuator_trntype[act] != mujoco.mjtTrn.mjTRN_JOINT
+                or m.actuator_trnid[act, 0] != jnt
+            ):
+                raise RobotModelError(
+                    path, f"actuator {m.actuator(act).name!r} must drive joint {jname!r}"
+                )
+            kv = m.actuator_gainprm[act, 0]
+            if not (
+                m.actuator_biastype[act] == mujoco.mjtBias.mjBIAS_AFFINE
+                and kv > 0
+                and m.actuator_biasprm[act, 2] == -kv
+            ):
+                raise RobotModelError(
+                    path, f"actuator {m.actuator(act).name!r} must be a <velocity> servo (kv > 0)"
+                )
+        self._joints = joints
+        self._motors = motors
+        self._qadr = int(m.jnt_qposadr[root])
+        self._wheel_qadr = tuple(int(m.jnt_qposadr[j]) for j in joints)
+        self._wheel_dadr = tuple(int(m.jnt_dofadr[j]) for j in joints)
+        self._dl, self._dr = self._wheel_dadr
+        self._cl, self._cr = motors
+        off = m.site_pos[site]
+        self._site_offset = (float(off[0]), float(off[1]), float(off[2]))
+        self._site_offset_zero = not any(self._site_offset)
+
+    def _apply_overrides(self, timestep, friction, force_limit) -> None:
+        m = self.model
+        if timestep is not None:
+            timestep = float(timestep)
+            if not (math.isfinite(timestep) and timestep > 0.0):
+                raise ValueError(f"timestep must be a positive number of seconds, got {timestep}")
+            m.opt.timestep = timestep
+        if friction is not None:
+            friction = float(friction)
+            if not (math.isfinite(friction) and friction >= 0.0):
+                raise ValueError(f"friction must be a finite coefficient >= 0, got {friction}")
+            for g in self._wheel_geoms:
+                m.geom_friction[g, 0] = friction
+        if force_limit is not None:
+            force_limit = float(force_limit)
+            if not force_limit > 0.0:
+                raise ValueError(f"force_limit must be > 0 N m, got {force_limit}")
+            for a in self._motors:
+                if math.isinf(force_limit):
+                    m.actuator_forcelimited[a] = 0
+                else:
+                    m.actuator_forcelimited[a] = 1
+                    m.actuator_forcerange[a] = (-force_limit, force_limit)
+
+    def _read_geometry(self) -> RobotGeometry:
+        m, path = self.model, self.model_path
+        radii = [float(m.geom_size[g, 0]) for g in self._wheel_geoms]
+        if not math.isclose(radii[0], radii[1], rel_tol=1e-9):
+            raise RobotModelError(path, f"left/right wheel radii differ: {radii}")
+        pl, pr = (m.body_pos[b] for b in self._wheel_bodies)
+        track = float(np.linalg.norm(pl - pr))
+        if not track > 0.0:
+            raise RobotModelError(path, "wheel bodies coincide: track width is zero")
+        limits = []
+        torques = []
+        for a in self._motors:
+            lo, hi = (float(v) for v in m.actuator_ctrlrange[a])
+            if not m.actuator_ctrllimited[a] or hi <= 0.0 or lo != -hi:
+                raise RobotModelError(
+                    path,
+                    f"actuator {m.actuator(a).name!r} needs a symmetric "
+                    "ctrlrange (the wheel-speed limit, rad/s)",
+                )
+            limits.append(hi)
+            if m.actuator_forcelimited[a]:
+                flo, fhi = (float(v) for v in m.actuator_forcerange[a])
+                if fhi <= 0.0 or flo != -fhi:
+                    raise RobotModelError(
+                        path,
+                        f"actuator {m.actuator(a).name!r} needs a "
+                        "symmetric forcerange (torque limit, N m)",
+                    )
+                torques.append(fhi)
+            else:
+                torques.append(math.inf)
+        if limits[0] != limits[1] or torques[0] != torques[1]:
+            raise RobotModelError(path, "left/right motors have different limits")
+        return RobotGeometry(
+            wheel_radius=radii[0],
+            track_width=track,
+            wheel_speed_limit=limits[0],
+            torque_limit=torques[0],
+        )
+
+    def _settle(self) -> None:
+        """Let the robot come to rest once; remember its resting height and tilt."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        mujoco.mj_forward(m, d)
+        mujoco.mj_step(m, d, max(1, round(_SETTLE_TIME / m.opt.timestep)))
+        if not self.is_finite() or any(self.warnings().values()):
+            raise RobotModelError(
+                self.model_path,
+                f"robot did not settle stably at rest (warnings: {self.warnings()})",
+            )
+        a = self._qadr
+        speed = float(np.max(np.abs(d.qvel)))
+        if speed > 1e-3:
+            raise RobotModelError(
+                self.model_path,
+                f"robot did not come to rest within {_SETTLE_TIME} s (max |qvel| = {speed:.3g})",
+            )
+        w, x, y, z = self._qpos[a + 3 : a + 7].tolist()
+        half = -0.5 * _yaw(w, x, y, z)
+        self._rest_z = float(self._qpos[a + 2])
+        # Tilt (roll/pitch) at rest with the yaw removed.
+        self._rest_tilt = _quat_mul((math.cos(half), 0.0, 0.0, math.sin(half)), (w, x, y, z))
+
+    # ------------------------------------------------------------------ API
+    @property
+    def time(self) -> float:
+        """Simulated time since the last :meth:`reset`, s."""
+        return self.data.time
+
+    @property
+    def timestep(self) -> float:
+        """Physics timestep, s."""
+        return self.model.opt.timestep
+
+    def reset(self, x: float, y: float, theta: float) -> None:
+        """Place the robot at rest at a pose and clear all state (time, warnings, controls).
+
+        Args:
+            x, y: position of the axle midpoint, m.
+            theta: heading, rad (counter-clockwise from the world x axis).
+
+        The robot is put at its pre-computed resting height and tilt (wheels and caster on the
+        floor, contacts already at equilibrium penetration), with zero velocities and zero
+        wheel-speed commands, then ``mj_forward`` is called.
+        """
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        half = 0.5 * theta
+        quat = _quat_mul((math.cos(half), 0.0, 0.0, math.sin(half)), self._rest_tilt)
+        a = self._qadr
+        q = self._qpos
+        q[a + 3 : a + 7] = quat
+        q[a + 2] = self._rest_z
+        q[a] = 0.0
+        q[a + 1] = 0.0
+        for qa in self._wheel_qadr:
+            q[qa] = 0.0
+        if not self._site_offset_zero:
+            # put the SITE (axle midpoint) at (x, y): subtract the rotated site offset
+            ox, oy = self._rotate_offset(quat)
+            x -= ox
+            y -= oy
+        q[a] = x
+        q[a + 1] = y
+        mujoco.mj_forward(m, d)
+
+    def _rotate_offset(self, quat):
+        w, qx, qy, qz = quat
+        sx, sy, sz = self._site_offset
+        ox = (
+            (1 - 2 * (qy * qy + qz * qz)) * sx
+            + 2 * (qx * qy - w * qz) * sy
+            + 2 * (qx * qz + w * qy) * sz
+        )
+        oy = (
+            2 * (qx * qy + w * qz) * sx
+            + (1 - 2 * (qx * qx + qz * qz)) * sy
+            + 2 * (qy * qz - w * qx) * sz
+        )
+        return ox, oy
+
+    def set_wheel_speeds(self, omega_l: float, omega_r: float) -> None:
+        """Command the wheel velocity servos, rad/s (clamped by MuJoCo to the ctrlrange)."""
+        c = self._ctrl
+        c[self._cl] = omega_l
+        c[self._cr] = omega_r
+
+    def step(self, nstep: int = 1) -> None:
+        """Advance ``nstep`` physics steps (``nstep * timestep`` s); ``nstep <= 0`` does nothing."""
+        mujoco.mj_step(self.model, self.data, nstep)
+
+    def pose(self) -> tuple[float, float, float]:
+        """Current pose ``(x, y, yaw)``: axle midpoint (site ``base``) in m, yaw in rad.
+
+        Computed from the free-joint state after the last step (not from ``site_xpos``, which
+        ``mj_step`` leaves one step stale). Yaw is wrapped to (-pi, pi]; unwrap it if needed.
+        """
+        a = self._qadr
+        x, y, _, w, qx, qy, qz = self._qpos[a : a + 7].tolist()
+        yaw = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        if not self._site_offset_zero:
+            ox, oy = self._rotate_offset((w, qx, qy, qz))
+            x += ox
+            y += oy
+        return x, y, yaw
+
+    def wheel_speeds(self) -> tuple[float, float]:
+        """Actual wheel joint velocities ``(omega_l, omega_r)``, rad/s."""
+        v = self._qvel
+        return float(v[self._dl]), float(v[self._dr])
+
+    def roll_pitch(self) -> tuple[float, float]:
+        """Chassis roll and pitch, rad (intrinsic z-y-x / yaw-pitch-roll Euler angles).
+
+        Roll is about the body x (forward) axis, positive = left side up; pitch is about the
+        body y (left) axis, positive = nose down.
+        """
+        a = self._qadr
+        w, x, y, z = self._qpos[a + 3 : a + 7].tolist()
+        roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+        s = 2.0 * (w * y - z * x)
+        pitch = math.asin(1.0 if s > 1.0 else -1.0 if s < -1.0 else s)
+        return roll, pitch
+
+    def support_contacts(self) -> tuple[int, int, int]:
+        """Number of active contacts of (left wheel, right wheel, caster) with anything."""
+        d = self.data
+        gl, gr = self._wheel_geoms
+        gc = self._caster_geom
+        nl = nr = nc = 0
+        if d.ncon:
+            g = d.contact.geom
+            for g1, g2 in g[: d.ncon].tolist():
+                for gi in (g1, g2):
+                    if gi == gl:
+                        nl += 1
+                    elif gi == gr:
+                        nr += 1
+                    elif gi == gc:
+                        nc += 1
+        return nl, nr, nc
+
+    def is_finite(self) -> bool:
+        """True if ``qpos`` and ``qvel`` are all finite."""
+        return bool(np.isfinite(self._qpos).all() and np.isfinite(self._qvel).all())
+
+    def warnings(self) -> dict[str, int]:
+        """MuJoCo warning counters since the last reset, e.g. ``{"BADQACC": 0, ...}``.
+
+        A non-zero ``BADQACC``/``BADQPOS``/``BADQVEL`` means the simulation diverged and MuJoCo
+        auto-reset the state (so the state itself may look finite): treat the run as failed.
+        """
+        w = self._warning
+        return {name: int(w[i].number) for name, i in _WARNING_NAMES}
