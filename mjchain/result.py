@@ -49,6 +49,8 @@ MUJOCO_CHANNEL_UNITS: dict[str, str] = {
     "wheel_l": "rad/s", "wheel_r": "rad/s",  # measured joint speeds
     "saturated": "bool",
     "roll": "rad", "pitch": "rad",
+    # the pose the controller saw (true pose + seeded noise); x, y, theta are the true pose
+    "x_meas": "m", "y_meas": "m", "theta_meas": "rad",
 }
 MUJOCO_CHANNELS: tuple[str, ...] = tuple(MUJOCO_CHANNEL_UNITS)
 CHANNEL_UNITS.update(MUJOCO_CHANNEL_UNITS)

@@ -124,6 +124,7 @@ class DiffDriveRobot:
         friction: override of the wheel-floor sliding friction coefficient (dimensionless, >= 0).
             The wheel geoms have contact priority, so this is exactly the contact's coefficient.
         force_limit: override of the actuator torque limit, N m (> 0; ``math.inf`` = unlimited).
+        wheel_speed_limit: override of the actuators' symmetric ctrlrange, rad/s (> 0).
 
     Raises:
         RobotModelError: missing/invalid file (carrying MuJoCo's message), a required named
@@ -137,7 +138,10 @@ class DiffDriveRobot:
         model_path: the file loaded.
     """
 
-    def __init__(self, model_path=DEFAULT_MODEL, *, timestep=None, friction=None, force_limit=None):
+    def __init__(
+        self, model_path=DEFAULT_MODEL, *, timestep=None, friction=None, force_limit=None,
+        wheel_speed_limit=None,
+    ):
         self.model_path = Path(model_path)
         try:
             model = mujoco.MjModel.from_xml_path(str(model_path))
@@ -146,6 +150,13 @@ class DiffDriveRobot:
         self.model = model
         self._resolve_elements()
         self._apply_overrides(timestep, friction, force_limit)
+        if wheel_speed_limit is not None:
+            limit = float(wheel_speed_limit)
+            if not (math.isfinite(limit) and limit > 0.0):
+                raise ValueError(f"wheel_speed_limit must be > 0 rad/s, got {limit}")
+            for a in self._motors:
+                model.actuator_ctrllimited[a] = 1
+                model.actuator_ctrlrange[a] = (-limit, limit)
         self.geometry = self._read_geometry()
         self.data = mujoco.MjData(model)
         # Cached views into MjData (valid for the lifetime of self.data).

@@ -164,6 +164,9 @@ class MujocoSpec(_Model):
     timestep: PositiveReal | None = Field(None, description="s; default the model's")
     friction: PositiveReal | None = Field(None, description="wheel-floor sliding friction")
     force_limit: PositiveReal | None = Field(None, description="N·m, wheel torque limit")
+    wheel_speed_limit: PositiveReal | None = Field(
+        None, description="rad/s, wheel-speed limit (actuator ctrlrange); default the model's"
+    )
     pose_noise: PoseNoiseSpec = PoseNoiseSpec()
     latency_ticks: Annotated[int, Field(strict=True, ge=0)] = 0
 
