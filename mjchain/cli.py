@@ -89,6 +89,88 @@ def cmd_run(args) -> int:
     return EXIT_INTERRUPTED if run.interrupted else EXIT_OK
 
 
+def cmd_compare(args) -> int:
+    """Recompute a run's summary from its MCAP log alone and check it against the stored one."""
+    from .log import LOG_NAME, LogError, diff_summaries, read_run
+
+    path = Path(args.log)
+    if path.is_dir():
+        path = path / LOG_NAME
+    try:
+        run = read_run(path)
+        recomputed = run.recompute_summary()
+    except LogError as exc:
+        print(f"mjchain: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    print_summary(recomputed)
+    if not run.complete:
+        print(f"  {path}: the log was cut off ({run.error}); read what it holds")
+    if args.summary is not None:
+        try:
+            expected = json.loads(Path(args.summary).read_text())
+        except (OSError, ValueError) as exc:
+            print(f"mjchain: error: {args.summary}: cannot be read: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        against = str(args.summary)
+    elif run.summary is not None:
+        expected, against = run.summary, "the summary stored in the log"
+    else:
+        print(f"  {path}: no stored summary to compare with (the run did not finish)")
+        return EXIT_ERROR
+    # compare as JSON (tuples become lists), wall times aside
+    diff = diff_summaries(expected, json.loads(json.dumps(recomputed)))
+    if diff:
+        print(f"  differs from {against} ({len(diff)} field(s); stored != recomputed):")
+        for line in diff:
+            print(f"    {line}")
+        return EXIT_ERROR
+    print(f"  matches {against} (wall times aside)")
+    return EXIT_OK
+
+
+def cmd_suite(args) -> int:
+    from .suite import run_suite
+
+    out = Path(args.out)
+    if out.exists() and any(out.iterdir()) and not args.force:
+        from .runner import OutputError
+
+        raise OutputError(f"{out}: output folder exists; pass --force to replace its runs")
+    result = run_suite(args.paths, out, jobs=args.jobs,
+                       modes=tuple(dict.fromkeys(args.mode)) if args.mode else None,
+                       plot=not args.no_plots)
+    print((out / "summary.md").read_text(), end="")
+    print(f"wrote {out}/summary.csv, {out}/summary.md and {out}/runs/")
+    if result.failed:
+        print(f"mjchain: {len(result.failed)} scenario(s) failed:", file=sys.stderr)
+        for o in result.failed:
+            print(f"  {o.file}: {o.error}", file=sys.stderr)
+        return EXIT_ERROR
+    return EXIT_OK
+
+
+def cmd_plot(args) -> int:
+    from .log import LOG_NAME, LogError, read_run
+    from .plots import plot_run, save_run_figure, title_for
+
+    path = Path(args.log)
+    if path.is_dir():
+        path = path / LOG_NAME
+    try:
+        run = read_run(path)
+        summary = run.summary if run.summary is not None else run.recompute_summary()
+    except LogError as exc:
+        print(f"mjchain: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    a = summary["analysis"]
+    fig = plot_run(run.modes, title=title_for(summary), settle_time=a["settle_time"],
+                   peak_threshold=a["peak_threshold"])
+    out = Path(args.output) if args.output else path.with_name("figure.png")
+    save_run_figure(fig, out)
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="mjchain",
@@ -108,6 +190,30 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="replace an existing run folder")
     r.set_defaults(func=cmd_run)
 
+    c = sub.add_parser(
+        "compare",
+        help="recompute a run's summary from its MCAP log alone; exit 1 if it differs",
+    )
+    c.add_argument("log", type=Path, help="RUN.mcap, or a run folder holding run.mcap")
+    c.add_argument("--summary", type=Path,
+                   help="compare with this summary.json instead of the one stored in the log")
+    c.set_defaults(func=cmd_compare)
+
+    su = sub.add_parser("suite", help="run scenario files or folders in parallel")
+    su.add_argument("paths", nargs="+", type=Path)
+    su.add_argument("--out", default="results/suite", help="suite folder (default results/suite)")
+    su.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
+    su.add_argument("--mode", action="append", choices=MODE_NAMES,
+                    help="mode to run (repeatable; default: each scenario's modes)")
+    su.add_argument("--no-plots", action="store_true", help="skip the per-scenario figures")
+    su.add_argument("--force", action="store_true", help="replace runs in an existing folder")
+    su.set_defaults(func=cmd_suite)
+
+    pl = sub.add_parser("plot", help="render a logged run in the paper's layout (PNG)")
+    pl.add_argument("log", type=Path, help="RUN.mcap, or a run folder holding run.mcap")
+    pl.add_argument("-o", "--output", help="PNG path (default: figure.png beside the log)")
+    pl.set_defaults(func=cmd_plot)
+
     s = sub.add_parser("schema", help="print the scenario JSON Schema")
     s.set_defaults(func=cmd_schema)
     return p
@@ -115,11 +221,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from .robot import RobotModelError
     from .runner import OutputError
 
     try:
         return args.func(args)
-    except (ScenarioError, OutputError) as exc:
+    except (ScenarioError, OutputError, RobotModelError) as exc:
         print(f"mjchain: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

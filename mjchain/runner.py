@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
+from .log import LOG_NAME, InterruptGate, RunLogWriter
 from .metrics import compare_series, mode_metrics
 from .modes import get_mode
 from .result import ModeResult, empty_series
@@ -188,24 +189,59 @@ def write_json(path: Path, data: Any) -> None:
 
 
 def execute(
-    scenario: Scenario, modes: Iterable[str], out_dir: Path, *, force: bool = False
+    scenario: Scenario,
+    modes: Iterable[str],
+    out_dir: Path,
+    *,
+    force: bool = False,
+    log: bool = True,
 ) -> tuple[RunResult, dict[str, Any]]:
     """Run ``scenario`` and write its run folder ``out_dir`` atomically.
 
-    The folder is checked before anything runs (exists without ``force``: `OutputError`).
-    SIGTERM is handled like SIGINT: the current mode stops, is marked ``interrupted``, and what
-    ran is still written.
+    The folder (``summary.json`` and, with ``log``, the MCAP log ``run.mcap``) is built in a
+    temporary sibling and renamed into place when complete. It is checked before anything runs
+    (exists without ``force``: `OutputError`). Each mode is logged as soon as it ends.
+
+    SIGINT and SIGTERM stop the current mode, which ends ``interrupted`` with its partial
+    series; one arriving while a mode's log is written stops the run before the next mode.
+    Either way the run folder is completed (summary and finalized log of what ran). A real
+    error removes the temporary folder (its log is finalized first) and propagates.
     """
     out_dir = Path(out_dir)
+    modes = tuple(modes)
     tmp = prepare_out_dir(out_dir, force)
+    writer: RunLogWriter | None = None
     try:
-        with sigterm_as_interrupt():
-            run = run_scenario(scenario, modes)
-        summary = run.summary()
-        summary["versions"] = versions()
-        write_json(tmp / "summary.json", summary)
-        commit_out_dir(tmp, out_dir)
+        with InterruptGate() as gate:
+            vers = versions()
+            if log:
+                writer = RunLogWriter(tmp / LOG_NAME, scenario, vers, modes)
+            run = RunResult(scenario)
+            for name in modes:
+                try:
+                    with gate.interruptible():
+                        result = get_mode(name)(scenario)
+                except KeyboardInterrupt:
+                    result = ModeResult(
+                        name, "interrupted", 0.0, empty_series(), message="interrupted"
+                    )
+                run.results[name] = result
+                if writer is not None:
+                    writer.add_mode(result)
+                if result.status == "interrupted":
+                    break
+            summary = run.summary()
+            summary["versions"] = vers
+            write_json(tmp / "summary.json", summary)
+            if writer is not None:
+                writer.finish(summary)
+            commit_out_dir(tmp, out_dir)
     except BaseException:
+        if writer is not None:
+            try:
+                writer.close()
+            except Exception:  # the original error matters more
+                pass
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return run, summary

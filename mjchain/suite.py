@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import multiprocessing
 import os
 import signal
@@ -214,6 +215,9 @@ def run_suite(
                     except Exception as exc:
                         finish(i, error=_describe_error(exc))
     write_tables(result, out_dir)
+    from .runner import versions
+
+    _atomic_write(out_dir / "versions.json", json.dumps(versions(), indent=2) + "\n")
     return result
 
 

@@ -1,0 +1,95 @@
+"""Cost of the MCAP log: run time with logging / without, and file size per simulated minute.
+
+    python benchmarks/bench_log.py [--reps 7] [--compression lz4|zstd|none] [SCENARIO]
+
+For each mode (``sampled``; ``mujoco`` when `mjchain.modes.mujoco_mode` exists) it times
+`mjchain.runner.execute` on the scenario (default: the paper's Fig. 2, 30 s at 100 Hz) with
+``log=True`` and ``log=False``, alternating, and prints the medians, their ratio, the time spent
+writing the log alone (`RunLogWriter.add_mode` + finish, median), and the log's size per
+simulated minute. Timings are wall-clock medians of ``--reps`` (≥ 5) repetitions: run it on a
+quiet machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from mjchain import log as mlog  # noqa: E402
+from mjchain.modes import get_mode  # noqa: E402
+from mjchain.runner import execute, versions  # noqa: E402
+from mjchain.scenario import load_scenario  # noqa: E402
+
+DEFAULT = ROOT / "scenarios" / "paper" / "fig2-circle-kexp.yaml"
+
+
+def median_time(fn, reps: int) -> float:
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def bench_mode(scenario, mode: str, reps: int, workdir: Path, compression: str) -> None:
+    mlog.COMPRESSION = compression  # the runner's writer uses the module default
+    with_log, without = [], []
+    out = workdir / mode
+    for _ in range(reps):  # alternate, so that drifts in machine load hit both
+        for flag, acc in ((True, with_log), (False, without)):
+            t0 = time.perf_counter()
+            execute(scenario, (mode,), out / str(flag), force=True, log=flag)
+            acc.append(time.perf_counter() - t0)
+    on, off = statistics.median(with_log), statistics.median(without)
+    size = (out / "True" / mlog.LOG_NAME).stat().st_size
+    minutes = scenario.spec.duration / 60.0
+
+    result = get_mode(mode)(scenario)
+    vers = versions()
+
+    def write_only():
+        w = mlog.RunLogWriter(out / "write-only.mcap", scenario, vers, (mode,),
+                              compression=compression)
+        w.add_mode(result)
+        w.finish({})
+
+    write = median_time(write_only, reps)
+    print(
+        f"{mode:8s} {scenario.spec.duration:g} s, {result.series.n} ticks, "
+        f"{len(result.series)} channels, {compression}: "
+        f"with log {on:.3f} s, without {off:.3f} s, ratio {on / off:.3f}; "
+        f"writing the log {write * 1000:.1f} ms; "
+        f"{size / 1e6:.2f} MB = {size / 1e6 / minutes:.2f} MB per simulated minute"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("scenario", nargs="?", type=Path, default=DEFAULT)
+    p.add_argument("--reps", type=int, default=7, help="repetitions (≥ 5), medians reported")
+    p.add_argument("--compression", choices=("lz4", "zstd", "none"), default=mlog.COMPRESSION)
+    args = p.parse_args(argv)
+    if args.reps < 5:
+        p.error("--reps must be at least 5")
+    scenario = load_scenario(args.scenario)
+    print(f"{args.scenario.name}: medians of {args.reps} runs (with / without the MCAP log)")
+    with tempfile.TemporaryDirectory() as tmp:
+        bench_mode(scenario, "sampled", args.reps, Path(tmp), args.compression)
+        if importlib.util.find_spec("mjchain.modes.mujoco_mode") is None:
+            print("mujoco   skipped: mjchain.modes.mujoco_mode does not exist yet")
+        else:
+            bench_mode(scenario, "mujoco", args.reps, Path(tmp), args.compression)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
