@@ -214,13 +214,14 @@ def execute(
     try:
         with InterruptGate() as gate:
             vers = versions()
+            runners = {name: get_mode(name) for name in modes}  # imports: before the log starts
             if log:
                 writer = RunLogWriter(tmp / LOG_NAME, scenario, vers, modes)
             run = RunResult(scenario)
             for name in modes:
                 try:
                     with gate.interruptible():
-                        result = get_mode(name)(scenario)
+                        result = runners[name](scenario)
                 except KeyboardInterrupt:
                     result = ModeResult(
                         name, "interrupted", 0.0, empty_series(), message="interrupted"
