@@ -568,16 +568,21 @@ def _stamp_text(ns: int) -> str:
 
 
 def _points(x: np.ndarray, y: np.ndarray) -> list[str]:
-    ok = np.isfinite(x) & np.isfinite(y)
-    return [f'{{"x":{a:.3f},"y":{b:.3f},"z":0}}' for a, b in zip(x[ok].tolist(), y[ok].tolist(),
-                                                        strict=True)]
+    """``foxglove.Point3`` texts (mm), one per point, "" where a coordinate is not finite."""
+    return [f'{{"x":{a:.3f},"y":{b:.3f},"z":0}}' if math.isfinite(a) and math.isfinite(b)
+            else "" for a, b in zip(np.asarray(x).tolist(), np.asarray(y).tolist(), strict=True)]
 
 
-def _line_entity(stamp: str, ident: str, points: str, rgb: tuple, thickness: float) -> str:
-    """A ``foxglove.SceneEntity`` in frame ``world`` holding one line strip."""
+def _join_points(*parts: str) -> str:
+    return ",".join(p for p in parts if p)
+
+
+def _line_entity(ident: str, points: str, rgb: tuple, thickness: float) -> str:
+    """A ``foxglove.SceneEntity`` in frame ``world`` holding one line strip, without its
+    leading ``{"timestamp":STAMP`` (the caller prefixes it)."""
     r, g, b = rgb
     return (
-        f'{{"timestamp":{stamp},"frame_id":"world","id":"{ident}","lifetime":{{"sec":0,"nsec":0}},'
+        f',"frame_id":"world","id":"{ident}","lifetime":{{"sec":0,"nsec":0}},'
         '"frame_locked":false,"metadata":[],"arrows":[],"cubes":[],"spheres":[],"cylinders":[],'
         '"lines":[{"type":0,"pose":{"position":{"x":0,"y":0,"z":0},'
         f'"orientation":{{"x":0,"y":0,"z":0,"w":1}}}},"thickness":{thickness!r},'
@@ -602,6 +607,7 @@ _MESSAGE_OPCODE = int(Opcode.MESSAGE)
 _MESSAGE_HEAD = np.dtype([("op", "u1"), ("length", "<u8"), ("channel", "<u2"),
                           ("sequence", "<u4"), ("log_time", "<u8"), ("publish_time", "<u8")])
 _HEAD_SIZE = _MESSAGE_HEAD.itemsize  # 31
+_HEAD = struct.Struct("<BQHIQQ")  # the same, for one record
 assert _HEAD_SIZE == 31
 
 
@@ -863,6 +869,17 @@ class RunLogWriter:
             rgb = MODE_COLORS.get(m, (0.8, 0.2, 0.8))
             robot_pts = _points(series["x"][trace_idx], series["y"][trace_idx])
             tf_parts = _tf_parts(m)
+            # entity texts around their timestamps; the trace so far, joined incrementally
+            ref_entity = _line_entity("reference", reference, REFERENCE_COLOR, 0.02)
+            joined = {0: ""}
+
+            def trace_text(k: int) -> str:
+                j = max(i for i in joined if i <= k)
+                text = joined[j]
+                if k > j:
+                    text = joined[k] = _join_points(text, *robot_pts[j:k])
+                return text
+
         for lo in range(0, n, BLOCK_TICKS):
             hi = min(n, lo + BLOCK_TICKS)
             nb = hi - lo
@@ -899,17 +916,18 @@ class RunLogWriter:
                     recs = []
                     for k in ks:
                         n_pts = int(np.searchsorted(trace_idx, k, side="right"))
-                        pts = robot_pts[:n_pts]
+                        pts = trace_text(n_pts)
                         if n_pts == 0 or trace_idx[n_pts - 1] != k:  # the trace ends at tick k
-                            pts = [*pts, *_points(series["x"][k:k + 1], series["y"][k:k + 1])]
+                            last = _points(series["x"][k:k + 1], series["y"][k:k + 1])
+                            pts = _join_points(pts, *last)
                         lt = int(lts[k - lo])
                         stamp_text = _stamp_text(lt)
-                        ref_e = _line_entity(stamp_text, "reference", reference,
-                                             REFERENCE_COLOR, 0.02)
-                        trace_e = _line_entity(stamp_text, "trace", ",".join(pts), rgb, 0.03)
-                        data = f'{{"deletions":[],"entities":[{ref_e},{trace_e}]}}'.encode()
-                        recs.append(_record_heads(path_id, np.array([lt]), len(data)).tobytes()
-                                    + data)
+                        trace_entity = _line_entity("trace", pts, rgb, 0.03)
+                        data = (f'{{"deletions":[],"entities":[{{"timestamp":{stamp_text}'
+                                f'{ref_entity},{{"timestamp":{stamp_text}{trace_entity}]}}'
+                                ).encode()
+                        recs.append(_HEAD.pack(_MESSAGE_OPCODE, len(data) + 22, path_id, 0, lt,
+                                               lt) + data)
                     # each after the records of its tick
                     at = [(k - lo + 1) * k_topics for k in ks]
                     cuts = np.cumsum(sizes_arr)[np.array(at) - 1].tolist()
@@ -936,7 +954,7 @@ class RunLogWriter:
         idx = np.arange(0, n, stride)
         if idx[-1] != n - 1:
             idx = np.append(idx, n - 1)
-        reference = ",".join(_points(series["xr"][idx], series["yr"][idx]))
+        reference = _join_points(*_points(series["xr"][idx], series["yr"][idx]))
         return path_ticks, idx, reference
 
     def finish(self, summary: dict[str, Any] | None = None) -> Path:
