@@ -16,7 +16,8 @@ import numpy as np
 
 from .metrics import control_deviation, peaking_onset
 
-__all__ = ["MODE_STYLE", "PANELS", "plot_run", "save_run_figure"]
+__all__ = ["MECHANISM_PANELS", "MODE_STYLE", "PANELS", "plot_mechanism", "plot_run",
+           "save_run_figure"]
 
 MODE_STYLE = {
     "ideal": {"color": "#1f77b4", "ls": "-", "lw": 1.6},
@@ -26,7 +27,9 @@ MODE_STYLE = {
 PANELS = (
     "a-x1e", "a-x2e", "a-x3e", "b-v", "b-omega", "d-deviation", "c-locus", "d-rate",
 )
+MECHANISM_PANELS = ("m-lyapunov", "m-rate", "m-deviation", "m-error")
 _TINY = 1e-18  # floor for log-scale panels
+_PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
 
 
 def _style(mode: str) -> dict[str, Any]:
@@ -139,3 +142,72 @@ def title_for(summary: Mapping[str, Any]) -> str:
     """``name — controller on reference`` from a run summary."""
     c, r = summary["controller"], summary["reference"]
     return f"{summary['scenario']['name']} — {c['kind']} controller, {r['kind']} reference"
+
+
+def plot_mechanism(
+    runs: Mapping[str, Mapping[str, np.ndarray]],
+    *,
+    title: str,
+    settle_time: float,
+    rate_threshold: float,
+    k3: float,
+):
+    """The peaking mechanism of SPEC §4, one line per run (log scales, shared time axis).
+
+    (a) V and |z|: V decays as e^(−2 k1 t) while z stalls at a floor; (b) the oscillator rate
+    |k3 z / W|, which then grows (with the threshold and each run's onset marked); (c) the
+    control deviation max|u − ur| it drives; (d) the position error.
+
+    Args:
+        runs: label → time series (channels of `mjchain.result.CHANNELS`).
+        settle_time: s; rate_threshold: rad/s, on |k3 z / W|; k3: the gain (for the caption).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11, 12))
+    axes = fig.subplots(4, 1, sharex=True, gridspec_kw={"hspace": 0.12})
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.05, top=0.94)
+    ax = dict(zip(MECHANISM_PANELS, axes, strict=True))
+    for gid, a in ax.items():
+        a.set_gid(gid)
+        a.grid(True, alpha=0.3)
+        a.set_yscale("log")
+        a.axvspan(0, settle_time, color="0.92", zorder=0)
+    for i, (label, ts) in enumerate(runs.items()):
+        color = _PALETTE[i % len(_PALETTE)]
+        t = ts["t"]
+        ax["m-lyapunov"].plot(t, np.maximum(ts["V"], _TINY), color=color, lw=1.2,
+                              label=f"{label}: V")
+        ax["m-lyapunov"].plot(t, np.maximum(np.abs(ts["z"]), _TINY), color=color, lw=0.9,
+                              ls="--", label=f"{label}: |z|")
+        rate = np.abs(ts["rate"])
+        ax["m-rate"].plot(t, np.maximum(rate, _TINY), color=color, lw=1.0, label=label)
+        ax["m-deviation"].plot(t, np.maximum(control_deviation(ts), _TINY), color=color,
+                               lw=1.0, label=label)
+        err = np.hypot(ts["x"] - ts["xr"], ts["y"] - ts["yr"])
+        ax["m-error"].plot(t, np.maximum(err, _TINY), color=color, lw=1.0, label=label)
+        onset = peaking_onset(ts, settle_time, rate_threshold)
+        if onset is not None:
+            for a in axes:
+                a.axvline(onset, color=color, ls=":", lw=1.4)
+            ax["m-rate"].annotate(f"{label}: onset {onset:.2f} s", (onset, rate_threshold),
+                                  textcoords="offset points", xytext=(4, 8 + 10 * i),
+                                  color=color, fontsize=8)
+    ax["m-rate"].axhline(rate_threshold, color="r", lw=0.8, ls="--",
+                         label=f"threshold {rate_threshold:g} rad/s")
+    ax["m-lyapunov"].set_title("(a) V = ½(x1e² + x2d²) (solid) and |z| (dashed)")
+    ax["m-rate"].set_title(f"(b) oscillator rate |k3 z / W|, k3 = {k3:g}")
+    ax["m-deviation"].set_title("(c) control deviation max(|u1 − u1r|, |u2 − u2r|)")
+    ax["m-error"].set_title("(d) position error")
+    ax["m-lyapunov"].set_ylabel("V, |z| (m²-like, chained units)")
+    ax["m-rate"].set_ylabel("rad/s")
+    ax["m-deviation"].set_ylabel("max|u − ur|")
+    ax["m-error"].set_ylabel("m")
+    ax["m-error"].set_xlabel("t (s)")
+    ax["m-lyapunov"].legend(fontsize=7, ncol=2, loc="lower left")
+    ax["m-rate"].legend(fontsize=8, loc="upper left")
+    fig.suptitle(title)
+    return fig

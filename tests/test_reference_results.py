@@ -1,0 +1,79 @@
+"""The committed reference results (results/paper/) are what the code computes today.
+
+A subset of the paper suite is re-run and compared with ``results/paper/summary.csv``, so a
+change that moves a published figure fails here and the results must be regenerated
+(``mjchain suite scenarios --out results/paper --force``) and the README table updated.
+
+Tolerances: relative 1e-6 (absolute 1e-9 m / rad / s near zero) on every number; statuses and
+the presence of a peaking onset must match exactly. The runs are deterministic on one machine
+(tests/test_reliability.py); the tolerance leaves room only for floating-point differences
+between builds of the same library versions (results/paper/versions.json).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import pytest
+from conftest import PAPER, ROOT
+
+from mjchain.runner import run_scenario, versions
+from mjchain.scenario import load_scenario
+from mjchain.suite import ScenarioOutcome, SuiteResult
+
+RESULTS = ROOT / "results" / "paper"
+SUBSET = ("fig1-line-kexp", "fig4-circle-practical", "point-practical")
+RTOL, ATOL = 1e-6, 1e-9
+NUMERIC = (
+    "end_time", "final_position_error", "final_heading_error", "peaking_onset",
+    "max_control_deviation", "max_oscillator_rate", "saturated_ticks",
+    "vs_sampled_position_max", "vs_ideal_position_max",
+)
+
+
+def _committed() -> dict[tuple[str, str], dict[str, str]]:
+    with open(RESULTS / "summary.csv", newline="") as f:
+        return {(r["scenario"], r["mode"]): r for r in csv.DictReader(f)}
+
+
+def _num(text: str) -> float | None:
+    return None if text in ("", "None") else float(text)
+
+
+@pytest.fixture(scope="module")
+def rerun():
+    rows = {}
+    for stem in SUBSET:
+        run = run_scenario(load_scenario(PAPER[stem]))
+        summary = run.summary()
+        outcome = ScenarioOutcome(str(PAPER[stem]), summary["scenario"]["name"], summary)
+        for r in SuiteResult([outcome]).rows(RESULTS):
+            rows[(r["scenario"], r["mode"])] = r
+    return rows
+
+
+def test_committed_results_were_made_with_these_versions():
+    made = json.loads((RESULTS / "versions.json").read_text())
+    now = versions()
+    for lib in ("mujoco", "numpy", "scipy"):
+        assert made[lib].split(".")[:2] == now[lib].split(".")[:2], (
+            f"results/paper was made with {lib} {made[lib]}, this is {now[lib]}: regenerate it"
+        )
+
+
+def test_rerun_matches_committed_summary(rerun):
+    committed = _committed()
+    assert len(rerun) == 3 * len(SUBSET)
+    for key, row in rerun.items():
+        assert key in committed, f"{key} missing from results/paper/summary.csv"
+        ref = committed[key]
+        assert row["status"] == ref["status"], key
+        for col in NUMERIC:
+            got, want = row.get(col), _num(ref.get(col, ""))
+            assert (got is None) == (want is None), f"{key} {col}: {got} vs committed {want}"
+            if got is not None:
+                assert math.isclose(got, want, rel_tol=RTOL, abs_tol=ATOL), (
+                    f"{key} {col}: rerun {got!r} vs committed {want!r}"
+                )
