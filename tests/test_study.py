@@ -1,0 +1,84 @@
+"""The peaking study and the claims table: their arithmetic and their figures."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import variant
+
+from mjchain.claims import claims_markdown, claims_table, decay_rate, fit_start
+from mjchain.peaking import ABLATION, REFERENCES, STUDY_DIR, markdown, onset_rows
+from mjchain.plots import MECHANISM_PANELS, plot_mechanism
+from mjchain.runner import execute, run_scenario
+from mjchain.scenario import load_scenario
+
+
+def test_decay_rate_recovers_an_exponential():
+    t = np.linspace(0, 30, 3001)
+    assert decay_rate(t, 3.0 * np.exp(-0.4 * t), 5.0, 30.0) == pytest.approx(0.4, rel=1e-12)
+    assert np.isnan(decay_rate(t, np.zeros_like(t), 5.0, 30.0))
+
+
+def test_fit_starts_after_the_last_saturated_tick():
+    t = np.arange(0, 10, 0.5)
+    sat = (t < 3.2).astype(np.int8)
+    assert fit_start({"t": t, "saturated": sat}, 1.0) == pytest.approx(4.0)
+    assert fit_start({"t": t}, 1.0) == 1.0
+
+
+def test_every_ablation_file_exists_and_runs_its_mode():
+    for s in ABLATION:
+        for ref in REFERENCES:
+            sc = load_scenario(STUDY_DIR / f"{ref}-{s.key}.yaml")
+            assert sc.name == f"peaking-{ref}-{s.key}"
+            assert s.mode in sc.modes
+            assert sc.spec.controller.kind == "k_exponential"
+            assert sc.spec.duration == 90.0
+
+
+def test_onset_table_reads_the_runs(tmp_path):
+    runs = tmp_path / "runs"
+    for ref in REFERENCES:
+        for i, s in enumerate(ABLATION):
+            d = runs / f"peaking-{ref}-{s.key}"
+            d.mkdir(parents=True, exist_ok=True)
+            path = d / "summary.json"
+            summary = json.loads(path.read_text()) if path.exists() else {"modes": {}}
+            summary["modes"][s.mode] = {
+                "status": "ok", "end_time": 90.0, "peaking_onset": 20.0 + i,
+                "final_position_error": 0.01, "max_oscillator_rate": 7.0,
+                "max_control_deviation": 0.5,
+            }
+            path.write_text(json.dumps(summary))
+    rows = onset_rows(runs)
+    assert [r["circle_onset"] for r in rows] == [20.0 + i for i in range(len(ABLATION))]
+    md = markdown(rows, 90.0, 10.0, 5.0)
+    assert md.count("\n| ") == len(ABLATION) + 2  # header, rule, one row per setting
+    assert "**20.00 s**" in md
+
+
+def test_mechanism_figure_has_its_panels():
+    sc = variant("fig2-circle-kexp", duration=4.0)
+    run = run_scenario(sc, ["sampled", "mujoco"])
+    fig = plot_mechanism({m: r.series for m, r in run.results.items()}, title="t",
+                         settle_time=1.0, rate_threshold=5.0, k3=1.5)
+    gids = [a.get_gid() for a in fig.axes]
+    assert gids == list(MECHANISM_PANELS)
+    for a in fig.axes:
+        assert a.get_yscale() == "log"
+        assert len(a.get_lines()) >= 2  # one per run (V and |z| on the first)
+
+
+def test_claims_from_real_runs(tmp_path):
+    """The practical circle keeps v away from vr, the K-exponential one converges (SPEC §4)."""
+    paper = tmp_path / "paper"
+    for stem in ("fig4-circle-practical", "fig2-circle-kexp"):
+        sc = variant(stem, duration=20.0)
+        execute(sc, ("sampled",), paper / "runs" / sc.name, force=False)
+    rows = {r["claim"]: r for r in claims_table(paper)}
+    text, holds = rows["v does not converge to vr on the circle under the practical "
+                       "controller"]["sampled"]
+    assert holds, text
+    assert claims_markdown(list(rows.values())).count("not run") >= 2  # modes that did not run
