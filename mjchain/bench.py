@@ -87,7 +87,7 @@ TARGET_SUITE = 1.8  # × the throughput of one worker, with two
 TARGET_PEER = 2.0  # × faster than the python-control peer
 PEER_ACCURACY = 1e-6  # max abs final-state error (m, rad) against the reference solution
 REFERENCE_TOL = (1e-13, 1e-14)  # rtol, atol of the reference solution (DOP853)
-TOLERANCE_LADDER = tuple(10.0**-k for k in range(5, 14))  # rtol; atol = rtol × ATOL_RATIO
+TOLERANCE_LADDER = tuple(10.0**-k for k in range(3, 14))  # rtol; atol = rtol × ATOL_RATIO
 ATOL_RATIO = 1e-2  # the scenarios' default ratio (rtol 1e-10, atol 1e-12)
 WHEEL_COMMAND = (8.0, 10.0)  # rad/s (left, right): a constant arc inside the ±18 rad/s limit
 
@@ -227,7 +227,15 @@ def machine() -> dict[str, str]:
         "mcap": _version("mcap"),
         "control": _version("control"),
         "code": _git_revision(),
+        "load average (1, 5, 15 min)": _load(),
     }
+
+
+def _load() -> str:
+    try:
+        return ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        return "unknown"
 
 
 def _git_revision() -> str:
@@ -757,7 +765,7 @@ def mode_targets(sections: list[Section], parts: set[str]) -> list[Target]:
 
 
 def render(cfg: Config, parts: set[str], sections: list[Section], errors: list[str],
-           command: str, elapsed: float) -> str:
+           command: str, elapsed: float, load_start: str = "unknown") -> str:
     """The Markdown report."""
     targets = mode_targets(sections, parts) + [t for s in sections for t in s.targets]
     when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
@@ -776,7 +784,11 @@ def render(cfg: Config, parts: set[str], sections: list[Section], errors: list[s
         "## Machine",
         "",
     ]
-    lines += _table(("", ""), list(machine().items()))
+    info = machine()
+    key = "load average (1, 5, 15 min)"
+    info[key] = (f"{load_start} at the start; {info[key]} at the end ({os.cpu_count()} cores: "
+                 "a load above that means other jobs competed for them)")
+    lines += _table(("", ""), list(info.items()))
     lines += ["", "## Targets", ""]
     lines += _table(
         ("target", "measured", "required", "verdict", "how"),
@@ -820,8 +832,9 @@ def main(args: argparse.Namespace) -> int:
     command = "python benchmarks/bench.py" + "".join(
         f" {a}" for a in _argv_echo(args))
     t0 = time.perf_counter()
+    load_start = _load()
     sections, errors = run_benchmark(cfg, parts)
-    text = render(cfg, parts, sections, errors, command, time.perf_counter() - t0)
+    text = render(cfg, parts, sections, errors, command, time.perf_counter() - t0, load_start)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".part")
