@@ -20,9 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-__all__ = ["ABLATION", "REFERENCES", "Setting", "onset_rows", "run_study", "write_study"]
+__all__ = ["ABLATION", "K1_SWEEP", "REFERENCES", "Setting", "k1_markdown", "k1_rows", "onset_rows",
+           "run_study", "write_study"]
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 STUDY_DIR = PROJECT_ROOT / "scenarios" / "peaking"
@@ -55,6 +54,11 @@ ABLATION = (
             "noise, latency, dynamics, slow sampling"),
     Setting("dynamics", "ideal", "ideal continuous time", "everything"),
 )
+
+
+# k1 -> file key: the seed says "the larger k1, the sooner peaking appears" (§3, Fig. 1)
+K1_SWEEP = {0.1: "k1-010", 0.15: "k1-015", 0.2: "dynamics", 0.3: "k1-030", 0.4: "k1-040"}
+K1_MODES = ("sampled", "mujoco")
 
 
 def _summary(runs_dir: Path, ref: str, key: str) -> dict[str, Any] | None:
@@ -90,6 +94,43 @@ def onset_rows(runs_dir: Path | str) -> list[dict[str, Any]]:
                 row[f"{ref}_{k}"] = v
         rows.append(row)
     return rows
+
+
+def k1_rows(runs_dir: Path | str) -> list[dict[str, Any]]:
+    """Onset against k1 (no noise, no latency, 100 Hz): one row per k1, ``REF_MODE`` cells."""
+    runs_dir = Path(runs_dir)
+    rows = []
+    for k1, key in K1_SWEEP.items():
+        row: dict[str, Any] = {"k1": k1}
+        for ref in REFERENCES:
+            summary = _summary(runs_dir, ref, key)
+            for mode in K1_MODES:
+                m = summary["modes"].get(mode) if summary else None
+                row[f"{ref}_{mode}"] = _cell(m)
+        rows.append(row)
+    return rows
+
+
+def k1_markdown(rows: list[dict[str, Any]]) -> str:
+    """Onset and onset × k1 per reference and mode (a constant product: the peak comes when V
+    has decayed by a fixed factor, V ∝ e^(−2 k1 t))."""
+    head = ["k1"]
+    for fig in REFERENCES.values():
+        for mode in K1_MODES:
+            head += [f"{fig}, {mode}: onset", "onset × k1"]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for r in rows:
+        cells = [f"{r['k1']:g}"]
+        for ref in REFERENCES:
+            for mode in K1_MODES:
+                c = r[f"{ref}_{mode}"]
+                text = "none" if c["onset"] is None else f"{c['onset']:.2f} s"
+                if c["status"] != "ok":
+                    text += f" ({c['status']}" + (
+                        f" at {c['end_time']:.1f} s)" if c["end_time"] is not None else ")")
+                cells += [text, "—" if c["onset"] is None else f"{c['onset'] * r['k1']:.2f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def _fmt(v: Any, spec: str = ".3g") -> str:
@@ -160,6 +201,8 @@ def write_study(out_dir: Path | str) -> dict[str, Path]:
     a = base["analysis"]
     horizon = max(r[f"{ref}_end_time"] or 0.0 for r in rows for ref in REFERENCES)
     md = markdown(rows, horizon, a["settle_time"], a["rate_threshold"])
+    md += "\nOnset against k1 (MuJoCo and sampled at 100 Hz, no noise, no latency):\n\n"
+    md += k1_markdown(k1_rows(runs))
     _atomic(out_dir / "onsets.md", md)
     _write_csv(rows, out_dir / "onsets.csv")
 
@@ -194,11 +237,3 @@ def run_study(out_dir: Path | str, *, jobs: int | None = None, progress: bool = 
         write_study(out_dir)
     return result
 
-
-def mean_log_slope(t: np.ndarray, y: np.ndarray) -> float:
-    """Least-squares slope of ``log |y|`` against ``t`` (1/s): the exponential rate of ``y``."""
-    y = np.abs(np.asarray(y, dtype=float))
-    ok = np.isfinite(y) & (y > 0)
-    if ok.sum() < 2:
-        return float("nan")
-    return float(np.polyfit(np.asarray(t)[ok], np.log(y[ok]), 1)[0])

@@ -144,6 +144,19 @@ def title_for(summary: Mapping[str, Any]) -> str:
     return f"{summary['scenario']['name']} — {c['kind']} controller, {r['kind']} reference"
 
 
+def _envelope(t: np.ndarray, y: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """Maximum of ``y`` over consecutive windows of ``width`` seconds, at the windows' centres
+    (an oscillating |z| is then readable on a log scale)."""
+    if t.size < 2:
+        return t, y
+    per = max(1, round(width / float(t[1] - t[0])))
+    n = (t.size // per) * per
+    if n == 0:
+        return t, y
+    with np.errstate(invalid="ignore"):
+        return t[:n].reshape(-1, per).mean(axis=1), y[:n].reshape(-1, per).max(axis=1)
+
+
 def plot_mechanism(
     runs: Mapping[str, Mapping[str, np.ndarray]],
     *,
@@ -181,8 +194,9 @@ def plot_mechanism(
         t = ts["t"]
         ax["m-lyapunov"].plot(t, np.maximum(ts["V"], _TINY), color=color, lw=1.2,
                               label=f"{label}: V")
-        ax["m-lyapunov"].plot(t, np.maximum(np.abs(ts["z"]), _TINY), color=color, lw=0.9,
-                              ls="--", label=f"{label}: |z|")
+        tz, zmax = _envelope(t, np.abs(ts["z"]), 1.0)
+        ax["m-lyapunov"].plot(tz, np.maximum(zmax, _TINY), color=color, lw=0.9, ls="--",
+                              label=f"{label}: max |z| per s")
         rate = np.abs(ts["rate"])
         ax["m-rate"].plot(t, np.maximum(rate, _TINY), color=color, lw=1.0, label=label)
         ax["m-deviation"].plot(t, np.maximum(control_deviation(ts), _TINY), color=color,
@@ -198,7 +212,8 @@ def plot_mechanism(
                                   color=color, fontsize=8)
     ax["m-rate"].axhline(rate_threshold, color="r", lw=0.8, ls="--",
                          label=f"threshold {rate_threshold:g} rad/s")
-    ax["m-lyapunov"].set_title("(a) V = ½(x1e² + x2d²) (solid) and |z| (dashed)")
+    ax["m-lyapunov"].set_title("(a) V = ½(x1e² + x2d²) (solid) and |z|, its maximum per second "
+                               "(dashed)")
     ax["m-rate"].set_title(f"(b) oscillator rate |k3 z / W|, k3 = {k3:g}")
     ax["m-deviation"].set_title("(c) control deviation max(|u1 − u1r|, |u2 − u2r|)")
     ax["m-error"].set_title("(d) position error")
