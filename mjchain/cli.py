@@ -1,7 +1,9 @@
 """The ``mjchain`` command line. Thin: parse, call the library, print.
 
-Exit codes: 0 done; 1 internal error; 2 bad input (scenario, model, output folder);
-130 interrupted (SIGINT/SIGTERM).
+Exit codes: 0 done; 1 internal error (``suite``: a scenario that raised while running;
+``compare``: the log's recomputed figures differ); 2 bad input (scenario file, MJCF model,
+output folder), before anything runs; 130 interrupted (SIGINT/SIGTERM: ``run`` and ``suite``
+still complete what they hold; ``suite --resume`` finishes the rest).
 """
 
 from __future__ import annotations
@@ -46,8 +48,9 @@ def print_summary(summary: dict) -> None:
         if not cmp:
             continue
         print(
-            f"  {name}: position rms {cmp['position_rms']:.3e} m, max {cmp['position_max']:.3e} m,"
-            f" heading rms {cmp['heading_rms']:.3e} rad, > 1 cm at "
+            f"  {name}: position rms {_fmt(cmp['position_rms'], 'm', '.3e')}, "
+            f"max {_fmt(cmp['position_max'], 'm', '.3e')}, "
+            f"heading rms {_fmt(cmp['heading_rms'], 'rad', '.3e')}, > 1 cm at "
             f"{_fmt(cmp['first_exceeds_1cm'], 's', '.2f')}, > 10 cm at "
             f"{_fmt(cmp['first_exceeds_10cm'], 's', '.2f')}"
         )
@@ -60,6 +63,7 @@ def cmd_validate(args) -> int:
     for path in find_scenarios(args.files):
         try:
             s = load_scenario(path)
+            s.check_mujoco()
         except ScenarioError as exc:
             print(exc, file=sys.stderr)
             failed += 1
@@ -82,6 +86,7 @@ def cmd_run(args) -> int:
 
     scenario = load_scenario(args.file)
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else scenario.modes
+    scenario.check_mujoco(modes)
     out = Path(args.out) if args.out else default_out_dir(scenario)
     run, summary = execute(scenario, modes, out, force=args.force)
     print_summary(summary)
@@ -89,13 +94,19 @@ def cmd_run(args) -> int:
     return EXIT_INTERRUPTED if run.interrupted else EXIT_OK
 
 
+def log_path(arg: Path | str) -> Path:
+    """The MCAP log a command names: ``RUN.mcap`` itself, or a run folder's ``run.mcap``."""
+    from .log import LOG_NAME
+
+    path = Path(arg)
+    return path / LOG_NAME if path.is_dir() else path
+
+
 def cmd_compare(args) -> int:
     """Recompute a run's summary from its MCAP log alone and check it against the stored one."""
-    from .log import LOG_NAME, LogError, diff_summaries, read_run
+    from .log import LogError, diff_summaries, read_run
 
-    path = Path(args.log)
-    if path.is_dir():
-        path = path / LOG_NAME
+    path = log_path(args.log)
     try:
         run = read_run(path)
         recomputed = run.recompute_summary()
@@ -129,33 +140,38 @@ def cmd_compare(args) -> int:
 
 
 def cmd_suite(args) -> int:
+    from .runner import OutputError
     from .suite import run_suite
 
     out = Path(args.out)
-    if out.exists() and any(out.iterdir()) and not args.force:
-        from .runner import OutputError
-
-        raise OutputError(f"{out}: output folder exists; pass --force to replace its runs")
+    try:
+        used = out.is_dir() and any(out.iterdir())
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot be read: {exc.strerror}") from None
+    if used and not (args.force or args.resume):
+        raise OutputError(f"{out}: output folder exists; pass --force to replace its runs or "
+                          "--resume to run only what is missing")
     result = run_suite(args.paths, out, jobs=args.jobs,
                        modes=tuple(dict.fromkeys(args.mode)) if args.mode else None,
-                       plot=not args.no_plots)
+                       plot=not args.no_plots, resume=args.resume, strict=True)
     print((out / "summary.md").read_text(), end="")
     print(f"wrote {out}/summary.csv, {out}/summary.md and {out}/runs/")
     if result.failed:
         print(f"mjchain: {len(result.failed)} scenario(s) failed:", file=sys.stderr)
         for o in result.failed:
             print(f"  {o.file}: {o.error}", file=sys.stderr)
-        return EXIT_ERROR
-    return EXIT_OK
+    if result.interrupted:
+        print(f"mjchain: interrupted: {len(result.unfinished)} scenario(s) unfinished; "
+              "the same command with --resume runs only those", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return EXIT_ERROR if result.failed else EXIT_OK
 
 
 def cmd_plot(args) -> int:
-    from .log import LOG_NAME, LogError, read_run
+    from .log import LogError, read_run
     from .plots import plot_run, save_run_figure, title_for
 
-    path = Path(args.log)
-    if path.is_dir():
-        path = path / LOG_NAME
+    path = log_path(args.log)
     try:
         run = read_run(path)
         summary = run.summary if run.summary is not None else run.recompute_summary()
@@ -206,7 +222,10 @@ def build_parser() -> argparse.ArgumentParser:
     su.add_argument("--mode", action="append", choices=MODE_NAMES,
                     help="mode to run (repeatable; default: each scenario's modes)")
     su.add_argument("--no-plots", action="store_true", help="skip the per-scenario figures")
-    su.add_argument("--force", action="store_true", help="replace runs in an existing folder")
+    again = su.add_mutually_exclusive_group()
+    again.add_argument("--force", action="store_true", help="replace runs in an existing folder")
+    again.add_argument("--resume", action="store_true",
+                       help="keep the complete runs of an existing folder, run only the rest")
     su.set_defaults(func=cmd_suite)
 
     pl = sub.add_parser("plot", help="render a logged run in the paper's layout (PNG)")

@@ -2,6 +2,11 @@
 
 The same functions serve a live run and a run read back from its MCAP log, so that
 ``mjchain compare`` recomputes the summary from the log alone.
+
+Non-finite samples (a diverged run's last rows) never reach the summary as NaN or infinity,
+which strict JSON cannot hold: maxima, RMS values and exceedance times are taken over the finite
+samples only, and a figure with no finite sample (e.g. the final pose of a run whose state
+became non-finite) is ``None`` (``null`` in ``summary.json``).
 """
 
 from __future__ import annotations
@@ -14,17 +19,53 @@ from .transform import wrap_angle
 
 __all__ = [
     "DEVIATION_THRESHOLDS",
+    "DIVERGE_FACTOR",
     "compare_series",
+    "divergence_bound",
     "first_exceedance",
     "mode_metrics",
     "peaking_onset",
+    "position_error",
+    "runaway",
 ]
 
 DEVIATION_THRESHOLDS = (0.01, 0.1)  # m: first time the position deviation exceeds these
+DIVERGE_FACTOR = 10.0  # a run whose position error exceeds this × its initial error ran away
+
+
+def _finite(v: float) -> float | None:
+    """``v`` as a float, or None if it is NaN or infinite."""
+    v = float(v)
+    return v if np.isfinite(v) else None
+
+
+def position_error(series) -> np.ndarray:
+    """``|(x, y) − (xr, yr)|`` per tick (m)."""
+    return np.hypot(series["x"] - series["xr"], series["y"] - series["yr"])
+
+
+def divergence_bound(initial_error: float, diverge_error: float) -> float:
+    """The runaway bound (m): ``max(DIVERGE_FACTOR × initial_error, diverge_error)``."""
+    return max(DIVERGE_FACTOR * initial_error, diverge_error)
+
+
+def runaway(series, diverge_error: float | None) -> tuple[int, float, float] | None:
+    """The first tick whose position error exceeds `divergence_bound` (index, error m, bound m).
+
+    None if it never does, if ``diverge_error`` is None (no check), or if there is no tick.
+    Non-finite errors are not counted here (the modes stop on a non-finite state themselves).
+    """
+    if diverge_error is None or series.n == 0:
+        return None
+    e = position_error(series)
+    e0 = float(e[0]) if np.isfinite(e[0]) else 0.0
+    bound = divergence_bound(e0, diverge_error)
+    idx = np.flatnonzero(np.isfinite(e) & (e > bound))
+    return (int(idx[0]), float(e[idx[0]]), bound) if idx.size else None
 
 
 def first_exceedance(t: np.ndarray, values: np.ndarray, threshold: float) -> float | None:
-    """The first ``t`` at which ``values > threshold``; None if never."""
+    """The first ``t`` at which ``values > threshold``; None if never (NaN never exceeds)."""
     idx = np.flatnonzero(values > threshold)
     return float(t[idx[0]]) if idx.size else None
 
@@ -42,12 +83,17 @@ def peaking_onset(series, settle_time: float, threshold: float) -> float | None:
 
 
 def _max_after(t: np.ndarray, values: np.ndarray, settle_time: float) -> float | None:
+    """Maximum over the finite samples at ``t ≥ settle_time``; None if there is none."""
     sel = values[t >= settle_time]
+    sel = sel[np.isfinite(sel)]
     return float(np.max(sel)) if sel.size else None
 
 
 def mode_metrics(series, settle_time: float, peak_threshold: float) -> dict[str, Any]:
-    """The per-mode figures of ``summary.json`` (SI units; angles in rad)."""
+    """The per-mode figures of ``summary.json`` (SI units; angles in rad).
+
+    The final figures are those of the last tick; any that is not finite is None.
+    """
     if series.n == 0:
         return {}
     t = series["t"]
@@ -57,14 +103,14 @@ def mode_metrics(series, settle_time: float, peak_threshold: float) -> dict[str,
     ey = float(series["y"][last] - series["yr"][last])
     return {
         "final_pose": {
-            "x": float(series["x"][last]),
-            "y": float(series["y"][last]),
-            "theta": float(wrap_angle(theta)),
+            "x": _finite(series["x"][last]),
+            "y": _finite(series["y"][last]),
+            "theta": _finite(wrap_angle(theta)),
         },
-        "final_chained_error": [float(series[c][last]) for c in ("x1e", "x2e", "x3e")],
-        "final_position_error": float(np.hypot(ex, ey)),
-        "final_heading_error": float(wrap_angle(theta - float(series["thetar"][last]))),
-        "lyapunov": {"initial": float(series["V"][0]), "final": float(series["V"][last])},
+        "final_chained_error": [_finite(series[c][last]) for c in ("x1e", "x2e", "x3e")],
+        "final_position_error": _finite(np.hypot(ex, ey)),
+        "final_heading_error": _finite(wrap_angle(theta - float(series["thetar"][last]))),
+        "lyapunov": {"initial": _finite(series["V"][0]), "final": _finite(series["V"][last])},
         "peaking_onset": peaking_onset(series, settle_time, peak_threshold),
         "max_control_deviation": _max_after(t, control_deviation(series), settle_time),
         "max_oscillator_rate": _max_after(t, np.abs(series["rate"]), settle_time),
@@ -72,7 +118,10 @@ def mode_metrics(series, settle_time: float, peak_threshold: float) -> dict[str,
 
 
 def compare_series(a, b) -> dict[str, Any]:
-    """Deviation of run ``a`` from run ``b`` over their common ticks (m, rad, s)."""
+    """Deviation of run ``a`` from run ``b`` over their common ticks (m, rad, s).
+
+    RMS and maximum over the ticks where both are finite (None if there is none).
+    """
     n = min(a.n, b.n)
     if n == 0:
         return {}
@@ -81,11 +130,12 @@ def compare_series(a, b) -> dict[str, Any]:
         raise ValueError("the two runs are not on the same control ticks")
     dpos = np.hypot(a["x"][:n] - b["x"][:n], a["y"][:n] - b["y"][:n])
     dth = wrap_angle(a["theta"][:n] - b["theta"][:n])
+    fpos, fth = dpos[np.isfinite(dpos)], dth[np.isfinite(dth)]
     out: dict[str, Any] = {
         "ticks": int(n),
-        "position_rms": float(np.sqrt(np.mean(dpos**2))),
-        "position_max": float(np.max(dpos)),
-        "heading_rms": float(np.sqrt(np.mean(dth**2))),
+        "position_rms": _finite(np.sqrt(np.mean(fpos**2))) if fpos.size else None,
+        "position_max": _finite(np.max(fpos)) if fpos.size else None,
+        "heading_rms": _finite(np.sqrt(np.mean(fth**2))) if fth.size else None,
     }
     for thr in DEVIATION_THRESHOLDS:
         out[f"first_exceeds_{round(thr * 100)}cm"] = first_exceedance(t, dpos, thr)

@@ -12,19 +12,27 @@ import os
 import shutil
 import sys
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from . import __version__
 from .log import LOG_NAME, InterruptGate, RunLogWriter
-from .metrics import compare_series, mode_metrics
+from .metrics import DIVERGE_FACTOR, compare_series, mode_metrics, runaway
 from .modes import get_mode
-from .result import ModeResult, empty_series
+from .result import ModeResult, TimeSeries, empty_series
 from .scenario import Scenario
 
-__all__ = ["OutputError", "RunResult", "default_out_dir", "execute", "run_scenario", "versions"]
+__all__ = [
+    "OutputError",
+    "RunResult",
+    "bound_runaway",
+    "default_out_dir",
+    "execute",
+    "run_scenario",
+    "versions",
+]
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
@@ -120,12 +128,37 @@ def build_summary(scenario: Scenario, results: dict[str, ModeResult]) -> dict[st
 _SUMMARY_INFO = ("saturated_ticks",)
 
 
+def bound_runaway(scenario: Scenario, result: ModeResult) -> ModeResult:
+    """``result`` ended at its first runaway tick, if it has one (`mjchain.metrics.runaway`).
+
+    A position error above ``max(10 × initial error, analysis.diverge_error)`` means the run
+    ran away: the result becomes ``diverged`` at that tick, its series ends there (the tick
+    included) and ``message`` says when and by how much. Other results come back unchanged.
+    """
+    d = scenario.spec.analysis.diverge_error
+    hit = runaway(result.series, d)
+    if hit is None:
+        return result
+    i, err, bound = hit
+    series = TimeSeries({c: v[: i + 1].copy() for c, v in result.series.items()})
+    t = float(series["t"][i])
+    info = dict(result.info)
+    if "saturated" in series and "saturated_ticks" in info:
+        info["saturated_ticks"] = int(series["saturated"].sum())
+    message = (
+        f"runaway: position error {err:.4g} m above max({DIVERGE_FACTOR:g} × initial error, "
+        f"analysis.diverge_error {d:g} m) = {bound:.4g} m at t = {t:.6g} s"
+    )
+    return ModeResult(result.mode, "diverged", t, series, info=info, message=message,
+                      wall_time=result.wall_time)
+
+
 def run_scenario(scenario: Scenario, modes: Iterable[str] | None = None) -> RunResult:
     """Run ``scenario`` in ``modes`` (default: the scenario's own list), in order."""
     run = RunResult(scenario)
     for name in modes if modes is not None else scenario.modes:
         try:
-            result = get_mode(name)(scenario)
+            result = bound_runaway(scenario, get_mode(name)(scenario))
         except KeyboardInterrupt:
             result = ModeResult(name, "interrupted", 0.0, empty_series(), message="interrupted")
         run.results[name] = result
@@ -176,6 +209,7 @@ def execute(
     *,
     force: bool = False,
     log: bool = True,
+    should_stop: Callable[[], bool] | None = None,
 ) -> tuple[RunResult, dict[str, Any]]:
     """Run ``scenario`` and write its run folder ``out_dir`` atomically.
 
@@ -187,6 +221,8 @@ def execute(
     series; one arriving while a mode's log is written stops the run before the next mode.
     Either way the run folder is completed (summary and finalized log of what ran). A real
     error removes the temporary folder (its log is finalized first) and propagates.
+    ``should_stop()`` (a suite's stop request), checked before each mode inside the gate, ends
+    the run the same way. Each mode's result passes `bound_runaway` before it is logged.
     """
     out_dir = Path(out_dir)
     modes = tuple(modes)
@@ -202,11 +238,14 @@ def execute(
             for name in modes:
                 try:
                     with gate.interruptible():
+                        if should_stop is not None and should_stop():
+                            raise KeyboardInterrupt("stop requested")
                         result = runners[name](scenario)
                 except KeyboardInterrupt:
                     result = ModeResult(
                         name, "interrupted", 0.0, empty_series(), message="interrupted"
                     )
+                result = bound_runaway(scenario, result)
                 run.results[name] = result
                 if writer is not None:
                     writer.add_mode(result)

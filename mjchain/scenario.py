@@ -139,6 +139,11 @@ class PracticalSpec(_GainsSpec):
 class AnalysisSpec(_Model):
     settle_time: NonNegReal = Field(5.0, description="s; peaking is looked for after it")
     peak_threshold: PositiveReal = Field(1.0, description="on max(|u1 − u1r|, |u2 − u2r|)")
+    diverge_error: PositiveReal | None = Field(
+        10.0,
+        description="m; a position error above max(10 × the initial error, this) is a runaway: "
+        "the mode ends 'diverged' at that tick (null: no such check)",
+    )
 
 
 class IdealSpec(_Model):
@@ -307,6 +312,43 @@ class Scenario:
         digest = hashlib.sha256(text.encode()).hexdigest()
         return cls(spec, path, text, digest, ref, controller, tuple(warnings))
 
+    def check_mujoco(self, modes: tuple[str, ...] | None = None) -> None:
+        """Check what the ``mujoco`` mode needs before anything runs (if it is in ``modes``).
+
+        The MJCF model the ``mujoco`` block names is loaded (it must exist and hold the robot's
+        named elements) and the control period must be a whole number of physics timesteps.
+        Raises `ScenarioError` naming ``mujoco.model`` or ``mujoco.timestep``.
+        """
+        if "mujoco" not in (modes if modes is not None else self.modes):
+            return
+        label = str(self.path) if self.path is not None else "<scenario>"
+        node = _compose(self.text, label)
+
+        def fail(field: str, expected: str, got: Any) -> ScenarioError:
+            return ScenarioError(
+                MSG_FIELD.format(
+                    file=label, field=field, where=_where(node, field.split(".")),
+                    expected=expected, got=got,
+                )
+            )
+
+        cfg = self.spec.mujoco
+        if cfg.model is None:
+            _check_timestep(self.spec, cfg.timestep, fail)
+            return
+        path = self.model_path()
+        from .robot import DiffDriveRobot, RobotModelError
+
+        try:
+            robot = DiffDriveRobot(path, timestep=cfg.timestep, friction=cfg.friction,
+                                   force_limit=cfg.force_limit,
+                                   wheel_speed_limit=cfg.wheel_speed_limit)
+        except (RobotModelError, OSError, ValueError) as exc:
+            why = " ".join(getattr(exc, "message", str(exc)).split())  # MuJoCo's: one line
+            raise fail("mujoco.model", "a valid MJCF model of the robot",
+                       f"'{cfg.model}': {why}") from None
+        _check_timestep(self.spec, robot.timestep, fail, model_timestep=cfg.timestep is None)
+
     def model_path(self) -> Path | None:
         """The MJCF path the ``mujoco`` block names, resolved; None for the bundled robot.
 
@@ -328,8 +370,59 @@ class Scenario:
         return candidates[0]
 
 
+def steps_per_tick(dt: float, timestep: float) -> int | None:
+    """Physics steps per control period ``dt`` (s); None if ``timestep`` does not divide it."""
+    ratio = dt / timestep
+    nstep = round(ratio)
+    if nstep < 1 or abs(ratio - nstep) > 1e-6 * ratio:
+        return None
+    return nstep
+
+
+def _model_timestep(path: Path) -> float:
+    """The ``<option timestep>`` of an MJCF file (s), MuJoCo's 0.002 s if it sets none."""
+    import xml.etree.ElementTree as ET
+
+    option = ET.parse(path).getroot().find("option")
+    return float(option.get("timestep", 0.002)) if option is not None else 0.002
+
+
+DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "models" / "diffdrive.xml"
+_DEFAULT_TIMESTEP: list[float] = []  # cache of the bundled model's timestep
+
+
+def _check_timestep(spec: ScenarioFile, timestep: float | None, fail,
+                    model_timestep: bool = False) -> None:
+    """The control period must be a whole number of physics steps (``mujoco.timestep``)."""
+    if timestep is None:
+        if spec.mujoco.model is not None:
+            return  # a model of the user's: checked when it is loaded (`Scenario.check_mujoco`)
+        if not _DEFAULT_TIMESTEP:
+            _DEFAULT_TIMESTEP.append(_model_timestep(DEFAULT_MODEL))
+        timestep, model_timestep = _DEFAULT_TIMESTEP[0], True
+    dt = 1.0 / spec.control_rate
+    if steps_per_tick(dt, timestep) is None:
+        steps = f"{dt / timestep:.4g} steps per tick"
+        if model_timestep:
+            raise fail(
+                "control_rate",
+                f"a control period (1 / control_rate) that is a whole number of the model's "
+                f"physics timesteps ({timestep:g} s), or a mujoco.timestep dividing it",
+                f"{spec.control_rate:g} Hz: {dt:g} s ({steps})",
+            )
+        raise fail(
+            "mujoco.timestep",
+            f"a physics timestep dividing the control period {dt:g} s (1 / control_rate)",
+            f"{timestep:g} s ({steps})",
+        )
+
+
 def load_scenario(path: Path | str) -> Scenario:
-    """Read and validate one scenario file. Raises `ScenarioError` for any user mistake."""
+    """Read and validate one scenario file. Raises `ScenarioError` for any user mistake.
+
+    What running it needs beyond the file (the MJCF model, the physics timestep) is checked by
+    `Scenario.check_mujoco` once the modes to run are known (the CLI does, before any run).
+    """
     path = Path(path)
     label = str(path)
     try:

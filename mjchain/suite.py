@@ -5,6 +5,12 @@
 ``DIR/summary.csv`` and ``DIR/summary.md``: one row per scenario × mode. One failing scenario
 does not stop the others. Rows are in input order whatever order the workers finish in, so a
 parallel suite writes the same tables as a serial one.
+
+SIGINT or SIGTERM stops a suite: scenarios not started are not started, running ones stop at
+once (their modes end ``interrupted``; each worker completes its run folder, finalized MCAP
+included, through `mjchain.log.InterruptGate`), and the tables are written with every unfinished
+row ``interrupted``. ``resume=True`` keeps the run folders that are complete (`is_complete`) and
+runs only the rest; the tables then cover all.
 """
 
 from __future__ import annotations
@@ -16,16 +22,23 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
 import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .scenario import Scenario, ScenarioError, find_scenarios, load_scenario
+from .scenario import MSG_FIELD, Scenario, ScenarioError, find_scenarios, load_scenario
 
-__all__ = ["SUITE_COLUMNS", "SuiteResult", "run_suite"]
+__all__ = ["SUITE_COLUMNS", "SuiteResult", "is_complete", "plan_suite", "run_suite"]
+
+RUNS = "runs"  # DIR/runs/<name>/: one run folder per scenario
+FIGURE = "figure.png"
+MSG_INTERRUPTED = "interrupted before it finished (rerun with --resume)"
+MSG_NOT_RUN = "not run: interrupted (rerun with --resume)"
 
 SUITE_COLUMNS = (
     "scenario", "controller", "reference", "mode", "status", "end_time",
@@ -37,13 +50,30 @@ SUITE_COLUMNS = (
 
 @dataclass
 class ScenarioOutcome:
-    """One scenario's outcome in a suite: its summary, or the error that stopped it."""
+    """One scenario's outcome in a suite: its summary, or the error that stopped it.
+
+    ``scenario`` and ``modes`` are set for a scenario that loaded (what was to run);
+    ``kept`` marks a complete run folder a resumed suite did not run again.
+    """
 
     file: str
     name: str
     summary: dict[str, Any] | None = None
     error: str | None = None
     wall_time: float = 0.0
+    scenario: Scenario | None = None
+    modes: tuple[str, ...] = ()
+    kept: bool = False
+
+    @property
+    def interrupted(self) -> bool:
+        """Loaded, no error, and not finished: not run, or a mode left ``interrupted``."""
+        if self.error is not None or self.scenario is None:
+            return False
+        if self.summary is None:
+            return True
+        ran = self.summary["modes"]
+        return any(m not in ran or ran[m]["status"] == "interrupted" for m in self.modes)
 
 
 @dataclass
@@ -55,15 +85,29 @@ class SuiteResult:
     def failed(self) -> list[ScenarioOutcome]:
         return [o for o in self.outcomes if o.error is not None]
 
+    @property
+    def unfinished(self) -> list[ScenarioOutcome]:
+        """Scenarios an interruption left unfinished (`ScenarioOutcome.interrupted`)."""
+        return [o for o in self.outcomes if o.interrupted]
+
     def rows(self, out_dir: Path) -> list[dict[str, Any]]:
         rows = []
         for o in self.outcomes:
-            if o.summary is None:
+            if o.error is not None or (o.summary is None and o.scenario is None):
                 rows.append({"scenario": o.name, "status": "error", "message": o.error,
                              "run_dir": ""})
                 continue
             s = o.summary
-            for mode, m in s["modes"].items():
+            if s is None:  # never started
+                sc = o.scenario
+                s = {"scenario": {"name": sc.name}, "controller": {"kind": sc.spec.controller.kind},
+                     "reference": {"kind": sc.spec.reference.kind}, "modes": {}}
+            modes = dict(s["modes"])
+            for mode in o.modes:  # modes an interruption kept from running
+                if mode not in modes:
+                    modes[mode] = {"status": "interrupted", "end_time": 0.0,
+                                   "message": MSG_NOT_RUN}
+            for mode, m in modes.items():
                 cmp = s.get("comparison", {})
                 row = {
                     "scenario": s["scenario"]["name"],
@@ -79,7 +123,7 @@ class SuiteResult:
                     "max_oscillator_rate": m.get("max_oscillator_rate"),
                     "saturated_ticks": m.get("saturated_ticks"),
                     "wall_time": m.get("wall_time"),
-                    "run_dir": str(Path("runs") / s["scenario"]["name"]),
+                    "run_dir": str(Path(RUNS) / s["scenario"]["name"]) if o.summary else "",
                     "message": m.get("message", ""),
                 }
                 if mode == "mujoco":
@@ -94,26 +138,65 @@ class SuiteResult:
         return rows
 
 
-def _run_one(file: str, out_dir: str, modes: tuple[str, ...] | None, plot: bool
-             ) -> dict[str, Any]:
-    """Worker: run one scenario file into ``out_dir`` (replacing it), plot, return summary."""
+# --------------------------------------------------------------------------- workers
+
+# A worker's stop request: set by the parent (an mp.Event, inherited at spawn) and by a
+# SIGTERM that arrives while no run is being written (between scenarios, while plotting).
+_STOP: Any = None
+_SIGNALLED = False
+
+
+def _stop_requested() -> bool:
+    return _SIGNALLED or (_STOP is not None and _STOP.is_set())
+
+
+def _on_signal_between_runs(signum, frame) -> None:
+    global _SIGNALLED
+    _SIGNALLED = True
+
+
+def _worker_init(stop=None) -> None:
+    """Worker start-up: the parent decides what an interrupt means.
+
+    SIGINT (a terminal's Ctrl-C reaches the whole process group) is ignored; SIGTERM outside a
+    run only marks the stop (inside a run, `InterruptGate` turns it into ``interrupted``). A
+    watcher thread turns the parent's stop event into a SIGTERM to this process, so a running
+    mode stops at once without the parent signalling processes itself.
+    """
+    global _STOP
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _on_signal_between_runs)
+    _STOP = stop
+    if stop is not None:
+        def watch() -> None:
+            stop.wait()
+            os.kill(os.getpid(), signal.SIGTERM)
+
+        threading.Thread(target=watch, name="mjchain-stop", daemon=True).start()
+
+
+def _run_one(file: str, out_dir: str, modes: tuple[str, ...] | None, plot: bool,
+             should_stop=_stop_requested) -> dict[str, Any] | None:
+    """Run one scenario file into ``out_dir`` (replacing it), plot, return its summary.
+
+    None: ``should_stop()`` before it started (nothing written). A stop while it runs ends it
+    ``interrupted`` (its run folder complete, no figure).
+    """
     from .runner import execute
 
+    if should_stop():
+        return None
     scenario = load_scenario(file)
-    run, summary = execute(scenario, modes or scenario.modes, Path(out_dir), force=True)
+    run, summary = execute(scenario, modes or scenario.modes, Path(out_dir), force=True,
+                           should_stop=should_stop)
     if plot and not run.interrupted:
         from .plots import plot_run, save_run_figure, title_for
 
         a = scenario.spec.analysis
         fig = plot_run({m: r.series for m, r in run.results.items()}, title=title_for(summary),
                        settle_time=a.settle_time, peak_threshold=a.peak_threshold)
-        save_run_figure(fig, Path(out_dir) / "figure.png")
+        save_run_figure(fig, Path(out_dir) / FIGURE)
     return summary
-
-
-def _worker_init() -> None:
-    # The parent decides what an interrupt means; workers finish what they are told.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class _Progress:
@@ -136,9 +219,121 @@ class _Progress:
             self.stream.write("\n")
         self.stream.flush()
 
+    def note(self, text: str) -> None:
+        self.stream.write(("\r\x1b[2K" if self.tty else "") + text + "\n")
+        self.stream.flush()
+
 
 def _status_of(summary: dict[str, Any]) -> str:
     return ", ".join(f"{m} {v['status']}" for m, v in summary["modes"].items())
+
+
+class _StopOnSignal:
+    """SIGINT/SIGTERM in the suite's process: remember the first, never raise.
+
+    A run executing in this process (``jobs=1``) sees the signal through its own
+    `InterruptGate`, which takes over the handlers while it runs and gives them back after.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def _handler(self, signum, frame) -> None:
+        if self.signum is None:
+            self.signum = signum
+
+    def __enter__(self) -> _StopOnSignal:
+        for sig in self.SIGNALS:
+            try:
+                prev = signal.getsignal(sig)
+                signal.signal(sig, self._handler)
+            except ValueError:  # not the main thread: signals are not ours to handle
+                break
+            self._previous[sig] = prev
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, prev in self._previous.items():
+            signal.signal(sig, prev if prev is not None else signal.SIG_DFL)
+
+
+# --------------------------------------------------------------------------- planning
+
+
+def is_complete(run_dir: Path, scenario: Scenario, modes: tuple[str, ...], plot: bool) -> (
+        dict[str, Any] | None):
+    """The summary of ``run_dir`` if it is a complete run of ``scenario`` in ``modes``.
+
+    Complete: ``summary.json`` reads, names the same scenario text (its SHA-256), holds exactly
+    ``modes`` with none ``interrupted``, the log ``run.mcap`` is there, and so is the figure
+    when ``plot``. Anything else (None) is run again by a resumed suite.
+    """
+    from .log import LOG_NAME
+
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text())
+        ran = summary["modes"]
+        if summary["scenario"]["sha256"] != scenario.sha256:
+            return None
+        if list(ran) != list(modes) or any(m["status"] == "interrupted" for m in ran.values()):
+            return None
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if not (run_dir / LOG_NAME).is_file() or (plot and not (run_dir / FIGURE).is_file()):
+        return None
+    return summary
+
+
+def plan_suite(paths: list[Path | str], modes: tuple[str, ...] | None = None
+               ) -> list[ScenarioOutcome]:
+    """Load every scenario under ``paths``: one outcome each, in input order.
+
+    A file that does not load, or whose name another file of the suite already has, gets its
+    ``error``; the others their ``scenario`` and the ``modes`` to run (``modes`` or the
+    scenario's own), checked for what they need (`Scenario.check_mujoco`).
+    """
+    outcomes: list[ScenarioOutcome] = []
+    seen: dict[str, str] = {}
+    for f in find_scenarios(list(paths)):
+        try:
+            s = load_scenario(f)
+            todo = tuple(modes) if modes else s.modes
+            s.check_mujoco(todo)
+        except ScenarioError as exc:
+            outcomes.append(ScenarioOutcome(str(f), Path(f).stem, error=str(exc)))
+            continue
+        if s.name in seen:
+            outcomes.append(ScenarioOutcome(
+                str(f), s.name,
+                error=MSG_FIELD.format(
+                    file=f, field="name", where="", expected="a name unique in the suite",
+                    got=f"'{s.name}' (also in {seen[s.name]})")))
+            continue
+        seen[s.name] = str(f)
+        outcomes.append(ScenarioOutcome(str(f), s.name, scenario=s, modes=todo))
+    return outcomes
+
+
+def prepare_suite_dir(out_dir: Path) -> None:
+    """Create ``out_dir/runs/`` and check it can be written (`OutputError` if not)."""
+    from .runner import OutputError
+
+    runs = out_dir / RUNS
+    try:
+        if out_dir.exists() and not out_dir.is_dir():
+            raise OutputError(f"{out_dir}: expected a folder, got a file")
+        runs.mkdir(parents=True, exist_ok=True)
+        probe = runs / f".probe-{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise OutputError(f"{out_dir}: cannot be written: {exc.strerror or exc}") from None
+
+
+# --------------------------------------------------------------------------- the suite
 
 
 def run_suite(
@@ -149,76 +344,105 @@ def run_suite(
     modes: tuple[str, ...] | None = None,
     plot: bool = True,
     progress: bool = True,
+    resume: bool = False,
+    strict: bool = False,
 ) -> SuiteResult:
     """Run every scenario under ``paths`` into ``out_dir`` with ``jobs`` worker processes.
 
     ``jobs`` defaults to the number of cores; ``jobs=1`` runs in this process. Scenario files
     that do not load, duplicate scenario names and runs that raise are reported as errors (the
-    others complete).
+    others complete); with ``strict`` a file that does not load raises `ScenarioError` (every
+    such message, one per line) before anything is written. ``resume`` keeps complete run
+    folders (`is_complete`). SIGINT/SIGTERM stop the suite (see the module docstring):
+    ``SuiteResult.interrupted`` is then True and the tables are still written. An output folder
+    that cannot be written raises `mjchain.runner.OutputError`.
     """
     out_dir = Path(out_dir)
-    files = find_scenarios(list(paths))
-    outcomes: list[ScenarioOutcome] = []
-    todo: list[tuple[int, Scenario]] = []
-    seen: dict[str, str] = {}
-    for f in files:
-        try:
-            s = load_scenario(f)
-        except ScenarioError as exc:
-            outcomes.append(ScenarioOutcome(str(f), Path(f).stem, error=str(exc)))
-            continue
-        if s.name in seen:
-            outcomes.append(ScenarioOutcome(
-                str(f), s.name,
-                error=f"{f}: name: expected a name unique in the suite, got '{s.name}' "
-                f"(also in {seen[s.name]})"))
-            continue
-        seen[s.name] = str(f)
-        outcomes.append(ScenarioOutcome(str(f), s.name))
-        todo.append((len(outcomes) - 1, s))
-
-    (out_dir / "runs").mkdir(parents=True, exist_ok=True)
-    bar = _Progress(len(todo)) if progress else None
+    outcomes = plan_suite(paths, modes)
+    if strict and any(o.error for o in outcomes):
+        raise ScenarioError("\n".join(o.error for o in outcomes if o.error))
+    prepare_suite_dir(out_dir)
     result = SuiteResult(outcomes)
+    todo: list[int] = []
+    for i, o in enumerate(outcomes):
+        if o.scenario is None:
+            continue
+        kept = is_complete(out_dir / RUNS / o.name, o.scenario, o.modes, plot) if resume else None
+        if kept is not None:
+            o.summary, o.kept = kept, True
+        else:
+            todo.append(i)
+    bar = _Progress(len(todo)) if progress else None
+    if bar and resume:
+        bar.note(f"resuming: {len(outcomes) - len(todo)} complete run(s) kept, "
+                 f"{len(todo)} to run")
 
     def finish(i: int, summary=None, error=None, wall=0.0) -> None:
         o = outcomes[i]
         o.summary, o.error, o.wall_time = summary, error, wall
         if bar:
-            bar.update(o.name, _status_of(summary) if summary else f"error: {error}")
+            status = (_status_of(summary) if summary else f"error: {error}" if error
+                      else "interrupted (not started)")
+            bar.update(o.name, status)
+
+    def args(i: int) -> tuple:
+        o = outcomes[i]
+        return str(o.scenario.path), str(out_dir / RUNS / o.name), o.modes, plot
 
     jobs = jobs or os.cpu_count() or 1
-    if jobs == 1:
-        for i, s in todo:
-            t0 = time.perf_counter()
-            try:
-                summary = _run_one(str(s.path), str(out_dir / "runs" / s.name), modes, plot)
-                finish(i, summary=summary, wall=time.perf_counter() - t0)
-            except Exception as exc:  # one failing scenario does not stop the others
-                finish(i, error=_describe_error(exc))
-    else:
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx,
-                                 initializer=_worker_init) as pool:
-            futures: dict[Future, tuple[int, float]] = {}
-            for i, s in todo:
-                fut = pool.submit(_run_one, str(s.path), str(out_dir / "runs" / s.name),
-                                  modes, plot)
-                futures[fut] = (i, time.perf_counter())
-            pending = set(futures)
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    i, t0 = futures[fut]
-                    try:
-                        finish(i, summary=fut.result(), wall=time.perf_counter() - t0)
-                    except Exception as exc:
-                        finish(i, error=_describe_error(exc))
+    with _StopOnSignal() as stop:
+        if jobs == 1:
+            for i in todo:
+                if stop.signum is not None:
+                    break
+                t0 = time.perf_counter()
+                try:
+                    summary = _run_one(*args(i), should_stop=lambda: stop.signum is not None)
+                    finish(i, summary=summary, wall=time.perf_counter() - t0)
+                except Exception as exc:  # one failing scenario does not stop the others
+                    finish(i, error=_describe_error(exc))
+                if outcomes[i].interrupted:  # its gate saw the signal
+                    stop.signum = stop.signum or signal.SIGINT
+        else:
+            _run_parallel(todo, args, finish, jobs, stop, bar)
+    result.interrupted = stop.signum is not None or bool(result.unfinished)
     write_tables(result, out_dir)
     from .runner import versions
 
     _atomic_write(out_dir / "versions.json", json.dumps(versions(), indent=2) + "\n")
     return result
+
+
+def _run_parallel(todo, args, finish, jobs: int, stop: _StopOnSignal, bar) -> None:
+    """Run ``todo`` in a pool of ``jobs`` spawned workers until done or ``stop`` is signalled."""
+    ctx = multiprocessing.get_context("spawn")
+    event = ctx.Event()
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init,
+                             initargs=(event,)) as pool:
+        futures: dict[Future, tuple[int, float]] = {}
+        for i in todo:
+            futures[pool.submit(_run_one, *args(i))] = (i, time.perf_counter())
+        pending = set(futures)
+        stopping = False
+        while pending:
+            done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
+            if stop.signum is not None and not stopping:
+                stopping = True
+                event.set()  # workers: a running run stops, a queued one does not start
+                if bar:
+                    bar.note(f"mjchain: signal {stop.signum}: stopping the workers")
+                for fut in list(pending):
+                    if fut.cancel():  # not started yet
+                        pending.discard(fut)
+                        finish(futures[fut][0])
+            for fut in done:
+                i, t0 = futures[fut]
+                try:
+                    finish(i, summary=fut.result(), wall=time.perf_counter() - t0)
+                except BrokenProcessPool as exc:  # a worker killed: by the stop, or not
+                    finish(i, error=None if stopping else _describe_error(exc))
+                except Exception as exc:
+                    finish(i, error=_describe_error(exc))
 
 
 def _describe_error(exc: BaseException) -> str:
@@ -270,7 +494,7 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
         cells = []
         for key, _ in MD_COLUMNS:
             v = r.get(key)
-            if key == "peaking_onset" and v is None and r["status"] != "error":
+            if key == "peaking_onset" and v is None and r.get("final_position_error") is not None:
                 cells.append("none")
             elif key == "wall_time" and isinstance(v, float):
                 cells.append(f"{v:.2f}")

@@ -7,7 +7,7 @@ from conftest import PAPER, SCENARIOS
 
 from mjchain.cli import main
 from mjchain.runner import run_scenario
-from mjchain.scenario import ScenarioError, load_scenario, scenario_json_schema
+from mjchain.scenario import Scenario, ScenarioError, load_scenario, scenario_json_schema
 
 GOOD = PAPER["fig2-circle-kexp"].read_text()
 
@@ -101,16 +101,23 @@ def test_unproven_gains_allowed_with_a_warning(tmp_path):
     assert summary["warnings"] == list(s.warnings)
 
 
-@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+# scenarios/diverging/ holds scenarios built to diverge (tests/test_reliability.py runs them)
+CONVERGING = [p for p in SCENARIOS if p.parent.name != "diverging"]
+
+
+@pytest.mark.parametrize("path", CONVERGING, ids=lambda p: p.stem)
 def test_every_bundled_scenario_validates_and_runs(path):
-    """Short (2 s) runs of every bundled scenario in the kinematic modes: finite, ok."""
+    """Short (≤ 2 s) runs of every bundled scenario in the kinematic modes: finite, ok."""
     import math
+    import re
 
     s = load_scenario(path)
     assert not s.warnings
-    from conftest import variant
-
-    short = variant(path.stem, duration=2.0) if path.stem in PAPER else s
+    s.check_mujoco()  # what its own modes need (model, timestep) is there too
+    if s.spec.duration > 2.0:
+        s = Scenario.from_text(re.sub(r"^duration: .*$", "duration: 2.0", s.text, flags=re.M),
+                               path)
+    short = s
     summary = run_scenario(short, ["ideal", "sampled"]).summary()
     for mode in ("ideal", "sampled"):
         m = summary["modes"][mode]
