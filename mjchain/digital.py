@@ -4,14 +4,20 @@ It runs at ``control_rate``: at each tick it reads a pose, evaluates the law (th
 `mjchain.tracking.evaluate` the ideal mode integrates), holds the resulting ``(v, ω)`` until the
 next tick, and advances its own introduced state ``x2d`` by forward Euler,
 ``x2d ← x2d + ẋ2d / control_rate``.
+
+`DigitalController.tick` is the reference implementation, written through
+`mjchain.tracking.evaluate` and `mjchain.tracking.row`; `DigitalController.step` is the per-tick
+fast path the modes run: the same transform and the same `mjchain.controllers.control_law`, the
+same floating-point operations in the same order, without the intermediate named tuples, so it
+gives the same numbers bit for bit (``tests/test_digital.py`` asserts it over real runs).
 """
 
 from __future__ import annotations
 
-from .controllers import UniversalController
+from .controllers import UniversalController, control_law
 from .references import Reference
 from .tracking import TrackingEval, evaluate, row
-from .transform import nearest_angle, unwrap_step
+from .transform import nearest_angle, to_chained, unicycle_inputs, unwrap_step
 
 __all__ = ["DigitalController"]
 
@@ -60,3 +66,28 @@ class DigitalController:
         ev = evaluate(self.controller, ref, x, y, theta, x2d)
         self.x2d = x2d + ev.law.x2d_dot * self.dt
         return ev, row(t, x, y, theta, x2d, ref, ev)
+
+    def step(self, t: float, x: float, y: float, theta: float) -> tuple:
+        """`tick`'s row alone, by the fast path (floats only; the same numbers bit for bit).
+
+        Returns the row of `mjchain.result.CHANNELS` for time ``t`` (s) and pose ``(x m, y m,
+        theta rad, continuous)``; its last two values are the held command ``(v m/s, ω rad/s)``.
+        """
+        ref = self.reference.at(t)
+        xr, yr, thetar, vr, omegar, x1r, x2r, x3r, u1r, u2r = ref
+        x1, x2, x3 = to_chained(x, y, theta)
+        x1e, x2e, x3e = x1 - x1r, x2 - x2r, x3 - x3r
+        x2d = self.x2d
+        if x2d is None:
+            x2d = self.controller.initial_x2d(x1e, x2e, x3e)
+        u1, u2, x2d_dot, V, W, z, e2, rate = control_law(
+            x1e, x2e, x3e, x2r, u1r, u2r, x2d, self.controller.gains
+        )
+        self.x2d = x2d + x2d_dot * self.dt
+        v, omega = unicycle_inputs(u1, u2, x3)
+        return (
+            t, x, y, theta, xr, yr, thetar, vr, omegar,
+            x1, x2, x3, x1r, x2r, x3r, x1e, x2e, x3e,
+            x2d, V, W, z, e2, rate,
+            u1, u2, u1r, u2r, v, omega,
+        )

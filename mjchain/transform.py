@@ -37,7 +37,7 @@ _TWO_PI = 2.0 * math.pi
 
 
 def _trig(theta):
-    if isinstance(theta, float | int):
+    if type(theta) is float or isinstance(theta, float | int):  # the per-tick case first
         return math.cos(theta), math.sin(theta)
     return np.cos(theta), np.sin(theta)
 
@@ -83,5 +83,9 @@ def nearest_angle(a: float, target: float) -> float:
 
 
 def unwrap_step(previous: float, measured: float) -> float:
-    """Continue a continuous angle: the value ``≡ measured (mod 2π)`` nearest ``previous`` (rad)."""
-    return nearest_angle(measured, previous)
+    """Continue a continuous angle: the value ``≡ measured (mod 2π)`` nearest ``previous`` (rad).
+
+    ``nearest_angle(measured, previous)``, written out for floats (it runs twice per tick).
+    """
+    w = math.remainder(measured - previous, _TWO_PI)
+    return previous + (math.pi if w == -math.pi else w)

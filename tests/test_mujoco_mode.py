@@ -304,6 +304,71 @@ def test_pose_noise_is_seeded():
         assert np.array_equal(c[meas], c[true])
 
 
+def reference_loop(s: Scenario) -> dict[str, np.ndarray]:
+    """The mujoco mode's loop written plainly: the robot's public read-outs and commands, the
+    digital controller's reference path `DigitalController.tick` (the mode runs fused fast
+    paths of both). Returns the channels of the series (no divergence handling)."""
+    from collections import deque
+
+    from mjchain.digital import DigitalController
+    from mjchain.modes.mujoco_mode import NOISE_STREAM, load_robot
+    from mjchain.result import CHANNELS, MUJOCO_CHANNELS
+    from mjchain.transform import unwrap_step
+    from mjchain.wheels import saturate
+
+    cfg = s.spec.mujoco
+    robot = load_robot(s)
+    nstep = steps_per_tick(s, robot.timestep)
+    g = robot.geometry
+    start = s.spec.robot.start
+    robot.reset(start.x, start.y, start.theta)
+    ctrl = DigitalController(s.controller, s.reference, s.dt)
+    true_theta = ctrl.initial_heading(start.theta)
+    rng = np.random.default_rng([s.spec.seed, NOISE_STREAM])
+    sp, sh = cfg.pose_noise.position, cfg.pose_noise.heading
+    pending = deque([(0.0, 0.0)] * cfg.latency_ticks)
+    rows = []
+    for k in range(s.n_ticks + 1):
+        t = k * s.dt
+        x, y, yaw = robot.pose()
+        true_theta = unwrap_step(true_theta, yaw)
+        if sp > 0 or sh > 0:
+            ex, ey, eh = rng.standard_normal(3).tolist()
+            xm, ym, yawm = x + sp * ex, y + sp * ey, yaw + sh * eh
+        else:
+            xm, ym, yawm = x, y, yaw
+        theta_m = ctrl.unwrap(yawm)
+        ev, row = ctrl.tick(t, xm, ym, theta_m)
+        wl, wr, sat = saturate(*wheel_speeds(ev.v, ev.omega, g.wheel_radius, g.track_width),
+                               g.wheel_speed_limit)
+        rows.append((t, x, y, true_theta, *row[4:], wl, wr, *robot.wheel_speeds(), sat,
+                     *robot.roll_pitch(), xm, ym, theta_m))
+        if k == s.n_ticks:
+            break
+        pending.append((wl, wr))
+        robot.set_wheel_speeds(*pending.popleft())
+        robot.step(nstep)
+    table = np.array(rows, dtype=float)
+    return {c: table[:, i] for i, c in enumerate(CHANNELS + MUJOCO_CHANNELS)}
+
+
+@pytest.mark.parametrize(("name", "changes"), [
+    ("fig2-circle-kexp", {"duration": 4.0}),
+    ("fig3-line-practical", {"duration": 4.0, "seed": 3,
+                             "mujoco": "{pose_noise: {position: 0.001, heading: 0.001}, "
+                                       "latency_ticks: 2}"}),
+], ids=["circle-kexp", "line-practical-noise-latency"])
+def test_fast_loop_equals_the_reference_loop(name, changes):
+    """The mode's loop (fused controller step, one ``tolist`` of the state per tick, direct
+    ``ctrl`` writes) gives the same doubles as the plain loop over the public APIs."""
+    m = get_mode("mujoco")(variant(name, **changes))
+    assert m.status == "ok" and m.info["saturated_ticks"] > 0  # saturation is exercised
+    expected = reference_loop(variant(name, **changes))
+    assert list(m.series) == list(expected)
+    for c, values in expected.items():
+        assert np.array_equal(m.series[c].astype(float), values), c
+
+
 # ----------------------------------------------------------------------------- latency
 
 

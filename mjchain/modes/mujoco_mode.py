@@ -27,7 +27,14 @@ import numpy as np
 
 from ..digital import DigitalController
 from ..result import CHANNELS, MUJOCO_CHANNELS, ModeResult, Recorder
-from ..robot import DEFAULT_MODEL, DiffDriveRobot
+from ..robot import (
+    BASE_SITE,
+    DEFAULT_MODEL,
+    ROOT_JOINT,
+    WHEEL_JOINTS,
+    WHEEL_MOTORS,
+    DiffDriveRobot,
+)
 from ..scenario import MSG_FIELD, Scenario, ScenarioError
 from ..transform import unwrap_step
 from ..wheels import saturate, wheel_speeds
@@ -40,6 +47,45 @@ _UNSTABLE = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_BADQVEL,
 )
+
+
+def _unstable(robot: DiffDriveRobot) -> bool:
+    counters = robot.data.warning
+    return any(counters[w].number for w in _UNSTABLE)
+
+
+class _StateReader:
+    """The per-tick read-out of the robot's state as floats, from one ``tolist`` of ``qpos``
+    and of ``qvel``: the same formulas as `DiffDriveRobot.pose`, `~DiffDriveRobot.wheel_speeds`
+    and `~DiffDriveRobot.roll_pitch` (so the same numbers), without their numpy indexing.
+
+    ``reader()`` → ``(x, y, yaw, ωL, ωR, roll, pitch, s)``: pose (m, m, rad in (−π, π]),
+    measured wheel speeds (rad/s), chassis roll and pitch (rad), and ``s`` the sum of every
+    ``qpos`` and ``qvel`` entry (finite only if all of them are).
+    """
+
+    def __init__(self, robot: DiffDriveRobot) -> None:
+        m = robot.model
+        self.robot = robot
+        self.qpos, self.qvel = robot.data.qpos, robot.data.qvel
+        self.a = int(m.joint(ROOT_JOINT).qposadr[0])
+        self.dl, self.dr = (int(m.joint(j).dofadr[0]) for j in WHEEL_JOINTS)
+        self.motors = tuple(int(m.actuator(a).id) for a in WHEEL_MOTORS)
+        self.site_at_origin = not np.any(m.site(BASE_SITE).pos)
+
+    def __call__(self) -> tuple[float, float, float, float, float, float, float, float]:
+        q, qd = self.qpos.tolist(), self.qvel.tolist()
+        a = self.a
+        if self.site_at_origin:
+            x, y, _, w, qx, qy, qz = q[a:a + 7]
+            yaw = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        else:  # the axle midpoint is off the body origin: the robot's own read-out
+            x, y, yaw = self.robot.pose()
+            w, qx, qy, qz = q[a + 3:a + 7]
+        roll = math.atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+        s = 2.0 * (w * qy - qz * qx)
+        pitch = math.asin(1.0 if s > 1.0 else -1.0 if s < -1.0 else s)
+        return x, y, yaw, qd[self.dl], qd[self.dr], roll, pitch, sum(q) + sum(qd)
 
 
 def load_robot(scenario: Scenario) -> DiffDriveRobot:
@@ -91,14 +137,17 @@ def run(scenario: Scenario) -> ModeResult:
 
     warnings: list[str] = []
     mujoco.set_mju_user_warning(warnings.append)  # MuJoCo's warnings, not its log file
-    counters = robot.data.warning
     rec = Recorder(CHANNELS + MUJOCO_CHANNELS)
     status, message, t, saturated_ticks = "ok", "", 0.0, 0
-    isfinite = math.isfinite
+    read = _StateReader(robot)
+    # the loop's per-tick names, bound once
+    isfinite, append, tick, mj_step = math.isfinite, rec.append, ctrl.step, mujoco.mj_step
+    model, data, ctrl_in = robot.model, robot.data, robot.data.ctrl
+    cl, cr = read.motors
     try:
         for k in range(n + 1):
             t = k * dt
-            x, y, yaw = robot.pose()
+            x, y, yaw, awl, awr, roll, pitch, state_sum = read()
             true_theta = unwrap_step(true_theta, yaw)
             if noisy:
                 ex, ey, eh = rng.standard_normal(3).tolist()
@@ -106,22 +155,20 @@ def run(scenario: Scenario) -> ModeResult:
             else:
                 xm, ym, yawm = x, y, yaw
             theta_m = ctrl.unwrap(yawm)
-            ev, row = ctrl.tick(t, xm, ym, theta_m)
-            wl, wr = wheel_speeds(ev.v, ev.omega, r, b)
+            row = tick(t, xm, ym, theta_m)
+            wl, wr = wheel_speeds(row[-2], row[-1], r, b)
             finite = isfinite(wl) and isfinite(wr) and isfinite(x) and isfinite(y)
             if finite:
                 wl, wr, sat = saturate(wl, wr, limit)
                 saturated_ticks += sat
             else:
                 sat = False
-            awl, awr = robot.wheel_speeds()
-            roll, pitch = robot.roll_pitch()
-            rec.append(
-                (t, x, y, true_theta, *row[4:], wl, wr, awl, awr, sat, roll, pitch,
-                 xm, ym, theta_m)
-            )
-            unstable = sum(counters[w].number for w in _UNSTABLE)
-            if not finite or unstable or not robot.is_finite():
+            append((t, x, y, true_theta, *row[4:], wl, wr, awl, awr, sat, roll, pitch,
+                    xm, ym, theta_m))
+            # MuJoCo reports an instability through the warning callback (the first time each
+            # counter moves); a finite sum means every qpos and qvel is finite.
+            if (not finite or (warnings and _unstable(robot))
+                    or not (isfinite(state_sum) or robot.is_finite())):
                 status = "diverged"
                 why = "; ".join(warnings) if warnings else "non-finite state or command"
                 message = f"{why} at t = {t:.6g} s"
@@ -131,8 +178,9 @@ def run(scenario: Scenario) -> ModeResult:
             if pending:
                 pending.append((wl, wr))
                 wl, wr = pending.popleft()
-            robot.set_wheel_speeds(wl, wr)
-            robot.step(nstep)
+            ctrl_in[cl] = wl  # robot.set_wheel_speeds(wl, wr)
+            ctrl_in[cr] = wr
+            mj_step(model, data, nstep)  # robot.step(nstep)
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t = {t:.6g} s"
     finally:

@@ -28,18 +28,19 @@ def run(scenario: Scenario) -> ModeResult:
     theta = ctrl.initial_heading(start.theta)
     rec = Recorder(CHANNELS)
     status, message, t = "ok", "", 0.0
-    isfinite = math.isfinite
+    isfinite, append, tick = math.isfinite, rec.append, ctrl.step
     try:
         for k in range(n + 1):
             t = k * dt
-            ev, r = ctrl.tick(t, x, y, theta)
-            rec.append(r)
-            if not (isfinite(ev.v) and isfinite(ev.omega) and isfinite(ctrl.x2d)):
+            r = tick(t, x, y, theta)
+            append(r)
+            v, omega = r[-2], r[-1]
+            if not (isfinite(v) and isfinite(omega) and isfinite(ctrl.x2d)):
                 status, message = "diverged", f"non-finite control at t = {t:.6g} s"
                 break
             if k == n:
                 break
-            x, y, theta = arc_step(x, y, theta, ev.v, ev.omega, dt)
+            x, y, theta = arc_step(x, y, theta, v, omega, dt)
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t = {t:.6g} s"
     return ModeResult(

@@ -1,0 +1,44 @@
+"""The digital controller's fast path equals its reference implementation, bit for bit."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from conftest import PAPER, variant
+
+from mjchain.digital import DigitalController
+from mjchain.kinematics import arc_step
+from mjchain.result import CHANNELS
+
+
+@pytest.mark.parametrize("name", sorted(PAPER))
+def test_step_equals_tick_over_a_closed_loop_run(name):
+    """`DigitalController.step` (fused, floats) against `tick` (through `tracking.evaluate` and
+    `tracking.row`) over a 30 s sampled closed loop of every paper scenario: every channel of
+    every row and ``x2d`` after every tick are the same doubles (a tolerance of 0)."""
+    s = variant(name)
+    ref = DigitalController(s.controller, s.reference, s.dt)
+    fast = DigitalController(s.controller, s.reference, s.dt)
+    start = s.spec.robot.start
+    x, y, theta = start.x, start.y, ref.initial_heading(start.theta)
+    for k in range(s.n_ticks + 1):
+        t = k * s.dt
+        ev, expected = ref.tick(t, x, y, theta)
+        got = fast.step(t, x, y, theta)
+        assert len(got) == len(expected) == len(CHANNELS)
+        for c, a, b in zip(CHANNELS, expected, got, strict=True):
+            assert a == b or (math.isnan(a) and math.isnan(b)), (k, c, a, b)
+        assert fast.x2d == ref.x2d
+        assert (got[-2], got[-1]) == (ev.v, ev.omega)
+        x, y, theta = arc_step(x, y, theta, ev.v, ev.omega, s.dt)
+
+
+def test_step_initialises_x2d_like_tick():
+    """The first tick sets ``x2d(0)`` by the controller's rule in both paths (K-exp, practical)."""
+    for name in ("fig2-circle-kexp", "fig4-circle-practical", "point-exp"):
+        s = variant(name)
+        a = DigitalController(s.controller, s.reference, s.dt)
+        b = DigitalController(s.controller, s.reference, s.dt)
+        _, row = a.tick(0.0, 0.3, -0.2, 0.1)
+        assert b.step(0.0, 0.3, -0.2, 0.1) == row and a.x2d == b.x2d
