@@ -185,11 +185,19 @@ ControllerSpec = Annotated[
 class ScenarioFile(_Model):
     """The YAML document of a scenario (angles in rad, lengths in m, times in s)."""
 
+    @field_validator("modes")
+    @classmethod
+    def _distinct_modes(cls, modes):
+        if modes is not None and len(set(modes)) != len(modes):
+            raise ValueError(f"each mode at most once, got {list(modes)}")
+        return modes
+
     name: Annotated[str, Field(strict=True, pattern=r"^[a-z0-9_-]+$", max_length=100)]
     description: Annotated[str, Field(strict=True)] = ""
     duration: PositiveReal = Field(description="s")
     control_rate: PositiveReal = Field(description="Hz, the digital controller's rate")
-    modes: tuple[Literal["ideal", "sampled", "mujoco"], ...] | None = None
+    modes: Annotated[tuple[Literal["ideal", "sampled", "mujoco"], ...], Field(min_length=1)
+                     ] | None = None
     seed: Annotated[int, Field(strict=True, ge=0)] = 0
     allow_unproven_gains: Annotated[bool, Field(strict=True)] = False
     robot: RobotSpec

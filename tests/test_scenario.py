@@ -57,6 +57,35 @@ BAD = [
         "  epsilon: 0.5\n", ""), ["controller.k4", "greater than or equal to 0"]),
     ("settle-negative", _replace("settle_time: 5.0", "settle_time: -1.0"),
      ["analysis.settle_time"]),
+    ("rate-zero", _replace("control_rate: 100.0", "control_rate: 0.0"),
+     ["control_rate", "greater than 0"]),
+    ("epsilon-zero", _replace("epsilon: 0.5", "epsilon: 0.0"),
+     ["controller.epsilon", "greater than 0"]),
+    ("k4-above-bound", _replace("kind: k_exponential\n", "kind: practical\n  k4: 2.0\n"
+                                "  delta: 0.1\n").replace("  epsilon: 0.5\n", ""),
+     ["controller", "k4"]),
+    ("nan-nested", _replace("x: -1.0", "x: .NaN"), ["robot.start.x", "finite"]),
+    ("minus-inf", _replace("settle_time: 5.0", "settle_time: -.inf"),
+     ["analysis.settle_time"]),
+    ("diverge-error-zero", GOOD + "  diverge_error: 0.0\n", ["analysis.diverge_error"]),
+    ("custom-tag", _replace("duration: 30.0", "duration: !seconds 30.0"),
+     ["unsupported YAML", "!seconds"]),
+    ("set-tag", _replace("duration: 30.0", "duration: !!set {a, b}"), ["duration"]),
+    ("no-modes", _replace("control_rate: 100.0", "control_rate: 100.0\nmodes: []"),
+     ["modes", "at least 1"]),
+    ("repeated-mode", _replace("control_rate: 100.0", "control_rate: 100.0\n"
+                               "modes: [ideal, ideal]"), ["modes", "each mode at most once"]),
+    ("seed-float", GOOD + "seed: 1.5\n", ["seed", "an integer"]),
+    ("latency-negative", GOOD + "mujoco: {latency_ticks: -1}\n", ["mujoco.latency_ticks"]),
+    # what the mujoco mode needs (run with --mode mujoco): timestep, model file
+    ("mujoco-timestep", GOOD + "mujoco: {timestep: 0.003}\n",
+     ["mujoco.timestep", "dividing the control period 0.01 s", "3.333 steps"]),
+    ("mujoco-rate", _replace("control_rate: 100.0", "control_rate: 300.0"),
+     ["control_rate", "model's physics timesteps (0.002 s)", "300 Hz"]),
+    ("mujoco-missing-model", GOOD + "mujoco: {model: no-such-robot.xml}\n",
+     ["mujoco.model", "no-such-robot.xml", "Error opening file"]),
+    ("mujoco-invalid-model", GOOD + "mujoco: {model: mujoco-invalid-model.yaml}\n",
+     ["mujoco.model", "a valid MJCF model", "XML"]),
 ]
 
 
@@ -65,14 +94,16 @@ def test_bad_scenarios_exit_2_and_name_the_field(tmp_path, capsys, case_id, text
     path = tmp_path / f"{case_id}.yaml"
     path.write_text(text)
     out = tmp_path / "out"
-    code = main(["run", str(path), "--mode", "sampled", "--out", str(out)])
+    mode = "mujoco" if case_id.startswith("mujoco-") else "sampled"
+    code = main(["run", str(path), "--mode", mode, "--out", str(out)])
     err = capsys.readouterr().err
     assert code == 2
     assert str(path) in err
     for frag in fragments:
         assert frag in err, err
     assert "Traceback" not in err
-    assert not out.exists()
+    assert len(err.strip().splitlines()) == 1, err  # one message, one line
+    assert not out.exists() and not list(tmp_path.glob(".out*"))
     assert main(["validate", str(path)]) == 2
 
 
