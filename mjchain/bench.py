@@ -194,6 +194,17 @@ def _interleaved(parts: dict[str, Callable[[], float]], reps: int) -> dict[str, 
     return samples
 
 
+def _cpu_seconds() -> float:
+    """CPU time (user + system, s) of this process and its waited-for children so far."""
+    import resource
+
+    total = 0.0
+    for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN):
+        r = resource.getrusage(who)
+        total += r.ru_utime + r.ru_stime
+    return total
+
+
 def _version(dist: str) -> str:
     try:
         return importlib.metadata.version(dist)
@@ -447,13 +458,16 @@ def bench_suite(cfg: Config, workdir: Path) -> Section:
         files = copies
 
     per_scenario: dict[int, list[list[float]]] = {1: [], 2: []}
+    cpu: dict[int, list[float]] = {1: [], 2: []}
 
     def once(jobs: int) -> float:
         out = workdir / f"suite-{jobs}"
         shutil.rmtree(out, ignore_errors=True)
+        c0 = _cpu_seconds()
         t0 = time.perf_counter()
         result = run_suite(files, out, jobs=jobs, plot=False, progress=False)
         wall = time.perf_counter() - t0
+        cpu[jobs].append(_cpu_seconds() - c0)
         if result.failed:
             raise RuntimeError("suite scenario failed: " + "; ".join(
                 f"{o.name}: {o.error}" for o in result.failed))
@@ -476,10 +490,23 @@ def bench_suite(cfg: Config, workdir: Path) -> Section:
         f"Per-scenario serial cost (median over repetitions): {min(serial):.3g}–"
         f"{max(serial):.3g} s (sum {sum(serial):.3g} s). `os.cpu_count()` = {os.cpu_count()}.")
     s.lines.append("")
+    s.lines.append("")
+    s.lines.append(
+        "`CPU` is the CPU time (user + system) of this process and its finished workers during "
+        "the call (`resource.getrusage`), which machine load does not inflate as it does wall "
+        "time; `CPU-bound ratio` = CPU(jobs=1) / (CPU(jobs=2) / 2) is the speed-up two idle "
+        "cores would give if the work split evenly.")
+    s.lines.append("")
+    c1 = _median(cpu[1][1:] or cpu[1])
+    c2 = _median(cpu[2][1:] or cpu[2])
     s.lines += _table(
-        ("measure", "scenarios", "wall median (s)", "wall min–max (s)", "scenarios per s"),
-        [(f"suite, jobs={j}", n, f"{_median(w):.4g}", _spread(w), f"{n / _median(w):.4g}")
-         for j, w in ((1, w1), (2, w2))])
+        ("measure", "scenarios", "wall median (s)", "wall min–max (s)", "scenarios per s",
+         "CPU median (s)"),
+        [(f"suite, jobs={j}", n, f"{_median(w):.4g}", _spread(w), f"{n / _median(w):.4g}",
+          f"{c:.4g}") for j, w, c in ((1, w1, c1), (2, w2, c2))])
+    s.lines.append("")
+    s.lines.append(f"CPU-bound ratio: {c1 / (c2 / 2):.3g}× (not the target's figure, which is "
+                   "the wall-time ratio above).")
     s.figures["suite_ratio"] = ratio
     s.targets.append(Target("suite: 2 workers vs 1 (throughput)", ratio, TARGET_SUITE,
                             f"wall(jobs=1) / wall(jobs=2) = {_median(w1):.3f} / "
