@@ -306,6 +306,38 @@ class PhysicsLimit:
         return wall
 
 
+class ReplayedPhysics(PhysicsLimit):
+    """Times the physics of a mujoco-mode run alone: its commanded wheel speeds, replayed.
+
+    Per control tick: set the two wheel commands of ``result`` (``wheel_l_cmd``,
+    ``wheel_r_cmd``, rad/s) and ``mj_step(m, d, nstep=steps per tick)``; nothing else. The
+    difference to `PhysicsLimit` is what the run's own manoeuvre costs the physics.
+    """
+
+    def __init__(self, scenario: Scenario, result):
+        super().__init__(scenario)
+        self.per_tick = self.nsteps // scenario.n_ticks
+        n = scenario.n_ticks
+        self.commands = list(zip(result.series["wheel_l_cmd"][:n].tolist(),
+                                 result.series["wheel_r_cmd"][:n].tolist(), strict=True))
+
+    def __call__(self) -> float:
+        import mujoco
+
+        robot, start, nstep = self.robot, self.start, self.per_tick
+        robot.reset(start.x, start.y, start.theta)
+        m, d = robot.model, robot.data
+        ctrl, step = d.ctrl, mujoco.mj_step
+        t0 = time.perf_counter()
+        for wl, wr in self.commands:
+            ctrl[0], ctrl[1] = wl, wr
+            step(m, d, nstep)
+        wall = time.perf_counter() - t0
+        if not robot.is_finite():
+            raise RuntimeError("the replayed physics went non-finite")
+        return wall
+
+
 def physics_limit(scenario: Scenario, reps: int = MIN_REPS) -> float:
     """The physics limit of ``scenario``'s robot: simulated s per wall s, median of ``reps``."""
     ph = PhysicsLimit(scenario)
@@ -344,6 +376,10 @@ def bench_modes(cfg: Config, parts: set[str], workdir: Path) -> list[Section]:
     mode_walls: dict[str, list[float]] = {"mujoco": [], "sampled": []}
     if "physics" in parts:
         fns["physics"] = ph = PhysicsLimit(scenario)
+        if "mujoco" in parts:
+            from .modes import get_mode
+
+            fns["replay"] = ReplayedPhysics(scenario, get_mode("mujoco")(scenario))
     for mode in ("mujoco", "sampled"):
         if mode in parts:
             fns[mode] = _mode_run(scenario, mode, workdir / mode, mode_walls[mode])
@@ -363,11 +399,24 @@ def bench_modes(cfg: Config, parts: set[str], workdir: Path) -> list[Section]:
             f"held at {WHEEL_COMMAND[0]:g} / {WHEEL_COMMAND[1]:g} rad/s, from the start pose; "
             "only the call is timed.")
         s.lines.append("")
+        rows = [("physics limit", ph.nsteps, f"{psim:g}", f"{_median(w):.4g}", _spread(w),
+                 f"{_median(w) / ph.nsteps * 1e6:.3g}", f"{psim / _median(w):.4g}")]
+        if "replay" in samples:
+            wr = samples["replay"]
+            rows.append(("physics, the mujoco run's commands replayed", ph.nsteps, f"{psim:g}",
+                         f"{_median(wr):.4g}", _spread(wr),
+                         f"{_median(wr) / ph.nsteps * 1e6:.3g}", f"{psim / _median(wr):.4g}"))
+            s.figures["replay"] = psim / _median(wr)
         s.lines += _table(
             ("measure", "steps", "sim (s)", "wall median (s)", "wall min–max (s)",
-             "µs per step", "sim-s per wall-s"),
-            [("physics limit", ph.nsteps, f"{psim:g}", f"{_median(w):.4g}", _spread(w),
-              f"{_median(w) / ph.nsteps * 1e6:.3g}", f"{psim / _median(w):.4g}")])
+             "µs per step", "sim-s per wall-s"), rows)
+        if "replay" in samples:
+            s.lines += ["", (
+                "The second row steps the same robot through the wheel commands a mujoco-mode "
+                f"run of `{scenario.name}` sent (set `d.ctrl`, `mj_step(m, d, "
+                f"{fns['replay'].per_tick})` per tick, nothing else): the physics cost of the "
+                "run's own manoeuvre, the real ceiling of mujoco mode on this scenario. Its "
+                "ratio to the first row is the most the target ratio can reach here.")]
         s.figures["physics"] = psim / _median(w)
         sections.append(s)
     for mode, title in (("mujoco", "2. mujoco mode"), ("sampled", "3. sampled mode")):
@@ -776,11 +825,14 @@ def mode_targets(sections: list[Section], parts: set[str]) -> list[Target]:
         fig.update(s.figures)
     out = []
     if "mujoco" in parts:
-        ph, mj = fig.get("physics"), fig.get("mujoco")
-        out.append(Target(
-            "mujoco mode vs physics limit", mj / ph if ph and mj else None, TARGET_MUJOCO,
-            f"mujoco sim-s per wall-s / physics limit = {mj:.4g} / {ph:.4g}" if ph and mj
-            else "needs `--only physics` too"))
+        ph, mj, rp = fig.get("physics"), fig.get("mujoco"), fig.get("replay")
+        how = (f"mujoco sim-s per wall-s / physics limit = {mj:.4g} / {ph:.4g}" if ph and mj
+               else "needs `--only physics` too")
+        if ph and mj and rp:
+            how += (f"; against the replayed commands' physics ({rp:.4g}): {mj / rp:.3g}×, "
+                    f"and that physics is {rp / ph:.3g}× the limit")
+        out.append(Target("mujoco mode vs physics limit", mj / ph if ph and mj else None,
+                          TARGET_MUJOCO, how))
     if "sampled" in parts:
         sa, mj = fig.get("sampled"), fig.get("mujoco")
         out.append(Target(
