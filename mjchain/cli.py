@@ -169,6 +169,7 @@ def cmd_suite(args) -> int:
 
 def cmd_plot(args) -> int:
     from .log import LogError, read_run
+    from .metrics import RATE_THRESHOLD
     from .plots import plot_run, save_run_figure, title_for
 
     path = log_path(args.log)
@@ -180,7 +181,8 @@ def cmd_plot(args) -> int:
         return EXIT_USAGE
     a = summary["analysis"]
     fig = plot_run(run.modes, title=title_for(summary), settle_time=a["settle_time"],
-                   peak_threshold=a["peak_threshold"])
+                   peak_threshold=a["peak_threshold"],
+                   rate_threshold=a.get("rate_threshold", RATE_THRESHOLD))
     out = Path(args.output) if args.output else path.with_name("figure.png")
     save_run_figure(fig, out)
     print(f"wrote {out}")

@@ -20,7 +20,9 @@ from .transform import wrap_angle
 __all__ = [
     "DEVIATION_THRESHOLDS",
     "DIVERGE_FACTOR",
+    "RATE_THRESHOLD",
     "compare_series",
+    "control_spike_onset",
     "divergence_bound",
     "first_exceedance",
     "mode_metrics",
@@ -29,6 +31,7 @@ __all__ = [
     "runaway",
 ]
 
+RATE_THRESHOLD = 5.0  # rad/s on |k3 z / W|: the default peaking threshold (analysis.rate_threshold)
 DEVIATION_THRESHOLDS = (0.01, 0.1)  # m: first time the position deviation exceeds these
 DIVERGE_FACTOR = 10.0  # a run whose position error exceeds this × its initial error ran away
 
@@ -75,7 +78,23 @@ def control_deviation(series) -> np.ndarray:
     return np.maximum(np.abs(series["u1"] - series["u1r"]), np.abs(series["u2"] - series["u2r"]))
 
 
-def peaking_onset(series, settle_time: float, threshold: float) -> float | None:
+def peaking_onset(series, settle_time: float, rate_threshold: float = RATE_THRESHOLD
+                  ) -> float | None:
+    """First tick ``t ≥ settle_time`` with oscillator rate ``|k3 z / W| > rate_threshold`` (s).
+
+    Peaking is the runaway of the rate of the ``(x1e, x2d)`` oscillator (SPEC §4): in a healthy
+    run it stays O(1) rad/s (it follows the reference's turning and the decaying transient);
+    when V shrinks faster than z it jumps by an order of magnitude within a fraction of a
+    second, and the controls oscillate at that rate. A threshold on the rate finds that moment
+    whatever the size of the control spike that follows (which `control_spike_onset` reports)
+    and is not fooled by a slow, large transient such as a saturated start.
+    """
+    t = series["t"]
+    after = t >= settle_time
+    return first_exceedance(t[after], np.abs(series["rate"][after]), rate_threshold)
+
+
+def control_spike_onset(series, settle_time: float, threshold: float) -> float | None:
     """First tick ``t ≥ settle_time`` with ``max(|u1 − u1r|, |u2 − u2r|) > threshold`` (s)."""
     t = series["t"]
     after = t >= settle_time
@@ -89,7 +108,8 @@ def _max_after(t: np.ndarray, values: np.ndarray, settle_time: float) -> float |
     return float(np.max(sel)) if sel.size else None
 
 
-def mode_metrics(series, settle_time: float, peak_threshold: float) -> dict[str, Any]:
+def mode_metrics(series, settle_time: float, peak_threshold: float,
+                 rate_threshold: float = RATE_THRESHOLD) -> dict[str, Any]:
     """The per-mode figures of ``summary.json`` (SI units; angles in rad).
 
     The final figures are those of the last tick; any that is not finite is None.
@@ -111,7 +131,8 @@ def mode_metrics(series, settle_time: float, peak_threshold: float) -> dict[str,
         "final_position_error": _finite(np.hypot(ex, ey)),
         "final_heading_error": _finite(wrap_angle(theta - float(series["thetar"][last]))),
         "lyapunov": {"initial": _finite(series["V"][0]), "final": _finite(series["V"][last])},
-        "peaking_onset": peaking_onset(series, settle_time, peak_threshold),
+        "peaking_onset": peaking_onset(series, settle_time, rate_threshold),
+        "control_spike_onset": control_spike_onset(series, settle_time, peak_threshold),
         "max_control_deviation": _max_after(t, control_deviation(series), settle_time),
         "max_oscillator_rate": _max_after(t, np.abs(series["rate"]), settle_time),
     }

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .metrics import control_deviation, peaking_onset
+from .metrics import RATE_THRESHOLD, control_deviation, peaking_onset
 
 __all__ = ["MECHANISM_PANELS", "MODE_STYLE", "PANELS", "plot_mechanism", "plot_run",
            "save_run_figure"]
@@ -42,13 +42,15 @@ def plot_run(
     title: str,
     settle_time: float,
     peak_threshold: float,
+    rate_threshold: float = RATE_THRESHOLD,
 ):
     """Build the figure for one run.
 
     Args:
         modes: mode name → time series (channels of `mjchain.result.CHANNELS`).
         title: the scenario's name and controller.
-        settle_time: s; peak_threshold: on ``|u − ur|``.
+        settle_time: s; peak_threshold: on ``|u − ur|`` (a line on panel d);
+        rate_threshold: rad/s, on ``|k3 z / W|``, the peaking onset (marked on both d panels).
 
     Returns:
         a matplotlib ``Figure``.
@@ -88,12 +90,12 @@ def plot_run(
         dev = control_deviation(ts)
         ax["d-deviation"].semilogy(t, np.maximum(dev, _TINY), label=mode, **st)
         ax["d-rate"].semilogy(t, np.maximum(np.abs(ts["rate"]), _TINY), label=mode, **st)
-        onset = peaking_onset(ts, settle_time, peak_threshold)
+        onset = peaking_onset(ts, settle_time, rate_threshold)
         if onset is not None:
             for key in ("d-deviation", "d-rate"):
                 ax[key].axvline(onset, color=st["color"], ls=":", lw=1.5)
-            ax["d-deviation"].annotate(
-                f"{mode} onset {onset:.2f} s", (onset, peak_threshold),
+            ax["d-rate"].annotate(
+                f"{mode} onset {onset:.2f} s", (onset, rate_threshold),
                 textcoords="offset points", xytext=(4, 6), color=st["color"], fontsize=8,
             )
     if first is not None:
@@ -105,7 +107,9 @@ def plot_run(
         ax["c-locus"].plot(first["x"][:1], first["y"][:1], "ko", ms=4, label="robot start")
         ax["c-locus"].plot(first["xr"][:1], first["yr"][:1], "ks", ms=4, mfc="none",
                            label="reference start")
-    ax["d-deviation"].axhline(peak_threshold, color="r", lw=0.8, ls="--", label="threshold")
+    ax["d-deviation"].axhline(peak_threshold, color="r", lw=0.8, ls="--",
+                              label="spike threshold")
+    ax["d-rate"].axhline(rate_threshold, color="r", lw=0.8, ls="--", label="peaking threshold")
     for key in ("d-deviation", "d-rate"):
         ax[key].axvspan(0, settle_time, color="0.9", zorder=0)
 
@@ -123,7 +127,7 @@ def plot_run(
     ax["c-locus"].set_xlabel("x (m)")
     ax["c-locus"].set_ylabel("y (m)")
     ax["c-locus"].set_aspect("equal", adjustable="datalim")
-    for key in ("a-x1e", "b-v", "c-locus", "d-deviation"):
+    for key in ("a-x1e", "b-v", "c-locus", "d-deviation", "d-rate"):
         ax[key].legend(fontsize=8, loc="best")
     fig.suptitle(title)
     return fig

@@ -93,7 +93,7 @@ def build_summary(scenario: Scenario, results: dict[str, ModeResult]) -> dict[st
         entry: dict[str, Any] = {"status": r.status, "end_time": r.end_time}
         if r.message:
             entry["message"] = r.message
-        entry.update(mode_metrics(r.series, a.settle_time, a.peak_threshold))
+        entry.update(mode_metrics(r.series, a.settle_time, a.peak_threshold, a.rate_threshold))
         entry.update({k: v for k, v in r.info.items() if k in _SUMMARY_INFO})
         entry["wall_time"] = r.wall_time
         entry["info"] = {k: v for k, v in r.info.items() if k not in _SUMMARY_INFO}

@@ -138,7 +138,12 @@ class PracticalSpec(_GainsSpec):
 
 class AnalysisSpec(_Model):
     settle_time: NonNegReal = Field(5.0, description="s; peaking is looked for after it")
-    peak_threshold: PositiveReal = Field(1.0, description="on max(|u1 − u1r|, |u2 − u2r|)")
+    rate_threshold: PositiveReal = Field(
+        5.0, description="rad/s; peaking onset: the oscillator rate |k3 z / W| exceeds it"
+    )
+    peak_threshold: PositiveReal = Field(
+        1.0, description="control spike onset: max(|u1 − u1r|, |u2 − u2r|) exceeds it"
+    )
     diverge_error: PositiveReal | None = Field(
         10.0,
         description="m; a position error above max(10 × the initial error, this) is a runaway: "

@@ -194,7 +194,8 @@ def _run_one(file: str, out_dir: str, modes: tuple[str, ...] | None, plot: bool,
 
         a = scenario.spec.analysis
         fig = plot_run({m: r.series for m, r in run.results.items()}, title=title_for(summary),
-                       settle_time=a.settle_time, peak_threshold=a.peak_threshold)
+                       settle_time=a.settle_time, peak_threshold=a.peak_threshold,
+                       rate_threshold=a.rate_threshold)
         save_run_figure(fig, Path(out_dir) / FIGURE)
     return summary
 

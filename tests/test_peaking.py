@@ -1,9 +1,12 @@
 """Peaking reproduced in physics (SPEC §4): K-exponential peaks in mujoco mode, practical not.
 
-Measured (mujoco 4.0.1, 60 s, settle time 10 s, no noise or latency): K-exponential on the
-paper's line (fig1) has onset 40.56 s with max |k3 z / W| = 27.8 rad/s; V has shrunk to ~5e-6
-while z sits at its floor, so the rate k3 z / V explodes. The practical controller (fig3,
-W ≥ k4) has no onset and max rate 0.009 rad/s. The ideal mode shows no onset on either.
+Onset = the oscillator rate |k3 z / W| exceeding analysis.rate_threshold (5 rad/s) after the
+settle time. Measured (mujoco 4.0.1, 60 s, settle time 10 s, no noise or latency): K-exponential
+on the paper's line (fig1) has onset 39.44 s with max |k3 z / W| = 27.8 rad/s, and its controls
+spike above |u − ur| = 1 at 40.56 s; V has shrunk to ~5e-6 while z sits at its floor, so the
+rate k3 z / V explodes. The practical controller (fig3, W ≥ k4) has no onset and max rate
+0.009 rad/s. The ideal mode shows no onset on either (on the line its rate passes 5 rad/s only
+at 71 s, results/peaking/onsets.md).
 """
 
 import re
@@ -31,7 +34,10 @@ def runs():
 def test_k_exponential_peaks_in_mujoco(runs):
     m = runs["fig1-line-kexp"].summary()["modes"]["mujoco"]
     assert m["status"] == "ok"
-    assert m["peaking_onset"] is not None and 30.0 < m["peaking_onset"] < 50.0
+    assert m["peaking_onset"] is not None and 35.0 < m["peaking_onset"] < 45.0
+    # the controls spike right after the rate runs away
+    assert m["control_spike_onset"] is not None
+    assert 0.0 < m["control_spike_onset"] - m["peaking_onset"] < 5.0
     assert m["max_oscillator_rate"] > 10.0
     ts = runs["fig1-line-kexp"].results["mujoco"].series
     # the mechanism: just before the onset V is tiny and the rate climbs by orders of magnitude
