@@ -34,8 +34,10 @@ from __future__ import annotations
 import json
 import math
 import os
+import queue
 import signal
 import struct
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -58,6 +60,7 @@ __all__ = [
     "TOPIC_GROUPS",
     "InterruptGate",
     "LogError",
+    "LogPreparer",
     "LoggedRun",
     "RunLogWriter",
     "diff_summaries",
@@ -445,10 +448,11 @@ def _float_field(a: np.ndarray) -> np.ndarray:
     return out
 
 
-def _uint_field(a: np.ndarray) -> np.ndarray:
-    """JSON text of non-negative integers below 1e18, right-aligned (leading spaces)."""
+def _uint_field(a: np.ndarray, width: int = 1) -> np.ndarray:
+    """JSON text of non-negative integers below 1e18, right-aligned (leading spaces), at least
+    ``width`` characters wide."""
     a = np.asarray(a, dtype=np.int64)
-    width = len(str(int(a.max()))) if len(a) else 1
+    width = max(width, len(str(int(a.max()))) if len(a) else 1)
     chars = _digits(a)[:, 18 - width:].copy()
     lead = np.cumsum(chars != ord("0"), axis=1) == 0  # leading zeros
     lead[:, -1] = False  # "0" itself
@@ -554,11 +558,12 @@ def _rows(pieces: list[np.ndarray], n: int) -> np.ndarray:
     return out
 
 
-def _stamp_field(log_times: np.ndarray) -> np.ndarray:
-    """``{"sec":S,"nsec":N}`` of times in ns (S up to 11 digits)."""
+def _stamp_field(log_times: np.ndarray, sec_width: int = 1) -> np.ndarray:
+    """``{"sec":S,"nsec":N}`` of times in ns (S up to 11 digits, at least ``sec_width`` wide;
+    N 9 wide): the same width in every block of a run, however its ticks are split."""
     sec, nsec = np.divmod(log_times, 1_000_000_000)
-    pieces = _message_row(['{"sec":', ',"nsec":', "}"], [_uint_field(sec),
-                                                        _uint_field(nsec)], len(log_times))
+    pieces = _message_row(['{"sec":', ',"nsec":', "}"], [_uint_field(sec, sec_width),
+                                                        _uint_field(nsec, 9)], len(log_times))
     return _rows(pieces, len(log_times))
 
 
@@ -597,6 +602,189 @@ class _Topic:
     group: str
     fields: tuple[str, ...]
     channel_id: int
+
+
+# --------------------------------------------------------------------------- per-tick records
+
+_POSE = ("x", "y", "theta", "xr", "yr", "thetar")
+
+
+def tick_groups(channels) -> list[tuple[str, tuple[str, ...]]]:
+    """The per-tick topics of a mode recording ``channels`` (in order): ``(group, fields)``.
+
+    `TOPIC_GROUPS` in order, each with the channels present; ``t`` in the first one only; the
+    channels in no group last, as ``other``.
+    """
+    present = list(channels)
+    have = set(present)
+    used: set[str] = set()
+    groups: list[tuple[str, tuple[str, ...]]] = []
+    for g, chans in TOPIC_GROUPS.items():
+        fields = tuple(c for c in dict.fromkeys(("t", *chans)) if c in have and c not in used)
+        if [c for c in fields if c != "t"]:
+            groups.append((g, fields))
+            used.update(fields)  # "t" goes to the first topic only (/M/robot)
+    rest = tuple(c for c in present if c not in used)
+    if rest:
+        groups.append(("other", rest))
+    return groups
+
+
+def _has_pose(channels) -> bool:
+    """Whether a mode gets ``/M/tf`` and ``/M/paths`` (it records both poses)."""
+    return all(c in channels for c in _POSE)
+
+
+@dataclass
+class _Block:
+    """The per-tick records of ticks ``lo … hi − 1`` of a mode: row ``i`` of ``rows`` holds the
+    Message records (head and JSON body) of tick ``lo + i`` for every per-tick topic, ``/M/tf``
+    last, with the channel ids still 0 (`_set_channels`); ``sizes`` are the record sizes in that
+    order (every row alike), ``lts`` the log times (ns). ``values`` is what was encoded (the
+    block's series table) when a `LogPreparer` made it."""
+
+    lo: int
+    hi: int
+    rows: np.ndarray
+    sizes: list[int]
+    lts: np.ndarray
+    values: np.ndarray | None = None
+
+    def matches(self, series: TimeSeries) -> bool:
+        """Whether ``values`` are, bit for bit, the series' ticks ``lo … hi − 1``."""
+        if self.values is None:
+            return False
+        return all(np.asarray(series[c][self.lo:self.hi], dtype=np.float64).tobytes()
+                   == self.values[:, i].tobytes() for i, c in enumerate(series))
+
+
+def _sec_width(duration: float) -> int:
+    """Digits of the seconds of the stamps in a run of ``duration`` s (fixed for the run)."""
+    return len(str(int(duration) + 1)) if math.isfinite(duration) else 1
+
+
+def _encode_block(m: str, groups, tf: bool, names: tuple[str, ...], columns: list[np.ndarray],
+                  lo: int, sec_width: int) -> _Block:
+    """`_Block` of the ticks ``lo …`` of mode ``m`` whose channel ``names[i]`` is ``columns[i]``
+    (``sec_width``: `_sec_width` of the run)."""
+    col = dict(zip(names, columns, strict=True))
+    nb = len(columns[0])
+    lts = np.rint(np.asarray(col["t"], dtype=float) * 1e9).astype(np.int64)  # round(t · 1e9)
+    encoded = dict(zip(names, _value_fields(columns), strict=True))
+    rows = [(_object_parts(fields), [encoded[f] for f in fields]) for _, fields in groups]
+    if tf:
+        stamp = _stamp_field(lts, sec_width)
+        half = np.concatenate([np.asarray(col["theta"], dtype=float),
+                               np.asarray(col["thetar"], dtype=float)]) / 2
+        q = _unit_field(np.concatenate([np.sin(half), np.cos(half)]))
+        qz, qzr, qw, qwr = (q[j * nb:(j + 1) * nb] for j in range(4))
+        rows.append((_tf_parts(m), [stamp, encoded["x"], encoded["y"], qz, qw,
+                                    stamp, encoded["xr"], encoded["yr"], qzr, qwr]))
+    pieces, sizes = [], []
+    for parts, values in rows:
+        body = _message_row(parts, values, nb)
+        body_size = sum(p.shape[1] for p in body)  # the same for every tick
+        pieces += [_record_heads(0, lts, body_size), *body]
+        sizes.append(body_size + _HEAD_SIZE)
+    return _Block(lo, lo + nb, _rows(pieces, nb), sizes, lts)
+
+
+_CHANNEL_AT = 9  # byte offset of the channel id (u16 LE) in a Message record: after op, length
+
+
+def _set_channels(block: _Block, channel_ids: list[int]) -> None:
+    """Write the channel ids into the records of ``block`` (one per topic, in order)."""
+    offsets = np.cumsum([0, *block.sizes[:-1]]).tolist()
+    for off, cid in zip(offsets, channel_ids, strict=True):
+        block.rows[:, off + _CHANNEL_AT] = cid & 0xFF
+        block.rows[:, off + _CHANNEL_AT + 1] = cid >> 8
+
+
+def _segments(blocks: Iterator[_Block]) -> Iterator[list[_Block]]:
+    """Consecutive blocks grouped into runs of at least `BLOCK_TICKS` ticks (the last shorter):
+    the units handed to the MCAP writer at once (bounds memory on long runs)."""
+    group: list[_Block] = []
+    ticks = 0
+    for b in blocks:
+        group.append(b)
+        ticks += b.hi - b.lo
+        if ticks >= BLOCK_TICKS:
+            yield group
+            group, ticks = [], 0
+    if group:
+        yield group
+
+
+class LogPreparer:
+    """Encodes a running mode's per-tick log records in a background thread, block by block.
+
+    A mode whose loop spends most of its time outside Python (MuJoCo's ``mj_step`` releases the
+    GIL) hands each finished block of rows to `add`; a worker thread turns it into the block's
+    series table and its log records (`_encode_block`, numpy on whole columns) meanwhile. The
+    mode returns the preparer as `ModeResult.log_blocks`; `RunLogWriter.add_mode` then uses each
+    block whose table equals the series bit for bit and encodes the rest itself, so the log's
+    bytes are the same with or without it.
+
+    Args:
+        mode: the mode's name (``mujoco``).
+        channels: the series' channels, in order (a row is a tuple of them).
+        dtypes: channels whose dtype is not float (``{"saturated": bool}``).
+        duration: the scenario's duration (s).
+    """
+
+    BLOCK_TICKS = 256  # ticks per block: the last, partial block is encoded after the loop
+
+    def __init__(self, mode: str, channels: tuple[str, ...], dtypes: dict[str, type] | None,
+                 duration: float) -> None:
+        self.mode, self.names = mode, tuple(channels)
+        self.sec_width = _sec_width(duration)
+        self._groups, self._tf = tick_groups(self.names), _has_pose(self.names)
+        self._casts = [(i, t) for i, c in enumerate(self.names)
+                       for t in [(dtypes or {}).get(c)] if t is not None]
+        self._done: list[_Block] = []
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._thread: threading.Thread | None = None
+        self.error: BaseException | None = None
+
+    def add(self, rows: list[tuple], lo: int) -> None:
+        """Encode ``rows`` (ticks ``lo …``, not changed afterwards) in the background."""
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._work, name="mjchain-log", daemon=True)
+            self._thread.start()
+        self._queue.put((rows, lo))
+
+    def _work(self) -> None:
+        while (item := self._queue.get()) is not None:
+            if self.error is not None:
+                continue
+            rows, lo = item
+            try:
+                table = np.array(rows, dtype=np.float64)
+                columns = [table[:, i] for i in range(len(self.names))]
+                for i, t in self._casts:
+                    columns[i] = columns[i].astype(t)
+                block = _encode_block(self.mode, self._groups, self._tf, self.names, columns, lo,
+                                      self.sec_width)
+                block.values = table
+                self._done.append(block)
+            except Exception as exc:  # the writer encodes the block itself
+                self.error = exc
+
+    def close(self) -> None:
+        """Stop the worker once it has encoded what it was given (idempotent)."""
+        if self._thread is not None:
+            self._queue.put(None)
+            self._thread.join()
+            self._thread = None
+
+    def blocks(self) -> list[_Block]:
+        """The encoded blocks, in tick order (waits for the worker)."""
+        self.close()
+        return self._done
+
+    def tables(self) -> list[np.ndarray]:
+        """The series tables of the encoded blocks, in tick order (waits for the worker)."""
+        return [b.values for b in self.blocks()]
 
 
 # --------------------------------------------------------------------------- writing
@@ -728,6 +916,12 @@ class _ByteChain:
     def bytes(self) -> bytes:
         return b"".join(self.pieces)
 
+    def slices(self, a: int, b: int) -> list[memoryview]:
+        """The bytes ``a … b − 1`` of the concatenation, as views of the pieces."""
+        out: list[memoryview] = []
+        self.write(out.append, a, b)
+        return out
+
     def write(self, write, a: int, b: int) -> None:
         start = 0
         for p, end in zip(self.pieces, self.ends, strict=True):
@@ -818,7 +1012,7 @@ class RunLogWriter:
         topics = self._topics(m, series, dtypes)
         n = series.n
         if n:
-            self._write_ticks(m, series, topics, n)
+            self._write_ticks(m, result, topics, n)
         flush = getattr(self._writer, "flush", None)
         if flush is not None:  # close the chunk: this mode survives a later truncation
             flush()
@@ -836,28 +1030,18 @@ class RunLogWriter:
         }))
 
     def _topics(self, m: str, series: TimeSeries, dtypes) -> list[_Topic]:
-        present = list(series)
-        used: set[str] = set()
-        groups: list[tuple[str, tuple[str, ...]]] = []
-        for g, chans in TOPIC_GROUPS.items():
-            fields = tuple(c for c in dict.fromkeys(("t", *chans)) if c in series and c not in used)
-            if [c for c in fields if c != "t"]:
-                groups.append((g, fields))
-                used.update(fields)  # "t" goes to the first topic only (/M/robot)
-        rest = tuple(c for c in present if c not in used)
-        if rest:
-            groups.append(("other", rest))
         topics = []
-        for g, fields in groups:
+        for g, fields in tick_groups(series):
             schema = group_schema(g, fields, dtypes)
             cid = self._channel(f"/{m}/{g}", schema["title"], schema, {
                 "mode": m, "group": g, "fields": json.dumps(list(fields))})
             topics.append(_Topic(g, fields, cid))
         return topics
 
-    def _write_ticks(self, m: str, series: TimeSeries, topics: list[_Topic], n: int) -> None:
+    def _write_ticks(self, m: str, result: ModeResult, topics: list[_Topic], n: int) -> None:
+        series = result.series
         t_all = np.asarray(series["t"], dtype=float)
-        has_pose = all(c in series for c in ("x", "y", "theta", "xr", "yr", "thetar"))
+        has_pose = _has_pose(series)
         tf_id = path_id = None
         if has_pose:
             tf_id = self._channel(f"/{m}/tf", "foxglove.FrameTransforms",
@@ -868,7 +1052,6 @@ class RunLogWriter:
                                                                self.scenario.spec.control_rate)
             rgb = MODE_COLORS.get(m, (0.8, 0.2, 0.8))
             robot_pts = _points(series["x"][trace_idx], series["y"][trace_idx])
-            tf_parts = _tf_parts(m)
             # entity texts around their timestamps; the trace so far, joined incrementally
             ref_entity = _line_entity("reference", reference, REFERENCE_COLOR, 0.02)
             joined = {0: ""}
@@ -880,35 +1063,18 @@ class RunLogWriter:
                     text = joined[k] = _join_points(text, *robot_pts[j:k])
                 return text
 
-        for lo in range(0, n, BLOCK_TICKS):
-            hi = min(n, lo + BLOCK_TICKS)
-            nb = hi - lo
-            lts = np.rint(t_all[lo:hi] * 1e9).astype(np.int64)  # int(round(t * 1e9))
-            names = list(series)
-            encoded = dict(zip(names, _value_fields([series[c][lo:hi] for c in names]),
-                               strict=True))
-            rows = [(tp.channel_id, _object_parts(tp.fields), [encoded[f] for f in tp.fields])
-                    for tp in topics]
-            if tf_id is not None:
-                stamp = _stamp_field(lts)
-                half = np.concatenate([np.asarray(series["theta"][lo:hi], dtype=float),
-                                       np.asarray(series["thetar"][lo:hi], dtype=float)]) / 2
-                q = _unit_field(np.concatenate([np.sin(half), np.cos(half)]))
-                qz, qzr, qw, qwr = (q[j * nb:(j + 1) * nb] for j in range(4))
-                values = [stamp, encoded["x"], encoded["y"], qz, qw,
-                          stamp, encoded["xr"], encoded["yr"], qzr, qwr]
-                rows.append((tf_id, tf_parts, values))
-            pieces, sizes = [], []
-            for cid, parts, values in rows:
-                body = _message_row(parts, values, nb)
-                body_size = sum(p.shape[1] for p in body)  # the same for every tick
-                pieces += [_record_heads(cid, lts, body_size), *body]
-                sizes.append(body_size + _HEAD_SIZE)
-            rows_bytes = memoryview(_rows(pieces, nb)).cast("B")  # tick-major records
-            blob: list = [rows_bytes]
-            k_topics = len(rows)
-            sizes_arr = np.tile(np.array(sizes, dtype=np.int64), nb)
-            cids = np.tile(np.array([r[0] for r in rows], dtype=np.int64), nb)
+        channel_ids = [tp.channel_id for tp in topics] + ([tf_id] if has_pose else [])
+        for blocks in _segments(self._blocks(m, result, n)):
+            lo, hi = blocks[0].lo, blocks[-1].hi
+            lts = np.concatenate([b.lts for b in blocks]) if len(blocks) > 1 else blocks[0].lts
+            blob: list = []
+            for b in blocks:
+                _set_channels(b, channel_ids)
+                blob.append(memoryview(b.rows).cast("B"))  # tick-major records
+            k_topics = len(channel_ids)
+            sizes_arr = np.concatenate([np.tile(np.array(b.sizes, dtype=np.int64), b.hi - b.lo)
+                                        for b in blocks])
+            cids = np.tile(np.array(channel_ids, dtype=np.int64), hi - lo)
             times = np.repeat(lts, k_topics)
             if path_id is not None:
                 ks = [k for k in path_ticks if lo <= k < hi]
@@ -931,15 +1097,37 @@ class RunLogWriter:
                     # each after the records of its tick
                     at = [(k - lo + 1) * k_topics for k in ks]
                     cuts = np.cumsum(sizes_arr)[np.array(at) - 1].tolist()
-                    blob, prev = [], 0
+                    chain, blob, prev = _ByteChain(blob), [], 0
                     for cut, rec in zip(cuts, recs, strict=True):
-                        blob += [rows_bytes[prev:cut], rec]
+                        blob += chain.slices(prev, cut)
+                        blob.append(rec)
                         prev = cut
-                    blob.append(rows_bytes[prev:])
+                    blob += chain.slices(prev, chain.ends[-1])
                     sizes_arr = np.insert(sizes_arr, at, [len(r) for r in recs])
                     cids = np.insert(cids, at, path_id)
                     times = np.insert(times, at, lts[[k - lo for k in ks]])
             self._writer.add_records(cids, times, sizes_arr, blob, fast=self.fast)
+
+    def _blocks(self, m: str, result: ModeResult, n: int) -> Iterator[_Block]:
+        """The mode's per-tick records, block by block: those its `LogPreparer` encoded while
+        it ran (each checked against the series), then the rest."""
+        series = result.series
+        names = tuple(series)
+        done = 0
+        prepared = result.log_blocks
+        sec_width = _sec_width(self.scenario.spec.duration)
+        if (isinstance(prepared, LogPreparer) and prepared.mode == m and prepared.names == names
+                and prepared.sec_width == sec_width):
+            for b in prepared.blocks():
+                if b.lo != done or b.hi > n or not b.matches(series):
+                    break
+                yield b
+                done = b.hi
+        groups, tf = tick_groups(series), _has_pose(series)
+        for lo in range(done, n, BLOCK_TICKS):
+            hi = min(n, lo + BLOCK_TICKS)
+            yield _encode_block(m, groups, tf, names, [series[c][lo:hi] for c in names], lo,
+                                sec_width)
 
     @staticmethod
     def _path_plan(series, t, rate):

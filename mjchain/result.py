@@ -96,10 +96,16 @@ class Recorder:
         self.rows: list[tuple] = []
         self.append = self.rows.append
 
-    def series(self) -> TimeSeries:
+    def series(self, tables: list[np.ndarray] = ()) -> TimeSeries:
+        """The recorded series. ``tables``: the first rows already as float arrays (converted
+        while the loop ran, `mjchain.log.LogPreparer.tables`), in order; the rest is converted
+        here."""
         if not self.rows:
             return empty_series(self.channels)
-        table = np.array(self.rows, dtype=float)
+        done = sum(len(a) for a in tables)
+        table = np.array(self.rows[done:], dtype=float).reshape(-1, len(self.channels))
+        if tables:
+            table = np.concatenate([*tables, table])
         data = {c: table[:, i].copy() for i, c in enumerate(self.channels)}
         if "saturated" in data:
             data["saturated"] = data["saturated"].astype(bool)
@@ -124,6 +130,8 @@ class ModeResult:
         info: mode-specific facts (solver, tolerances, evaluations, saturated ticks, …).
         message: why a run did not end ``ok`` (empty otherwise).
         wall_time: s.
+        log_blocks: the series' log records, encoded while the mode ran
+            (`mjchain.log.LogPreparer`), or None; the log writer checks them against ``series``.
     """
 
     mode: str
@@ -133,3 +141,4 @@ class ModeResult:
     info: dict[str, Any] = field(default_factory=dict)
     message: str = ""
     wall_time: float = 0.0
+    log_blocks: Any = field(default=None, repr=False, compare=False)
