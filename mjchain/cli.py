@@ -140,6 +140,12 @@ def cmd_compare(args) -> int:
 
 
 def cmd_suite(args) -> int:
+    return _suite(args, args.paths)
+
+
+def _suite(args, paths: list[Path], after=None) -> int:
+    """Run ``paths`` as a suite into ``args.out`` (the folder rules of ``suite``), then
+    ``after(out)`` if any scenario finished; the exit code."""
     from .runner import OutputError
     from .suite import run_suite
 
@@ -151,11 +157,14 @@ def cmd_suite(args) -> int:
     if used and not (args.force or args.resume):
         raise OutputError(f"{out}: output folder exists; pass --force to replace its runs or "
                           "--resume to run only what is missing")
-    result = run_suite(args.paths, out, jobs=args.jobs,
+    result = run_suite(paths, out, jobs=args.jobs,
                        modes=tuple(dict.fromkeys(args.mode)) if args.mode else None,
                        plot=not args.no_plots, resume=args.resume, strict=True)
     print((out / "summary.md").read_text(), end="")
     print(f"wrote {out}/summary.csv, {out}/summary.md and {out}/runs/")
+    if after is not None and not result.interrupted and any(
+            o.summary is not None for o in result.outcomes):
+        after(out)
     if result.failed:
         print(f"mjchain: {len(result.failed)} scenario(s) failed:", file=sys.stderr)
         for o in result.failed:
@@ -165,6 +174,39 @@ def cmd_suite(args) -> int:
               "the same command with --resume runs only those", file=sys.stderr)
         return EXIT_INTERRUPTED
     return EXIT_ERROR if result.failed else EXIT_OK
+
+
+def cmd_peaking(args) -> int:
+    from .peaking import STUDY_DIR, write_study
+
+    def report(out: Path) -> None:
+        written = write_study(out)
+        print(written["table"].read_text(), end="")
+        print(f"wrote {written['table']}, {written['csv']} and {written['figure']}")
+
+    args.mode, args.no_plots = None, False
+    return _suite(args, [Path(args.scenarios) if args.scenarios else STUDY_DIR], report)
+
+
+def cmd_claims(args) -> int:
+    from .claims import write_claims
+
+    paper = Path(args.paper)
+    if not (paper / "runs").is_dir():
+        print(f"mjchain: error: {paper}: no runs/ folder; run `mjchain suite scenarios/paper "
+              f"--out {paper}` first", file=sys.stderr)
+        return EXIT_USAGE
+    peaking = Path(args.peaking) if args.peaking else None
+    out = write_claims(paper, peaking, Path(args.out) if args.out else paper / "claims.md")
+    print(out.read_text(), end="")
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
+def cmd_bench(args) -> int:
+    from .bench import main as bench_main
+
+    return bench_main(args)
 
 
 def cmd_plot(args) -> int:
@@ -234,6 +276,31 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("log", type=Path, help="RUN.mcap, or a run folder holding run.mcap")
     pl.add_argument("-o", "--output", help="PNG path (default: figure.png beside the log)")
     pl.set_defaults(func=cmd_plot)
+
+    pk = sub.add_parser("peaking", help="run the peaking study (scenarios/peaking) as a suite, "
+                        "then write its onset table and mechanism figure")
+    pk.add_argument("--scenarios", help="study folder (default: the bundled scenarios/peaking)")
+    pk.add_argument("--out", default="results/peaking", help="default results/peaking")
+    pk.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
+    again = pk.add_mutually_exclusive_group()
+    again.add_argument("--force", action="store_true", help="replace runs in an existing folder")
+    again.add_argument("--resume", action="store_true",
+                       help="keep the complete runs of an existing folder, run only the rest")
+    pk.set_defaults(func=cmd_peaking)
+
+    cl = sub.add_parser("claims", help="check the paper's claims against a paper suite's runs")
+    cl.add_argument("--paper", default="results/paper", help="paper suite folder")
+    cl.add_argument("--peaking", default="results/peaking",
+                    help="peaking study folder ('' to leave it out)")
+    cl.add_argument("--out", help="Markdown file (default PAPER/claims.md)")
+    cl.set_defaults(func=cmd_claims)
+
+    from .bench import add_arguments as bench_arguments
+
+    be = sub.add_parser("bench", help="benchmark against the physics limit and a peer "
+                        "(writes results/bench.md)")
+    bench_arguments(be)
+    be.set_defaults(func=cmd_bench)
 
     s = sub.add_parser("schema", help="print the scenario JSON Schema")
     s.set_defaults(func=cmd_schema)

@@ -82,3 +82,29 @@ def test_claims_from_real_runs(tmp_path):
                        "controller"]["sampled"]
     assert holds, text
     assert claims_markdown(list(rows.values())).count("not run") >= 2  # modes that did not run
+
+
+def test_peaking_command_on_a_short_study(tmp_path, capsys):
+    """`mjchain peaking --scenarios DIR` runs the folder and writes its table and figure."""
+    from mjchain.cli import main
+
+    study = tmp_path / "study"
+    study.mkdir()
+    for key in ("full", "dynamics"):
+        text = (STUDY_DIR / f"circle-{key}.yaml").read_text()
+        (study / f"circle-{key}.yaml").write_text(text.replace("duration: 90.0", "duration: 12.0"))
+    out = tmp_path / "out"
+    assert main(["peaking", "--scenarios", str(study), "--out", str(out), "--jobs", "1"]) == 0
+    md = (out / "onsets.md").read_text()
+    assert "horizon 12 s" in md
+    assert md.count("missing") >= 2 * len(ABLATION) - 4  # only circle full/dynamics rows ran
+    png = out / "mechanism.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_claims_command_needs_a_paper_suite(tmp_path, capsys):
+    from mjchain.cli import main
+
+    assert main(["claims", "--paper", str(tmp_path / "none")]) == 2
+    assert "no runs/ folder" in capsys.readouterr().err
