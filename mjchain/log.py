@@ -663,6 +663,26 @@ def _sec_width(duration: float) -> int:
     return len(str(int(duration) + 1)) if math.isfinite(duration) else 1
 
 
+def _matching_blocks(blocks: list[_Block], series: TimeSeries, n: int) -> list[_Block]:
+    """The leading run of ``blocks`` that is the series' ticks ``0 … `` bit for bit (all checked
+    at once in the usual case that all match, else one by one)."""
+    run, end = [], 0
+    for b in blocks:
+        if b.lo != end or b.hi > n or b.values is None:
+            break
+        run.append(b)
+        end = b.hi
+    if run and _Block(0, end, np.empty((0, 0), np.uint8), [], np.empty(0, np.int64),
+                      np.concatenate([b.values for b in run])).matches(series):
+        return run
+    out = []
+    for b in run:
+        if not b.matches(series):
+            break
+        out.append(b)
+    return out
+
+
 def _encode_block(m: str, groups, tf: bool, names: tuple[str, ...], columns: list[np.ndarray],
                   lo: int, sec_width: int) -> _Block:
     """`_Block` of the ticks ``lo …`` of mode ``m`` whose channel ``names[i]`` is ``columns[i]``
@@ -694,10 +714,9 @@ _CHANNEL_AT = 9  # byte offset of the channel id (u16 LE) in a Message record: a
 
 def _set_channels(block: _Block, channel_ids: list[int]) -> None:
     """Write the channel ids into the records of ``block`` (one per topic, in order)."""
-    offsets = np.cumsum([0, *block.sizes[:-1]]).tolist()
-    for off, cid in zip(offsets, channel_ids, strict=True):
-        block.rows[:, off + _CHANNEL_AT] = cid & 0xFF
-        block.rows[:, off + _CHANNEL_AT + 1] = cid >> 8
+    at = np.cumsum([0, *block.sizes[:-1]]) + _CHANNEL_AT
+    ids = np.array(channel_ids, dtype="<u2").view(np.uint8)  # low, high byte of each
+    block.rows[:, np.stack([at, at + 1], axis=1).ravel()] = ids
 
 
 def _segments(blocks: Iterator[_Block]) -> Iterator[list[_Block]]:
@@ -1118,9 +1137,7 @@ class RunLogWriter:
         sec_width = _sec_width(self.scenario.spec.duration)
         if (isinstance(prepared, LogPreparer) and prepared.mode == m and prepared.names == names
                 and prepared.sec_width == sec_width):
-            for b in prepared.blocks():
-                if b.lo != done or b.hi > n or not b.matches(series):
-                    break
+            for b in _matching_blocks(prepared.blocks(), series, n):
                 yield b
                 done = b.hi
         groups, tf = tick_groups(series), _has_pose(series)
