@@ -350,6 +350,8 @@ class Scenario:
             _check_timestep(self.spec, cfg.timestep, fail)
             return
         path = self.model_path()
+        if path.is_dir():  # MuJoCo would only log a warning file about it
+            raise fail("mujoco.model", "an MJCF file", f"'{cfg.model}' ({path}: a folder)")
         from .robot import DiffDriveRobot, RobotModelError
 
         try:
