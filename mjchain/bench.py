@@ -535,7 +535,8 @@ def bench_suite(cfg: Config, workdir: Path) -> Section:
         f"scenarios ({names}"
         + (f", shortened to {cfg.suite_duration:g} s" if cfg.suite_duration else "")
         + "), all three modes each, with MCAP logs. `jobs=1` runs in this process; `jobs=2` "
-        "starts two spawned worker processes per call (their start-up is part of the time). "
+        "starts two worker processes per call (forked from this process on Linux, "
+        "`suite._pool_context`; their start-up is part of the time). "
         f"Per-scenario serial cost (median over repetitions): {min(serial):.3g}–"
         f"{max(serial):.3g} s (sum {sum(serial):.3g} s). `os.cpu_count()` = {os.cpu_count()}.")
     s.lines.append("")

@@ -405,7 +405,7 @@ def run_suite(
                 if outcomes[i].interrupted:  # its gate saw the signal
                     stop.signum = stop.signum or signal.SIGINT
         else:
-            _run_parallel(todo, args, finish, jobs, stop, bar)
+            _run_parallel(todo, args, finish, jobs, stop, bar, plot)
     result.interrupted = stop.signum is not None or bool(result.unfinished)
     write_tables(result, out_dir)
     from .runner import versions
@@ -414,9 +414,32 @@ def run_suite(
     return result
 
 
-def _run_parallel(todo, args, finish, jobs: int, stop: _StopOnSignal, bar) -> None:
-    """Run ``todo`` in a pool of ``jobs`` spawned workers until done or ``stop`` is signalled."""
-    ctx = multiprocessing.get_context("spawn")
+def _pool_context(plot: bool):
+    """The workers' start method: forked from this process on Linux, spawned elsewhere.
+
+    A spawned worker re-imports scipy, mujoco, pydantic and numpy before its first run (about
+    1.5 CPU-s each, as long as a paper scenario's three modes), so a pool of two was slower
+    than one process on short suites. Forking after importing here what a run needs starts a
+    worker in milliseconds. This process is single-threaded at that point (the pool forks its
+    workers before starting its own threads), which is what makes forking safe.
+    """
+    if sys.platform != "linux":
+        return multiprocessing.get_context("spawn")
+    import importlib
+
+    for name in ("mjchain.runner", "mjchain.modes.ideal", "mjchain.modes.sampled",
+                 "mjchain.modes.mujoco_mode", "mjchain.log"):
+        importlib.import_module(name)
+    if plot:
+        importlib.import_module("mjchain.plots")
+        importlib.import_module("matplotlib.backends.backend_agg")
+    return multiprocessing.get_context("fork")
+
+
+def _run_parallel(todo, args, finish, jobs: int, stop: _StopOnSignal, bar,
+                  plot: bool = True) -> None:
+    """Run ``todo`` in a pool of ``jobs`` workers until done or ``stop`` is signalled."""
+    ctx = _pool_context(plot)
     event = ctx.Event()
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init,
                              initargs=(event,)) as pool:
