@@ -34,10 +34,8 @@ from __future__ import annotations
 import json
 import math
 import os
-import queue
 import signal
 import struct
-import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -60,7 +58,6 @@ __all__ = [
     "TOPIC_GROUPS",
     "InterruptGate",
     "LogError",
-    "LogPreparer",
     "LoggedRun",
     "RunLogWriter",
     "diff_summaries",
@@ -640,47 +637,18 @@ class _Block:
     """The per-tick records of ticks ``lo … hi − 1`` of a mode: row ``i`` of ``rows`` holds the
     Message records (head and JSON body) of tick ``lo + i`` for every per-tick topic, ``/M/tf``
     last, with the channel ids still 0 (`_set_channels`); ``sizes`` are the record sizes in that
-    order (every row alike), ``lts`` the log times (ns). ``values`` is what was encoded (the
-    block's series table) when a `LogPreparer` made it."""
+    order (every row alike), ``lts`` the log times (ns)."""
 
     lo: int
     hi: int
     rows: np.ndarray
     sizes: list[int]
     lts: np.ndarray
-    values: np.ndarray | None = None
-
-    def matches(self, series: TimeSeries) -> bool:
-        """Whether ``values`` are, bit for bit, the series' ticks ``lo … hi − 1``."""
-        if self.values is None:
-            return False
-        return all(np.asarray(series[c][self.lo:self.hi], dtype=np.float64).tobytes()
-                   == self.values[:, i].tobytes() for i, c in enumerate(series))
 
 
 def _sec_width(duration: float) -> int:
     """Digits of the seconds of the stamps in a run of ``duration`` s (fixed for the run)."""
     return len(str(int(duration) + 1)) if math.isfinite(duration) else 1
-
-
-def _matching_blocks(blocks: list[_Block], series: TimeSeries, n: int) -> list[_Block]:
-    """The leading run of ``blocks`` that is the series' ticks ``0 … `` bit for bit (all checked
-    at once in the usual case that all match, else one by one)."""
-    run, end = [], 0
-    for b in blocks:
-        if b.lo != end or b.hi > n or b.values is None:
-            break
-        run.append(b)
-        end = b.hi
-    if run and _Block(0, end, np.empty((0, 0), np.uint8), [], np.empty(0, np.int64),
-                      np.concatenate([b.values for b in run])).matches(series):
-        return run
-    out = []
-    for b in run:
-        if not b.matches(series):
-            break
-        out.append(b)
-    return out
 
 
 def _encode_block(m: str, groups, tf: bool, names: tuple[str, ...], columns: list[np.ndarray],
@@ -732,78 +700,6 @@ def _segments(blocks: Iterator[_Block]) -> Iterator[list[_Block]]:
             group, ticks = [], 0
     if group:
         yield group
-
-
-class LogPreparer:
-    """Encodes a running mode's per-tick log records in a background thread, block by block.
-
-    A mode whose loop spends most of its time outside Python (MuJoCo's ``mj_step`` releases the
-    GIL) hands each finished block of rows to `add`; a worker thread turns it into the block's
-    series table and its log records (`_encode_block`, numpy on whole columns) meanwhile. The
-    mode returns the preparer as `ModeResult.log_blocks`; `RunLogWriter.add_mode` then uses each
-    block whose table equals the series bit for bit and encodes the rest itself, so the log's
-    bytes are the same with or without it.
-
-    Args:
-        mode: the mode's name (``mujoco``).
-        channels: the series' channels, in order (a row is a tuple of them).
-        dtypes: channels whose dtype is not float (``{"saturated": bool}``).
-        duration: the scenario's duration (s).
-    """
-
-    BLOCK_TICKS = 256  # ticks per block: the last, partial block is encoded after the loop
-
-    def __init__(self, mode: str, channels: tuple[str, ...], dtypes: dict[str, type] | None,
-                 duration: float) -> None:
-        self.mode, self.names = mode, tuple(channels)
-        self.sec_width = _sec_width(duration)
-        self._groups, self._tf = tick_groups(self.names), _has_pose(self.names)
-        self._casts = [(i, t) for i, c in enumerate(self.names)
-                       for t in [(dtypes or {}).get(c)] if t is not None]
-        self._done: list[_Block] = []
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()
-        self._thread: threading.Thread | None = None
-        self.error: BaseException | None = None
-
-    def add(self, rows: list[tuple], lo: int) -> None:
-        """Encode ``rows`` (ticks ``lo …``, not changed afterwards) in the background."""
-        if self._thread is None:
-            self._thread = threading.Thread(target=self._work, name="mjchain-log", daemon=True)
-            self._thread.start()
-        self._queue.put((rows, lo))
-
-    def _work(self) -> None:
-        while (item := self._queue.get()) is not None:
-            if self.error is not None:
-                continue
-            rows, lo = item
-            try:
-                table = np.array(rows, dtype=np.float64)
-                columns = [table[:, i] for i in range(len(self.names))]
-                for i, t in self._casts:
-                    columns[i] = columns[i].astype(t)
-                block = _encode_block(self.mode, self._groups, self._tf, self.names, columns, lo,
-                                      self.sec_width)
-                block.values = table
-                self._done.append(block)
-            except Exception as exc:  # the writer encodes the block itself
-                self.error = exc
-
-    def close(self) -> None:
-        """Stop the worker once it has encoded what it was given (idempotent)."""
-        if self._thread is not None:
-            self._queue.put(None)
-            self._thread.join()
-            self._thread = None
-
-    def blocks(self) -> list[_Block]:
-        """The encoded blocks, in tick order (waits for the worker)."""
-        self.close()
-        return self._done
-
-    def tables(self) -> list[np.ndarray]:
-        """The series tables of the encoded blocks, in tick order (waits for the worker)."""
-        return [b.values for b in self.blocks()]
 
 
 # --------------------------------------------------------------------------- writing
@@ -1128,20 +1024,12 @@ class RunLogWriter:
             self._writer.add_records(cids, times, sizes_arr, blob, fast=self.fast)
 
     def _blocks(self, m: str, result: ModeResult, n: int) -> Iterator[_Block]:
-        """The mode's per-tick records, block by block: those its `LogPreparer` encoded while
-        it ran (each checked against the series), then the rest."""
+        """The mode's per-tick records, block by block."""
         series = result.series
         names = tuple(series)
-        done = 0
-        prepared = result.log_blocks
         sec_width = _sec_width(self.scenario.spec.duration)
-        if (isinstance(prepared, LogPreparer) and prepared.mode == m and prepared.names == names
-                and prepared.sec_width == sec_width):
-            for b in _matching_blocks(prepared.blocks(), series, n):
-                yield b
-                done = b.hi
         groups, tf = tick_groups(series), _has_pose(series)
-        for lo in range(done, n, BLOCK_TICKS):
+        for lo in range(0, n, BLOCK_TICKS):
             hi = min(n, lo + BLOCK_TICKS)
             yield _encode_block(m, groups, tf, names, [series[c][lo:hi] for c in names], lo,
                                 sec_width)

@@ -96,16 +96,11 @@ class Recorder:
         self.rows: list[tuple] = []
         self.append = self.rows.append
 
-    def series(self, tables: list[np.ndarray] = ()) -> TimeSeries:
-        """The recorded series. ``tables``: the first rows already as float arrays (converted
-        while the loop ran, `mjchain.log.LogPreparer.tables`), in order; the rest is converted
-        here."""
+    def series(self) -> TimeSeries:
+        """The recorded series."""
         if not self.rows:
             return empty_series(self.channels)
-        done = sum(len(a) for a in tables)
-        table = np.array(self.rows[done:], dtype=float).reshape(-1, len(self.channels))
-        if tables:
-            table = np.concatenate([*tables, table])
+        table = np.array(self.rows, dtype=float).reshape(-1, len(self.channels))
         data = {c: table[:, i].copy() for i, c in enumerate(self.channels)}
         if "saturated" in data:
             data["saturated"] = data["saturated"].astype(bool)
@@ -130,8 +125,6 @@ class ModeResult:
         info: mode-specific facts (solver, tolerances, evaluations, saturated ticks, …).
         message: why a run did not end ``ok`` (empty otherwise).
         wall_time: s.
-        log_blocks: the series' log records, encoded while the mode ran
-            (`mjchain.log.LogPreparer`), or None; the log writer checks them against ``series``.
     """
 
     mode: str
@@ -141,4 +134,3 @@ class ModeResult:
     info: dict[str, Any] = field(default_factory=dict)
     message: str = ""
     wall_time: float = 0.0
-    log_blocks: Any = field(default=None, repr=False, compare=False)

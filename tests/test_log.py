@@ -462,39 +462,3 @@ def test_mujoco_mode_is_logged_with_its_wheels(tmp_path):
         assert np.array_equal(logged.modes["mujoco"][c], r.series[c]), c
         assert logged.modes["mujoco"][c].dtype == r.series[c].dtype, c
     assert diff_summaries(summary, logged.recompute_summary()) == []
-
-
-@pytest.mark.skipif(not HAS_MUJOCO, reason="mjchain.modes.mujoco_mode does not exist yet")
-@pytest.mark.parametrize("block_ticks", [mlog.BLOCK_TICKS, 300], ids=["default", "segments"])
-def test_records_encoded_while_the_mode_ran_give_the_same_log(tmp_path, monkeypatch, block_ticks):
-    """The mujoco mode hands its finished blocks of ticks to a `LogPreparer` (encoded in a
-    background thread during the run); the log made from them is byte for byte the log encoded
-    from the series alone, also when writer segments and chunks cut across the blocks; a block
-    whose series changed since is encoded again."""
-    import dataclasses
-
-    from mjchain.modes import get_mode
-
-    monkeypatch.setattr(mlog, "BLOCK_TICKS", block_ticks)
-    s = short_scenario(duration=7.0)
-    r = get_mode("mujoco")(s)
-    blocks = r.log_blocks.blocks()
-    step = mlog.LogPreparer.BLOCK_TICKS
-    assert [(b.lo, b.hi) for b in blocks] == [(k, k + step) for k in range(0, 700 - step, step)]
-    assert r.log_blocks.error is None
-
-    def log(result, name):
-        w = RunLogWriter(tmp_path / name, s, {}, ("mujoco",), chunk_size=200_000)
-        w.add_mode(result)
-        return w.finish({}).read_bytes()
-
-    plain = log(dataclasses.replace(r, log_blocks=None), "plain.mcap")
-    assert log(r, "prepared.mcap") == plain
-    data = {c: v.copy() for c, v in r.series.items()}
-    data["rate"][300] += 1.0  # inside the second block
-    changed = dataclasses.replace(r, series=TimeSeries(data))
-    assert not blocks[1].matches(changed.series) and blocks[0].matches(changed.series)
-    log(changed, "changed.mcap")
-    back = read_run(tmp_path / "changed.mcap").modes["mujoco"]
-    for c in data:
-        assert np.array_equal(back[c], data[c]), c

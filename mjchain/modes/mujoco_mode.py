@@ -26,7 +26,6 @@ import mujoco
 import numpy as np
 
 from ..digital import DigitalController
-from ..log import LogPreparer
 from ..result import CHANNELS, MUJOCO_CHANNELS, ModeResult, Recorder
 from ..robot import (
     BASE_SITE,
@@ -139,9 +138,6 @@ def run(scenario: Scenario) -> ModeResult:
     warnings: list[str] = []
     mujoco.set_mju_user_warning(warnings.append)  # MuJoCo's warnings, not its log file
     rec = Recorder(CHANNELS + MUJOCO_CHANNELS)
-    # the log's records of each finished block, encoded while mj_step runs (it drops the GIL)
-    prep = LogPreparer("mujoco", rec.channels, {"saturated": bool}, scenario.spec.duration)
-    block, cut = prep.BLOCK_TICKS, prep.BLOCK_TICKS
     status, message, t, saturated_ticks = "ok", "", 0.0, 0
     read = _StateReader(robot)
     # the loop's per-tick names, bound once
@@ -179,9 +175,6 @@ def run(scenario: Scenario) -> ModeResult:
                 break
             if k == n:
                 break
-            if k == cut:
-                prep.add(rec.rows[cut - block:cut], cut - block)
-                cut += block
             if pending:
                 pending.append((wl, wr))
                 wl, wr = pending.popleft()
@@ -192,12 +185,11 @@ def run(scenario: Scenario) -> ModeResult:
         status, message = "interrupted", f"interrupted at t = {t:.6g} s"
     finally:
         mujoco.set_mju_user_warning(None)
-        prep.close()
     return ModeResult(
         mode="mujoco",
         status=status,
         end_time=t,
-        series=rec.series(prep.tables()),
+        series=rec.series(),
         info={
             "saturated_ticks": saturated_ticks,
             "model": str(robot.model_path),
@@ -216,5 +208,4 @@ def run(scenario: Scenario) -> ModeResult:
         },
         message=message,
         wall_time=time.perf_counter() - wall0,
-        log_blocks=prep,
     )
