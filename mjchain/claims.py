@@ -104,33 +104,37 @@ def _peaking_fig2(runs: dict[str, _Run], peaking: dict[str, _Run], mode: str
     return text, seen
 
 
-def _no_peaking(runs: dict[str, _Run], mode: str, names: tuple[str, ...]) -> tuple[str, bool]:
+def _per_scenario(runs: dict[str, _Run], mode: str, names: tuple[str, ...],
+                  cell: Callable[[_Run, dict[str, Any]], tuple[str, bool]]) -> tuple[str, bool]:
+    """``cell(run, mode summary)`` → (text, holds) for each scenario; holds if all hold."""
     cells, ok = [], True
     for n in names:
         r = runs.get(n)
         if r is None or mode not in r.summary["modes"]:
             return "not run", False
-        m = r.summary["modes"][mode]
-        ok &= m.get("peaking_onset") is None and m["status"] == "ok"
-        cells.append(f"{n.removeprefix('paper-')}: onset "
-                     f"{'none' if m.get('peaking_onset') is None else m['peaking_onset']}, "
-                     f"max rate {_fmt(m.get('max_oscillator_rate'))} rad/s")
+        text, holds = cell(r, r.summary["modes"][mode])
+        ok &= holds
+        cells.append(f"{n.removeprefix('paper-')}: {text}")
     return "; ".join(cells), ok
+
+
+def _no_peaking(runs: dict[str, _Run], mode: str, names: tuple[str, ...]) -> tuple[str, bool]:
+    def cell(r: _Run, m: dict[str, Any]) -> tuple[str, bool]:
+        onset = m.get("peaking_onset")
+        return (f"onset {'none' if onset is None else onset}, "
+                f"max rate {_fmt(m.get('max_oscillator_rate'))} rad/s",
+                onset is None and m["status"] == "ok")
+
+    return _per_scenario(runs, mode, names, cell)
 
 
 def _error_bound(runs: dict[str, _Run], mode: str, names: tuple[str, ...]) -> tuple[str, bool]:
-    cells, ok = [], True
-    for n in names:
-        r = runs.get(n)
-        if r is None or mode not in r.summary["modes"]:
-            return "not run", False
-        m = r.summary["modes"][mode]
-        delta = r.summary["controller"]["delta"]
+    def cell(r: _Run, m: dict[str, Any]) -> tuple[str, bool]:
         xe = float(np.linalg.norm(m["final_chained_error"]))
-        ok &= xe <= delta
-        cells.append(f"{n.removeprefix('paper-')}: ‖Xe‖ {xe:.3g}, position "
-                     f"{m['final_position_error']:.3g} m")
-    return "; ".join(cells), ok
+        return (f"‖Xe‖ {xe:.3g}, position {m['final_position_error']:.3g} m",
+                xe <= r.summary["controller"]["delta"])
+
+    return _per_scenario(runs, mode, names, cell)
 
 
 def _v_not_vr(runs: dict[str, _Run], mode: str) -> tuple[str, bool]:

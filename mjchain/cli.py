@@ -231,6 +231,15 @@ def cmd_plot(args) -> int:
     return EXIT_OK
 
 
+def _suite_options(p: argparse.ArgumentParser) -> None:
+    """``--jobs`` and ``--force | --resume``, shared by the commands that run a suite."""
+    p.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
+    again = p.add_mutually_exclusive_group()
+    again.add_argument("--force", action="store_true", help="replace runs in an existing folder")
+    again.add_argument("--resume", action="store_true",
+                       help="keep the complete runs of an existing folder, run only the rest")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="mjchain",
@@ -262,14 +271,10 @@ def build_parser() -> argparse.ArgumentParser:
     su = sub.add_parser("suite", help="run scenario files or folders in parallel")
     su.add_argument("paths", nargs="+", type=Path)
     su.add_argument("--out", default="results/suite", help="suite folder (default results/suite)")
-    su.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
     su.add_argument("--mode", action="append", choices=MODE_NAMES,
                     help="mode to run (repeatable; default: each scenario's modes)")
     su.add_argument("--no-plots", action="store_true", help="skip the per-scenario figures")
-    again = su.add_mutually_exclusive_group()
-    again.add_argument("--force", action="store_true", help="replace runs in an existing folder")
-    again.add_argument("--resume", action="store_true",
-                       help="keep the complete runs of an existing folder, run only the rest")
+    _suite_options(su)
     su.set_defaults(func=cmd_suite)
 
     pl = sub.add_parser("plot", help="render a logged run in the paper's layout (PNG)")
@@ -281,11 +286,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "then write its onset table and mechanism figure")
     pk.add_argument("--scenarios", help="study folder (default: the bundled scenarios/peaking)")
     pk.add_argument("--out", default="results/peaking", help="default results/peaking")
-    pk.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
-    again = pk.add_mutually_exclusive_group()
-    again.add_argument("--force", action="store_true", help="replace runs in an existing folder")
-    again.add_argument("--resume", action="store_true",
-                       help="keep the complete runs of an existing folder, run only the rest")
+    _suite_options(pk)
     pk.set_defaults(func=cmd_peaking)
 
     cl = sub.add_parser("claims", help="check the paper's claims against a paper suite's runs")
