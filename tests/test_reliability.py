@@ -305,9 +305,9 @@ def _suite_folder(tmp_path: Path, long: bool) -> Path:
     return scen
 
 
-def _suite_cmd(scen: Path, out: Path, *extra: str) -> list[str]:
+def _suite_cmd(scen: Path, out: Path, *extra: str, jobs: int = 2) -> list[str]:
     return [sys.executable, "-m", "mjchain", "suite", str(scen), "--out", str(out), "--jobs",
-            "2", "--mode", "ideal", "--no-plots", *extra]
+            str(jobs), "--mode", "ideal", "--no-plots", *extra]
 
 
 def _assert_complete_run_folders(runs: Path) -> dict[str, dict]:
@@ -323,10 +323,13 @@ def _assert_complete_run_folders(runs: Path) -> dict[str, dict]:
     return out
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_an_interrupted_suite_finalizes_and_resumes(sig, tmp_path):
+@pytest.mark.parametrize("sig, jobs", [(signal.SIGINT, 2), (signal.SIGTERM, 2),
+                                       (signal.SIGTERM, 1)],
+                         ids=["SIGINT", "SIGTERM", "SIGTERM-jobs1"])
+def test_an_interrupted_suite_finalizes_and_resumes(sig, jobs, tmp_path):
+    """Workers (``jobs=2``) or the suite's own process (``jobs=1``) stop at the signal."""
     scen, out = _suite_folder(tmp_path, long=True), tmp_path / "out"
-    proc = subprocess.Popen(_suite_cmd(scen, out), cwd=ROOT, stdout=subprocess.PIPE,
+    proc = subprocess.Popen(_suite_cmd(scen, out, jobs=jobs), cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 60
