@@ -435,3 +435,31 @@ def test_the_seed_is_what_makes_noise_differ(tmp_path):
         runs.append(run_scenario(load_scenario(path), ["mujoco"]).results["mujoco"].series)
     assert np.array_equal(runs[0].x_meas, runs[1].x_meas)
     assert not np.array_equal(runs[0].x_meas, runs[2].x_meas)
+
+
+def test_an_ideal_solver_failure_ends_diverged_with_a_finalized_log(tmp_path, monkeypatch):
+    """A real solver failure (scipy's ``_step_impl`` reporting that the step size underflowed,
+    as it does near a finite-time blow-up) ends the ideal mode ``diverged`` at that time; the
+    summary is strict JSON and the finalized log holds every tick up to it."""
+    from scipy import integrate
+
+    from mjchain.modes import ideal
+
+    class FailingAfterOneSecond(integrate.DOP853):
+        def _step_impl(self):
+            if self.t > 1.0:
+                return False, "Required step size is less than spacing between numbers."
+            return super()._step_impl()
+
+    monkeypatch.setitem(ideal.SOLVERS, "DOP853", FailingAfterOneSecond)
+    out = tmp_path / "run"
+    assert main(["run", str(PAPER["fig1-line-kexp"]), "--mode", "ideal", "--out", str(out)]) == 0
+    summary = strict_json(out / "summary.json")
+    m = summary["modes"]["ideal"]
+    assert m["status"] == "diverged" and m["message"].startswith("solver failed at t = ")
+    assert 1.0 < m["end_time"] < 2.0
+    logged = read_run(out / LOG_NAME)
+    assert logged.complete and logged.summary == summary
+    t = logged.modes["ideal"]["t"]
+    assert t[0] == 0.0 and t[-1] <= m["end_time"] and len(t) == int(m["end_time"] * 100) + 1
+    assert diff_summaries(summary, logged.recompute_summary()) == []
