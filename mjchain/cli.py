@@ -310,12 +310,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from .peaking import StudyError
     from .robot import RobotModelError
     from .runner import OutputError
 
     try:
         return args.func(args)
-    except (ScenarioError, OutputError, RobotModelError) as exc:
+    except (ScenarioError, OutputError, RobotModelError, StudyError) as exc:
         print(f"mjchain: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

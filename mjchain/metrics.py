@@ -21,10 +21,14 @@ __all__ = [
     "DEVIATION_THRESHOLDS",
     "DIVERGE_FACTOR",
     "RATE_THRESHOLD",
+    "SPEED_GAP_WINDOW",
     "compare_series",
     "control_spike_onset",
+    "decay_rate",
     "divergence_bound",
+    "final_speed_gap",
     "first_exceedance",
+    "fit_start",
     "mode_metrics",
     "peaking_onset",
     "position_error",
@@ -101,6 +105,37 @@ def control_spike_onset(series, settle_time: float, threshold: float) -> float |
     return first_exceedance(t[after], control_deviation(series)[after], threshold)
 
 
+def decay_rate(t: np.ndarray, v: np.ndarray, t0: float, t1: float) -> float | None:
+    """Least-squares exponential decay rate of ``v`` over ``[t0, t1]`` (1/s; positive decays);
+    None with fewer than two finite positive samples there."""
+    t, v = np.asarray(t, dtype=float), np.asarray(v, dtype=float)
+    sel = (t >= t0) & (t <= t1) & np.isfinite(v) & (v > 0)
+    if sel.sum() < 2:
+        return None
+    return _finite(-np.polyfit(t[sel], np.log(v[sel]), 1)[0])
+
+
+def fit_start(series, settle_time: float) -> float:
+    """Where the decay-rate fit of V starts: at the settle time, or 1 s after the last tick at a
+    wheel-speed limit if later (V̇ = −2 k1 V holds only while the commands are delivered)."""
+    if "saturated" not in series:
+        return settle_time
+    sat = np.flatnonzero(np.asarray(series["saturated"]) > 0)
+    return max(settle_time, float(series["t"][sat[-1]]) + 1.0) if sat.size else settle_time
+
+
+SPEED_GAP_WINDOW = 5.0  # s: final_speed_gap is the mean |v − vr| over the run's last 5 s
+
+
+def final_speed_gap(series) -> float | None:
+    """Mean ``|v − vr|`` over the last `SPEED_GAP_WINDOW` seconds (m/s, finite samples)."""
+    t = series["t"]
+    gap = np.abs(series["v"] - series["vr"])[t >= t[-1] - SPEED_GAP_WINDOW]
+    gap = gap[np.isfinite(gap)]
+    with np.errstate(over="ignore"):
+        return _finite(np.mean(gap)) if gap.size else None  # the mean may overflow
+
+
 def _max_after(t: np.ndarray, values: np.ndarray, settle_time: float) -> float | None:
     """Maximum over the finite samples at ``t ≥ settle_time``; None if there is none."""
     sel = values[t >= settle_time]
@@ -118,6 +153,7 @@ def mode_metrics(series, settle_time: float, peak_threshold: float,
         return {}
     t = series["t"]
     last = -1
+    fit_from = fit_start(series, settle_time)
     theta = float(series["theta"][last])
     ex = float(series["x"][last] - series["xr"][last])
     ey = float(series["y"][last] - series["yr"][last])
@@ -130,7 +166,14 @@ def mode_metrics(series, settle_time: float, peak_threshold: float,
         "final_chained_error": [_finite(series[c][last]) for c in ("x1e", "x2e", "x3e")],
         "final_position_error": _finite(np.hypot(ex, ey)),
         "final_heading_error": _finite(wrap_angle(theta - float(series["thetar"][last]))),
-        "lyapunov": {"initial": _finite(series["V"][0]), "final": _finite(series["V"][last])},
+        "lyapunov": {
+            "initial": _finite(series["V"][0]),
+            "final": _finite(series["V"][last]),
+            # fitted exponential rate of V (1/s) from fit_from to the end: 2 k1 in theory
+            "decay_rate": decay_rate(t, series["V"], fit_from, float(t[last])),
+            "fit_from": fit_from,
+        },
+        "final_speed_gap": final_speed_gap(series),
         "peaking_onset": peaking_onset(series, settle_time, rate_threshold),
         "control_spike_onset": control_spike_onset(series, settle_time, peak_threshold),
         "max_control_deviation": _max_after(t, control_deviation(series), settle_time),

@@ -20,12 +20,28 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ABLATION", "K1_SWEEP", "REFERENCES", "Setting", "k1_markdown", "k1_rows", "onset_rows",
-           "run_study", "write_study"]
+__all__ = [
+    "ABLATION",
+    "K1_SWEEP",
+    "REFERENCES",
+    "Setting",
+    "StudyError",
+    "k1_markdown",
+    "k1_rows",
+    "onset_rows",
+    "run_study",
+    "write_study",
+]
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 STUDY_DIR = PROJECT_ROOT / "scenarios" / "peaking"
 REFERENCES = {"circle": "Fig. 2 circle", "line": "Fig. 1 line"}
+
+
+class StudyError(Exception):
+    """The study's runs cannot make its table (the base run is missing)."""
+
+    exit_code = 2
 
 
 @dataclass(frozen=True)
@@ -125,7 +141,9 @@ def k1_markdown(rows: list[dict[str, Any]]) -> str:
             for mode in K1_MODES:
                 c = r[f"{ref}_{mode}"]
                 text = "none" if c["onset"] is None else f"{c['onset']:.2f} s"
-                if c["status"] != "ok":
+                if c["status"] == "missing":
+                    text = "not run"
+                elif c["status"] != "ok":
                     text += f" ({c['status']}" + (
                         f" at {c['end_time']:.1f} s)" if c["end_time"] is not None else ")")
                 cells += [text, "—" if c["onset"] is None else f"{c['onset'] * r['k1']:.2f}"]
@@ -143,6 +161,8 @@ def _describe(row: dict[str, Any], ref: str) -> str:
     onset = row[f"{ref}_onset"]
     status = row[f"{ref}_status"]
     text = "none" if onset is None else f"**{onset:.2f} s**"
+    if status == "missing":
+        return "not run"
     if status != "ok":
         end = row[f"{ref}_end_time"]
         text += f" ({status}" + (f" at {end:.1f} s)" if end is not None else ")")
@@ -197,9 +217,11 @@ def write_study(out_dir: Path | str) -> dict[str, Path]:
     rows = onset_rows(runs)
     base = _summary(runs, "circle", "full")
     if base is None:
-        raise FileNotFoundError(f"{runs}: no run of peaking-circle-full (run the study first)")
+        raise StudyError(f"{runs}: no finished run of peaking-circle-full, the study's base "
+                         "setting (run `mjchain peaking` with the bundled scenarios first)")
     a = base["analysis"]
-    horizon = max(r[f"{ref}_end_time"] or 0.0 for r in rows for ref in REFERENCES)
+    horizon = base["scenario"].get("duration") or max(
+        r[f"{ref}_end_time"] or 0.0 for r in rows for ref in REFERENCES)
     md = markdown(rows, horizon, a["settle_time"], a["rate_threshold"])
     md += "\nOnset against k1 (MuJoCo and sampled at 100 Hz, no noise, no latency):\n\n"
     md += k1_markdown(k1_rows(runs))
@@ -233,7 +255,7 @@ def run_study(out_dir: Path | str, *, jobs: int | None = None, progress: bool = 
     from .suite import run_suite
 
     result = run_suite([scenarios], out_dir, jobs=jobs, progress=progress)
-    if any(o.summary is not None for o in result.outcomes):
+    if not result.interrupted and any(o.summary is not None for o in result.outcomes):
         write_study(out_dir)
     return result
 

@@ -103,6 +103,8 @@ def build_summary(scenario: Scenario, results: dict[str, ModeResult]) -> dict[st
             "name": scenario.name,
             "file": str(scenario.path) if scenario.path is not None else None,
             "sha256": scenario.sha256,
+            "duration": scenario.spec.duration,
+            "control_rate": scenario.spec.control_rate,
         },
         "controller": controller_summary(scenario),
         "reference": scenario.spec.reference.model_dump(),

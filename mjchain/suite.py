@@ -420,10 +420,14 @@ def _pool_context(plot: bool):
     A spawned worker re-imports scipy, mujoco, pydantic and numpy before its first run (about
     1.5 CPU-s each, as long as a paper scenario's three modes), so a pool of two was slower
     than one process on short suites. Forking after importing here what a run needs starts a
-    worker in milliseconds. This process is single-threaded at that point (the pool forks its
-    workers before starting its own threads), which is what makes forking safe.
+    worker in milliseconds. It is done only from the main thread of a process with no other
+    Python thread (a lock another thread held at the fork would stay held in the worker); the
+    pool forks its workers before it starts its own threads. The native thread pools of
+    OpenBLAS (numpy, scipy) are fork-safe: they re-initialise in the child (pthread_atfork).
+    Elsewhere (other platforms, threads, e.g. a notebook kernel) workers are spawned.
     """
-    if sys.platform != "linux":
+    if (sys.platform != "linux" or threading.current_thread() is not threading.main_thread()
+            or threading.active_count() > 1):
         return multiprocessing.get_context("spawn")
     import importlib
 

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
 from conftest import variant
 
-from mjchain.claims import claims_markdown, claims_table, decay_rate, fit_start
+from mjchain.claims import claims_markdown, claims_table
+from mjchain.metrics import control_spike_onset, decay_rate, fit_start, peaking_onset
 from mjchain.peaking import ABLATION, REFERENCES, STUDY_DIR, markdown, onset_rows
 from mjchain.plots import MECHANISM_PANELS, plot_mechanism
 from mjchain.runner import execute, run_scenario
@@ -18,7 +20,23 @@ from mjchain.scenario import load_scenario
 def test_decay_rate_recovers_an_exponential():
     t = np.linspace(0, 30, 3001)
     assert decay_rate(t, 3.0 * np.exp(-0.4 * t), 5.0, 30.0) == pytest.approx(0.4, rel=1e-12)
-    assert np.isnan(decay_rate(t, np.zeros_like(t), 5.0, 30.0))
+    assert decay_rate(t, np.zeros_like(t), 5.0, 30.0) is None
+
+
+def test_onsets_on_synthetic_series():
+    """Peaking onset: first tick at or after the settle time with |rate| strictly above the
+    threshold (negative rates count by their size, NaN never); the control spike likewise on
+    max(|u1 − u1r|, |u2 − u2r|)."""
+    t = np.arange(0.0, 10.0, 1.0)
+    rate = np.array([9.0, 0, 0, 5.0, -5.5, np.nan, 7, 0, 0, 0])
+    zeros = np.zeros_like(t)
+    s = {"t": t, "rate": rate, "u1": zeros, "u1r": zeros, "u2": -rate, "u2r": zeros}
+    assert peaking_onset(s, 1.0, 5.0) == 4.0  # 9 at t = 0 is before the settle time; 5 is not > 5
+    assert peaking_onset(s, 4.0, 5.0) == 4.0  # t == settle time counts
+    assert peaking_onset(s, 5.0, 5.0) == 6.0  # NaN at t = 5 does not
+    assert peaking_onset(s, 7.0, 5.0) is None
+    assert control_spike_onset(s, 1.0, 5.0) == 4.0
+    assert control_spike_onset(s, 1.0, 10.0) is None
 
 
 def test_fit_starts_after_the_last_saturated_tick():
@@ -71,17 +89,43 @@ def test_mechanism_figure_has_its_panels():
         assert len(a.get_lines()) >= 2  # one per run (V and |z| on the first)
 
 
+V_CLAIM = "v does not converge to vr on the circle under the practical controller"
+
+
 def test_claims_from_real_runs(tmp_path):
-    """The practical circle keeps v away from vr, the K-exponential one converges (SPEC §4)."""
+    """The practical circle keeps v away from vr, the K-exponential one converges (SPEC §4);
+    claims need only the summaries (the logs are not committed)."""
     paper = tmp_path / "paper"
     for stem in ("fig4-circle-practical", "fig2-circle-kexp"):
-        sc = variant(stem, duration=20.0)
+        sc = variant(stem)  # the paper's 30 s: the K-exponential gap has closed by then
         execute(sc, ("sampled",), paper / "runs" / sc.name, force=False)
+        (paper / "runs" / sc.name / "run.mcap").unlink()
     rows = {r["claim"]: r for r in claims_table(paper)}
-    text, holds = rows["v does not converge to vr on the circle under the practical "
-                       "controller"]["sampled"]
+    text, holds = rows[V_CLAIM]["sampled"]
     assert holds, text
-    assert claims_markdown(list(rows.values())).count("not run") >= 2  # modes that did not run
+    gaps = [float(g) for g in re.findall(r"\\\|v − vr\\\| ([0-9.e-]+) m/s", text)]
+    assert len(gaps) == 2 and gaps[0] > 0.1 > 0.01 > gaps[1]  # practical apart, K-exp converged
+    assert rows[V_CLAIM]["ideal"] == ("not run", False)
+    peak_text, peaked = rows["Severe peaking at about 27 s on the circle"]["sampled"]
+    assert not peaked and "peaking study not found" in peak_text
+    assert "❌ not run" in claims_markdown(list(rows.values()))
+
+
+def test_a_diverged_run_never_makes_a_claim_hold(tmp_path):
+    """Null figures of a diverged run (non-finite at the end) give ❌, not a crash."""
+    run = tmp_path / "paper" / "runs" / "paper-fig4-circle-practical"
+    run.mkdir(parents=True)
+    m = {"status": "diverged", "end_time": 3.2, "final_position_error": None,
+         "final_chained_error": [None, None, None], "final_speed_gap": None,
+         "peaking_onset": None, "max_oscillator_rate": None,
+         "lyapunov": {"decay_rate": None, "fit_from": 5.0}}
+    run.joinpath("summary.json").write_text(json.dumps({
+        "modes": {"sampled": m}, "controller": {"k1": 0.2, "delta": 0.1},
+        "analysis": {"settle_time": 5.0}}))
+    rows = {r["claim"]: r for r in claims_table(tmp_path / "paper")}
+    assert rows[V_CLAIM]["sampled"][1] is False
+    assert "(diverged)" in rows[V_CLAIM]["sampled"][0]
+    assert all(not r[mode][1] for r in rows.values() for mode in ("ideal", "sampled", "mujoco"))
 
 
 def test_peaking_command_on_a_short_study(tmp_path, capsys):
@@ -97,7 +141,7 @@ def test_peaking_command_on_a_short_study(tmp_path, capsys):
     assert main(["peaking", "--scenarios", str(study), "--out", str(out), "--jobs", "1"]) == 0
     md = (out / "onsets.md").read_text()
     assert "horizon 12 s" in md
-    assert md.count("missing") >= 2 * len(ABLATION) - 4  # only circle full/dynamics rows ran
+    assert md.count("not run") >= 2 * len(ABLATION) - 4  # only circle full/dynamics rows ran
     png = out / "mechanism.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "wrote" in capsys.readouterr().out

@@ -88,3 +88,27 @@ def test_figure_has_the_paper_panels(tmp_path):
     path = tmp_path / "f.png"
     fig.savefig(path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_workers_fork_only_from_a_single_threaded_main_thread():
+    """Forking is fast but unsafe with other Python threads alive: then workers are spawned."""
+    import sys
+    import threading
+
+    from mjchain.suite import _pool_context
+
+    expected = "fork" if sys.platform == "linux" else "spawn"
+    assert _pool_context(False).get_start_method() == expected
+    release = threading.Event()
+    other = threading.Thread(target=release.wait)
+    other.start()
+    try:
+        assert _pool_context(False).get_start_method() == "spawn"
+    finally:
+        release.set()
+        other.join()
+    box = []
+    worker = threading.Thread(target=lambda: box.append(_pool_context(False).get_start_method()))
+    worker.start()
+    worker.join()
+    assert box == ["spawn"]
