@@ -2,7 +2,8 @@
 
 A subset of the paper suite is re-run and compared with ``results/paper/summary.csv``, so a
 change that moves a published figure fails here and the results must be regenerated
-(``mjchain suite scenarios --out results/paper --force``) and the README table updated.
+(``mjchain suite scenarios/paper scenarios/validation --out results/paper --force``, then
+``mjchain claims``) and the README tables updated.
 
 Tolerances: relative 1e-6 (absolute 1e-9 m / rad / s near zero) on every number; statuses and
 the presence of a peaking onset must match exactly. The runs are deterministic on one machine
@@ -77,3 +78,30 @@ def test_rerun_matches_committed_summary(rerun):
                 assert math.isclose(got, want, rel_tol=RTOL, abs_tol=ATOL), (
                     f"{key} {col}: rerun {got!r} vs committed {want!r}"
                 )
+
+
+PEAKING = ROOT / "results" / "peaking"
+
+
+@pytest.mark.parametrize("name, mode", [("circle-dynamics", "sampled"), ("circle-full", "mujoco")])
+def test_rerun_matches_committed_peaking_study(name, mode):
+    """Two of the peaking study's 90 s runs (the sampled loop's and the noisy MuJoCo one's
+    onsets are the README's headline figures) against their committed summaries."""
+    committed = json.loads((PEAKING / "runs" / f"peaking-{name}" / "summary.json").read_text())
+    m = run_scenario(load_scenario(ROOT / "scenarios" / "peaking" / f"{name}.yaml"),
+                     [mode]).summary()["modes"][mode]
+    ref = committed["modes"][mode]
+    assert m["status"] == ref["status"]
+    for key in ("end_time", "peaking_onset", "control_spike_onset", "final_position_error",
+                "max_oscillator_rate", "max_control_deviation"):
+        got, want = m[key], ref[key]
+        assert (got is None) == (want is None), key
+        if got is not None:
+            assert math.isclose(got, want, rel_tol=RTOL, abs_tol=ATOL), (key, got, want)
+
+
+def test_readme_shows_the_committed_tables():
+    """The README's claims and onset tables are the generated ones, verbatim."""
+    readme = (ROOT / "README.md").read_text()
+    for table in (RESULTS / "claims.md", PEAKING / "onsets.md"):
+        assert table.read_text().strip() in readme, f"README is out of date with {table}"
