@@ -37,6 +37,11 @@ __all__ = [
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
 
+# The summary's layout and the definitions of its figures; a resumed suite re-runs runs of
+# another format. 2: peaking onset by the oscillator rate, V's decay rate, final |v − vr|.
+SUMMARY_FORMAT = 2
+
+
 class OutputError(Exception):
     """The output folder cannot be used (exists without --force, or cannot be written)."""
 
@@ -99,6 +104,7 @@ def build_summary(scenario: Scenario, results: dict[str, ModeResult]) -> dict[st
         entry["info"] = {k: v for k, v in r.info.items() if k not in _SUMMARY_INFO}
         modes[name] = entry
     out: dict[str, Any] = {
+        "format": SUMMARY_FORMAT,
         "scenario": {
             "name": scenario.name,
             "file": str(scenario.path) if scenario.path is not None else None,

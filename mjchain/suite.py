@@ -268,16 +268,19 @@ def is_complete(run_dir: Path, scenario: Scenario, modes: tuple[str, ...], plot:
         dict[str, Any] | None):
     """The summary of ``run_dir`` if it is a complete run of ``scenario`` in ``modes``.
 
-    Complete: ``summary.json`` reads, names the same scenario text (its SHA-256), holds exactly
-    ``modes`` with none ``interrupted``, the log ``run.mcap`` is there, and so is the figure
-    when ``plot``. Anything else (None) is run again by a resumed suite.
+    Complete: ``summary.json`` reads, is of this version's format (`SUMMARY_FORMAT`: the
+    figures' definitions), names the same scenario text (its SHA-256), holds exactly ``modes``
+    with none ``interrupted``, the log ``run.mcap`` is there, and so is the figure when
+    ``plot``. Anything else (None) is run again by a resumed suite.
     """
     from .log import LOG_NAME
+    from .runner import SUMMARY_FORMAT
 
     try:
         summary = json.loads((run_dir / "summary.json").read_text())
         ran = summary["modes"]
-        if summary["scenario"]["sha256"] != scenario.sha256:
+        if summary.get("format") != SUMMARY_FORMAT or (
+                summary["scenario"]["sha256"] != scenario.sha256):
             return None
         if list(ran) != list(modes) or any(m["status"] == "interrupted" for m in ran.values()):
             return None
@@ -522,7 +525,7 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
         cells = []
         for key, _ in MD_COLUMNS:
             v = r.get(key)
-            if key == "peaking_onset" and v is None and r.get("final_position_error") is not None:
+            if key == "peaking_onset" and v is None and r.get("end_time") is not None:
                 cells.append("none")
             elif key == "wall_time" and isinstance(v, float):
                 cells.append(f"{v:.2f}")

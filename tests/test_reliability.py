@@ -463,3 +463,17 @@ def test_an_ideal_solver_failure_ends_diverged_with_a_finalized_log(tmp_path, mo
     t = logged.modes["ideal"]["t"]
     assert t[0] == 0.0 and t[-1] <= m["end_time"] and len(t) == int(m["end_time"] * 100) + 1
     assert diff_summaries(summary, logged.recompute_summary()) == []
+
+
+def test_resume_reruns_runs_of_an_older_summary_format(tmp_path):
+    """A run folder made by a version whose figures meant something else is not kept."""
+    scen, out = _suite_folder(tmp_path, long=False), tmp_path / "out"
+    run_suite([scen], out, jobs=1, modes=("sampled",), plot=False, progress=False)
+    path = out / "runs" / "a-quick" / "summary.json"
+    old = json.loads(path.read_text())
+    del old["format"]  # as written before the format was recorded
+    path.write_text(json.dumps(old))
+    result = run_suite([scen], out, jobs=1, modes=("sampled",), plot=False, progress=False,
+                       resume=True)
+    assert [o.name for o in result.outcomes if o.kept] == ["b-long", "c-long", "d-long"]
+    assert "format" in json.loads(path.read_text())
