@@ -152,3 +152,21 @@ def test_claims_command_needs_a_paper_suite(tmp_path, capsys):
 
     assert main(["claims", "--paper", str(tmp_path / "none")]) == 2
     assert "no runs/ folder" in capsys.readouterr().err
+
+
+def test_mechanism_figure_marks_the_onset_in_every_panel():
+    t = np.linspace(0.0, 20.0, 2001)
+    rate = np.where(t < 12.0, 0.5, 20.0)  # runs away at 12 s
+    zeros = np.zeros_like(t)
+    ts = {"t": t, "V": np.exp(-0.4 * t), "z": 1e-3 + zeros, "rate": rate, "u1": rate * 1e-2,
+          "u1r": zeros, "u2": zeros, "u2r": zeros, "x": t, "xr": t + 0.01, "y": zeros,
+          "yr": zeros}
+    fig = plot_mechanism({"synthetic": ts}, title="t", settle_time=5.0, rate_threshold=5.0,
+                         k3=1.5)
+    for ax in fig.axes:
+        marks = [ln for ln in ax.get_lines()
+                 if len(set(np.atleast_1d(ln.get_xdata()))) == 1
+                 and np.atleast_1d(ln.get_xdata())[0] == pytest.approx(12.0, abs=0.011)]
+        assert marks, f"no onset line on {ax.get_gid()}"
+    notes = [tx.get_text() for tx in fig.axes[1].texts]
+    assert any("onset 12.00 s" in n for n in notes), notes
