@@ -60,6 +60,7 @@ __all__ = [
     "LogError",
     "LoggedRun",
     "RunLogWriter",
+    "SignalRoute",
     "diff_summaries",
     "iter_messages",
     "read_run",
@@ -1329,29 +1330,20 @@ def diff_summaries(expected: Any, actual: Any, *, ignore: tuple[str, ...] = ("wa
 # --------------------------------------------------------------------------- signals
 
 
-class InterruptGate:
-    """SIGINT/SIGTERM that arrive while a run is being written are deferred, not fatal.
-
-    Within the ``with`` block the two signals raise `KeyboardInterrupt` only inside
-    ``interruptible()`` (where a mode runs; modes turn it into status ``interrupted``). Elsewhere
-    (logging, summary, finalization) the first signal is remembered in ``pending`` and the next
-    ``interruptible()`` raises at once; a second one while pending raises (an escape hatch).
-    A signal whose handler was SIG_IGN stays ignored. Outside the main thread this does nothing.
-    """
+class SignalRoute:
+    """Within a ``with`` block, SIGINT and SIGTERM go to ``self._handler``; the previous handlers
+    are given back after. A signal whose handler was SIG_IGN stays ignored (e.g. under
+    ``nohup``); outside the main thread this does nothing (signals are not ours to handle)."""
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
     def __init__(self) -> None:
-        self.pending: int | None = None
-        self._live = False
         self._previous: dict[int, Any] = {}
 
-    def _handler(self, signum, frame) -> None:
-        if self._live or self.pending is not None:
-            raise KeyboardInterrupt(f"signal {signum}")
-        self.pending = signum
+    def _handler(self, signum, frame) -> None:  # pragma: no cover - subclasses define it
+        raise NotImplementedError
 
-    def __enter__(self) -> InterruptGate:
+    def __enter__(self):
         for sig in self.SIGNALS:
             try:
                 prev = signal.getsignal(sig)
@@ -1367,6 +1359,27 @@ class InterruptGate:
         for sig, prev in self._previous.items():
             signal.signal(sig, prev if prev is not None else signal.SIG_DFL)
         self._previous.clear()
+
+
+class InterruptGate(SignalRoute):
+    """SIGINT/SIGTERM that arrive while a run is being written are deferred, not fatal.
+
+    Within the ``with`` block the two signals raise `KeyboardInterrupt` only inside
+    ``interruptible()`` (where a mode runs; modes turn it into status ``interrupted``). Elsewhere
+    (logging, summary, finalization) the first signal is remembered in ``pending`` and the next
+    ``interruptible()`` raises at once; a second one while pending raises (an escape hatch).
+    A signal whose handler was SIG_IGN stays ignored. Outside the main thread this does nothing.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.pending: int | None = None
+        self._live = False
+
+    def _handler(self, signum, frame) -> None:
+        if self._live or self.pending is not None:
+            raise KeyboardInterrupt(f"signal {signum}")
+        self.pending = signum
 
     @contextmanager
     def interruptible(self) -> Iterator[None]:

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .log import SignalRoute
 from .scenario import MSG_FIELD, Scenario, ScenarioError, find_scenarios, load_scenario
 
 __all__ = ["SUITE_COLUMNS", "SuiteResult", "is_complete", "plan_suite", "run_suite"]
@@ -229,36 +230,20 @@ def _status_of(summary: dict[str, Any]) -> str:
     return ", ".join(f"{m} {v['status']}" for m, v in summary["modes"].items())
 
 
-class _StopOnSignal:
+class _StopOnSignal(SignalRoute):
     """SIGINT/SIGTERM in the suite's process: remember the first, never raise.
 
     A run executing in this process (``jobs=1``) sees the signal through its own
     `InterruptGate`, which takes over the handlers while it runs and gives them back after.
     """
 
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
     def __init__(self) -> None:
+        super().__init__()
         self.signum: int | None = None
-        self._previous: dict[int, Any] = {}
 
     def _handler(self, signum, frame) -> None:
         if self.signum is None:
             self.signum = signum
-
-    def __enter__(self) -> _StopOnSignal:
-        for sig in self.SIGNALS:
-            try:
-                prev = signal.getsignal(sig)
-                signal.signal(sig, self._handler)
-            except ValueError:  # not the main thread: signals are not ours to handle
-                break
-            self._previous[sig] = prev
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for sig, prev in self._previous.items():
-            signal.signal(sig, prev if prev is not None else signal.SIG_DFL)
 
 
 # --------------------------------------------------------------------------- planning
