@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import time
 from pathlib import Path
 
 import pytest
@@ -29,3 +30,20 @@ def variant(name: str, **changes) -> Scenario:
 def paper():
     """The paper scenarios, loaded, by file stem."""
     return {k: load_scenario(p) for k, p in PAPER.items()}
+
+
+def signal_when(proc, ready, sig: int, *, timeout: float, settle: float,
+                poll: float = 0.05) -> tuple[str, str]:
+    """Send ``sig`` to the subprocess ``proc`` once ``ready()`` holds (and ``settle`` s more),
+    then wait for it to end: its (stdout, stderr). It is killed if anything goes wrong."""
+    try:
+        deadline = time.monotonic() + timeout
+        while not ready():
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+            time.sleep(poll)
+        time.sleep(settle)
+        proc.send_signal(sig)
+        return proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()

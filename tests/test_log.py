@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PAPER, ROOT
+from conftest import PAPER, ROOT, signal_when
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from mcap.reader import make_reader
@@ -344,17 +344,9 @@ def _start_run(tmp_path: Path, out: Path) -> subprocess.Popen:
 def test_interrupted_run_leaves_a_finalized_log(sig, tmp_path):
     out = tmp_path / "run"
     proc = _start_run(tmp_path, out)
-    try:
-        deadline = time.monotonic() + 30
-        while not list(tmp_path.glob(f".{out.name}.tmp-*/{LOG_NAME}.part")):  # mode running
-            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
-            time.sleep(0.02)
-        time.sleep(1.0)
-        proc.send_signal(sig)
-        stdout, stderr = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    stdout, stderr = signal_when(  # once the mode is running
+        proc, lambda: list(tmp_path.glob(f".{out.name}.tmp-*/{LOG_NAME}.part")), sig,
+        timeout=30, settle=1.0, poll=0.02)
     assert proc.returncode == 130, (stdout, stderr)
     assert (out / "summary.json").exists() and not list(tmp_path.glob(".run.tmp-*"))
     with open(out / LOG_NAME, "rb") as f:

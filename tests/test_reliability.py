@@ -10,12 +10,11 @@ import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PAPER, ROOT, variant
+from conftest import PAPER, ROOT, signal_when, variant
 from mcap.reader import make_reader
 from test_scenario import BAD
 
@@ -331,17 +330,8 @@ def test_an_interrupted_suite_finalizes_and_resumes(sig, jobs, tmp_path):
     scen, out = _suite_folder(tmp_path, long=True), tmp_path / "out"
     proc = subprocess.Popen(_suite_cmd(scen, out, jobs=jobs), cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 60
-        while not (out / "runs" / "a-quick" / "summary.json").exists():  # one run finished
-            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
-            time.sleep(0.05)
-        time.sleep(0.5)  # the next run has started
-        proc.send_signal(sig)
-        stdout, stderr = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    stdout, stderr = signal_when(  # once one run finished, and the next has started
+        proc, (out / "runs" / "a-quick" / "summary.json").exists, sig, timeout=60, settle=0.5)
     assert proc.returncode == 130, (stdout, stderr)
     assert "interrupted: 3 scenario(s) unfinished" in stderr and "Traceback" not in stderr
     status = {r["scenario"]: r["status"] for r in rows(out)}
