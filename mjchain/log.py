@@ -76,7 +76,7 @@ PATH_POINT_PERIOD = 0.2  # s between path points (at most MAX_PATH_POINTS per li
 MAX_PATH_MESSAGES = 600
 MAX_PATH_POINTS = 500
 COMPRESSION = "lz4"  # chunk compression: "lz4" (fastest), "zstd" (files ~40 % smaller), "none"
-BLOCK_TICKS = 4096  # ticks encoded at a time (bounds memory on long runs)
+ENCODE_TICKS = 4096  # ticks of a finished mode encoded at a time (bounds memory)
 
 # Per-tick topics: group -> channels, in order. Channels of a mode's series that are in no
 # group go to "/M/other" (so that every channel round-trips, whatever a mode records).
@@ -688,21 +688,6 @@ def _set_channels(block: _Block, channel_ids: list[int]) -> None:
     block.rows[:, np.stack([at, at + 1], axis=1).ravel()] = ids
 
 
-def _segments(blocks: Iterator[_Block]) -> Iterator[list[_Block]]:
-    """Consecutive blocks grouped into runs of at least `BLOCK_TICKS` ticks (the last shorter):
-    the units handed to the MCAP writer at once (bounds memory on long runs)."""
-    group: list[_Block] = []
-    ticks = 0
-    for b in blocks:
-        group.append(b)
-        ticks += b.hi - b.lo
-        if ticks >= BLOCK_TICKS:
-            yield group
-            group, ticks = [], 0
-    if group:
-        yield group
-
-
 # --------------------------------------------------------------------------- writing
 
 
@@ -864,6 +849,123 @@ def _meta(values: dict[str, Any]) -> dict[str, str]:
     return {k: v if k in _TEXT_KEYS else json.dumps(v) for k, v in values.items()}
 
 
+def path_plan(scenario) -> tuple[list[int], np.ndarray, str]:
+    """Where ``/M/paths`` goes over the scenario's planned ticks ``0 … n_ticks``: the ticks that
+    publish it, the ticks of the trace's points, and the reference polyline (all modes alike).
+
+    A run that ends early publishes its last tick too (`_ModeLog.end`)."""
+    n = scenario.n_ticks + 1
+    rate, duration = scenario.spec.control_rate, scenario.spec.duration
+    every = max(1, round(rate * max(1.0 / PATH_RATE, duration / MAX_PATH_MESSAGES)))
+    path_ticks = list(range(0, n, every))
+    if path_ticks[-1] != n - 1:
+        path_ticks.append(n - 1)
+    stride = max(1, round(rate * max(PATH_POINT_PERIOD, duration / MAX_PATH_POINTS)))
+    idx = np.arange(0, n, stride)
+    if idx[-1] != n - 1:
+        idx = np.append(idx, n - 1)
+    ref = scenario.reference.at(idx * scenario.dt)
+    return path_ticks, idx, _join_points(*_points(ref.x, ref.y))
+
+
+class _ModeLog:
+    """One mode's per-tick topics being written, block by block as the ticks come."""
+
+    def __init__(self, w: RunLogWriter, m: str, names: tuple[str, ...], dtypes: dict[str, str]
+                 ) -> None:
+        self.w, self.m, self.names, self.dtypes = w, m, names, dtypes
+        self.topics = w._topics(m, names, dtypes)
+        self.groups, self.tf = tick_groups(names), _has_pose(names)
+        self.sec_width = _sec_width(w.scenario.spec.duration)
+        self.n = 0  # ticks written
+        self.last_path = -1  # tick of the last /M/paths message
+        self.channel_ids = [tp.channel_id for tp in self.topics]
+        self.path_id = None
+        if self.tf:
+            tf_id = w._channel(f"/{m}/tf", "foxglove.FrameTransforms", frame_transforms_schema(),
+                               {"mode": m, "group": "tf"})
+            self.channel_ids.append(tf_id)
+            self.path_id = w._channel(f"/{m}/paths", "foxglove.SceneUpdate",
+                                      scene_update_schema(), {"mode": m, "group": "paths"})
+            self.path_ticks, self.trace_idx, reference = w._plan()
+            self.ref_entity = _line_entity("reference", reference, REFERENCE_COLOR, 0.02)
+            self.rgb = MODE_COLORS.get(m, (0.8, 0.2, 0.8))
+            self.trace_pts: list[str] = []  # the trace's points received so far
+            self.joined = {0: ""}  # the first k points, joined (grown incrementally)
+            self.last_xy = ""  # the point of tick k while its path record is made
+            self.last_lt = 0  # log time of the last tick written (ns)
+
+    def _trace_text(self, k: int) -> str:
+        j = max(i for i in self.joined if i <= k)
+        text = self.joined[j]
+        if k > j:
+            text = self.joined[k] = _join_points(text, *self.trace_pts[j:k])
+        return text
+
+    def _path_record(self, k: int, lt: int) -> bytes:
+        """The ``/M/paths`` Message record of tick ``k`` (log time ``lt`` ns)."""
+        n_pts = int(np.searchsorted(self.trace_idx, k, side="right"))  # all received
+        pts = self._trace_text(n_pts)
+        if n_pts == 0 or self.trace_idx[n_pts - 1] != k:
+            pts = _join_points(pts, self.last_xy)  # the trace ends at tick k
+        stamp_text = _stamp_text(lt)
+        trace_entity = _line_entity("trace", pts, self.rgb, 0.03)
+        data = (f'{{"deletions":[],"entities":[{{"timestamp":{stamp_text}'
+                f'{self.ref_entity},{{"timestamp":{stamp_text}{trace_entity}]}}').encode()
+        self.last_path = k
+        return _HEAD.pack(_MESSAGE_OPCODE, len(data) + 22, self.path_id, 0, lt, lt) + data
+
+    def write(self, columns: list[np.ndarray]) -> None:
+        """The next ticks: one array per channel, in ``names`` order."""
+        nb = len(columns[0]) if columns else 0
+        if nb == 0:
+            return
+        lo, hi = self.n, self.n + nb
+        block = _encode_block(self.m, self.groups, self.tf, self.names, columns, lo,
+                              self.sec_width)
+        _set_channels(block, self.channel_ids)
+        blob: list = [memoryview(block.rows).cast("B")]  # tick-major records
+        k_topics = len(self.channel_ids)
+        sizes = np.tile(np.array(block.sizes, dtype=np.int64), nb)
+        cids = np.tile(np.array(self.channel_ids, dtype=np.int64), nb)
+        times = np.repeat(block.lts, k_topics)
+        if self.path_id is not None:
+            col = dict(zip(self.names, columns, strict=True))
+            x, y = np.asarray(col["x"], dtype=float), np.asarray(col["y"], dtype=float)
+            a, b = np.searchsorted(self.trace_idx, [lo, hi])
+            self.trace_pts += _points(x[self.trace_idx[a:b] - lo], y[self.trace_idx[a:b] - lo])
+            ks = [k for k in self.path_ticks if lo <= k < hi]
+            recs = []
+            for k in ks:
+                self.last_xy = _points(x[k - lo:k - lo + 1], y[k - lo:k - lo + 1])[0]
+                recs.append(self._path_record(k, int(block.lts[k - lo])))
+            self.last_xy = _points(x[-1:], y[-1:])[0]
+            self.last_lt = int(block.lts[-1])
+            if recs:  # each after the records of its tick
+                at = [(k - lo + 1) * k_topics for k in ks]
+                cuts = np.cumsum(sizes)[np.array(at) - 1].tolist()
+                chain, blob, prev = _ByteChain(blob), [], 0
+                for cut, rec in zip(cuts, recs, strict=True):
+                    blob += chain.slices(prev, cut)
+                    blob.append(rec)
+                    prev = cut
+                blob += chain.slices(prev, chain.ends[-1])
+                sizes = np.insert(sizes, at, [len(r) for r in recs])
+                cids = np.insert(cids, at, self.path_id)
+                times = np.insert(times, at, block.lts[[k - lo for k in ks]])
+        self.w._writer.add_records(cids, times, sizes, blob, fast=self.w.fast)
+        self.n = hi
+
+    def end(self) -> int:
+        """Publish the last tick's path if the plan did not (a run that ended early); the
+        number of ticks written."""
+        if self.path_id is not None and self.n and self.last_path != self.n - 1:
+            rec = self._path_record(self.n - 1, self.last_lt)
+            self.w._writer.add_records(np.array([self.path_id]), np.array([self.last_lt]),
+                                       np.array([len(rec)]), [rec], fast=self.w.fast)
+        return self.n
+
+
 class RunLogWriter:
     """Writes one run's MCAP log at ``path`` (under ``path + ".part"`` until finalized).
 
@@ -893,6 +995,8 @@ class RunLogWriter:
                                            (compression or COMPRESSION).upper()])
             self._writer.start(profile="", library=f"mjchain/{__version__}; {LIBRARY_IDENTIFIER}")
             self._schemas: dict[tuple[str, str], int] = {}
+            self._modes: dict[str, _ModeLog] = {}
+            self._path_plan: tuple | None = None
             spec = scenario.spec
             self._writer.add_metadata("mjchain.run", _meta({
                 "format": FORMAT,
@@ -917,18 +1021,51 @@ class RunLogWriter:
             self._schemas[key] = self._writer.register_schema(name, "jsonschema", data.encode())
         return self._schemas[key]
 
+    def _plan(self) -> tuple[list[int], np.ndarray, str]:
+        """`path_plan` of the scenario (computed once per run)."""
+        if self._path_plan is None:
+            self._path_plan = path_plan(self.scenario)
+        return self._path_plan
+
     def _channel(self, topic: str, schema_name: str, schema: dict, meta: dict[str, str]) -> int:
         return self._writer.register_channel(topic, "json", self._schema(schema_name, schema),
                                              metadata=meta)
 
     def add_mode(self, result: ModeResult) -> None:
-        """Log one mode's series (all ticks, all channels) and its outcome."""
-        m, series = result.mode, result.series
-        dtypes = {c: str(series[c].dtype) for c in series}
-        topics = self._topics(m, series, dtypes)
-        n = series.n
-        if n:
-            self._write_ticks(m, result, topics, n)
+        """Log one finished mode: its series (all ticks, all channels) and its outcome."""
+        series = result.series
+        names = tuple(series)
+        self.begin_mode(result.mode, names, {c: str(series[c].dtype) for c in names})
+        for lo in range(0, series.n, ENCODE_TICKS):
+            self.add_columns(result.mode, [series[c][lo:lo + ENCODE_TICKS] for c in names])
+        self.end_mode(result)
+
+    def begin_mode(self, m: str, channels: tuple[str, ...], dtypes: dict[str, str]) -> None:
+        """Start logging mode ``m``, which records ``channels`` (of numpy ``dtypes``)."""
+        if m in self._modes:
+            raise LogError(f"{self.path}: mode {m!r} is logged twice")
+        self._modes[m] = _ModeLog(self, m, tuple(channels), dict(dtypes))
+
+    def add_columns(self, m: str, columns: list[np.ndarray]) -> None:
+        """Log the next ticks of mode ``m``: one array per channel, in `begin_mode` order."""
+        self._modes[m].write(columns)
+
+    def add_table(self, m: str, table: np.ndarray) -> None:
+        """`add_columns` from a float table, one row per tick (`mjchain.result.Recorder`)."""
+        log = self._modes[m]
+        self.add_columns(m, [table[:, i].astype(log.dtypes[c], copy=False)
+                             for i, c in enumerate(log.names)])
+
+    def end_mode(self, result: ModeResult) -> None:
+        """Close mode ``result.mode``: its last path message, its chunk and its outcome record.
+
+        The ticks logged must be ``result.series``'s (`LogError` otherwise)."""
+        m = result.mode
+        log = self._modes[m]
+        n = log.end()
+        if n != result.series.n:
+            raise LogError(f"{self.path}: mode {m!r} logged {n} ticks, its series has "
+                           f"{result.series.n}")
         flush = getattr(self._writer, "flush", None)
         if flush is not None:  # close the chunk: this mode survives a later truncation
             flush()
@@ -940,116 +1077,19 @@ class RunLogWriter:
             "wall_time": result.wall_time,
             "info": result.info,
             "ticks": n,
-            "channels": list(series),
-            "dtypes": dtypes,
-            "topics": {tp.group: f"/{m}/{tp.group}" for tp in topics},
+            "channels": list(log.names),
+            "dtypes": log.dtypes,
+            "topics": {tp.group: f"/{m}/{tp.group}" for tp in log.topics},
         }))
 
-    def _topics(self, m: str, series: TimeSeries, dtypes) -> list[_Topic]:
+    def _topics(self, m: str, channels: tuple[str, ...], dtypes) -> list[_Topic]:
         topics = []
-        for g, fields in tick_groups(series):
+        for g, fields in tick_groups(channels):
             schema = group_schema(g, fields, dtypes)
             cid = self._channel(f"/{m}/{g}", schema["title"], schema, {
                 "mode": m, "group": g, "fields": json.dumps(list(fields))})
             topics.append(_Topic(g, fields, cid))
         return topics
-
-    def _write_ticks(self, m: str, result: ModeResult, topics: list[_Topic], n: int) -> None:
-        series = result.series
-        t_all = np.asarray(series["t"], dtype=float)
-        has_pose = _has_pose(series)
-        tf_id = path_id = None
-        if has_pose:
-            tf_id = self._channel(f"/{m}/tf", "foxglove.FrameTransforms",
-                                  frame_transforms_schema(), {"mode": m, "group": "tf"})
-            path_id = self._channel(f"/{m}/paths", "foxglove.SceneUpdate", scene_update_schema(),
-                                    {"mode": m, "group": "paths"})
-            path_ticks, trace_idx, reference = self._path_plan(series, t_all,
-                                                               self.scenario.spec.control_rate)
-            rgb = MODE_COLORS.get(m, (0.8, 0.2, 0.8))
-            robot_pts = _points(series["x"][trace_idx], series["y"][trace_idx])
-            # entity texts around their timestamps; the trace so far, joined incrementally
-            ref_entity = _line_entity("reference", reference, REFERENCE_COLOR, 0.02)
-            joined = {0: ""}
-
-            def trace_text(k: int) -> str:
-                j = max(i for i in joined if i <= k)
-                text = joined[j]
-                if k > j:
-                    text = joined[k] = _join_points(text, *robot_pts[j:k])
-                return text
-
-        channel_ids = [tp.channel_id for tp in topics] + ([tf_id] if has_pose else [])
-        for blocks in _segments(self._blocks(m, result, n)):
-            lo, hi = blocks[0].lo, blocks[-1].hi
-            lts = np.concatenate([b.lts for b in blocks]) if len(blocks) > 1 else blocks[0].lts
-            blob: list = []
-            for b in blocks:
-                _set_channels(b, channel_ids)
-                blob.append(memoryview(b.rows).cast("B"))  # tick-major records
-            k_topics = len(channel_ids)
-            sizes_arr = np.concatenate([np.tile(np.array(b.sizes, dtype=np.int64), b.hi - b.lo)
-                                        for b in blocks])
-            cids = np.tile(np.array(channel_ids, dtype=np.int64), hi - lo)
-            times = np.repeat(lts, k_topics)
-            if path_id is not None:
-                ks = [k for k in path_ticks if lo <= k < hi]
-                if ks:
-                    recs = []
-                    for k in ks:
-                        n_pts = int(np.searchsorted(trace_idx, k, side="right"))
-                        pts = trace_text(n_pts)
-                        if n_pts == 0 or trace_idx[n_pts - 1] != k:  # the trace ends at tick k
-                            last = _points(series["x"][k:k + 1], series["y"][k:k + 1])
-                            pts = _join_points(pts, *last)
-                        lt = int(lts[k - lo])
-                        stamp_text = _stamp_text(lt)
-                        trace_entity = _line_entity("trace", pts, rgb, 0.03)
-                        data = (f'{{"deletions":[],"entities":[{{"timestamp":{stamp_text}'
-                                f'{ref_entity},{{"timestamp":{stamp_text}{trace_entity}]}}'
-                                ).encode()
-                        recs.append(_HEAD.pack(_MESSAGE_OPCODE, len(data) + 22, path_id, 0, lt,
-                                               lt) + data)
-                    # each after the records of its tick
-                    at = [(k - lo + 1) * k_topics for k in ks]
-                    cuts = np.cumsum(sizes_arr)[np.array(at) - 1].tolist()
-                    chain, blob, prev = _ByteChain(blob), [], 0
-                    for cut, rec in zip(cuts, recs, strict=True):
-                        blob += chain.slices(prev, cut)
-                        blob.append(rec)
-                        prev = cut
-                    blob += chain.slices(prev, chain.ends[-1])
-                    sizes_arr = np.insert(sizes_arr, at, [len(r) for r in recs])
-                    cids = np.insert(cids, at, path_id)
-                    times = np.insert(times, at, lts[[k - lo for k in ks]])
-            self._writer.add_records(cids, times, sizes_arr, blob, fast=self.fast)
-
-    def _blocks(self, m: str, result: ModeResult, n: int) -> Iterator[_Block]:
-        """The mode's per-tick records, block by block."""
-        series = result.series
-        names = tuple(series)
-        sec_width = _sec_width(self.scenario.spec.duration)
-        groups, tf = tick_groups(series), _has_pose(series)
-        for lo in range(0, n, BLOCK_TICKS):
-            hi = min(n, lo + BLOCK_TICKS)
-            yield _encode_block(m, groups, tf, names, [series[c][lo:hi] for c in names], lo,
-                                sec_width)
-
-    @staticmethod
-    def _path_plan(series, t, rate):
-        """Ticks at which /M/paths is published, trace point ticks, the reference polyline."""
-        n = len(t)
-        duration = float(t[-1] - t[0]) if n else 0.0
-        every = max(1, round(rate * max(1.0 / PATH_RATE, duration / MAX_PATH_MESSAGES)))
-        path_ticks = list(range(0, n, every))
-        if path_ticks[-1] != n - 1:
-            path_ticks.append(n - 1)
-        stride = max(1, round(rate * max(PATH_POINT_PERIOD, duration / MAX_PATH_POINTS)))
-        idx = np.arange(0, n, stride)
-        if idx[-1] != n - 1:
-            idx = np.append(idx, n - 1)
-        reference = _join_points(*_points(series["xr"][idx], series["yr"][idx]))
-        return path_ticks, idx, reference
 
     def finish(self, summary: dict[str, Any] | None = None) -> Path:
         """Write ``summary`` (if given), finalize the file and rename it to ``path``."""
@@ -1391,3 +1431,17 @@ class InterruptGate(SignalRoute):
             yield
         finally:
             self._live = False
+
+    @contextmanager
+    def deferred(self) -> Iterator[None]:
+        """Within ``interruptible()``: a block that must not be cut in the middle (handing a
+        block to the log). A signal that arrives in it raises when it ends, as it would have
+        raised at once."""
+        live, before, self._live = self._live, self.pending, False
+        try:
+            yield
+        finally:
+            self._live = live
+        if live and before is None and self.pending is not None:
+            signum, self.pending = self.pending, None
+            raise KeyboardInterrupt(f"signal {signum}")

@@ -29,6 +29,7 @@ __all__ = [
     "final_speed_gap",
     "first_exceedance",
     "fit_start",
+    "initial_error",
     "mode_metrics",
     "peaking_onset",
     "position_error",
@@ -56,16 +57,26 @@ def divergence_bound(initial_error: float, diverge_error: float) -> float:
     return max(DIVERGE_FACTOR * initial_error, diverge_error)
 
 
-def runaway(series, diverge_error: float | None) -> tuple[int, float, float] | None:
+def initial_error(series) -> float:
+    """The position error of the first tick (m; 0 if it is not finite): `runaway`'s base."""
+    e = position_error({c: series[c][:1] for c in ("x", "y", "xr", "yr")})
+    return float(e[0]) if np.isfinite(e[0]) else 0.0
+
+
+def runaway(series, diverge_error: float | None, e0: float | None = None
+            ) -> tuple[int, float, float] | None:
     """The first tick whose position error exceeds `divergence_bound` (index, error m, bound m).
 
-    None if it never does, if ``diverge_error`` is None (no check), or if there is no tick.
-    Non-finite errors are not counted here (the modes stop on a non-finite state themselves).
+    ``e0`` is the run's `initial_error` (default: that of ``series``, which then starts at the
+    run's first tick; pass it to check a later part of a run). None if no tick exceeds it, if
+    ``diverge_error`` is None (no check), or if there is no tick. Non-finite errors are not
+    counted here (the modes stop on a non-finite state themselves).
     """
-    if diverge_error is None or series.n == 0:
+    if diverge_error is None or len(series["t"]) == 0:
         return None
     e = position_error(series)
-    e0 = float(e[0]) if np.isfinite(e[0]) else 0.0
+    if e0 is None:
+        e0 = initial_error(series)
     bound = divergence_bound(e0, diverge_error)
     idx = np.flatnonzero(np.isfinite(e) & (e > bound))
     return (int(idx[0]), float(e[idx[0]]), bound) if idx.size else None

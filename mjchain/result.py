@@ -6,21 +6,24 @@ The MCAP logger and the plots consume it; `mjchain.metrics` reduces it to the su
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 
 __all__ = [
+    "BLOCK_TICKS",
     "CHANNELS",
     "CHANNEL_UNITS",
     "MUJOCO_CHANNELS",
     "ModeResult",
     "Recorder",
+    "Sink",
     "Status",
     "TimeSeries",
     "empty_series",
+    "series_of",
 ]
 
 Status = Literal["ok", "stalled", "diverged", "interrupted"]
@@ -88,23 +91,63 @@ class TimeSeries(Mapping[str, np.ndarray]):
         return len(self.data["t"]) if "t" in self.data else 0
 
 
-class Recorder:
-    """Collects one row (a tuple in ``channels`` order) per tick; cheap in the control loop."""
+# Ticks a digital mode records between two `Recorder.flush` calls: the unit streamed to the log
+# writer while the mode runs, and the granularity of the runaway check (`mjchain.runner`).
+BLOCK_TICKS = 256
 
-    def __init__(self, channels: tuple[str, ...]) -> None:
+# ``sink(channels, table) -> rows kept``: takes each flushed block (a float table, one row per
+# tick, columns in ``channels`` order) and says how many of its rows the run keeps (all of them,
+# or fewer to end the run at a tick of that block).
+Sink = Callable[[tuple[str, ...], np.ndarray], int]
+
+
+class Recorder:
+    """Collects one row (a tuple in ``channels`` order) per tick; cheap in the control loop.
+
+    ``append(row)`` is the list's own ``append``. ``flush()`` turns the rows collected since the
+    last flush into a float table (a block), hands it to ``sink`` if there is one, and keeps it;
+    modes call it every `BLOCK_TICKS` ticks, so the log is written while the mode runs. A sink
+    that keeps fewer rows than the block holds ends the run: ``flush()`` returns False and the
+    rest of the block is dropped (``stopped`` is then True). ``series()`` flushes the rest.
+    """
+
+    def __init__(self, channels: tuple[str, ...], sink: Sink | None = None) -> None:
         self.channels = channels
         self.rows: list[tuple] = []
         self.append = self.rows.append
+        self.sink = sink
+        self.blocks: list[np.ndarray] = []
+        self.stopped = False
+
+    def flush(self) -> bool:
+        """Move the pending rows into a block (through the sink); False if the run must stop."""
+        if not self.rows or self.stopped:
+            self.rows.clear()
+            return not self.stopped
+        table = np.array(self.rows, dtype=float).reshape(-1, len(self.channels))
+        self.rows.clear()
+        if self.sink is not None:
+            keep = self.sink(self.channels, table)
+            if keep < len(table):
+                table, self.stopped = table[:keep], True
+        self.blocks.append(table)
+        return not self.stopped
 
     def series(self) -> TimeSeries:
-        """The recorded series."""
-        if not self.rows:
-            return empty_series(self.channels)
-        table = np.array(self.rows, dtype=float).reshape(-1, len(self.channels))
-        data = {c: table[:, i].copy() for i, c in enumerate(self.channels)}
-        if "saturated" in data:
-            data["saturated"] = data["saturated"].astype(bool)
-        return TimeSeries(data)
+        """The recorded series (flushing the pending rows first)."""
+        self.flush()
+        return series_of(self.channels, self.blocks)
+
+
+def series_of(channels: tuple[str, ...], blocks: list[np.ndarray]) -> TimeSeries:
+    """The series of consecutive float tables (`Recorder` blocks) of ``channels``."""
+    if not blocks:
+        return empty_series(channels)
+    table = np.concatenate(blocks) if len(blocks) > 1 else blocks[0]
+    data = {c: table[:, i].copy() for i, c in enumerate(channels)}
+    if "saturated" in data:
+        data["saturated"] = data["saturated"].astype(bool)
+    return TimeSeries(data)
 
 
 def empty_series(channels: tuple[str, ...] = CHANNELS) -> TimeSeries:

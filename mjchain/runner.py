@@ -19,12 +19,14 @@ from typing import Any
 
 from . import __version__
 from .log import LOG_NAME, InterruptGate, RunLogWriter
-from .metrics import DIVERGE_FACTOR, compare_series, mode_metrics, runaway
-from .modes import get_mode
-from .result import ModeResult, TimeSeries, empty_series
+from .log_process import LogProcess, open_log
+from .metrics import DIVERGE_FACTOR, compare_series, initial_error, mode_metrics, runaway
+from .modes import STREAMING_MODES, get_mode
+from .result import ModeResult, TimeSeries, empty_series, series_of
 from .scenario import Scenario
 
 __all__ = [
+    "ModeStream",
     "OutputError",
     "RunResult",
     "bound_runaway",
@@ -161,14 +163,82 @@ def bound_runaway(scenario: Scenario, result: ModeResult) -> ModeResult:
                       wall_time=result.wall_time)
 
 
+class ModeStream:
+    """The sink a streaming mode hands its recorded blocks to (`mjchain.result.Recorder`).
+
+    Each block is checked for a runaway (`mjchain.metrics.runaway`, against the position error
+    of the mode's first tick): the run ends at the first runaway tick, so the mode stops
+    simulating past it and the log never holds ticks beyond it; `bound_runaway` then gives
+    the result its status and message, as for a mode that is not streamed. The kept rows go on
+    to ``log`` (if any), signals deferred while they are handed over (``gate``).
+    ``finish(result)`` logs the mode's outcome (or, for a mode that streamed nothing, its whole
+    result).
+    """
+
+    def __init__(self, scenario: Scenario, mode: str,
+                 log: LogProcess | RunLogWriter | None = None,
+                 gate: InterruptGate | None = None) -> None:
+        self.mode, self.log, self.gate = mode, log, gate
+        self.diverge_error = scenario.spec.analysis.diverge_error
+        self.e0: float | None = None
+        self.channels: tuple[str, ...] = ()
+        self.blocks: list = []
+
+    def __call__(self, channels: tuple[str, ...], table) -> int:
+        keep = len(table)
+        if keep == 0:
+            return 0
+        cols = {c: table[:, i] for i, c in enumerate(channels) if c in ("t", "x", "y", "xr", "yr")}
+        if self.e0 is None:
+            self.channels, self.e0 = channels, initial_error(cols)
+        hit = runaway(cols, self.diverge_error, self.e0)
+        if hit is not None:
+            keep = hit[0] + 1
+            table = table[:keep]
+        if self.log is not None:
+            if self.gate is not None:
+                with self.gate.deferred():
+                    self._log(channels, table)
+            else:
+                self._log(channels, table)
+        self.blocks.append(table)
+        return keep
+
+    def _log(self, channels, table) -> None:
+        if len(self.blocks) == 0:
+            dtypes = {c: "bool" if c == "saturated" else "float64" for c in channels}
+            self.log.begin_mode(self.mode, channels, dtypes)
+        self.log.add_table(self.mode, table)
+
+    def series(self) -> TimeSeries:
+        """What was streamed so far (the series of a mode cut off between its blocks)."""
+        return series_of(self.channels, self.blocks) if self.blocks else empty_series()
+
+    def run(self, scenario: Scenario) -> ModeResult:
+        """Run the mode, through this sink if it streams."""
+        run = get_mode(self.mode)
+        return run(scenario, sink=self) if self.mode in STREAMING_MODES else run(scenario)
+
+    def finish(self, result: ModeResult) -> None:
+        """Log the mode's outcome (and its whole series if it streamed none)."""
+        if self.log is None:
+            return
+        if self.blocks:
+            self.log.end_mode(result)
+        else:
+            self.log.add_mode(result)
+
+
 def run_scenario(scenario: Scenario, modes: Iterable[str] | None = None) -> RunResult:
     """Run ``scenario`` in ``modes`` (default: the scenario's own list), in order."""
     run = RunResult(scenario)
     for name in modes if modes is not None else scenario.modes:
+        stream = ModeStream(scenario, name)
         try:
-            result = bound_runaway(scenario, get_mode(name)(scenario))
+            result = bound_runaway(scenario, stream.run(scenario))
         except KeyboardInterrupt:
-            result = ModeResult(name, "interrupted", 0.0, empty_series(), message="interrupted")
+            result = ModeResult(name, "interrupted", 0.0, stream.series(),
+                                message="interrupted")
         run.results[name] = result
         if result.status == "interrupted":
             break
@@ -218,6 +288,7 @@ def execute(
     force: bool = False,
     log: bool = True,
     should_stop: Callable[[], bool] | None = None,
+    log_process: bool | None = None,
 ) -> tuple[RunResult, dict[str, Any]]:
     """Run ``scenario`` and write its run folder ``out_dir`` atomically.
 
@@ -231,32 +302,35 @@ def execute(
     error removes the temporary folder (its log is finalized first) and propagates.
     ``should_stop()`` (a suite's stop request), checked before each mode inside the gate, ends
     the run the same way. Each mode's result passes `bound_runaway` before it is logged.
+
+    The log is written while the modes run, by a child process where forking is safe
+    (``log_process``: None = `mjchain.log_process.fork_is_safe`; False = in this process).
     """
     out_dir = Path(out_dir)
     modes = tuple(modes)
     tmp = prepare_out_dir(out_dir, force)
-    writer: RunLogWriter | None = None
+    writer: LogProcess | RunLogWriter | None = None
     try:
         with InterruptGate() as gate:
             vers = versions()
-            runners = {name: get_mode(name) for name in modes}  # imports: before the log starts
+            for name in modes:  # imports: before the log (a child process) starts
+                get_mode(name)
             if log:
-                writer = RunLogWriter(tmp / LOG_NAME, scenario, vers, modes)
+                writer = open_log(tmp / LOG_NAME, scenario, vers, modes, process=log_process)
             run = RunResult(scenario)
             for name in modes:
+                stream = ModeStream(scenario, name, writer, gate)
                 try:
                     with gate.interruptible():
                         if should_stop is not None and should_stop():
                             raise KeyboardInterrupt("stop requested")
-                        result = runners[name](scenario)
+                        result = stream.run(scenario)
                 except KeyboardInterrupt:
-                    result = ModeResult(
-                        name, "interrupted", 0.0, empty_series(), message="interrupted"
-                    )
+                    result = ModeResult(name, "interrupted", 0.0, stream.series(),
+                                        message="interrupted")
                 result = bound_runaway(scenario, result)
                 run.results[name] = result
-                if writer is not None:
-                    writer.add_mode(result)
+                stream.finish(result)
                 if result.status == "interrupted":
                     break
             summary = run.summary()

@@ -361,16 +361,21 @@ def test_interrupted_run_leaves_a_finalized_log(sig, tmp_path):
     assert diff_summaries(summary, logged.recompute_summary()) == []
 
 
-def test_signal_while_logging_stops_the_run_before_the_next_mode(tmp_path, monkeypatch):
-    add_mode = RunLogWriter.add_mode
+@pytest.mark.parametrize("process", [True, False], ids=["log-process", "in-process"])
+def test_signal_while_logging_stops_the_run_before_the_next_mode(tmp_path, monkeypatch,
+                                                                  process):
+    import mjchain.runner as runner
 
-    def add_mode_and_signal(self, result):
+    finish = runner.ModeStream.finish
+
+    def finish_and_signal(self, result):
         if result.mode == "ideal":
             os.kill(os.getpid(), signal.SIGINT)  # deferred: the log is written in full
-        add_mode(self, result)
+        finish(self, result)
 
-    monkeypatch.setattr(RunLogWriter, "add_mode", add_mode_and_signal)
-    run, _ = execute(short_scenario(), ("ideal", "sampled"), tmp_path / "r")
+    monkeypatch.setattr(runner.ModeStream, "finish", finish_and_signal)
+    run, _ = execute(short_scenario(), ("ideal", "sampled"), tmp_path / "r",
+                     log_process=process)
     assert run.interrupted
     assert run.results["ideal"].status == "ok" and run.results["sampled"].status == "interrupted"
     logged = read_run(tmp_path / "r" / LOG_NAME)
@@ -398,7 +403,7 @@ def test_an_error_removes_the_temporary_folder(tmp_path, monkeypatch):
 
     def get_mode(name):
         if name == "sampled":
-            def broken(scenario):
+            def broken(scenario, sink=None):
                 raise RuntimeError("boom")
             return broken
         return real(name)

@@ -1,4 +1,5 @@
-"""The simulation modes (SPEC §6). Each is a module with ``run(scenario) -> ModeResult``.
+"""The simulation modes (SPEC §6). Each is a module with ``run(scenario) -> ModeResult``
+(``run(scenario, sink)`` for `STREAMING_MODES`).
 
 - ``ideal``: continuous-time closed loop, adaptive ODE solver, bounded work.
 - ``sampled``: digital controller (zero-order hold) on exact unicycle kinematics.
@@ -17,9 +18,12 @@ if TYPE_CHECKING:
     from ..result import ModeResult
     from ..scenario import Scenario
 
-__all__ = ["MODE_MODULES", "get_mode"]
+__all__ = ["MODE_MODULES", "STREAMING_MODES", "get_mode"]
 
 MODE_MODULES = {"ideal": "ideal", "sampled": "sampled", "mujoco": "mujoco_mode"}
+# Modes whose ``run(scenario, sink=...)`` hands its recorded blocks to ``sink`` while it runs
+# (`mjchain.result.Recorder`); the others return their whole series at the end.
+STREAMING_MODES = frozenset({"sampled", "mujoco"})
 
 
 def get_mode(name: str) -> Callable[[Scenario], ModeResult]:

@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 
 from ..digital import DigitalController
-from ..result import CHANNELS, MUJOCO_CHANNELS, ModeResult, Recorder
+from ..result import BLOCK_TICKS, CHANNELS, MUJOCO_CHANNELS, ModeResult, Recorder, Sink
 from ..robot import (
     BASE_SITE,
     DEFAULT_MODEL,
@@ -115,8 +115,9 @@ def steps_per_tick(scenario: Scenario, timestep: float) -> int:
     return nstep
 
 
-def run(scenario: Scenario) -> ModeResult:
-    """Run ``scenario`` in mujoco mode."""
+def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
+    """Run ``scenario`` in mujoco mode; ``sink`` takes the recorded blocks as they fill
+    (`mjchain.result.Recorder`) and may end the run at one of their ticks."""
     wall0 = time.perf_counter()
     cfg = scenario.spec.mujoco
     robot = load_robot(scenario)
@@ -137,7 +138,8 @@ def run(scenario: Scenario) -> ModeResult:
 
     warnings: list[str] = []
     mujoco.set_mju_user_warning(warnings.append)  # MuJoCo's warnings, not its log file
-    rec = Recorder(CHANNELS + MUJOCO_CHANNELS)
+    rec = Recorder(CHANNELS + MUJOCO_CHANNELS, sink)
+    flush_at = BLOCK_TICKS - 1
     status, message, t, saturated_ticks = "ok", "", 0.0, 0
     read = _StateReader(robot)
     # the loop's per-tick names, bound once
@@ -173,6 +175,10 @@ def run(scenario: Scenario) -> ModeResult:
                 why = "; ".join(warnings) if warnings else "non-finite state or command"
                 message = f"{why} at t = {t:.6g} s"
                 break
+            if k == flush_at:
+                flush_at += BLOCK_TICKS
+                if not rec.flush():
+                    break
             if k == n:
                 break
             if pending:
@@ -185,11 +191,15 @@ def run(scenario: Scenario) -> ModeResult:
         status, message = "interrupted", f"interrupted at t = {t:.6g} s"
     finally:
         mujoco.set_mju_user_warning(None)
+    series = rec.series()
+    if rec.stopped:  # the sink ended the run at a tick of its last block
+        t = float(series["t"][-1])
+        saturated_ticks = int(series["saturated"].sum())
     return ModeResult(
         mode="mujoco",
         status=status,
         end_time=t,
-        series=rec.series(),
+        series=series,
         info={
             "saturated_ticks": saturated_ticks,
             "model": str(robot.model_path),

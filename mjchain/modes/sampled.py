@@ -12,23 +12,24 @@ import time
 
 from ..digital import DigitalController
 from ..kinematics import arc_step
-from ..result import CHANNELS, ModeResult, Recorder
+from ..result import BLOCK_TICKS, CHANNELS, ModeResult, Recorder, Sink
 from ..scenario import Scenario
 
 __all__ = ["run"]
 
 
-def run(scenario: Scenario) -> ModeResult:
-    """Run ``scenario`` in sampled mode."""
+def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
+    """Run ``scenario`` in sampled mode; ``sink`` takes the recorded blocks as they fill
+    (`mjchain.result.Recorder`) and may end the run at one of their ticks."""
     wall0 = time.perf_counter()
     dt, n = scenario.dt, scenario.n_ticks
     ctrl = DigitalController(scenario.controller, scenario.reference, dt)
     start = scenario.spec.robot.start
     x, y = start.x, start.y
     theta = ctrl.initial_heading(start.theta)
-    rec = Recorder(CHANNELS)
+    rec = Recorder(CHANNELS, sink)
     status, message, t = "ok", "", 0.0
-    isfinite, append, tick = math.isfinite, rec.append, ctrl.step
+    isfinite, append, tick, flush_at = math.isfinite, rec.append, ctrl.step, BLOCK_TICKS - 1
     try:
         for k in range(n + 1):
             t = k * dt
@@ -38,16 +39,23 @@ def run(scenario: Scenario) -> ModeResult:
             if not (isfinite(v) and isfinite(omega) and isfinite(ctrl.x2d)):
                 status, message = "diverged", f"non-finite control at t = {t:.6g} s"
                 break
+            if k == flush_at:
+                flush_at += BLOCK_TICKS
+                if not rec.flush():
+                    break
             if k == n:
                 break
             x, y, theta = arc_step(x, y, theta, v, omega, dt)
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t = {t:.6g} s"
+    series = rec.series()
+    if rec.stopped:  # the sink ended the run at a tick of its last block
+        t = float(series["t"][-1])
     return ModeResult(
         mode="sampled",
         status=status,
         end_time=t,
-        series=rec.series(),
+        series=series,
         info={"control_rate": scenario.spec.control_rate, "hold": "zero-order",
               "integration": "closed-form unicycle arcs"},
         message=message,

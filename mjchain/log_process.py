@@ -1,0 +1,220 @@
+"""The run log written by a child process while the modes run.
+
+Encoding a mode's ticks as JSON and compressing them costs about as much CPU as a third of the
+MuJoCo physics (``docs/log.md``). `LogProcess` moves that work to a child process forked at the
+start of the run: the modes hand it their recorded blocks as they fill
+(`mjchain.result.Recorder.flush`), the child encodes and writes them with the same
+`mjchain.log.RunLogWriter` while the parent simulates on, and at the end of the run only the
+last block and the file's summary section are left to wait for. The file is the one the
+in-process writer makes, message for message (a test asserts it).
+
+The child ignores SIGINT and SIGTERM: the parent turns them into an interrupted run and
+finalizes the log through the pipe. If the parent dies, the child reads the end of the pipe and
+finalizes what it received (without a summary), so a killed run still leaves a readable
+``run.mcap.part``. The parent waits for the child before it returns or raises.
+
+`open_log` picks the child process where forking is safe (Linux, the main thread, no other
+Python thread; `fork_is_safe`) and the in-process writer elsewhere; both have the same methods.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+import traceback
+from multiprocessing import Pipe
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .log import LogError, RunLogWriter
+from .result import ModeResult, TimeSeries
+
+__all__ = ["LogProcess", "fork_is_safe", "open_log"]
+
+PIPE_BYTES = 1 << 20  # the pipe's buffer (Linux F_SETPIPE_SZ, best effort): blocks in flight
+
+
+def fork_is_safe() -> bool:
+    """Whether this process may fork a Python child: Linux, main thread, no other Python
+    thread (a lock another thread held at the fork would stay held in the child). The native
+    thread pools of OpenBLAS are fork-safe (they re-initialise in the child)."""
+    return (sys.platform == "linux" and hasattr(os, "fork")
+            and threading.current_thread() is threading.main_thread()
+            and threading.active_count() == 1)
+
+
+class _Outcome:
+    """A finished mode without its series: what `RunLogWriter.end_mode` records."""
+
+    def __init__(self, result: ModeResult) -> None:
+        self.mode, self.status, self.message = result.mode, result.status, result.message
+        self.end_time, self.wall_time, self.info = result.end_time, result.wall_time, result.info
+        self.n = result.series.n
+
+    @property
+    def series(self) -> Any:  # end_mode reads ``series.n`` only
+        return self
+
+
+def _serve(conn, back, path: Path, scenario, versions: dict[str, str], modes: tuple[str, ...],
+           options: dict[str, Any]) -> None:
+    """The child: a `RunLogWriter` driven by the messages on ``conn``."""
+    writer = RunLogWriter(path, scenario, versions, modes, **options)
+    back.send(("ready", None))
+    try:
+        while True:
+            try:
+                op, *args = conn.recv()
+            except EOFError:  # the parent is gone: keep what came
+                return
+            if op == "table":
+                writer.add_table(*args)
+            elif op == "begin":
+                writer.begin_mode(*args)
+            elif op == "end":
+                writer.end_mode(*args)
+            elif op == "finish":
+                writer.finish(*args)
+                return
+            else:  # pragma: no cover - the parent sends only the above
+                raise LogError(f"log process: unknown request {op!r}")
+    finally:
+        writer.close()
+
+
+def _set_pipe_size(fd: int) -> None:
+    try:
+        import fcntl
+
+        fcntl.fcntl(fd, getattr(fcntl, "F_SETPIPE_SZ", 1031), PIPE_BYTES)
+    except (OSError, ImportError):  # not Linux, or above /proc/sys/fs/pipe-max-size
+        pass
+
+
+class LogProcess:
+    """`RunLogWriter`'s methods, carried out by a forked child process (see the module).
+
+    Errors of the child (e.g. the disk is full) come back as `LogError` from the next call;
+    ``close()`` ends the child and waits for it (idempotent).
+    """
+
+    def __init__(self, path: Path | str, scenario, versions: dict[str, str],
+                 modes: tuple[str, ...] = (), **options: Any) -> None:
+        self.path = Path(path)
+        recv, send = Pipe(duplex=False)
+        back_recv, back_send = Pipe(duplex=False)
+        _set_pipe_size(send.fileno())
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover - the child (coverage does not follow os.fork)
+            code = 1
+            try:
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+                signal.signal(signal.SIGTERM, signal.SIG_IGN)
+                send.close()
+                back_recv.close()
+                _serve(recv, back_send, self.path, scenario, versions, modes, options)
+                back_send.send(("done", None))
+                code = 0
+            except BaseException as exc:
+                try:
+                    text = (str(exc) if isinstance(exc, LogError | OSError)
+                            else "".join(traceback.format_exception(exc)))
+                    back_send.send(("error", text))
+                except BaseException:
+                    pass
+            finally:
+                os._exit(code)
+        recv.close()
+        back_send.close()
+        self.pid: int | None = pid
+        self._conn, self._back = send, back_recv
+        self._error: str | None = None
+        self._expect("ready")
+
+    def _expect(self, what: str) -> None:
+        """Wait for the child's ``what`` (`LogError` with its message if it failed)."""
+        try:
+            op, text = self._back.recv()
+        except (EOFError, OSError):
+            op, text = "error", None
+        if op != what:
+            self._fail(text)
+
+    def _fail(self, text: str | None = None):
+        if text is None:
+            try:  # the child's own report, if it could send one
+                if self._back.poll():
+                    _, text = self._back.recv()
+            except (EOFError, OSError):
+                pass
+        self._error = text or "the log process ended without a report"
+        self.close()
+        raise LogError(f"{self.path}: writing the log failed: {self._error}")
+
+    def _send(self, *message: Any) -> None:
+        if self.pid is None:
+            raise LogError(f"{self.path}: the log is closed"
+                           + (f" ({self._error})" if self._error else ""))
+        try:
+            self._conn.send(message)
+        except OSError:  # the child died (BrokenPipeError)
+            self._fail()
+
+    def begin_mode(self, m: str, channels: tuple[str, ...], dtypes: dict[str, str]) -> None:
+        self._send("begin", m, tuple(channels), dict(dtypes))
+
+    def add_table(self, m: str, table: np.ndarray) -> None:
+        self._send("table", m, np.ascontiguousarray(table))
+
+    def end_mode(self, result: ModeResult) -> None:
+        self._send("end", _Outcome(result))
+
+    def add_mode(self, result: ModeResult) -> None:
+        """A finished mode (its whole series; the child encodes it while the run goes on)."""
+        series: TimeSeries = result.series
+        names = tuple(series)
+        self.begin_mode(result.mode, names, {c: str(series[c].dtype) for c in names})
+        if series.n:
+            self.add_table(result.mode, np.stack([series[c] for c in names], axis=1)
+                           .astype(float))
+        self.end_mode(result)
+
+    def finish(self, summary: dict[str, Any] | None = None) -> Path:
+        """Send the summary and wait until the child has finalized and renamed the file."""
+        self._send("finish", summary)
+        self._expect("done")
+        self.close()
+        return self.path
+
+    def close(self) -> None:
+        """End the child (it finalizes what it received) and wait for it."""
+        if self.pid is None:
+            return
+        pid, self.pid = self.pid, None
+        self._conn.close()
+        try:
+            os.waitpid(pid, 0)
+        except ChildProcessError:  # pragma: no cover - reaped elsewhere
+            pass
+        finally:
+            self._back.close()
+
+    def __enter__(self) -> LogProcess:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def open_log(path: Path | str, scenario, versions: dict[str, str], modes: tuple[str, ...] = (),
+             *, process: bool | None = None, **options: Any) -> LogProcess | RunLogWriter:
+    """The run's log writer: a `LogProcess` if ``process`` (default: where `fork_is_safe`),
+    else the in-process `RunLogWriter`."""
+    if process is None:
+        process = fork_is_safe()
+    cls = LogProcess if process else RunLogWriter
+    return cls(path, scenario, versions, modes, **options)
