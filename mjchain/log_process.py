@@ -71,8 +71,10 @@ def _serve(conn, back, path: Path, scenario, versions: dict[str, str], modes: tu
                 op, *args = conn.recv()
             except EOFError:  # the parent is gone: keep what came
                 return
-            if op == "table":
-                writer.add_table(*args)
+            if op == "table":  # the table's bytes follow as one message
+                m, shape = args
+                table = np.frombuffer(conn.recv_bytes(), dtype=float).reshape(shape)
+                writer.add_table(m, table)
             elif op == "begin":
                 writer.begin_mode(*args)
             elif op == "end":
@@ -133,10 +135,13 @@ class LogProcess:
         self.pid: int | None = pid
         self._conn, self._back = send, back_recv
         self._error: str | None = None
-        self._expect("ready")
+        self._ready = False  # the child's "ready" (its file is open) not yet read
 
     def _expect(self, what: str) -> None:
         """Wait for the child's ``what`` (`LogError` with its message if it failed)."""
+        if not self._ready:
+            self._ready = True
+            self._expect("ready")
         try:
             op, text = self._back.recv()
         except (EOFError, OSError):
@@ -145,22 +150,28 @@ class LogProcess:
             self._fail(text)
 
     def _fail(self, text: str | None = None):
-        if text is None:
-            try:  # the child's own report, if it could send one
-                if self._back.poll():
-                    _, text = self._back.recv()
-            except (EOFError, OSError):
-                pass
+        """Close, and raise `LogError` with the child's report (read here if not given)."""
+        try:  # the child's own report, if it could send one (after its "ready", if any)
+            while text is None and self._back.poll(1.0):
+                _, text = self._back.recv()
+        except (EOFError, OSError):
+            pass
         self._error = text or "the log process ended without a report"
         self.close()
         raise LogError(f"{self.path}: writing the log failed: {self._error}")
 
-    def _send(self, *message: Any) -> None:
+    def _send(self, *message: Any, data: memoryview | None = None) -> None:
+        """Send ``message`` (pickled), then ``data`` as raw bytes if given."""
         if self.pid is None:
             raise LogError(f"{self.path}: the log is closed"
                            + (f" ({self._error})" if self._error else ""))
+        if not self._ready and self._back.poll():  # the child's first word: ready or failed
+            self._ready = True
+            self._expect("ready")
         try:
             self._conn.send(message)
+            if data is not None:
+                self._conn.send_bytes(data)
         except OSError:  # the child died (BrokenPipeError)
             self._fail()
 
@@ -168,7 +179,8 @@ class LogProcess:
         self._send("begin", m, tuple(channels), dict(dtypes))
 
     def add_table(self, m: str, table: np.ndarray) -> None:
-        self._send("table", m, np.ascontiguousarray(table))
+        table = np.ascontiguousarray(table, dtype=float)
+        self._send("table", m, table.shape, data=memoryview(table).cast("B"))
 
     def end_mode(self, result: ModeResult) -> None:
         self._send("end", _Outcome(result))

@@ -1,0 +1,192 @@
+"""The log written by a child process while the modes run (`mjchain.log_process`).
+
+Its file must be the in-process writer's, message for message; the child must finalize what it
+received when the parent dies; its failures must reach the parent as `LogError`; and a mode
+streamed to it must end at its runaway tick exactly as an unstreamed mode is cut there.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from mjchain.log import LOG_NAME, LogError, RunLogWriter, diff_summaries, iter_messages, read_run
+from mjchain.log_process import LogProcess, fork_is_safe, open_log
+from mjchain.runner import execute, run_scenario, versions
+from mjchain.scenario import Scenario, load_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = ROOT / "scenarios" / "paper" / "fig2-circle-kexp.yaml"
+RUNAWAY = ROOT / "scenarios" / "diverging" / "unproven-gains.yaml"
+LINUX = pytest.mark.skipif(not fork_is_safe(), reason="the log process needs os.fork (Linux)")
+
+
+def short(path: Path = PAPER, duration: float = 4.0) -> Scenario:
+    text = path.read_text()
+    lines = [f"duration: {duration}" if ln.startswith("duration:") else ln
+             for ln in text.splitlines()]
+    return Scenario.from_text("\n".join(lines) + "\n", path)
+
+
+def messages(path: Path) -> list[tuple[str, int, bytes]]:
+    return [(m.topic, m.log_time, m.data) for m in iter_messages(path)]
+
+
+def metadata(path: Path) -> dict[str, dict]:
+    run = read_run(path)
+    return {m: {k: v for k, v in info.items() if k != "wall_time"}
+            for m, info in run.mode_info.items()}
+
+
+@LINUX
+def test_the_runner_logs_through_a_child_process_where_it_can(tmp_path, monkeypatch):
+    import mjchain.runner as runner
+
+    made = []
+
+    def spy(*args, **kwargs):
+        w = open_log(*args, **kwargs)
+        made.append(w)
+        return w
+
+    monkeypatch.setattr(runner, "open_log", spy)
+    execute(short(), ("sampled",), tmp_path / "a")
+    execute(short(), ("sampled",), tmp_path / "b", log_process=False)
+    assert [type(w) for w in made] == [LogProcess, RunLogWriter]
+    assert made[0].pid is None  # the child was waited for
+
+
+@LINUX
+@pytest.mark.parametrize("path", [PAPER, RUNAWAY], ids=["paper", "runaway"])
+def test_the_child_writes_the_in_process_file_message_for_message(tmp_path, path):
+    s = short(path, 4.0 if path == PAPER else 12.0)
+    modes = ("ideal", "sampled", "mujoco")
+    runs = {}
+    for process in (True, False):
+        out = tmp_path / str(process)
+        runs[process] = execute(s, modes, out, log_process=process)
+    a, b = tmp_path / "True" / LOG_NAME, tmp_path / "False" / LOG_NAME
+    ma, mb = messages(a), messages(b)
+    assert len(ma) == len(mb) > 0
+    assert ma == mb  # topics, log times and JSON bodies, in order
+    assert metadata(a) == metadata(b)
+    summary = json.loads((tmp_path / "True" / "summary.json").read_text())
+    assert diff_summaries(summary, read_run(a).recompute_summary()) == []
+    if path == RUNAWAY:  # the streamed digital modes were cut at their runaway tick
+        for m in ("sampled", "mujoco"):
+            res = runs[True][0].results[m]
+            assert res.status == "diverged" and res.message.startswith("runaway")
+            assert read_run(a).modes[m].n == res.series.n < 12 * 100 + 1
+
+
+@pytest.mark.parametrize("mode", ["sampled", "mujoco"])
+def test_streamed_runaway_cut_equals_the_cut_after_the_run(mode):
+    """The sink ends the run at the runaway tick (block by block); `bound_runaway` on the whole
+    unstreamed series cuts at the same tick with the same message."""
+    from mjchain.modes import get_mode
+    from mjchain.runner import bound_runaway
+
+    s = load_scenario(RUNAWAY)
+    streamed = run_scenario(s, (mode,)).results[mode]
+    whole = get_mode(mode)(s)  # no sink: runs to its own end
+    cut = bound_runaway(s, whole)
+    assert whole.series.n > cut.series.n  # it did run past the runaway tick
+    assert streamed.status == cut.status == "diverged"
+    assert streamed.message == cut.message
+    assert streamed.end_time == cut.end_time
+    assert streamed.series.n == cut.series.n
+    for c in cut.series:
+        assert (streamed.series[c] == cut.series[c]).all(), c
+    if mode == "mujoco":
+        assert streamed.info["saturated_ticks"] == cut.info["saturated_ticks"]
+
+
+@LINUX
+def test_a_failure_in_the_child_reaches_the_parent(tmp_path, monkeypatch):
+    def broken(self, m, table):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(RunLogWriter, "add_table", broken)  # inherited by the forked child
+    with pytest.raises(LogError, match="No space left on device"):
+        execute(short(), ("sampled",), tmp_path / "r", log_process=True)
+    assert list(tmp_path.iterdir()) == []  # the temporary folder is gone
+    with pytest.raises(ChildProcessError):
+        os.waitpid(-1, os.WNOHANG)  # no child left behind
+
+
+@LINUX
+def test_the_child_finalizes_what_it_received_when_the_parent_is_closed(tmp_path):
+    s = short()
+    path = tmp_path / LOG_NAME
+    w = LogProcess(path, s, versions(), ("sampled",))
+    result = run_scenario(s, ("sampled",)).results["sampled"]
+    w.add_mode(result)
+    w.close()  # no summary, as when the parent dies: the child finalizes and renames
+    run = read_run(path)
+    assert run.summary is None and run.modes["sampled"].n == result.series.n
+    w.close()  # idempotent
+    with pytest.raises(LogError, match="closed"):
+        w.add_mode(result)
+
+
+@LINUX
+def test_a_killed_parent_leaves_a_finalized_log_of_what_it_streamed(tmp_path):
+    """SIGKILL the parent in the middle of a mujoco mode: the child reads the end of the pipe
+    and finalizes the ticks it received (the run folder stays a temporary one)."""
+    out = tmp_path / "r"
+    long = tmp_path / "long.yaml"  # 120 s: the kill comes long before the end
+    long.write_text(PAPER.read_text().replace("duration: 30.0", "duration: 120.0"))
+    assert "duration: 120.0" in long.read_text()
+    script = textwrap.dedent(f"""
+        import sys
+        from pathlib import Path
+        from mjchain.runner import execute
+        from mjchain.scenario import load_scenario
+        s = load_scenario({str(long)!r})
+        print("start", flush=True)
+        execute(s, ("mujoco",), Path({str(out)!r}), log_process=True)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
+
+    def parts() -> list[Path]:
+        return list(tmp_path.glob(".r.tmp-*/run.mcap*"))
+
+    def streamed() -> bool:  # a first chunk (1 MiB) reached the file: the mode is running
+        return any(p.stat().st_size > 1 << 20 for p in parts() if p.exists())
+
+    try:
+        deadline = time.monotonic() + 120
+        while not streamed():
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    deadline = time.monotonic() + 60
+    while not list(tmp_path.glob(".r.tmp-*/run.mcap")):  # the orphaned child renames it
+        assert time.monotonic() < deadline, parts()
+        time.sleep(0.05)
+    time.sleep(0.2)
+    assert not out.exists()
+    run = read_run(next(tmp_path.glob(".r.tmp-*/run.mcap")))
+    assert run.summary is None
+    n = run.modes["mujoco"].n
+    assert 0 < n < 12001 and n % log_process_block() == 0  # whole blocks, as streamed
+    assert "mjchain.mode.mujoco" not in run.metadata
+
+
+def log_process_block() -> int:
+    from mjchain.result import BLOCK_TICKS
+
+    return BLOCK_TICKS
