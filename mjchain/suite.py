@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from .log import SignalRoute
+from .log_process import fork_is_safe
 from .scenario import MSG_FIELD, Scenario, ScenarioError, find_scenarios, load_scenario
 
 __all__ = ["SUITE_COLUMNS", "SuiteResult", "is_complete", "plan_suite", "run_suite"]
@@ -414,8 +415,7 @@ def _pool_context(plot: bool):
     OpenBLAS (numpy, scipy) are fork-safe: they re-initialise in the child (pthread_atfork).
     Elsewhere (other platforms, threads, e.g. a notebook kernel) workers are spawned.
     """
-    if (sys.platform != "linux" or threading.current_thread() is not threading.main_thread()
-            or threading.active_count() > 1):
+    if not fork_is_safe():
         return multiprocessing.get_context("spawn")
     import importlib
 
