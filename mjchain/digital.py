@@ -8,18 +8,24 @@ next tick, and advances its own introduced state ``x2d`` by forward Euler,
 `DigitalController.tick` is the reference implementation, written through
 `mjchain.tracking.evaluate` and `mjchain.tracking.row`; `DigitalController.step` is the per-tick
 fast path the modes run: the same transform and the same `mjchain.controllers.control_law`, the
-same floating-point operations in the same order, without the intermediate named tuples, so it
+same floating-point operations in the same order, without the intermediate named tuples, and
+with the reference read from a table of `TABLE_TICKS` ticks (`Line.table`, `Circle.table`,
+`Point.table`: the same doubles as ``reference.at(k * dt)``) filled a block at a time, so it
 gives the same numbers bit for bit (``tests/test_digital.py`` asserts it over real runs).
 """
 
 from __future__ import annotations
 
+from math import cos, sin
+
 from .controllers import UniversalController, control_law
 from .references import Reference
 from .tracking import TrackingEval, evaluate, row
-from .transform import nearest_angle, to_chained, unicycle_inputs, unwrap_step
+from .transform import nearest_angle, unwrap_step
 
-__all__ = ["DigitalController"]
+__all__ = ["TABLE_TICKS", "DigitalController"]
+
+TABLE_TICKS = 256  # reference samples computed at a time by `DigitalController.step`
 
 
 class DigitalController:
@@ -31,12 +37,18 @@ class DigitalController:
         dt: control period (s).
     """
 
+    __slots__ = ("_gains", "_k0", "_k1", "_refs", "controller", "dt", "reference", "theta",
+                 "x2d")
+
     def __init__(self, controller: UniversalController, reference: Reference, dt: float):
         self.controller = controller
         self.reference = reference
         self.dt = dt
         self.x2d: float | None = None
         self.theta: float | None = None  # last continuous heading (rad)
+        self._gains = controller.gains
+        self._k0 = self._k1 = 0  # `step`'s reference table holds ticks k0 ≤ k < k1
+        self._refs: list[tuple] = []
 
     def initial_heading(self, theta0: float) -> float:
         """The representative of ``theta0 mod 2π`` nearest ``θr(0)`` (SPEC §1)."""
@@ -67,27 +79,31 @@ class DigitalController:
         self.x2d = x2d + ev.law.x2d_dot * self.dt
         return ev, row(t, x, y, theta, x2d, ref, ev)
 
-    def step(self, t: float, x: float, y: float, theta: float) -> tuple:
-        """`tick`'s row alone, by the fast path (floats only; the same numbers bit for bit).
+    def step(self, k: int, x: float, y: float, theta: float) -> tuple:
+        """`tick`'s row at tick ``k`` (``t = k dt``), by the fast path (floats only; the same
+        numbers bit for bit as ``tick(k * dt, x, y, theta)``).
 
-        Returns the row of `mjchain.result.CHANNELS` for time ``t`` (s) and pose ``(x m, y m,
-        theta rad, continuous)``; its last two values are the held command ``(v m/s, ω rad/s)``.
+        Returns the row of `mjchain.result.CHANNELS` for pose ``(x m, y m, theta rad,
+        continuous)``; its last two values are the held command ``(v m/s, ω rad/s)``.
         """
-        ref = self.reference.at(t)
-        xr, yr, thetar, vr, omegar, x1r, x2r, x3r, u1r, u2r = ref
-        x1, x2, x3 = to_chained(x, y, theta)
-        x1e, x2e, x3e = x1 - x1r, x2 - x2r, x3 - x3r
+        if not self._k0 <= k < self._k1:
+            self._k0, self._k1 = k, k + TABLE_TICKS
+            self._refs = self.reference.table(k, k + TABLE_TICKS, self.dt)
+        xr, yr, thetar, vr, omegar, x1r, x2r, x3r, u1r, u2r = self._refs[k - self._k0]
+        c, s = cos(theta), sin(theta)  # to_chained(x, y, theta), written out
+        x2, x3 = x * c + y * s, x * s - y * c
+        x1e, x2e, x3e = theta - x1r, x2 - x2r, x3 - x3r
         x2d = self.x2d
         if x2d is None:
             x2d = self.controller.initial_x2d(x1e, x2e, x3e)
         u1, u2, x2d_dot, V, W, z, e2, rate = control_law(
-            x1e, x2e, x3e, x2r, u1r, u2r, x2d, self.controller.gains
+            x1e, x2e, x3e, x2r, u1r, u2r, x2d, self._gains
         )
-        self.x2d = x2d + x2d_dot * self.dt
-        v, omega = unicycle_inputs(u1, u2, x3)
-        return (
-            t, x, y, theta, xr, yr, thetar, vr, omegar,
-            x1, x2, x3, x1r, x2r, x3r, x1e, x2e, x3e,
+        dt = self.dt
+        self.x2d = x2d + x2d_dot * dt
+        return (  # v, omega = unicycle_inputs(u1, u2, x3), written out
+            k * dt, x, y, theta, xr, yr, thetar, vr, omegar,
+            theta, x2, x3, x1r, x2r, x3r, x1e, x2e, x3e,
             x2d, V, W, z, e2, rate,
-            u1, u2, u1r, u2r, v, omega,
+            u1, u2, u1r, u2r, u2 + u1 * x3, u1,
         )

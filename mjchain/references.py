@@ -46,6 +46,24 @@ def _is_scalar(t) -> bool:
     return isinstance(t, float | int)
 
 
+def _ticks(k0: int, k1: int, dt: float) -> np.ndarray:
+    """``[k * dt for k in range(k0, k1)]`` as an array: the same doubles (an exact int → float
+    conversion, then one rounded product)."""
+    return np.arange(k0, k1, dtype=np.int64) * dt
+
+
+def _table(x, y, theta, v, omega, c, s) -> list[tuple]:
+    """Rows of `_sample` from arrays (or floats, broadcast) of the pose and inputs, with
+    ``c, s = cos θ, sin θ`` already evaluated by `math` (elementwise + − × only below, which
+    numpy rounds exactly as Python floats do)."""
+    x2, x3 = x * c + y * s, x * s - y * c
+    u2 = v - omega * x3
+    n = len(x2)
+    cols = [a.tolist() if isinstance(a, np.ndarray) else [a] * n
+            for a in (x, y, theta, v, omega, theta, x2, x3, omega, u2)]
+    return list(zip(*cols, strict=True))
+
+
 @dataclass(frozen=True)
 class Line:
     """Straight line from pose ``(x0 m, y0 m, theta0 rad)`` at speed ``speed`` (m/s), ``ωr = 0``."""
@@ -69,6 +87,12 @@ class Line:
         return _sample(
             self.x0 + d * c, self.y0 + d * s, self.theta0 * full, self.speed * full, 0.0 * full
         )
+
+    def table(self, k0: int, k1: int, dt: float) -> list[tuple]:
+        """``tuple(self.at(k * dt))`` for ``k0 ≤ k < k1``, bit for bit, vectorised."""
+        c, s = math.cos(self.theta0), math.sin(self.theta0)
+        d = self.speed * _ticks(k0, k1, dt)
+        return _table(self.x0 + d * c, self.y0 + d * s, self.theta0, self.speed, 0.0, c, s)
 
 
 @dataclass(frozen=True)
@@ -108,6 +132,19 @@ class Circle:
         y = self.y0 - r * (cos(th) - math.cos(self.theta0))
         return _sample(x, y, th, v, om)
 
+    def table(self, k0: int, k1: int, dt: float) -> list[tuple]:
+        """``tuple(self.at(k * dt))`` for ``k0 ≤ k < k1``, bit for bit, vectorised (the sines
+        and cosines by `math`, numpy's may differ in the last bit)."""
+        r = self.radius
+        w = self.speed / r
+        th = self.theta0 + w * _ticks(k0, k1, dt)
+        angles = th.tolist()
+        sin = np.array(list(map(math.sin, angles)))
+        cos = np.array(list(map(math.cos, angles)))
+        x = self.x0 + r * (sin - math.sin(self.theta0))
+        y = self.y0 - r * (cos - math.cos(self.theta0))
+        return _table(x, y, th, self.speed, w, cos, sin)
+
 
 @dataclass(frozen=True)
 class Point:
@@ -125,6 +162,10 @@ class Point:
             return _sample(self.x0, self.y0, self.theta0, 0.0, 0.0)
         full = np.ones_like(np.asarray(t, dtype=float))
         return _sample(self.x0 * full, self.y0 * full, self.theta0 * full, 0 * full, 0 * full)
+
+    def table(self, k0: int, k1: int, dt: float) -> list[tuple]:
+        """``tuple(self.at(k * dt))`` for ``k0 ≤ k < k1``: one constant row."""
+        return [tuple(self.at(0.0))] * max(0, k1 - k0)
 
 
 Reference = Line | Circle | Point

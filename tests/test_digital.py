@@ -7,7 +7,7 @@ import math
 import pytest
 from conftest import PAPER, variant
 
-from mjchain.digital import DigitalController
+from mjchain.digital import TABLE_TICKS, DigitalController
 from mjchain.kinematics import arc_step
 from mjchain.result import CHANNELS
 
@@ -25,7 +25,7 @@ def test_step_equals_tick_over_a_closed_loop_run(name):
     for k in range(s.n_ticks + 1):
         t = k * s.dt
         ev, expected = ref.tick(t, x, y, theta)
-        got = fast.step(t, x, y, theta)
+        got = fast.step(k, x, y, theta)
         assert len(got) == len(expected) == len(CHANNELS)
         for c, a, b in zip(CHANNELS, expected, got, strict=True):
             assert a == b or (math.isnan(a) and math.isnan(b)), (k, c, a, b)
@@ -41,4 +41,25 @@ def test_step_initialises_x2d_like_tick():
         a = DigitalController(s.controller, s.reference, s.dt)
         b = DigitalController(s.controller, s.reference, s.dt)
         _, row = a.tick(0.0, 0.3, -0.2, 0.1)
-        assert b.step(0.0, 0.3, -0.2, 0.1) == row and a.x2d == b.x2d
+        assert b.step(0, 0.3, -0.2, 0.1) == row and a.x2d == b.x2d
+
+
+def test_step_reads_its_reference_table_at_any_tick():
+    """`step` at ticks out of order (across and back over `TABLE_TICKS` blocks) gives the rows
+    of `tick` at ``k * dt``: its reference table is refilled for the tick asked for."""
+    s = variant("fig2-circle-kexp")
+    for k in (0, 1, TABLE_TICKS - 1, TABLE_TICKS, 3 * TABLE_TICKS + 7, 5, 2999):
+        a = DigitalController(s.controller, s.reference, s.dt)
+        b = DigitalController(s.controller, s.reference, s.dt)
+        a.x2d = b.x2d = 0.25
+        _, row = a.tick(k * s.dt, 0.3, -0.2, 0.1)
+        got = b.step(k, 0.3, -0.2, 0.1)
+        assert got == row and a.x2d == b.x2d, k
+    # one controller stepped back and forth
+    c = DigitalController(s.controller, s.reference, s.dt)
+    c.x2d = 0.25
+    for k in (700, 3, 300, 299, 256, 255):
+        x2d = c.x2d
+        ref = DigitalController(s.controller, s.reference, s.dt)
+        ref.x2d = x2d
+        assert c.step(k, 0.3, -0.2, 0.1) == ref.tick(k * s.dt, 0.3, -0.2, 0.1)[1], k

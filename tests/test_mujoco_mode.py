@@ -369,6 +369,22 @@ def test_fast_loop_equals_the_reference_loop(name, changes):
         assert np.array_equal(m.series[c].astype(float), values), c
 
 
+def test_pose_noise_drawn_per_block_is_the_per_tick_stream():
+    """The mode draws its pose noise a block at a time (``standard_normal((BLOCK_TICKS, 3))``):
+    the same doubles, in the same order, as three draws per tick, over 4 blocks and a part."""
+    from mjchain.modes.mujoco_mode import NOISE_STREAM
+    from mjchain.result import BLOCK_TICKS
+
+    n = 4 * BLOCK_TICKS + 17
+    per_tick = np.random.default_rng([7, NOISE_STREAM])
+    blocks = np.random.default_rng([7, NOISE_STREAM])
+    expected = [per_tick.standard_normal(3).tolist() for _ in range(n)]
+    got = [row for _ in range(n // BLOCK_TICKS + 1)
+           for row in blocks.standard_normal((BLOCK_TICKS, 3)).tolist()][:n]
+    assert got == expected
+    assert abs(expected[0][0]) > 0.0 and len({tuple(r) for r in got}) == n  # real draws
+
+
 # ----------------------------------------------------------------------------- latency
 
 

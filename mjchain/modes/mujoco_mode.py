@@ -36,8 +36,7 @@ from ..robot import (
     DiffDriveRobot,
 )
 from ..scenario import MSG_FIELD, Scenario, ScenarioError
-from ..transform import unwrap_step
-from ..wheels import saturate, wheel_speeds
+from ..wheels import saturate
 
 __all__ = ["NOISE_STREAM", "load_robot", "run"]
 
@@ -52,40 +51,6 @@ _UNSTABLE = (
 def _unstable(robot: DiffDriveRobot) -> bool:
     counters = robot.data.warning
     return any(counters[w].number for w in _UNSTABLE)
-
-
-class _StateReader:
-    """The per-tick read-out of the robot's state as floats, from one ``tolist`` of ``qpos``
-    and of ``qvel``: the same formulas as `DiffDriveRobot.pose`, `~DiffDriveRobot.wheel_speeds`
-    and `~DiffDriveRobot.roll_pitch` (so the same numbers), without their numpy indexing.
-
-    ``reader()`` → ``(x, y, yaw, ωL, ωR, roll, pitch, s)``: pose (m, m, rad in (−π, π]),
-    measured wheel speeds (rad/s), chassis roll and pitch (rad), and ``s`` the sum of every
-    ``qpos`` and ``qvel`` entry (finite only if all of them are).
-    """
-
-    def __init__(self, robot: DiffDriveRobot) -> None:
-        m = robot.model
-        self.robot = robot
-        self.qpos, self.qvel = robot.data.qpos, robot.data.qvel
-        self.a = int(m.joint(ROOT_JOINT).qposadr[0])
-        self.dl, self.dr = (int(m.joint(j).dofadr[0]) for j in WHEEL_JOINTS)
-        self.motors = tuple(int(m.actuator(a).id) for a in WHEEL_MOTORS)
-        self.site_at_origin = not np.any(m.site(BASE_SITE).pos)
-
-    def __call__(self) -> tuple[float, float, float, float, float, float, float, float]:
-        q, qd = self.qpos.tolist(), self.qvel.tolist()
-        a = self.a
-        if self.site_at_origin:
-            x, y, _, w, qx, qy, qz = q[a:a + 7]
-            yaw = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        else:  # the axle midpoint is off the body origin: the robot's own read-out
-            x, y, yaw = self.robot.pose()
-            w, qx, qy, qz = q[a + 3:a + 7]
-        roll = math.atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-        s = 2.0 * (w * qy - qz * qx)
-        pitch = math.asin(1.0 if s > 1.0 else -1.0 if s < -1.0 else s)
-        return x, y, yaw, qd[self.dl], qd[self.dr], roll, pitch, sum(q) + sum(qd)
 
 
 def load_robot(scenario: Scenario) -> DiffDriveRobot:
@@ -130,10 +95,15 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     robot.reset(start.x, start.y, start.theta)
     ctrl = DigitalController(scenario.controller, scenario.reference, dt)
     true_theta = ctrl.initial_heading(start.theta)
+    # the measured heading, continued by `unwrap_step` from θr(0) (at the first tick that is
+    # `DigitalController.initial_heading`: the same doubles as `DigitalController.unwrap`)
+    theta_m = ctrl.reference.at(0.0).theta
 
     sigma_p, sigma_h = cfg.pose_noise.position, cfg.pose_noise.heading
     rng = np.random.default_rng([scenario.spec.seed, NOISE_STREAM])
     noisy = sigma_p > 0 or sigma_h > 0
+    # the noise of a block of ticks drawn at once: the same stream as 3 draws per tick
+    noise = iter(rng.standard_normal((BLOCK_TICKS, 3)).tolist() if noisy else ())
     pending: deque[tuple[float, float]] = deque([(0.0, 0.0)] * cfg.latency_ticks)
 
     warnings: list[str] = []
@@ -141,36 +111,63 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     rec = Recorder(CHANNELS + MUJOCO_CHANNELS, sink)
     flush_at = BLOCK_TICKS - 1
     status, message, t, saturated_ticks = "ok", "", 0.0, 0
-    read = _StateReader(robot)
+    # The state read-out: the formulas of `DiffDriveRobot.pose`, `~DiffDriveRobot.wheel_speeds`
+    # and `~DiffDriveRobot.roll_pitch` (so the same numbers) on one ``tolist`` of ``qpos`` and
+    # of ``qvel``; ``state`` (the sum of all their entries) is finite only if all of them are.
+    model, data = robot.model, robot.data
+    qpos, qvel, ctrl_in = data.qpos, data.qvel, memoryview(data.ctrl)
+    a = int(model.joint(ROOT_JOINT).qposadr[0])
+    dl, dr = (int(model.joint(j).dofadr[0]) for j in WHEEL_JOINTS)
+    cl, cr = (int(model.actuator(j).id) for j in WHEEL_MOTORS)
+    site_at_origin = not np.any(model.site(BASE_SITE).pos)
     # the loop's per-tick names, bound once
-    isfinite, append, tick, mj_step = math.isfinite, rec.append, ctrl.step, mujoco.mj_step
-    model, data, ctrl_in = robot.model, robot.data, robot.data.ctrl
-    cl, cr = read.motors
+    isfinite, atan2, asin, remainder = math.isfinite, math.atan2, math.asin, math.remainder
+    pi, two_pi = math.pi, 2.0 * math.pi
+    append, step, mj_step, pose = rec.append, ctrl.step, mujoco.mj_step, robot.pose
     try:
         for k in range(n + 1):
             t = k * dt
-            x, y, yaw, awl, awr, roll, pitch, state_sum = read()
-            true_theta = unwrap_step(true_theta, yaw)
+            q, qd = qpos.tolist(), qvel.tolist()
+            if site_at_origin:
+                x, y, _, w, qx, qy, qz = q[a:a + 7]
+                yaw = atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+            else:  # the axle midpoint is off the body origin: the robot's own read-out
+                x, y, yaw = pose()
+                w, qx, qy, qz = q[a + 3:a + 7]
+            roll = atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+            sp = 2.0 * (w * qy - qz * qx)
+            pitch = asin(1.0 if sp > 1.0 else -1.0 if sp < -1.0 else sp)
+            e = remainder(yaw - true_theta, two_pi)  # true_theta = unwrap_step(true_theta, yaw)
+            true_theta += pi if e == -pi else e
             if noisy:
-                ex, ey, eh = rng.standard_normal(3).tolist()
+                ex, ey, eh = next(noise)
                 xm, ym, yawm = x + sigma_p * ex, y + sigma_p * ey, yaw + sigma_h * eh
             else:
                 xm, ym, yawm = x, y, yaw
-            theta_m = ctrl.unwrap(yawm)
-            row = tick(t, xm, ym, theta_m)
-            wl, wr = wheel_speeds(row[-2], row[-1], r, b)
-            finite = isfinite(wl) and isfinite(wr) and isfinite(x) and isfinite(y)
-            if finite:
-                wl, wr, sat = saturate(wl, wr, limit)
-                saturated_ticks += sat
+            e = remainder(yawm - theta_m, two_pi)  # theta_m = unwrap_step(theta_m, yawm)
+            theta_m += pi if e == -pi else e
+            row = step(k, xm, ym, theta_m)
+            half = 0.5 * row[-1] * b  # wl, wr = wheel_speeds(v, ω, r, b)
+            wl, wr = (row[-2] - half) / r, (row[-2] + half) / r
+            sat = False
+            state = wl + wr + x + y + sum(q) + sum(qd)
+            if state - state == 0.0:  # all finite: every qpos, qvel, the pose and the command
+                if not (-limit <= wl <= limit and -limit <= wr <= limit):
+                    wl, wr, sat = saturate(wl, wr, limit)
+                    saturated_ticks += 1
+                diverged = warnings and _unstable(robot)
             else:
-                sat = False
-            append((t, x, y, true_theta, *row[4:], wl, wr, awl, awr, sat, roll, pitch,
+                finite = isfinite(wl) and isfinite(wr) and isfinite(x) and isfinite(y)
+                if finite:
+                    wl, wr, sat = saturate(wl, wr, limit)
+                    saturated_ticks += sat
+                diverged = (not finite or (warnings and _unstable(robot))
+                            or not robot.is_finite())
+            append((t, x, y, true_theta, *row[4:], wl, wr, qd[dl], qd[dr], sat, roll, pitch,
                     xm, ym, theta_m))
             # MuJoCo reports an instability through the warning callback (the first time each
-            # counter moves); a finite sum means every qpos and qvel is finite.
-            if (not finite or (warnings and _unstable(robot))
-                    or not (isfinite(state_sum) or robot.is_finite())):
+            # counter moves)
+            if diverged:
                 status = "diverged"
                 why = "; ".join(warnings) if warnings else "non-finite state or command"
                 message = f"{why} at t = {t:.6g} s"
@@ -179,6 +176,8 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
                 flush_at += BLOCK_TICKS
                 if not rec.flush():
                     break
+                if noisy:
+                    noise = iter(rng.standard_normal((BLOCK_TICKS, 3)).tolist())
             if k == n:
                 break
             if pending:

@@ -29,14 +29,15 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     theta = ctrl.initial_heading(start.theta)
     rec = Recorder(CHANNELS, sink)
     status, message, t = "ok", "", 0.0
-    isfinite, append, tick, flush_at = math.isfinite, rec.append, ctrl.step, BLOCK_TICKS - 1
+    isfinite, append, step, flush_at = math.isfinite, rec.append, ctrl.step, BLOCK_TICKS - 1
     try:
         for k in range(n + 1):
             t = k * dt
-            r = tick(t, x, y, theta)
+            r = step(k, x, y, theta)
             append(r)
             v, omega = r[-2], r[-1]
-            if not (isfinite(v) and isfinite(omega) and isfinite(ctrl.x2d)):
+            s = v + omega + ctrl.x2d  # finite only if all three are (s - s is then 0)
+            if s - s != 0.0 and not (isfinite(v) and isfinite(omega) and isfinite(ctrl.x2d)):
                 status, message = "diverged", f"non-finite control at t = {t:.6g} s"
                 break
             if k == flush_at:
