@@ -79,12 +79,14 @@ class DigitalController:
         self.x2d = x2d + ev.law.x2d_dot * self.dt
         return ev, row(t, x, y, theta, x2d, ref, ev)
 
-    def step(self, k: int, x: float, y: float, theta: float) -> tuple:
+    def step(self, k: int, x: float, y: float, theta: float, pose: tuple | None = None) -> tuple:
         """`tick`'s row at tick ``k`` (``t = k dt``), by the fast path (floats only; the same
         numbers bit for bit as ``tick(k * dt, x, y, theta)``).
 
         Returns the row of `mjchain.result.CHANNELS` for pose ``(x m, y m, theta rad,
-        continuous)``; its last two values are the held command ``(v m/s, ω rad/s)``.
+        continuous)``; its last two values are the held command ``(v m/s, ω rad/s)``. ``pose``,
+        if given, is the ``(x, y, theta)`` the row records instead (the mujoco mode records
+        the true pose, the law sees the measured one).
         """
         if not self._k0 <= k < self._k1:
             self._k0, self._k1 = k, k + TABLE_TICKS
@@ -101,9 +103,12 @@ class DigitalController:
         )
         dt = self.dt
         self.x2d = x2d + x2d_dot * dt
+        x1 = theta
+        if pose is not None:
+            x, y, theta = pose
         return (  # v, omega = unicycle_inputs(u1, u2, x3), written out
             k * dt, x, y, theta, xr, yr, thetar, vr, omegar,
-            theta, x2, x3, x1r, x2r, x3r, x1e, x2e, x3e,
+            x1, x2, x3, x1r, x2r, x3r, x1e, x2e, x3e,
             x2d, V, W, z, e2, rate,
             u1, u2, u1r, u2r, u2 + u1 * x3, u1,
         )

@@ -63,3 +63,17 @@ def test_step_reads_its_reference_table_at_any_tick():
         ref = DigitalController(s.controller, s.reference, s.dt)
         ref.x2d = x2d
         assert c.step(k, 0.3, -0.2, 0.1) == ref.tick(k * s.dt, 0.3, -0.2, 0.1)[1], k
+
+
+def test_step_records_the_pose_it_is_given():
+    """With ``pose`` the row records that pose (the mujoco mode's true pose) in x, y, theta;
+    every other value, and ``x2d`` after the tick, is what the law computed from the pose it
+    saw."""
+    s = variant("fig3-line-practical")
+    a = DigitalController(s.controller, s.reference, s.dt)
+    b = DigitalController(s.controller, s.reference, s.dt)
+    for k in range(3):
+        plain = a.step(k, 0.3, -0.2, 0.1)
+        seen = b.step(k, 0.3, -0.2, 0.1, (1.5, 2.5, 3.5))
+        assert seen[:4] == (k * s.dt, 1.5, 2.5, 3.5)
+        assert seen[4:] == plain[4:] and seen[9] == 0.1 and a.x2d == b.x2d  # x1 = theta seen

@@ -146,11 +146,12 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
                 xm, ym, yawm = x, y, yaw
             e = remainder(yawm - theta_m, two_pi)  # theta_m = unwrap_step(theta_m, yawm)
             theta_m += pi if e == -pi else e
-            row = step(k, xm, ym, theta_m)
+            row = step(k, xm, ym, theta_m, (x, y, true_theta))  # recording the true pose
+            v = row[-2]
             half = 0.5 * row[-1] * b  # wl, wr = wheel_speeds(v, ω, r, b)
-            wl, wr = (row[-2] - half) / r, (row[-2] + half) / r
+            wl, wr = (v - half) / r, (v + half) / r
             sat = False
-            state = wl + wr + x + y + sum(q) + sum(qd)
+            state = sum(qd, sum(q, wl + wr + x + y))
             if state - state == 0.0:  # all finite: every qpos, qvel, the pose and the command
                 if not (-limit <= wl <= limit and -limit <= wr <= limit):
                     wl, wr, sat = saturate(wl, wr, limit)
@@ -163,8 +164,8 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
                     saturated_ticks += sat
                 diverged = (not finite or (warnings and _unstable(robot))
                             or not robot.is_finite())
-            append((t, x, y, true_theta, *row[4:], wl, wr, qd[dl], qd[dr], sat, roll, pitch,
-                    xm, ym, theta_m))
+            # (a tuple concatenation: faster than unpacking into a new display)
+            append(row + (wl, wr, qd[dl], qd[dr], sat, roll, pitch, xm, ym, theta_m))  # noqa: RUF005
             # MuJoCo reports an instability through the warning callback (the first time each
             # counter moves)
             if diverged:
