@@ -31,6 +31,7 @@ Reader API::
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -339,7 +340,9 @@ def _strings_field(strings: list[str], width: int) -> np.ndarray:
     return np.frombuffer(data, dtype=np.uint8).reshape(len(strings), width)
 
 
+@functools.lru_cache(maxsize=4096)
 def _literal(text: str, n: int) -> np.ndarray:
+    """``text`` on each of ``n`` rows (a read-only broadcast; blocks of one size share it)."""
     row = np.frombuffer(text.encode(), dtype=np.uint8)
     return np.broadcast_to(row, (n, len(row)))
 
