@@ -59,9 +59,11 @@ def _table(x, y, theta, v, omega, c, s) -> list[tuple]:
     x2, x3 = x * c + y * s, x * s - y * c
     u2 = v - omega * x3
     n = len(x2)
-    cols = [a.tolist() if isinstance(a, np.ndarray) else [a] * n
-            for a in (x, y, theta, v, omega, theta, x2, x3, omega, u2)]
-    return list(zip(*cols, strict=True))
+    x, y, theta, v, omega, x2, x3, u2 = (
+        a.tolist() if isinstance(a, np.ndarray) else [a] * n
+        for a in (x, y, theta, v, omega, x2, x3, u2)
+    )
+    return list(zip(x, y, theta, v, omega, theta, x2, x3, omega, u2, strict=True))
 
 
 @dataclass(frozen=True)
@@ -138,9 +140,9 @@ class Circle:
         r = self.radius
         w = self.speed / r
         th = self.theta0 + w * _ticks(k0, k1, dt)
-        angles = th.tolist()
-        sin = np.array(list(map(math.sin, angles)))
-        cos = np.array(list(map(math.cos, angles)))
+        angles, n = th.tolist(), len(th)
+        sin = np.fromiter(map(math.sin, angles), float, n)
+        cos = np.fromiter(map(math.cos, angles), float, n)
         x = self.x0 + r * (sin - math.sin(self.theta0))
         y = self.y0 - r * (cos - math.cos(self.theta0))
         return _table(x, y, th, self.speed, w, cos, sin)

@@ -54,6 +54,10 @@ WHEEL_MOTORS = ("left_wheel_motor", "right_wheel_motor")
 
 # Seconds of passive simulation used once in __init__ to find the resting height/tilt.
 _SETTLE_TIME = 1.0
+# The rests already computed (`DiffDriveRobot._settle`): (compiled model bytes, (rest z, rest
+# tilt)), the most recently used last, at most _SETTLED_MODELS of them.
+_SETTLED: list[tuple[bytes, tuple[float, tuple[float, float, float, float]]]] = []
+_SETTLED_MODELS = 4
 
 _WARNING_NAMES = tuple(
     (name[len("mjWARN_") :], int(value))
@@ -291,8 +295,21 @@ class DiffDriveRobot:
         )
 
     def _settle(self) -> None:
-        """Let the robot come to rest once; remember its resting height and tilt."""
+        """Let the robot come to rest once; remember its resting height and tilt.
+
+        The rest is a function of the compiled model alone (from `mujoco.mj_resetData`, a fixed
+        number of steps): it is computed once per process for each model (byte for byte, as
+        ``mj_saveModel`` writes it, overrides included) and then reused (`_SETTLED`).
+        """
         m, d = self.model, self.data
+        key = np.empty(mujoco.mj_sizeModel(m), np.uint8)
+        mujoco.mj_saveModel(m, None, key)
+        key = key.tobytes()
+        for i, (model, rest) in enumerate(_SETTLED):
+            if model == key:
+                _SETTLED.append(_SETTLED.pop(i))  # most recently used last
+                self._rest_z, self._rest_tilt = rest
+                return
         mujoco.mj_resetData(m, d)
         mujoco.mj_forward(m, d)
         mujoco.mj_step(m, d, max(1, round(_SETTLE_TIME / m.opt.timestep)))
@@ -313,6 +330,8 @@ class DiffDriveRobot:
         self._rest_z = float(self._qpos[a + 2])
         # Tilt (roll/pitch) at rest with the yaw removed.
         self._rest_tilt = _quat_mul((math.cos(half), 0.0, 0.0, math.sin(half)), (w, x, y, z))
+        _SETTLED.append((key, (self._rest_z, self._rest_tilt)))
+        del _SETTLED[:-_SETTLED_MODELS]
 
     # ------------------------------------------------------------------ API
     @property

@@ -588,3 +588,25 @@ if __name__ == "__main__":  # pragma: no cover
     import sys
 
     report(peaking="--no-peaking" not in sys.argv)
+
+
+def test_the_rest_is_settled_once_per_model_and_is_the_same():
+    """`DiffDriveRobot` settles each compiled model once per process: a second robot of the
+    same model reuses the rest (the same doubles as settling again from scratch); another
+    timestep is another model, settled on its own (its rest differs in the last digits)."""
+    import mjchain.robot as robot_module
+    from mjchain.robot import DiffDriveRobot
+
+    robot_module._SETTLED.clear()
+    fresh = DiffDriveRobot(timestep=0.002)
+    assert len(robot_module._SETTLED) == 1
+    reused = DiffDriveRobot(timestep=0.002)
+    assert len(robot_module._SETTLED) == 1
+    assert (reused._rest_z, reused._rest_tilt) == (fresh._rest_z, fresh._rest_tilt)
+    assert 0.09 < fresh._rest_z < 0.1  # real resting height (m): wheel radius 0.0975 m
+    other = DiffDriveRobot(timestep=0.001)
+    assert len(robot_module._SETTLED) == 2 and other._rest_z != fresh._rest_z
+    reused.reset(0.5, -0.25, 1.0)
+    fresh.reset(0.5, -0.25, 1.0)
+    assert np.array_equal(reused.data.qpos, fresh.data.qpos)
+    assert np.array_equal(reused.data.qacc, fresh.data.qacc)
