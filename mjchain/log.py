@@ -16,7 +16,7 @@ field (``" 1.2345678901234567e-03"``; leading spaces are JSON whitespace), which
 the same double bit for bit; zeros, non-finite and extreme values are written with ``repr``, a
 non-finite one as the JSON string ``"NaN"``, ``"Infinity"`` or ``"-Infinity"`` (JSON has no NaN),
 restored by the reader. Fixed widths make every message of a topic the same size, so a whole
-mode is encoded with numpy, column by column, without per-value Python. Chunks are 1 MiB,
+mode is encoded with numpy, column by column, without per-value Python. Chunks are 256 KiB,
 lz4-compressed by default (`COMPRESSION`), so a file cut off mid-write loses at most its last
 chunk: `read_run` and `iter_messages` tolerate truncation.
 
@@ -71,7 +71,7 @@ __all__ = [
 FORMAT = "mjchain-log/1"
 LOG_NAME = "run.mcap"
 PART_SUFFIX = ".part"
-CHUNK_SIZE = 1 << 20  # bytes (uncompressed) per chunk: a truncated file loses at most one
+CHUNK_SIZE = 1 << 18  # bytes (uncompressed) per chunk: a truncated file loses at most one
 PATH_RATE = 2.0  # Hz: /M/paths messages (at most MAX_PATH_MESSAGES per mode)
 PATH_POINT_PERIOD = 0.2  # s between path points (at most MAX_PATH_POINTS per line strip)
 MAX_PATH_MESSAGES = 600

@@ -19,6 +19,7 @@ Python thread; `fork_is_safe`) and the in-process writer elsewhere; both have th
 
 from __future__ import annotations
 
+import atexit
 import os
 import signal
 import sys
@@ -33,7 +34,7 @@ import numpy as np
 from .log import LogError, RunLogWriter
 from .result import ModeResult, TimeSeries
 
-__all__ = ["LogProcess", "fork_is_safe", "open_log"]
+__all__ = ["LogProcess", "fork_is_safe", "open_log", "reap"]
 
 PIPE_BYTES = 1 << 20  # the pipe's buffer (Linux F_SETPIPE_SZ, best effort): blocks in flight
 
@@ -45,6 +46,26 @@ def fork_is_safe() -> bool:
     return (sys.platform == "linux" and hasattr(os, "fork")
             and threading.current_thread() is threading.main_thread()
             and threading.active_count() == 1)
+
+
+_EXITING: list[int] = []  # children that have finished their file and are exiting
+
+
+def _wait(pid: int, flags: int) -> bool:
+    """``waitpid``; whether the child is gone."""
+    try:
+        return os.waitpid(pid, flags)[0] == pid
+    except ChildProcessError:  # reaped elsewhere
+        return True
+
+
+def reap(block: bool = False) -> None:
+    """Collect the log children that have exited (all of them, waiting, with ``block``)."""
+    flags = 0 if block else os.WNOHANG
+    _EXITING[:] = [pid for pid in _EXITING if not _wait(pid, flags)]
+
+
+atexit.register(reap, True)
 
 
 class _Outcome:
@@ -196,24 +217,28 @@ class LogProcess:
         self.end_mode(result)
 
     def finish(self, summary: dict[str, Any] | None = None) -> Path:
-        """Send the summary and wait until the child has finalized and renamed the file."""
+        """Send the summary and wait until the child has finalized and renamed the file.
+
+        The child's exit (the teardown of its copy of this process, a few ms) is not waited
+        for: it is reaped later (`reap`)."""
         self._send("finish", summary)
         self._expect("done")
-        self.close()
+        self.close(wait=False)
         return self.path
 
-    def close(self) -> None:
-        """End the child (it finalizes what it received) and wait for it."""
+    def close(self, wait: bool = True) -> None:
+        """End the child (it finalizes what it received) and wait for it (``wait``), or
+        leave a child that has said "done" to `reap`."""
         if self.pid is None:
             return
         pid, self.pid = self.pid, None
         self._conn.close()
-        try:
-            os.waitpid(pid, 0)
-        except ChildProcessError:  # pragma: no cover - reaped elsewhere
-            pass
-        finally:
-            self._back.close()
+        self._back.close()
+        if wait:
+            _wait(pid, 0)
+        else:
+            _EXITING.append(pid)
+            reap()
 
     def __enter__(self) -> LogProcess:
         return self

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
+from itertools import chain
 from typing import Any, Literal
 
 import numpy as np
@@ -23,6 +24,7 @@ __all__ = [
     "Status",
     "TimeSeries",
     "empty_series",
+    "next_flush",
     "series_of",
 ]
 
@@ -94,6 +96,17 @@ class TimeSeries(Mapping[str, np.ndarray]):
 # Ticks a digital mode records between two `Recorder.flush` calls: the unit streamed to the log
 # writer while the mode runs, and the granularity of the runaway check (`mjchain.runner`).
 BLOCK_TICKS = 256
+# The last block before the end of a run is cut short so that the block left when the loop ends
+# holds this many ticks: what the log still has to write once the mode is over.
+TAIL_TICKS = 32
+
+
+def next_flush(k: int, n: int) -> int:
+    """The tick after which a mode flushes next, its last flush being after tick ``k`` (−1 at
+    the start) in a run of ticks ``0 … n``: every `BLOCK_TICKS` ticks, and at ``n −
+    TAIL_TICKS``."""
+    nxt, tail = k + BLOCK_TICKS, n - TAIL_TICKS
+    return tail if k < tail < nxt else nxt
 
 # ``sink(channels, table) -> rows kept``: takes each flushed block (a float table, one row per
 # tick, columns in ``channels`` order) and says how many of its rows the run keeps (all of them,
@@ -106,7 +119,8 @@ class Recorder:
 
     ``append(row)`` is the list's own ``append``. ``flush()`` turns the rows collected since the
     last flush into a float table (a block), hands it to ``sink`` if there is one, and keeps it;
-    modes call it every `BLOCK_TICKS` ticks, so the log is written while the mode runs. A sink
+    modes call it after the ticks `next_flush` gives, so the log is written while the mode
+    runs. A sink
     that keeps fewer rows than the block holds ends the run: ``flush()`` returns False and the
     rest of the block is dropped (``stopped`` is then True). ``series()`` flushes the rest.
     """
@@ -124,7 +138,9 @@ class Recorder:
         if not self.rows or self.stopped:
             self.rows.clear()
             return not self.stopped
-        table = np.array(self.rows, dtype=float).reshape(-1, len(self.channels))
+        nc = len(self.channels)
+        table = np.fromiter(chain.from_iterable(self.rows), float,
+                            count=len(self.rows) * nc).reshape(-1, nc)
         self.rows.clear()
         if self.sink is not None:
             keep = self.sink(self.channels, table)

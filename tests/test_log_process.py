@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from mjchain.log import LOG_NAME, LogError, RunLogWriter, diff_summaries, iter_messages, read_run
-from mjchain.log_process import LogProcess, fork_is_safe, open_log
+from mjchain.log_process import LogProcess, fork_is_safe, open_log, reap
 from mjchain.runner import execute, run_scenario, versions
 from mjchain.scenario import Scenario, load_scenario
 
@@ -61,7 +61,11 @@ def test_the_runner_logs_through_a_child_process_where_it_can(tmp_path, monkeypa
     execute(short(), ("sampled",), tmp_path / "a")
     execute(short(), ("sampled",), tmp_path / "b", log_process=False)
     assert [type(w) for w in made] == [LogProcess, RunLogWriter]
-    assert made[0].pid is None  # the child was waited for
+    assert made[0].pid is None  # the child said "done"; its exit is reaped later
+    reap(block=True)
+    from mjchain import log_process
+
+    assert log_process._EXITING == []
 
 
 @LINUX
@@ -115,6 +119,7 @@ def test_a_failure_in_the_child_reaches_the_parent(tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(RunLogWriter, "add_table", broken)  # inherited by the forked child
+    reap(block=True)  # the children of earlier runs, left exiting
     with pytest.raises(LogError, match="No space left on device"):
         execute(short(), ("sampled",), tmp_path / "r", log_process=True)
     assert list(tmp_path.iterdir()) == []  # the temporary folder is gone
@@ -160,7 +165,7 @@ def test_a_killed_parent_leaves_a_finalized_log_of_what_it_streamed(tmp_path):
     def parts() -> list[Path]:
         return list(tmp_path.glob(".r.tmp-*/run.mcap*"))
 
-    def streamed() -> bool:  # a first chunk (1 MiB) reached the file: the mode is running
+    def streamed() -> bool:  # 1 MiB of chunks reached the file: the mode is running
         return any(p.stat().st_size > 1 << 20 for p in parts() if p.exists())
 
     try:

@@ -370,19 +370,25 @@ def test_fast_loop_equals_the_reference_loop(name, changes):
 
 
 def test_pose_noise_drawn_per_block_is_the_per_tick_stream():
-    """The mode draws its pose noise a block at a time (``standard_normal((BLOCK_TICKS, 3))``):
-    the same doubles, in the same order, as three draws per tick, over 4 blocks and a part."""
+    """The mode draws its pose noise a block at a time, from one flush to the next
+    (`mjchain.result.next_flush`: 256-tick blocks and a short tail): the same doubles, in the
+    same order, as three draws per tick, over 4 blocks, the cut-short one and the tail."""
     from mjchain.modes.mujoco_mode import NOISE_STREAM
-    from mjchain.result import BLOCK_TICKS
+    from mjchain.result import BLOCK_TICKS, TAIL_TICKS, next_flush
 
-    n = 4 * BLOCK_TICKS + 17
+    n = 4 * BLOCK_TICKS + 17 + TAIL_TICKS  # ticks 0 … n
     per_tick = np.random.default_rng([7, NOISE_STREAM])
     blocks = np.random.default_rng([7, NOISE_STREAM])
-    expected = [per_tick.standard_normal(3).tolist() for _ in range(n)]
-    got = [row for _ in range(n // BLOCK_TICKS + 1)
-           for row in blocks.standard_normal((BLOCK_TICKS, 3)).tolist()][:n]
-    assert got == expected
-    assert abs(expected[0][0]) > 0.0 and len({tuple(r) for r in got}) == n  # real draws
+    expected = [per_tick.standard_normal(3).tolist() for _ in range(n + 1)]
+    got, k, sizes = [], -1, []
+    while len(got) < n + 1:
+        nxt = next_flush(k, n)
+        sizes.append(nxt - k)
+        got += blocks.standard_normal((nxt - k, 3)).tolist()
+        k = nxt
+    assert sizes[:6] == [BLOCK_TICKS] * 4 + [18, BLOCK_TICKS]  # ticks 1024 … n − 32: cut short
+    assert got[:n + 1] == expected
+    assert abs(expected[0][0]) > 0.0 and len({tuple(r) for r in got}) == len(got)  # real draws
 
 
 # ----------------------------------------------------------------------------- latency

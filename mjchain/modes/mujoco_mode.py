@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 
 from ..digital import DigitalController
-from ..result import BLOCK_TICKS, CHANNELS, MUJOCO_CHANNELS, ModeResult, Recorder, Sink
+from ..result import CHANNELS, MUJOCO_CHANNELS, ModeResult, Recorder, Sink, next_flush
 from ..robot import (
     BASE_SITE,
     DEFAULT_MODEL,
@@ -103,13 +103,13 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     rng = np.random.default_rng([scenario.spec.seed, NOISE_STREAM])
     noisy = sigma_p > 0 or sigma_h > 0
     # the noise of a block of ticks drawn at once: the same stream as 3 draws per tick
-    noise = iter(rng.standard_normal((BLOCK_TICKS, 3)).tolist() if noisy else ())
+    flush_at = next_flush(-1, scenario.n_ticks)
+    noise = iter(rng.standard_normal((flush_at + 1, 3)).tolist() if noisy else ())
     pending: deque[tuple[float, float]] = deque([(0.0, 0.0)] * cfg.latency_ticks)
 
     warnings: list[str] = []
     mujoco.set_mju_user_warning(warnings.append)  # MuJoCo's warnings, not its log file
     rec = Recorder(CHANNELS + MUJOCO_CHANNELS, sink)
-    flush_at = BLOCK_TICKS - 1
     status, message, t, saturated_ticks = "ok", "", 0.0, 0
     # The state read-out: the formulas of `DiffDriveRobot.pose`, `~DiffDriveRobot.wheel_speeds`
     # and `~DiffDriveRobot.roll_pitch` (so the same numbers) on one ``tolist`` of ``qpos`` and
@@ -174,11 +174,11 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
                 message = f"{why} at t = {t:.6g} s"
                 break
             if k == flush_at:
-                flush_at += BLOCK_TICKS
+                flush_at = next_flush(k, n)
                 if not rec.flush():
                     break
-                if noisy:
-                    noise = iter(rng.standard_normal((BLOCK_TICKS, 3)).tolist())
+                if noisy:  # the ticks up to the next flush
+                    noise = iter(rng.standard_normal((flush_at - k, 3)).tolist())
             if k == n:
                 break
             if pending:

@@ -12,7 +12,7 @@ import time
 
 from ..digital import DigitalController
 from ..kinematics import arc_step
-from ..result import BLOCK_TICKS, CHANNELS, ModeResult, Recorder, Sink
+from ..result import CHANNELS, ModeResult, Recorder, Sink, next_flush
 from ..scenario import Scenario
 
 __all__ = ["run"]
@@ -29,7 +29,7 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     theta = ctrl.initial_heading(start.theta)
     rec = Recorder(CHANNELS, sink)
     status, message, t = "ok", "", 0.0
-    isfinite, append, step, flush_at = math.isfinite, rec.append, ctrl.step, BLOCK_TICKS - 1
+    isfinite, append, step, flush_at = math.isfinite, rec.append, ctrl.step, next_flush(-1, n)
     try:
         for k in range(n + 1):
             t = k * dt
@@ -41,7 +41,7 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
                 status, message = "diverged", f"non-finite control at t = {t:.6g} s"
                 break
             if k == flush_at:
-                flush_at += BLOCK_TICKS
+                flush_at = next_flush(k, n)
                 if not rec.flush():
                     break
             if k == n:
