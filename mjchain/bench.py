@@ -436,6 +436,7 @@ def bench_modes(cfg: Config, parts: set[str], workdir: Path) -> list[Section]:
             [(f"{mode} mode", f"{sim:g}", f"{_median(w):.4g}", _spread(w),
               f"{_median(mw):.4g}", f"{sim / _median(w):.4g}")])
         s.figures[mode] = sim / _median(w)
+        s.figures[f"{mode}_loop"] = sim / _median(mw)
         sections.append(s)
     return sections
 
@@ -835,12 +836,18 @@ def mode_targets(sections: list[Section], parts: set[str]) -> list[Target]:
         out.append(Target("mujoco mode vs physics limit", mj / ph if ph and mj else None,
                           TARGET_MUJOCO, how))
     if "sampled" in parts:
-        sa, mj = fig.get("sampled"), fig.get("mujoco")
-        out.append(Target(
-            "sampled mode vs mujoco mode (per sim-s)", sa / mj if sa and mj else None,
-            TARGET_SAMPLED,
-            f"sampled / mujoco sim-s per wall-s = {sa:.4g} / {mj:.4g}" if sa and mj
-            else "needs `--only mujoco` too"))
+        # the modes alone (each mode's own wall_time: its simulation, streaming its rows), and
+        # the whole runs (plus summary and MCAP log, which the sampled run waits for)
+        for name, key, what in (
+                ("sampled mode vs mujoco mode (per sim-s), the modes", "_loop",
+                 "mode `wall_time`s"),
+                ("sampled mode vs mujoco mode (per sim-s), whole runs with MCAP logs", "",
+                 "whole runs")):
+            sa, mj = fig.get("sampled" + key), fig.get("mujoco" + key)
+            out.append(Target(
+                name, sa / mj if sa and mj else None, TARGET_SAMPLED,
+                f"sampled / mujoco sim-s per wall-s, {what} = {sa:.4g} / {mj:.4g}"
+                if sa and mj else "needs `--only mujoco` too"))
     return out
 
 

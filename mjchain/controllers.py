@@ -49,6 +49,9 @@ class Gains:
     K: float = 0.0
 
 
+_new = tuple.__new__  # builds a NamedTuple without its generated ``__new__`` (half the cost)
+
+
 class ControlOutput(NamedTuple):
     """One evaluation of the law: chained inputs, ``ẋ2d`` and the internals the logs keep."""
 
@@ -75,9 +78,9 @@ def control_law(x1e, x2e, x3e, x2r, u1r, u2r, x2d, gains: Gains) -> ControlOutpu
     Where ``W = 0`` (``K = 0`` and ``x1e = x2d = 0``) the ``z / W`` terms are taken as 0, so that
     ``u = ur``: the oscillator has no radius left to turn.
     """
-    k1, k2, k3 = gains.k1, gains.k2, gains.k3
+    k1, k2, k3, K = gains.k1, gains.k2, gains.k3, gains.K
     V = 0.5 * (x1e * x1e + x2d * x2d)
-    W = V + gains.K
+    W = V + K
     e2 = x2e - x2d
     z = 2.0 * x3e - x1e * x2e - 2.0 * x2r * x1e
     if isinstance(W, float):
@@ -89,7 +92,7 @@ def control_law(x1e, x2e, x3e, x2r, u1r, u2r, x2d, gains: Gains) -> ControlOutpu
     x2d_dot = -k1 * x2d + rate * x1e
     u1 = u1r - k1 * x1e - rate * x2d
     u2 = u2r + x2d_dot - k2 * e2
-    return ControlOutput(u1, u2, x2d_dot, V, W, z, e2, rate)
+    return _new(ControlOutput, (u1, u2, x2d_dot, V, W, z, e2, rate))  # ControlOutput(u1, …)
 
 
 K4_BOUND_RTOL = 1e-9  # k4 at the bound passes despite rounding (the paper sets k4 = 1.4 = bound)

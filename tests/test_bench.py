@@ -48,8 +48,9 @@ def test_quick_physics_and_sampled(tmp_path, capsys):
     for cell in sampled[1:3] + sampled[4:]:
         _positive(cell)
     # the sampled target needs mujoco mode, which did not run: reported, not failed
-    target = _row(text, "sampled mode vs mujoco mode (per sim-s)")
-    assert target[3] == "n/a"
+    for what in ("the modes", "whole runs with MCAP logs"):
+        target = _row(text, f"sampled mode vs mujoco mode (per sim-s), {what}")
+        assert target[3] == "n/a"
     assert "n/a" in capsys.readouterr().out
 
 
