@@ -507,61 +507,69 @@ def bench_suite(cfg: Config, workdir: Path) -> Section:
             copies.append(copy)
         files = copies
 
-    per_scenario: dict[int, list[list[float]]] = {1: [], 2: []}
-    cpu: dict[int, list[float]] = {1: [], 2: []}
+    # (jobs, log_process): the default (a log child process where forking is safe: jobs=1,
+    # not in the workers, which run a watcher thread) and every log written by its worker
+    configs = {"1": (1, None), "2": (2, None), "1 in-process": (1, False),
+               "2 in-process": (2, False)}
+    per_scenario: dict[str, list[list[float]]] = {k: [] for k in configs}
+    cpu: dict[str, list[float]] = {k: [] for k in configs}
 
-    def once(jobs: int) -> float:
-        out = workdir / f"suite-{jobs}"
+    def once(key: str) -> float:
+        jobs, log_process = configs[key]
+        out = workdir / f"suite-{key.replace(' ', '-')}"
         shutil.rmtree(out, ignore_errors=True)
         c0 = _cpu_seconds()
         t0 = time.perf_counter()
-        result = run_suite(files, out, jobs=jobs, plot=False, progress=False)
+        result = run_suite(files, out, jobs=jobs, plot=False, progress=False,
+                           log_process=log_process)
         wall = time.perf_counter() - t0
-        cpu[jobs].append(_cpu_seconds() - c0)
+        cpu[key].append(_cpu_seconds() - c0)
         if result.failed:
             raise RuntimeError("suite scenario failed: " + "; ".join(
                 f"{o.name}: {o.error}" for o in result.failed))
-        per_scenario[jobs].append([o.wall_time for o in result.outcomes])
+        per_scenario[key].append([o.wall_time for o in result.outcomes])
         return wall
 
-    samples = _interleaved({"1": lambda: once(1), "2": lambda: once(2)}, cfg.reps)
-    w1, w2 = samples["1"], samples["2"]
+    samples = _interleaved({k: (lambda k=k: once(k)) for k in configs}, cfg.reps)
     n = len(files)
-    serial = [_median([rep[i] for rep in per_scenario[1][1:]]) for i in range(n)]
-    ratio = _median(w1) / _median(w2)
+    serial = [_median([rep[i] for rep in per_scenario["1 in-process"][1:]]) for i in range(n)]
     s = Section("5. Suite scaling")
     names = ", ".join(f"`{Path(f).parent.name}/{Path(f).name}`" for f in cfg.suite_files)
     s.lines.append(
-        f"`mjchain.suite.run_suite(files, out, jobs=J, plot=False, progress=False)` on {n} "
-        f"scenarios ({names}"
+        f"`mjchain.suite.run_suite(files, out, jobs=J, plot=False, progress=False, "
+        f"log_process=L)` on {n} scenarios ({names}"
         + (f", shortened to {cfg.suite_duration:g} s" if cfg.suite_duration else "")
         + "), all three modes each, with MCAP logs. `jobs=1` runs in this process; `jobs=2` "
         "starts two worker processes per call (forked from this process on Linux, "
-        "`suite._pool_context`; their start-up is part of the time). "
-        f"Per-scenario serial cost (median over repetitions): {min(serial):.3g}–"
-        f"{max(serial):.3g} s (sum {sum(serial):.3g} s). `os.cpu_count()` = {os.cpu_count()}.")
-    s.lines.append("")
+        "`suite._pool_context`; their start-up is part of the time). With the default "
+        "`L = None` a run's log is written by a child process where forking is safe "
+        "(`log_process.fork_is_safe`): in `jobs=1`, not in the workers (they run a watcher "
+        "thread), so the one-worker suite already uses a second core for its logs. "
+        "`in-process` (`L = False`) has every log written by the process that runs the "
+        "scenario: the scaling of the workers alone. "
+        f"Per-scenario serial cost, in-process logs (median over repetitions): "
+        f"{min(serial):.3g}–{max(serial):.3g} s (sum {sum(serial):.3g} s). "
+        f"`os.cpu_count()` = {os.cpu_count()}.")
     s.lines.append("")
     s.lines.append(
-        "`CPU` is the CPU time (user + system) of this process and its finished workers during "
-        "the call (`resource.getrusage`), which machine load does not inflate as it does wall "
-        "time; `CPU-bound ratio` = CPU(jobs=1) / (CPU(jobs=2) / 2) is the speed-up two idle "
-        "cores would give if the work split evenly.")
+        "`CPU` is the CPU time (user + system) of this process and its finished children "
+        "(workers, log processes) during the call (`resource.getrusage`), which machine load "
+        "does not inflate as it does wall time.")
     s.lines.append("")
-    c1 = _median(cpu[1][1:] or cpu[1])
-    c2 = _median(cpu[2][1:] or cpu[2])
+    med_cpu = {k: _median(v[1:] or v) for k, v in cpu.items()}
     s.lines += _table(
         ("measure", "scenarios", "wall median (s)", "wall min–max (s)", "scenarios per s",
          "CPU median (s)"),
-        [(f"suite, jobs={j}", n, f"{_median(w):.4g}", _spread(w), f"{n / _median(w):.4g}",
-          f"{c:.4g}") for j, w, c in ((1, w1, c1), (2, w2, c2))])
-    s.lines.append("")
-    s.lines.append(f"CPU-bound ratio: {c1 / (c2 / 2):.3g}× (not the target's figure, which is "
-                   "the wall-time ratio above).")
-    s.figures["suite_ratio"] = ratio
-    s.targets.append(Target("suite: 2 workers vs 1 (throughput)", ratio, TARGET_SUITE,
-                            f"wall(jobs=1) / wall(jobs=2) = {_median(w1):.3f} / "
-                            f"{_median(w2):.3f} s"))
+        [(f"suite, jobs={k}", n, f"{_median(w):.4g}", _spread(w), f"{n / _median(w):.4g}",
+          f"{med_cpu[k]:.4g}") for k, w in samples.items()])
+    for key, what in (("", "default (jobs=1 logs in a child process)"),
+                      (" in-process", "every log written by its worker")):
+        w1, w2 = samples["1" + key], samples["2" + key]
+        ratio = _median(w1) / _median(w2)
+        s.figures[f"suite_ratio{key.replace(' ', '_')}"] = ratio
+        s.targets.append(Target(f"suite: 2 workers vs 1 (throughput), {what}", ratio,
+                                TARGET_SUITE, f"wall(jobs=1) / wall(jobs=2) = "
+                                f"{_median(w1):.3f} / {_median(w2):.3f} s"))
     return s
 
 

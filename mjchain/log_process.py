@@ -5,8 +5,9 @@ MuJoCo physics (``docs/log.md``). `LogProcess` moves that work to a child proces
 start of the run: the modes hand it their recorded blocks as they fill
 (`mjchain.result.Recorder.flush`), the child encodes and writes them with the same
 `mjchain.log.RunLogWriter` while the parent simulates on, and at the end of the run only the
-last block and the file's summary section are left to wait for. The file is the one the
-in-process writer makes, message for message (a test asserts it).
+last block and the file's summary section are left to wait for. The file holds the messages
+the in-process writer writes, in the same order with the same values (a test asserts it; only
+the padding of fixed-width numbers can differ, as the ticks come in other blocks).
 
 The child ignores SIGINT and SIGTERM: the parent turns them into an interrupted run and
 finalizes the log through the pipe. If the parent dies, the child reads the end of the pipe and

@@ -169,10 +169,10 @@ class ModeStream:
     Each block is checked for a runaway (`mjchain.metrics.runaway`, against the position error
     of the mode's first tick): the run ends at the first runaway tick, so the mode stops
     simulating past it and the log never holds ticks beyond it; `bound_runaway` then gives
-    the result its status and message, as for a mode that is not streamed. The kept rows go on
-    to ``log`` (if any), signals deferred while they are handed over (``gate``).
-    ``finish(result)`` logs the mode's outcome (or, for a mode that streamed nothing, its whole
-    result).
+    the result its status and message, as for a mode that is not streamed. If ``log`` is a
+    `LogProcess`, the kept rows go on to it, signals deferred while they are handed over
+    (``gate``). ``finish(result)`` logs the mode's outcome, or its whole result if nothing was
+    sent (a mode that does not stream, or a log written in this process).
     """
 
     def __init__(self, scenario: Scenario, mode: str,
@@ -183,6 +183,10 @@ class ModeStream:
         self.e0: float | None = None
         self.channels: tuple[str, ...] = ()
         self.blocks: list = []
+        # blocks go to the log as they come only if a child process writes it: in this
+        # process, encoding the whole series at the end costs less (fewer, larger blocks)
+        self.streams = isinstance(log, LogProcess)
+        self.sent = False
 
     def __call__(self, channels: tuple[str, ...], table) -> int:
         keep = len(table)
@@ -195,7 +199,7 @@ class ModeStream:
         if hit is not None:
             keep = hit[0] + 1
             table = table[:keep]
-        if self.log is not None:
+        if self.streams:
             if self.gate is not None:
                 with self.gate.deferred():
                     self._log(channels, table)
@@ -205,10 +209,11 @@ class ModeStream:
         return keep
 
     def _log(self, channels, table) -> None:
-        if len(self.blocks) == 0:
+        if not self.blocks:
             dtypes = {c: "bool" if c == "saturated" else "float64" for c in channels}
             self.log.begin_mode(self.mode, channels, dtypes)
         self.log.add_table(self.mode, table)
+        self.sent = True
 
     def series(self) -> TimeSeries:
         """What was streamed so far (the series of a mode cut off between its blocks)."""
@@ -223,7 +228,7 @@ class ModeStream:
         """Log the mode's outcome (and its whole series if it streamed none)."""
         if self.log is None:
             return
-        if self.blocks:
+        if self.sent:
             self.log.end_mode(result)
         else:
             self.log.add_mode(result)

@@ -178,7 +178,8 @@ def _worker_init(stop=None) -> None:
 
 
 def _run_one(file: str, out_dir: str, modes: tuple[str, ...] | None, plot: bool,
-             should_stop=_stop_requested) -> dict[str, Any] | None:
+             log_process: bool | None = None, should_stop=_stop_requested
+             ) -> dict[str, Any] | None:
     """Run one scenario file into ``out_dir`` (replacing it), plot, return its summary.
 
     None: ``should_stop()`` before it started (nothing written). A stop while it runs ends it
@@ -190,7 +191,7 @@ def _run_one(file: str, out_dir: str, modes: tuple[str, ...] | None, plot: bool,
         return None
     scenario = load_scenario(file)
     run, summary = execute(scenario, modes or scenario.modes, Path(out_dir), force=True,
-                           should_stop=should_stop)
+                           should_stop=should_stop, log_process=log_process)
     if plot and not run.interrupted:
         from .plots import plot_run, save_run_figure, title_for
 
@@ -336,6 +337,7 @@ def run_suite(
     progress: bool = True,
     resume: bool = False,
     strict: bool = False,
+    log_process: bool | None = None,
 ) -> SuiteResult:
     """Run every scenario under ``paths`` into ``out_dir`` with ``jobs`` worker processes.
 
@@ -345,7 +347,9 @@ def run_suite(
     such message, one per line) before anything is written. ``resume`` keeps complete run
     folders (`is_complete`). SIGINT/SIGTERM stop the suite (see the module docstring):
     ``SuiteResult.interrupted`` is then True and the tables are still written. An output folder
-    that cannot be written raises `mjchain.runner.OutputError`.
+    that cannot be written raises `mjchain.runner.OutputError`. ``log_process`` is passed to
+    `mjchain.runner.execute` (None: a log child process where forking is safe, which in
+    practice means ``jobs=1``; a worker runs a watcher thread).
     """
     out_dir = Path(out_dir)
     outcomes = plan_suite(paths, modes)
@@ -377,7 +381,7 @@ def run_suite(
 
     def args(i: int) -> tuple:
         o = outcomes[i]
-        return str(o.scenario.path), str(out_dir / RUNS / o.name), o.modes, plot
+        return str(o.scenario.path), str(out_dir / RUNS / o.name), o.modes, plot, log_process
 
     jobs = jobs or os.cpu_count() or 1
     with _StopOnSignal() as stop:
