@@ -36,8 +36,10 @@ def short(path: Path = PAPER, duration: float = 4.0) -> Scenario:
     return Scenario.from_text("\n".join(lines) + "\n", path)
 
 
-def messages(path: Path) -> list[tuple[str, int, bytes]]:
-    return [(m.topic, m.log_time, m.data) for m in iter_messages(path)]
+def messages(path: Path) -> list[tuple[str, int, object]]:
+    """Topic, log time and parsed JSON of every message, in file order (the fixed-width number
+    fields' padding depends on how the ticks were split into blocks; the values do not)."""
+    return [(m.topic, m.log_time, json.loads(m.data)) for m in iter_messages(path)]
 
 
 def metadata(path: Path) -> dict[str, dict]:
@@ -80,7 +82,7 @@ def test_the_child_writes_the_in_process_file_message_for_message(tmp_path, path
     a, b = tmp_path / "True" / LOG_NAME, tmp_path / "False" / LOG_NAME
     ma, mb = messages(a), messages(b)
     assert len(ma) == len(mb) > 0
-    assert ma == mb  # topics, log times and JSON bodies, in order
+    assert ma == mb  # topics, log times and JSON values, in order
     assert metadata(a) == metadata(b)
     summary = json.loads((tmp_path / "True" / "summary.json").read_text())
     assert diff_summaries(summary, read_run(a).recompute_summary()) == []
