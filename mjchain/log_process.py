@@ -82,22 +82,47 @@ class _Outcome:
         return self
 
 
+MAX_BATCH_TICKS = 4096  # blocks already waiting in the pipe are encoded together, up to this
+
+
 def _serve(conn, back, path: Path, scenario, versions: dict[str, str], modes: tuple[str, ...],
            options: dict[str, Any]) -> None:
-    """The child: a `RunLogWriter` driven by the messages on ``conn``."""
+    """The child: a `RunLogWriter` driven by the messages on ``conn``.
+
+    Blocks that are already waiting when one is read (the mode runs faster than the child
+    encodes, e.g. ``sampled``) are encoded together: a block has a fixed cost of about 2 ms."""
     writer = RunLogWriter(path, scenario, versions, modes, **options)
     back.send(("ready", None))
+
+    def table(shape) -> np.ndarray:  # the table's bytes follow its header as one message
+        return np.frombuffer(conn.recv_bytes(), dtype=float).reshape(shape)
+
+    ahead = None  # a message read while looking for more blocks
     try:
         while True:
+            op, tables = None, []
             try:
-                op, *args = conn.recv()
+                op, *args = ahead if ahead is not None else conn.recv()
+                ahead = None
+                if op == "table":
+                    m, shape = args
+                    tables = [table(shape)]
+                    ticks = shape[0]
+                    while ticks < MAX_BATCH_TICKS and conn.poll():
+                        ahead = conn.recv()
+                        if ahead[0] != "table" or ahead[1] != m:
+                            break
+                        tables.append(table(ahead[2]))
+                        ticks += ahead[2][0]
+                        ahead = None
+                    writer.add_table(m, np.concatenate(tables) if len(tables) > 1
+                                     else tables[0])
+                    continue
             except EOFError:  # the parent is gone: keep what came
+                if tables:
+                    writer.add_table(m, np.concatenate(tables))
                 return
-            if op == "table":  # the table's bytes follow as one message
-                m, shape = args
-                table = np.frombuffer(conn.recv_bytes(), dtype=float).reshape(shape)
-                writer.add_table(m, table)
-            elif op == "begin":
+            if op == "begin":
                 writer.begin_mode(*args)
             elif op == "end":
                 writer.end_mode(*args)
