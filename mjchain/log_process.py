@@ -10,9 +10,13 @@ the in-process writer writes, in the same order with the same values (a test ass
 the padding of fixed-width numbers can differ, as the ticks come in other blocks).
 
 The child ignores SIGINT and SIGTERM: the parent turns them into an interrupted run and
-finalizes the log through the pipe. If the parent dies, the child reads the end of the pipe and
-finalizes what it received (without a summary), so a killed run still leaves a readable
-``run.mcap.part``. The parent waits for the child before it returns or raises.
+finalizes the log through the pipe (a block being sent when the signal comes is sent whole
+first, `mjchain.log.InterruptGate.deferred`). If the parent dies, the child reads the end of the
+pipe and finalizes what it received, whole blocks, without a summary, and renames it: a killed
+run leaves a readable ``run.mcap`` in its temporary folder. A second signal that cuts a message
+off in the middle breaks the pipe: the child finalizes what it received and the run fails
+(`LogError`). The parent waits for the child's "done" before it returns; the child's exit is
+reaped later (`reap`), and on an error it is waited for.
 
 `open_log` picks the child process where forking is safe (Linux, the main thread, no other
 Python thread; `fork_is_safe`) and the in-process writer elsewhere; both have the same methods.
@@ -32,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from .log import LogError, RunLogWriter
+from .log import ENCODE_TICKS, LogError, RunLogWriter
 from .result import ModeResult, TimeSeries
 
 __all__ = ["LogProcess", "fork_is_safe", "open_log", "reap"]
@@ -92,7 +96,10 @@ def _serve(conn, back, path: Path, scenario, versions: dict[str, str], modes: tu
     Blocks that are already waiting when one is read (the mode runs faster than the child
     encodes, e.g. ``sampled``) are encoded together: a block has a fixed cost of about 2 ms."""
     writer = RunLogWriter(path, scenario, versions, modes, **options)
-    back.send(("ready", None))
+    try:
+        back.send(("ready", None))
+    except OSError:  # the parent has closed its end already: finalize what comes
+        pass
 
     def table(shape) -> np.ndarray:  # the table's bytes follow its header as one message
         return np.frombuffer(conn.recv_bytes(), dtype=float).reshape(shape)
@@ -118,7 +125,7 @@ def _serve(conn, back, path: Path, scenario, versions: dict[str, str], modes: tu
                     writer.add_table(m, np.concatenate(tables) if len(tables) > 1
                                      else tables[0])
                     continue
-            except EOFError:  # the parent is gone: keep what came
+            except (EOFError, OSError):  # the parent is gone (maybe mid-message): keep what came
                 if tables:
                     writer.add_table(m, np.concatenate(tables))
                 return
@@ -144,11 +151,17 @@ def _set_pipe_size(fd: int) -> None:
         pass
 
 
+_LIVE: set[LogProcess] = set()  # open in this process: a new child closes their pipe ends
+POLL_S = 0.5  # s between the checks that a child being waited for is still alive
+
+
 class LogProcess:
     """`RunLogWriter`'s methods, carried out by a forked child process (see the module).
 
-    Errors of the child (e.g. the disk is full) come back as `LogError` from the next call;
-    ``close()`` ends the child and waits for it (idempotent).
+    Errors of the child (e.g. the disk is full) come back as `LogError` from the next call. A
+    message cut off while it is sent (a second signal) breaks the pipe: the child finalizes
+    what it received and later calls raise `LogError`. ``close()`` ends the child and waits
+    for it (idempotent).
     """
 
     def __init__(self, path: Path | str, scenario, versions: dict[str, str],
@@ -163,9 +176,15 @@ class LogProcess:
             try:
                 signal.signal(signal.SIGINT, signal.SIG_IGN)
                 signal.signal(signal.SIGTERM, signal.SIG_IGN)
+                for other in _LIVE:  # their children must see EOF when their parent closes
+                    other._conn.close()
+                    other._back.close()
                 send.close()
                 back_recv.close()
-                _serve(recv, back_send, self.path, scenario, versions, modes, options)
+                try:
+                    _serve(recv, back_send, self.path, scenario, versions, modes, options)
+                finally:
+                    recv.close()  # a parent blocked on a full pipe gets EPIPE, not a hang
                 back_send.send(("done", None))
                 code = 0
             except BaseException as exc:
@@ -183,23 +202,33 @@ class LogProcess:
         self._conn, self._back = send, back_recv
         self._error: str | None = None
         self._ready = False  # the child's "ready" (its file is open) not yet read
+        _LIVE.add(self)
+
+    def _receive(self) -> tuple[str, str | None]:
+        """The child's next word; ``("error", None)`` if it is gone without one."""
+        try:
+            while not self._back.poll(POLL_S):
+                if self.pid is None or _wait(self.pid, os.WNOHANG):  # died without a word
+                    if not self._back.poll():
+                        self.pid = None
+                        return "error", "the log process died"
+            return self._back.recv()
+        except (EOFError, OSError):
+            return "error", None
 
     def _expect(self, what: str) -> None:
         """Wait for the child's ``what`` (`LogError` with its message if it failed)."""
         if not self._ready:
             self._ready = True
             self._expect("ready")
-        try:
-            op, text = self._back.recv()
-        except (EOFError, OSError):
-            op, text = "error", None
+        op, text = self._receive()
         if op != what:
             self._fail(text)
 
     def _fail(self, text: str | None = None):
         """Close, and raise `LogError` with the child's report (read here if not given)."""
         try:  # the child's own report, if it could send one (after its "ready", if any)
-            while text is None and self._back.poll(1.0):
+            while text is None and self.pid is not None and self._back.poll(1.0):
                 _, text = self._back.recv()
         except (EOFError, OSError):
             pass
@@ -221,6 +250,10 @@ class LogProcess:
                 self._conn.send_bytes(data)
         except OSError:  # the child died (BrokenPipeError)
             self._fail()
+        except BaseException:  # cut off mid-message (a second signal): the pipe is unusable
+            self._error = "a message to the log process was cut off (a second signal)"
+            self.close()
+            raise
 
     def begin_mode(self, m: str, channels: tuple[str, ...], dtypes: dict[str, str]) -> None:
         self._send("begin", m, tuple(channels), dict(dtypes))
@@ -233,13 +266,14 @@ class LogProcess:
         self._send("end", _Outcome(result))
 
     def add_mode(self, result: ModeResult) -> None:
-        """A finished mode (its whole series; the child encodes it while the run goes on)."""
+        """A finished mode (its whole series, in `ENCODE_TICKS` pieces; the child encodes it
+        while the run goes on)."""
         series: TimeSeries = result.series
         names = tuple(series)
         self.begin_mode(result.mode, names, {c: str(series[c].dtype) for c in names})
-        if series.n:
-            self.add_table(result.mode, np.stack([series[c] for c in names], axis=1)
-                           .astype(float))
+        for lo in range(0, series.n, ENCODE_TICKS):
+            self.add_table(result.mode, np.stack([series[c][lo:lo + ENCODE_TICKS]
+                                                  for c in names], axis=1).astype(float))
         self.end_mode(result)
 
     def finish(self, summary: dict[str, Any] | None = None) -> Path:
@@ -254,17 +288,16 @@ class LogProcess:
 
     def close(self, wait: bool = True) -> None:
         """End the child (it finalizes what it received) and wait for it (``wait``), or
-        leave a child that has said "done" to `reap`."""
+        leave a child that has said "done" to `reap`. A wait cut short by a signal leaves
+        the child to `reap` too."""
+        _LIVE.discard(self)
         if self.pid is None:
             return
         pid, self.pid = self.pid, None
         self._conn.close()
         self._back.close()
-        if wait:
-            _wait(pid, 0)
-        else:
-            _EXITING.append(pid)
-            reap()
+        _EXITING.append(pid)
+        reap(block=wait)
 
     def __enter__(self) -> LogProcess:
         return self

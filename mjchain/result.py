@@ -142,11 +142,14 @@ class Recorder:
         table = np.fromiter(chain.from_iterable(self.rows), float,
                             count=len(self.rows) * nc).reshape(-1, nc)
         self.rows.clear()
-        if self.sink is not None:
-            keep = self.sink(self.channels, table)
+        keep = len(table)
+        try:
+            if self.sink is not None:
+                keep = self.sink(self.channels, table)
+        finally:  # kept even if the sink raised (a signal): the caller reconciles with it
             if keep < len(table):
                 table, self.stopped = table[:keep], True
-        self.blocks.append(table)
+            self.blocks.append(table)
         return not self.stopped
 
     def series(self) -> TimeSeries:

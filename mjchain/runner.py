@@ -201,19 +201,21 @@ class ModeStream:
             table = table[:keep]
         if self.streams:
             if self.gate is not None:
-                with self.gate.deferred():
+                with self.gate.deferred():  # a signal raises after the block is sent and kept
                     self._log(channels, table)
             else:
                 self._log(channels, table)
-        self.blocks.append(table)
+        else:
+            self.blocks.append(table)
         return keep
 
     def _log(self, channels, table) -> None:
-        if not self.blocks:
+        if not self.sent:
             dtypes = {c: "bool" if c == "saturated" else "float64" for c in channels}
             self.log.begin_mode(self.mode, channels, dtypes)
+            self.sent = True
         self.log.add_table(self.mode, table)
-        self.sent = True
+        self.blocks.append(table)  # exactly the blocks the log received
 
     def series(self) -> TimeSeries:
         """What was streamed so far (the series of a mode cut off between its blocks)."""
@@ -223,6 +225,18 @@ class ModeStream:
         """Run the mode, through this sink if it streams."""
         run = get_mode(self.mode)
         return run(scenario, sink=self) if self.mode in STREAMING_MODES else run(scenario)
+
+    def logged(self, result: ModeResult) -> ModeResult:
+        """``result`` with the series the log received, where a signal made them differ (it
+        arrived while a block was handed over: the mode kept one block more or fewer)."""
+        if not self.sent:
+            return result
+        series = self.series()
+        if series.n == result.series.n:
+            return result
+        t = float(series["t"][-1]) if series.n else 0.0
+        return ModeResult(result.mode, result.status, t, series, info=result.info,
+                          message=result.message, wall_time=result.wall_time)
 
     def finish(self, result: ModeResult) -> None:
         """Log the mode's outcome (and its whole series if it streamed none)."""
@@ -333,7 +347,7 @@ def execute(
                 except KeyboardInterrupt:
                     result = ModeResult(name, "interrupted", 0.0, stream.series(),
                                         message="interrupted")
-                result = bound_runaway(scenario, result)
+                result = bound_runaway(scenario, stream.logged(result))
                 run.results[name] = result
                 stream.finish(result)
                 if result.status == "interrupted":
@@ -348,7 +362,7 @@ def execute(
         if writer is not None:
             try:
                 writer.close()
-            except Exception:  # the original error matters more
+            except BaseException:  # the original error matters more
                 pass
         shutil.rmtree(tmp, ignore_errors=True)
         raise

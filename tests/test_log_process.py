@@ -16,8 +16,10 @@ import textwrap
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from mjchain import log_process
 from mjchain.log import LOG_NAME, LogError, RunLogWriter, diff_summaries, iter_messages, read_run
 from mjchain.log_process import LogProcess, fork_is_safe, open_log, reap
 from mjchain.runner import execute, run_scenario, versions
@@ -65,8 +67,6 @@ def test_the_runner_logs_through_a_child_process_where_it_can(tmp_path, monkeypa
     assert [type(w) for w in made] == [LogProcess, RunLogWriter]
     assert made[0].pid is None  # the child said "done"; its exit is reaped later
     reap(block=True)
-    from mjchain import log_process
-
     assert log_process._EXITING == []
 
 
@@ -121,12 +121,10 @@ def test_a_failure_in_the_child_reaches_the_parent(tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(RunLogWriter, "add_table", broken)  # inherited by the forked child
-    reap(block=True)  # the children of earlier runs, left exiting
     with pytest.raises(LogError, match="No space left on device"):
         execute(short(), ("sampled",), tmp_path / "r", log_process=True)
     assert list(tmp_path.iterdir()) == []  # the temporary folder is gone
-    with pytest.raises(ChildProcessError):
-        os.waitpid(-1, os.WNOHANG)  # no child left behind
+    assert not log_process._LIVE and not log_process._EXITING  # the child was waited for
 
 
 @LINUX
@@ -197,3 +195,104 @@ def log_process_block() -> int:
     from mjchain.result import BLOCK_TICKS
 
     return BLOCK_TICKS
+
+
+@LINUX
+@pytest.mark.parametrize("mode", ["sampled", "mujoco"])
+def test_a_signal_while_a_block_is_handed_over_interrupts_the_run_cleanly(tmp_path,
+                                                                        monkeypatch, mode):
+    """SIGINT arrives while the second block goes down the pipe: it is sent whole, the mode
+    ends ``interrupted`` there, and the log, the summary and the series agree."""
+    add_table = LogProcess.add_table
+    calls = []
+
+    def add_table_and_signal(self, m, table):
+        calls.append(len(table))
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGINT)  # deferred until the block is sent
+        add_table(self, m, table)
+
+    monkeypatch.setattr(LogProcess, "add_table", add_table_and_signal)
+    run, summary = execute(short(PAPER, 30.0), (mode,), tmp_path / "r", log_process=True)
+    res = run.results[mode]
+    assert res.status == "interrupted"
+    assert res.series.n == sum(calls[:2]) == 512  # the two blocks the log received
+    logged = read_run(tmp_path / "r" / LOG_NAME)
+    assert logged.complete and logged.modes[mode].n == 512
+    assert logged.mode_info[mode]["status"] == "interrupted"
+    assert diff_summaries(summary, logged.recompute_summary()) == []
+
+
+@LINUX
+def test_a_message_cut_off_by_a_second_signal_fails_the_run_without_a_hang(tmp_path,
+                                                                         monkeypatch):
+    """A second signal raises inside the pipe write (the escape hatch): the child finalizes
+    what it received, the run fails with `LogError` and leaves nothing behind."""
+    from multiprocessing.connection import Connection
+
+    send_bytes = Connection.send_bytes
+    calls = []
+
+    def cut_off(self, data, *args):
+        calls.append(1)
+        if len(calls) == 2:  # the second block's header went out, its bytes never do
+            raise KeyboardInterrupt("second signal")
+        send_bytes(self, data, *args)
+
+    monkeypatch.setattr(Connection, "send_bytes", cut_off)
+    signal.alarm(60)  # a hang fails the test instead of blocking the suite
+    try:
+        with pytest.raises(LogError, match="cut off"):
+            execute(short(PAPER, 30.0), ("sampled",), tmp_path / "r", log_process=True)
+    finally:
+        signal.alarm(0)
+    assert list(tmp_path.iterdir()) == []
+    assert not log_process._LIVE
+
+
+@LINUX
+def test_the_child_keeps_the_blocks_before_a_message_cut_off_by_eof(tmp_path):
+    """The parent dies in the middle of a block's bytes: the child keeps the blocks it had
+    whole, finalizes and renames the file."""
+    import struct
+
+    s = short()
+    res = run_scenario(s, ("sampled",)).results["sampled"]
+    names = tuple(res.series)
+    table = np.stack([res.series[c] for c in names], axis=1).astype(float)
+    path = tmp_path / LOG_NAME
+    w = LogProcess(path, s, versions(), ("sampled",))
+    w.begin_mode("sampled", names, {c: "float64" for c in names})
+    w.add_table("sampled", table[:100])
+    w.add_table("sampled", table[100:200])
+    w._conn.send(("table", "sampled", table[200:300].shape))
+    payload = table[200:300].tobytes()
+    os.write(w._conn.fileno(), struct.pack("!i", len(payload)) + payload[:1000])
+    w.close()  # EOF mid-message, as when the parent is killed
+    run = read_run(path)
+    assert run.summary is None and run.modes["sampled"].n == 200
+    assert (run.modes["sampled"].x == res.series["x"][:200]).all()
+
+
+@LINUX
+def test_a_finished_mode_goes_to_the_child_in_bounded_pieces(tmp_path, monkeypatch):
+    """`LogProcess.add_mode` (the ideal mode) sends `ENCODE_TICKS` ticks at a time, so the
+    child's memory stays bounded on long runs; the file holds every tick."""
+    from mjchain.log import ENCODE_TICKS
+
+    s = short(PAPER, 100.0)
+    res = run_scenario(s, ("sampled",)).results["sampled"]
+    assert res.series.n == 10001 > 2 * ENCODE_TICKS
+    sizes = []
+    add_table = LogProcess.add_table
+
+    def spy(self, m, table):
+        sizes.append(len(table))
+        add_table(self, m, table)
+
+    monkeypatch.setattr(LogProcess, "add_table", spy)
+    w = LogProcess(tmp_path / LOG_NAME, s, versions(), ("sampled",))
+    w.add_mode(res)
+    w.finish({})
+    assert max(sizes) == ENCODE_TICKS and sum(sizes) == res.series.n
+    assert read_run(tmp_path / LOG_NAME).modes["sampled"].n == res.series.n
