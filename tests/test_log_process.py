@@ -182,7 +182,6 @@ def test_a_killed_parent_leaves_a_finalized_log_of_what_it_streamed(tmp_path):
     while not list(tmp_path.glob(".r.tmp-*/run.mcap")):  # the orphaned child renames it
         assert time.monotonic() < deadline, parts()
         time.sleep(0.05)
-    time.sleep(0.2)
     assert not out.exists()
     run = read_run(next(tmp_path.glob(".r.tmp-*/run.mcap")))
     assert run.summary is None
@@ -296,3 +295,30 @@ def test_a_finished_mode_goes_to_the_child_in_bounded_pieces(tmp_path, monkeypat
     w.finish({})
     assert max(sizes) == ENCODE_TICKS and sum(sizes) == res.series.n
     assert read_run(tmp_path / LOG_NAME).modes["sampled"].n == res.series.n
+
+
+@LINUX
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_real_signal_during_a_streamed_sampled_mode(tmp_path, sig):
+    """`mjchain run` of a long sampled mode, signalled while it streams (the parent mostly
+    waits on a full pipe then): exit 130, a complete folder, and the log equals the summary."""
+    from conftest import signal_when
+
+    scen = tmp_path / "long.yaml"
+    scen.write_text(PAPER.read_text().replace("duration: 30.0", "duration: 3000.0"))
+    out = tmp_path / "r"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mjchain", "run", str(scen), "--mode", "sampled", "--out",
+         str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def streaming() -> bool:  # 2 MiB of the log written: blocks are flowing
+        return any(p.stat().st_size > 2 << 20 for p in tmp_path.glob(".r.tmp-*/run.mcap.part")
+                   if p.exists())
+
+    stdout, stderr = signal_when(proc, streaming, sig, timeout=60, settle=0.0, poll=0.01)
+    assert proc.returncode == 130, (stdout, stderr)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["modes"]["sampled"]["status"] == "interrupted"
+    logged = read_run(out / LOG_NAME)
+    assert logged.complete and 0 < logged.modes["sampled"].n < 300001
+    assert diff_summaries(summary, logged.recompute_summary()) == []
