@@ -310,6 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from .log import LogError
     from .peaking import StudyError
     from .robot import RobotModelError
     from .runner import OutputError
@@ -319,6 +320,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, OutputError, RobotModelError, StudyError) as exc:
         print(f"mjchain: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except LogError as exc:  # a log that cannot be written (e.g. the disk is full)
+        print(f"mjchain: error: {exc}", file=sys.stderr)
+        return exc.exit_code
     except KeyboardInterrupt:
         print("mjchain: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

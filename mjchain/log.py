@@ -136,7 +136,7 @@ _TEXT_KEYS = frozenset({"format", "scenario_name", "scenario_sha256", "scenario_
 
 
 class LogError(Exception):
-    """A log cannot be read (missing, not MCAP, or not an mjchain log)."""
+    """A log cannot be read (missing, not MCAP, or not an mjchain log) or written."""
 
     exit_code = 2
 

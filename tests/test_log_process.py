@@ -322,3 +322,19 @@ def test_a_real_signal_during_a_streamed_sampled_mode(tmp_path, sig):
     logged = read_run(out / LOG_NAME)
     assert logged.complete and 0 < logged.modes["sampled"].n < 300001
     assert diff_summaries(summary, logged.recompute_summary()) == []
+
+
+@LINUX
+def test_a_log_that_cannot_be_written_is_a_clear_cli_error(tmp_path, monkeypatch, capsys):
+    """`mjchain run` whose log child fails: exit 2 with the cause, no traceback, no folder."""
+    from mjchain.cli import main
+
+    def broken(self, m, table):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(RunLogWriter, "add_table", broken)  # inherited by the forked child
+    out = tmp_path / "r"
+    assert main(["run", str(PAPER), "--mode", "sampled", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("mjchain: error: ") and "No space left on device" in err
+    assert "Traceback" not in err and not out.exists()
