@@ -30,6 +30,7 @@ import signal
 import sys
 import threading
 import traceback
+import warnings
 from multiprocessing import Pipe
 from pathlib import Path
 from typing import Any
@@ -170,7 +171,14 @@ class LogProcess:
         recv, send = Pipe(duplex=False)
         back_recv, back_send = Pipe(duplex=False)
         _set_pipe_size(send.fileno())
-        pid = os.fork()
+        with warnings.catch_warnings():
+            # Python ≥ 3.12 warns about forking a process with other OS threads. `open_log`
+            # forks only without other Python threads (`fork_is_safe`); the native ones are
+            # OpenBLAS's pool, which re-initialises in the child (pthread_atfork) and which
+            # the child does not use.
+            warnings.filterwarnings("ignore", r"This process .* is multi-threaded",
+                                    DeprecationWarning)
+            pid = os.fork()
         if pid == 0:  # pragma: no cover - the child (coverage does not follow os.fork)
             code = 1
             try:
