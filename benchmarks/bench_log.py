@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import resource
 import statistics
 import sys
 import tempfile
@@ -24,11 +25,18 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from mjchain import log as mlog  # noqa: E402
+from mjchain.log_process import reap  # noqa: E402
 from mjchain.modes import get_mode  # noqa: E402
 from mjchain.runner import execute, versions  # noqa: E402
 from mjchain.scenario import load_scenario  # noqa: E402
 
 DEFAULT = ROOT / "scenarios" / "paper" / "fig2-circle-kexp.yaml"
+
+
+def cpu_seconds() -> float:
+    """User + system CPU time of this process and of its waited-for children (s)."""
+    own, kids = (resource.getrusage(w) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def median_time(fn, reps: int) -> float:
@@ -50,6 +58,16 @@ def bench_mode(scenario, mode: str, reps: int, workdir: Path, compression: str) 
             execute(scenario, (mode,), out / str(flag), force=True, log=flag)
             acc.append(time.perf_counter() - t0)
     on, off = statistics.median(with_log), statistics.median(without)
+    paired = statistics.median(a / b for a, b in zip(with_log, without, strict=True))
+    lowest = min(with_log) / min(without)
+    # CPU seconds per run of this process and its children (the log process), in two phases
+    cpu = {}
+    for flag in (True, False):
+        c0 = cpu_seconds()
+        for _ in range(reps):
+            execute(scenario, (mode,), out / str(flag), force=True, log=flag)
+        reap(block=True)  # the log children's CPU counts once they are waited for
+        cpu[flag] = (cpu_seconds() - c0) / reps
     size = (out / "True" / mlog.LOG_NAME).stat().st_size
     minutes = scenario.spec.duration / 60.0
 
@@ -66,7 +84,9 @@ def bench_mode(scenario, mode: str, reps: int, workdir: Path, compression: str) 
     print(
         f"{mode:8s} {scenario.spec.duration:g} s, {result.series.n} ticks, "
         f"{len(result.series)} channels, {compression}: "
-        f"with log {on:.3f} s, without {off:.3f} s, ratio {on / off:.3f}; "
+        f"with log {on:.3f} s, without {off:.3f} s, ratio {on / off:.3f} (of alternating "
+        f"pairs {paired:.3f}, of minima {lowest:.3f}); CPU per run {cpu[True]:.3f} s against "
+        f"{cpu[False]:.3f} s ({cpu[True] / cpu[False]:.2f}x); "
         f"writing the log {write * 1000:.1f} ms; "
         f"{size / 1e6:.2f} MB = {size / 1e6 / minutes:.2f} MB per simulated minute"
     )
