@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from mjchain import log as mlog  # noqa: E402
-from mjchain.log_process import reap  # noqa: E402
+from mjchain.log_process import stop_servers  # noqa: E402
 from mjchain.modes import get_mode  # noqa: E402
 from mjchain.runner import execute, versions  # noqa: E402
 from mjchain.scenario import load_scenario  # noqa: E402
@@ -60,13 +60,16 @@ def bench_mode(scenario, mode: str, reps: int, workdir: Path, compression: str) 
     on, off = statistics.median(with_log), statistics.median(without)
     paired = statistics.median(a / b for a, b in zip(with_log, without, strict=True))
     lowest = min(with_log) / min(without)
-    # CPU seconds per run of this process and its children (the log process), in two phases
+    # CPU seconds per run of this process and its children (the log server), in two phases;
+    # a child's CPU time counts once it is waited for: the phase forks its own server and
+    # stops it at its end
     cpu = {}
     for flag in (True, False):
+        stop_servers()
         c0 = cpu_seconds()
         for _ in range(reps):
             execute(scenario, (mode,), out / str(flag), force=True, log=flag)
-        reap(block=True)  # the log children's CPU counts once they are waited for
+        stop_servers()
         cpu[flag] = (cpu_seconds() - c0) / reps
     size = (out / "True" / mlog.LOG_NAME).stat().st_size
     minutes = scenario.spec.duration / 60.0

@@ -493,6 +493,7 @@ def bench_ideal(cfg: Config, workdir: Path) -> Section:
 
 def bench_suite(cfg: Config, workdir: Path) -> Section:
     """Part 5: suite throughput, 2 worker processes against 1 (no figures)."""
+    from .log_process import stop_servers
     from .suite import run_suite
 
     files = list(cfg.suite_files)
@@ -518,11 +519,13 @@ def bench_suite(cfg: Config, workdir: Path) -> Section:
         jobs, log_process = configs[key]
         out = workdir / f"suite-{key.replace(' ', '-')}"
         shutil.rmtree(out, ignore_errors=True)
+        stop_servers()  # each suite forks its own log server, as `mjchain suite` does
         c0 = _cpu_seconds()
         t0 = time.perf_counter()
         result = run_suite(files, out, jobs=jobs, plot=False, progress=False,
                            log_process=log_process)
         wall = time.perf_counter() - t0
+        stop_servers()  # its CPU time counts once it is waited for
         cpu[key].append(_cpu_seconds() - c0)
         if result.failed:
             raise RuntimeError("suite scenario failed: " + "; ".join(
@@ -553,8 +556,8 @@ def bench_suite(cfg: Config, workdir: Path) -> Section:
     s.lines.append("")
     s.lines.append(
         "`CPU` is the CPU time (user + system) of this process and its finished children "
-        "(workers, log processes) during the call (`resource.getrusage`), which machine load "
-        "does not inflate as it does wall time.")
+        "(workers, the log server, stopped after each call) during the call "
+        "(`resource.getrusage`), which machine load does not inflate as it does wall time.")
     s.lines.append("")
     med_cpu = {k: _median(v[1:] or v) for k, v in cpu.items()}
     s.lines += _table(

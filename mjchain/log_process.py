@@ -1,8 +1,9 @@
 """The run log written by a child process while the modes run.
 
 Encoding a mode's ticks as JSON and compressing them costs about as much CPU as a third of the
-MuJoCo physics (``docs/log.md``). `LogProcess` moves that work to a child process forked at the
-start of the run: the modes hand it their recorded blocks as they fill
+MuJoCo physics (``docs/log.md``). `LogProcess` moves that work to a child process, forked at
+the first run and serving this process's runs one after another: the modes hand it their
+recorded blocks as they fill
 (`mjchain.result.Recorder.flush`), the child encodes and writes them with the same
 `mjchain.log.RunLogWriter` while the parent simulates on, and at the end of the run only the
 last block and the file's summary section are left to wait for. The file holds the messages
@@ -15,8 +16,8 @@ first, `mjchain.log.InterruptGate.deferred`). If the parent dies, the child read
 pipe and finalizes what it received, whole blocks, without a summary, and renames it: a killed
 run leaves a readable ``run.mcap`` in its temporary folder. A second signal that cuts a message
 off in the middle breaks the pipe: the child finalizes what it received and the run fails
-(`LogError`). The parent waits for the child's "done" before it returns; the child's exit is
-reaped later (`reap`), and on an error it is waited for.
+(`LogError`). The parent waits for the child's "done" before it returns. A failed child is
+waited for, and the next run forks another; at exit the child is stopped and waited for.
 
 `open_log` picks the child process where forking is safe (Linux, the main thread, no other
 Python thread; `fork_is_safe`) and the in-process writer elsewhere; both have the same methods.
@@ -40,7 +41,7 @@ import numpy as np
 from .log import ENCODE_TICKS, LogError, RunLogWriter
 from .result import ModeResult, TimeSeries
 
-__all__ = ["LogProcess", "fork_is_safe", "open_log", "reap"]
+__all__ = ["LogProcess", "fork_is_safe", "open_log", "reap", "stop_servers"]
 
 PIPE_BYTES = 1 << 20  # the pipe's buffer (Linux F_SETPIPE_SZ, best effort): blocks in flight
 
@@ -91,14 +92,15 @@ MAX_BATCH_TICKS = 4096  # blocks already waiting in the pipe are encoded togethe
 
 
 def _serve(conn, back, path: Path, scenario, versions: dict[str, str], modes: tuple[str, ...],
-           options: dict[str, Any]) -> None:
-    """The child: a `RunLogWriter` driven by the messages on ``conn``.
+           options: dict[str, Any]) -> bool:
+    """One run's log: a `RunLogWriter` driven by the messages on ``conn`` until "finish" or
+    "abort" (True: the server may take the next run) or the end of the pipe (False).
 
     Blocks that are already waiting when one is read (the mode runs faster than the child
     encodes, e.g. ``sampled``) are encoded together: a block has a fixed cost of about 2 ms."""
     writer = RunLogWriter(path, scenario, versions, modes, **options)
     try:
-        back.send(("ready", None))
+        back.send(("opened", None))
     except OSError:  # the parent has closed its end already: finalize what comes
         pass
 
@@ -129,18 +131,37 @@ def _serve(conn, back, path: Path, scenario, versions: dict[str, str], modes: tu
             except (EOFError, OSError):  # the parent is gone (maybe mid-message): keep what came
                 if tables:
                     writer.add_table(m, np.concatenate(tables))
-                return
+                return False
             if op == "begin":
                 writer.begin_mode(*args)
             elif op == "end":
                 writer.end_mode(*args)
             elif op == "finish":
                 writer.finish(*args)
-                return
+                back.send(("done", None))
+                return True
+            elif op == "abort":  # the run failed: finalize what came, without a summary
+                writer.close()
+                back.send(("closed", None))
+                return True
             else:  # pragma: no cover - the parent sends only the above
                 raise LogError(f"log process: unknown request {op!r}")
     finally:
         writer.close()
+
+
+def _serve_forever(conn, back) -> None:
+    """The server: one run after another (each opened by an "open" message), until the end
+    of the pipe."""
+    while True:
+        try:
+            op, *args = conn.recv()
+        except (EOFError, OSError):
+            return
+        if op != "open":  # pragma: no cover - the parent opens every run first
+            raise LogError(f"log process: expected a run to open, got {op!r}")
+        if not _serve(conn, back, *args):
+            return
 
 
 def _set_pipe_size(fd: int) -> None:
@@ -152,22 +173,15 @@ def _set_pipe_size(fd: int) -> None:
         pass
 
 
-_LIVE: set[LogProcess] = set()  # open in this process: a new child closes their pipe ends
 POLL_S = 0.5  # s between the checks that a child being waited for is still alive
 
 
-class LogProcess:
-    """`RunLogWriter`'s methods, carried out by a forked child process (see the module).
+class _Server:
+    """The log child of this process: forked on first use, it writes one run's log after
+    another (`_serve_forever`), so that a process running many scenarios (a one-worker suite,
+    the benchmarks) pays for the fork and its copy-on-write pages once."""
 
-    Errors of the child (e.g. the disk is full) come back as `LogError` from the next call. A
-    message cut off while it is sent (a second signal) breaks the pipe: the child finalizes
-    what it received and later calls raise `LogError`. ``close()`` ends the child and waits
-    for it (idempotent).
-    """
-
-    def __init__(self, path: Path | str, scenario, versions: dict[str, str],
-                 modes: tuple[str, ...] = (), **options: Any) -> None:
-        self.path = Path(path)
+    def __init__(self) -> None:
         recv, send = Pipe(duplex=False)
         back_recv, back_send = Pipe(duplex=False)
         _set_pipe_size(send.fileno())
@@ -184,16 +198,15 @@ class LogProcess:
             try:
                 signal.signal(signal.SIGINT, signal.SIG_IGN)
                 signal.signal(signal.SIGTERM, signal.SIG_IGN)
-                for other in _LIVE:  # their children must see EOF when their parent closes
-                    other._conn.close()
-                    other._back.close()
+                for other in _SERVERS:  # their children must see EOF when their parent closes
+                    other.conn.close()
+                    other.back.close()
                 send.close()
                 back_recv.close()
                 try:
-                    _serve(recv, back_send, self.path, scenario, versions, modes, options)
+                    _serve_forever(recv, back_send)
                 finally:
                     recv.close()  # a parent blocked on a full pipe gets EPIPE, not a hang
-                back_send.send(("done", None))
                 code = 0
             except BaseException as exc:
                 try:
@@ -206,61 +219,130 @@ class LogProcess:
                 os._exit(code)
         recv.close()
         back_send.close()
+        self.owner = os.getpid()
         self.pid: int | None = pid
-        self._conn, self._back = send, back_recv
-        self._error: str | None = None
-        self._ready = False  # the child's "ready" (its file is open) not yet read
-        _LIVE.add(self)
+        self.conn, self.back = send, back_recv
+        self.busy = False
+        _SERVERS.append(self)
 
-    def _receive(self) -> tuple[str, str | None]:
-        """The child's next word; ``("error", None)`` if it is gone without one."""
+    @property
+    def usable(self) -> bool:
+        return self.pid is not None and self.owner == os.getpid() and not self.busy
+
+    def receive(self) -> tuple[str, str | None]:
+        """The child's next word; ``("error", …)`` if it is gone without one."""
         try:
-            while not self._back.poll(POLL_S):
+            while not self.back.poll(POLL_S):
                 if self.pid is None or _wait(self.pid, os.WNOHANG):  # died without a word
-                    if not self._back.poll():
+                    if not self.back.poll():
                         self.pid = None
                         return "error", "the log process died"
-            return self._back.recv()
+            return self.back.recv()
         except (EOFError, OSError):
             return "error", None
+
+    def stop(self, wait: bool = True) -> None:
+        """Close the pipe (the child finalizes the run it has, then exits) and wait for it."""
+        if self in _SERVERS:
+            _SERVERS.remove(self)
+        if self.pid is None or self.owner != os.getpid():
+            return
+        pid, self.pid = self.pid, None
+        self.conn.close()
+        self.back.close()
+        _EXITING.append(pid)
+        reap(block=wait)
+
+
+_SERVERS: list[_Server] = []  # the first one usable is the shared one
+
+
+def _server() -> _Server:
+    """A server free for a run: the shared one, or a new one (then shared if none was)."""
+    for srv in _SERVERS:
+        if srv.usable:
+            return srv
+    return _Server()
+
+
+@atexit.register
+def stop_servers() -> None:
+    """Stop this process's log servers and wait for them (at exit; or to have their CPU time
+    counted, `resource.RUSAGE_CHILDREN`)."""
+    for srv in list(_SERVERS):
+        srv.stop()
+
+
+class LogProcess:
+    """`RunLogWriter`'s methods for one run, carried out by this process's log server (a forked
+    child, see the module).
+
+    Errors of the child (e.g. the disk is full) come back as `LogError` from the next call (the
+    server is then gone; the next run forks another). A message cut off while it is sent (a
+    second signal) breaks the pipe: the child finalizes what it received and later calls raise
+    `LogError`. ``close()`` ends the run without a summary and waits until its file is
+    finalized (idempotent).
+    """
+
+    def __init__(self, path: Path | str, scenario, versions: dict[str, str],
+                 modes: tuple[str, ...] = (), **options: Any) -> None:
+        self.path = Path(path)
+        self.server: _Server | None = _server()
+        self.server.busy = True
+        self._error: str | None = None
+        self._ready = False  # the server's "opened" (this run's file is open) not yet read
+        self._send("open", self.path, scenario, versions, tuple(modes), options)
+
+    @property
+    def pid(self) -> int | None:
+        """The server's process id while this run is open."""
+        return self.server.pid if self.server is not None else None
 
     def _expect(self, what: str) -> None:
         """Wait for the child's ``what`` (`LogError` with its message if it failed)."""
         if not self._ready:
             self._ready = True
-            self._expect("ready")
-        op, text = self._receive()
+            self._expect("opened")
+        op, text = self.server.receive()
         if op != what:
             self._fail(text)
 
     def _fail(self, text: str | None = None):
-        """Close, and raise `LogError` with the child's report (read here if not given)."""
-        try:  # the child's own report, if it could send one (after its "ready", if any)
-            while text is None and self.pid is not None and self._back.poll(1.0):
-                _, text = self._back.recv()
+        """Stop the server, and raise `LogError` with its report (read here if not given)."""
+        srv = self.server
+        try:  # the child's own report, if it could send one (after its "opened", if any)
+            while text is None and srv.pid is not None and srv.back.poll(1.0):
+                _, text = srv.back.recv()
         except (EOFError, OSError):
             pass
         self._error = text or "the log process ended without a report"
-        self.close()
+        self._abandon()
         raise LogError(f"{self.path}: writing the log failed: {self._error}")
+
+    def _abandon(self) -> None:
+        """Stop the server (it finalizes what it received) and wait for it."""
+        if self.server is not None:
+            srv, self.server = self.server, None
+            srv.stop()
 
     def _send(self, *message: Any, data: memoryview | None = None) -> None:
         """Send ``message`` (pickled), then ``data`` as raw bytes if given."""
-        if self.pid is None:
+        srv = self.server
+        if srv is None or srv.pid is None:
             raise LogError(f"{self.path}: the log is closed"
                            + (f" ({self._error})" if self._error else ""))
-        if not self._ready and self._back.poll():  # the child's first word: ready or failed
+        if not self._ready and srv.back.poll():  # the server's first word: opened or failed
             self._ready = True
-            self._expect("ready")
+            self._expect("opened")
         try:
-            self._conn.send(message)
+            srv.conn.send(message)
             if data is not None:
-                self._conn.send_bytes(data)
+                srv.conn.send_bytes(data)
         except OSError:  # the child died (BrokenPipeError)
             self._fail()
         except BaseException:  # cut off mid-message (a second signal): the pipe is unusable
             self._error = "a message to the log process was cut off (a second signal)"
-            self.close()
+            self._abandon()
             raise
 
     def begin_mode(self, m: str, channels: tuple[str, ...], dtypes: dict[str, str]) -> None:
@@ -284,28 +366,26 @@ class LogProcess:
                                                   for c in names], axis=1).astype(float))
         self.end_mode(result)
 
-    def finish(self, summary: dict[str, Any] | None = None) -> Path:
-        """Send the summary and wait until the child has finalized and renamed the file.
+    def _end(self, request: str, answer: str, summary: Any = None) -> None:
+        self._send(request, *(() if request == "abort" else (summary,)))
+        self._expect(answer)
+        srv, self.server = self.server, None
+        srv.busy = False  # free for the next run
 
-        The child's exit (the teardown of its copy of this process, a few ms) is not waited
-        for: it is reaped later (`reap`)."""
-        self._send("finish", summary)
-        self._expect("done")
-        self.close(wait=False)
+    def finish(self, summary: dict[str, Any] | None = None) -> Path:
+        """Send the summary and wait until the child has finalized and renamed the file."""
+        self._end("finish", "done", summary)
         return self.path
 
-    def close(self, wait: bool = True) -> None:
-        """End the child (it finalizes what it received) and wait for it (``wait``), or
-        leave a child that has said "done" to `reap`. A wait cut short by a signal leaves
-        the child to `reap` too."""
-        _LIVE.discard(self)
-        if self.pid is None:
+    def close(self) -> None:
+        """End the run without a summary (after an error) and wait until the child has
+        finalized the file; does nothing once finished."""
+        if self.server is None:
             return
-        pid, self.pid = self.pid, None
-        self._conn.close()
-        self._back.close()
-        _EXITING.append(pid)
-        reap(block=wait)
+        try:
+            self._end("abort", "closed")
+        except LogError:  # the server is gone; what it wrote is finalized or lost with it
+            self._abandon()
 
     def __enter__(self) -> LogProcess:
         return self

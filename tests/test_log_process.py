@@ -21,7 +21,7 @@ import pytest
 
 from mjchain import log_process
 from mjchain.log import LOG_NAME, LogError, RunLogWriter, diff_summaries, iter_messages, read_run
-from mjchain.log_process import LogProcess, fork_is_safe, open_log, reap
+from mjchain.log_process import LogProcess, fork_is_safe, open_log
 from mjchain.runner import execute, run_scenario, versions
 from mjchain.scenario import Scenario, load_scenario
 
@@ -29,6 +29,15 @@ ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "scenarios" / "paper" / "fig2-circle-kexp.yaml"
 RUNAWAY = ROOT / "scenarios" / "diverging" / "unproven-gains.yaml"
 LINUX = pytest.mark.skipif(not fork_is_safe(), reason="the log process needs os.fork (Linux)")
+
+
+@pytest.fixture
+def fresh_server():
+    """No log server forked before the test: one forked in it inherits its monkeypatches; and
+    none left after it."""
+    log_process.stop_servers()
+    yield
+    log_process.stop_servers()
 
 
 def short(path: Path = PAPER, duration: float = 4.0) -> Scenario:
@@ -65,9 +74,8 @@ def test_the_runner_logs_through_a_child_process_where_it_can(tmp_path, monkeypa
     execute(short(), ("sampled",), tmp_path / "a")
     execute(short(), ("sampled",), tmp_path / "b", log_process=False)
     assert [type(w) for w in made] == [LogProcess, RunLogWriter]
-    assert made[0].pid is None  # the child said "done"; its exit is reaped later
-    reap(block=True)
-    assert log_process._EXITING == []
+    assert made[0].pid is None  # the run is over; the server stays for the next one
+    assert sum(srv.usable for srv in log_process._SERVERS) == 1
 
 
 @LINUX
@@ -116,7 +124,7 @@ def test_streamed_runaway_cut_equals_the_cut_after_the_run(mode):
 
 
 @LINUX
-def test_a_failure_in_the_child_reaches_the_parent(tmp_path, monkeypatch):
+def test_a_failure_in_the_child_reaches_the_parent(tmp_path, monkeypatch, fresh_server):
     def broken(self, m, table):
         raise OSError(28, "No space left on device")
 
@@ -124,7 +132,8 @@ def test_a_failure_in_the_child_reaches_the_parent(tmp_path, monkeypatch):
     with pytest.raises(LogError, match="No space left on device"):
         execute(short(), ("sampled",), tmp_path / "r", log_process=True)
     assert list(tmp_path.iterdir()) == []  # the temporary folder is gone
-    assert not log_process._LIVE and not log_process._EXITING  # the child was waited for
+    assert not log_process._EXITING  # the failed server was waited for
+    assert not any(srv.busy for srv in log_process._SERVERS)
 
 
 @LINUX
@@ -246,7 +255,7 @@ def test_a_message_cut_off_by_a_second_signal_fails_the_run_without_a_hang(tmp_p
     finally:
         signal.alarm(0)
     assert list(tmp_path.iterdir()) == []
-    assert not log_process._LIVE
+    assert not log_process._EXITING and not any(srv.busy for srv in log_process._SERVERS)
 
 
 @LINUX
@@ -264,10 +273,10 @@ def test_the_child_keeps_the_blocks_before_a_message_cut_off_by_eof(tmp_path):
     w.begin_mode("sampled", names, {c: "float64" for c in names})
     w.add_table("sampled", table[:100])
     w.add_table("sampled", table[100:200])
-    w._conn.send(("table", "sampled", table[200:300].shape))
+    w.server.conn.send(("table", "sampled", table[200:300].shape))
     payload = table[200:300].tobytes()
-    os.write(w._conn.fileno(), struct.pack("!i", len(payload)) + payload[:1000])
-    w.close()  # EOF mid-message, as when the parent is killed
+    os.write(w.server.conn.fileno(), struct.pack("!i", len(payload)) + payload[:1000])
+    w._abandon()  # EOF mid-message, as when the parent is killed
     run = read_run(path)
     assert run.summary is None and run.modes["sampled"].n == 200
     assert (run.modes["sampled"].x == res.series["x"][:200]).all()
@@ -325,7 +334,8 @@ def test_a_real_signal_during_a_streamed_sampled_mode(tmp_path, sig):
 
 
 @LINUX
-def test_a_log_that_cannot_be_written_is_a_clear_cli_error(tmp_path, monkeypatch, capsys):
+def test_a_log_that_cannot_be_written_is_a_clear_cli_error(tmp_path, monkeypatch, capsys,
+                                                          fresh_server):
     """`mjchain run` whose log child fails: exit 2 with the cause, no traceback, no folder."""
     from mjchain.cli import main
 
@@ -338,3 +348,35 @@ def test_a_log_that_cannot_be_written_is_a_clear_cli_error(tmp_path, monkeypatch
     err = capsys.readouterr().err
     assert err.startswith("mjchain: error: ") and "No space left on device" in err
     assert "Traceback" not in err and not out.exists()
+
+
+@LINUX
+def test_runs_share_one_server_and_a_forked_process_gets_its_own(tmp_path, monkeypatch):
+    """One log server serves a process's runs one after another (one fork, not one per run);
+    a process forked from it (a suite worker) forks a server of its own."""
+    import mjchain.runner as runner
+
+    pids = []
+
+    def spy(*args, **kwargs):
+        w = open_log(*args, **kwargs)
+        pids.append(w.pid)
+        return w
+
+    monkeypatch.setattr(runner, "open_log", spy)
+    for name in ("a", "b"):
+        execute(short(), ("sampled",), tmp_path / name, log_process=True)
+    assert pids[0] == pids[1] is not None
+    assert messages(tmp_path / "a" / LOG_NAME) == messages(tmp_path / "b" / LOG_NAME)
+    child = os.fork()
+    if child == 0:  # a worker: its own server, its run logged in full
+        code = 1
+        try:
+            execute(short(), ("sampled",), tmp_path / "c", log_process=True)
+            (tmp_path / "pid").write_text(str(pids[-1]))
+            code = 0
+        finally:
+            os._exit(code)
+    assert os.waitpid(child, 0)[1] == 0
+    assert int((tmp_path / "pid").read_text()) not in (pids[0], None)
+    assert messages(tmp_path / "c" / LOG_NAME) == messages(tmp_path / "a" / LOG_NAME)
