@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from . import log as log_module
 from .log import ENCODE_TICKS, LogError, RunLogWriter
 from .result import ModeResult, TimeSeries
 
@@ -198,10 +199,7 @@ class _Server:
             try:
                 signal.signal(signal.SIGINT, signal.SIG_IGN)
                 signal.signal(signal.SIGTERM, signal.SIG_IGN)
-                for other in _SERVERS:  # their children must see EOF when their parent closes
-                    other.conn.close()
-                    other.back.close()
-                send.close()
+                send.close()  # (other servers' pipe ends: closed by _forget_servers at the fork)
                 back_recv.close()
                 try:
                     _serve_forever(recv, back_send)
@@ -245,7 +243,12 @@ class _Server:
         """Close the pipe (the child finalizes the run it has, then exits) and wait for it."""
         if self in _SERVERS:
             _SERVERS.remove(self)
-        if self.pid is None or self.owner != os.getpid():
+        if self.pid is None:
+            return
+        if self.owner != os.getpid():  # inherited: not ours to wait for
+            self.pid = None
+            self.conn.close()
+            self.back.close()
             return
         pid, self.pid = self.pid, None
         self.conn.close()
@@ -257,11 +260,32 @@ class _Server:
 _SERVERS: list[_Server] = []  # the first one usable is the shared one
 
 
-def _server() -> _Server:
-    """A server free for a run: the shared one, or a new one (then shared if none was)."""
+def _forget_servers() -> None:
+    """In a forked child (a suite worker, a new server, any fork): close the inherited ends of
+    this process's server pipes, so that a server sees EOF when its own parent closes or dies,
+    and forget them (they are not this process's children)."""
     for srv in _SERVERS:
-        if srv.usable:
-            return srv
+        srv.pid = None
+        srv.conn.close()
+        srv.back.close()
+    _SERVERS.clear()
+    _EXITING.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_servers)
+
+
+def _server() -> _Server:
+    """A server free for a run: the shared one if it is alive and idle (nothing unread on its
+    pipe), or a new one (then shared if none was)."""
+    for srv in list(_SERVERS):
+        if not srv.usable:
+            continue
+        if srv.back.poll() or _wait(srv.pid, os.WNOHANG):  # a stale word or EOF, or dead
+            srv.stop()
+            continue
+        return srv
     return _Server()
 
 
@@ -287,11 +311,19 @@ class LogProcess:
     def __init__(self, path: Path | str, scenario, versions: dict[str, str],
                  modes: tuple[str, ...] = (), **options: Any) -> None:
         self.path = Path(path)
-        self.server: _Server | None = _server()
-        self.server.busy = True
         self._error: str | None = None
         self._ready = False  # the server's "opened" (this run's file is open) not yet read
-        self._send("open", self.path, scenario, versions, tuple(modes), options)
+        # the server keeps the working directory and module defaults of its fork: resolve here
+        options = {"compression": log_module.COMPRESSION, "chunk_size": log_module.CHUNK_SIZE,
+                   **options}
+        self.server: _Server | None = _server()
+        self.server.busy = True
+        try:
+            self._send("open", self.path.absolute(), scenario, versions, tuple(modes),
+                       options)
+        except BaseException:
+            self._abandon()
+            raise
 
     @property
     def pid(self) -> int | None:
@@ -367,10 +399,16 @@ class LogProcess:
         self.end_mode(result)
 
     def _end(self, request: str, answer: str, summary: Any = None) -> None:
-        self._send(request, *(() if request == "abort" else (summary,)))
-        self._expect(answer)
-        srv, self.server = self.server, None
-        srv.busy = False  # free for the next run
+        try:
+            self._send(request, *(() if request == "abort" else (summary,)))
+            self._expect(answer)
+        except LogError:
+            raise
+        except BaseException:  # interrupted while the server may still be busy: not reusable
+            self._abandon()
+            raise
+        self.server.busy = False  # free for the next run
+        self.server = None
 
     def finish(self, summary: dict[str, Any] | None = None) -> Path:
         """Send the summary and wait until the child has finalized and renamed the file."""
@@ -384,8 +422,11 @@ class LogProcess:
             return
         try:
             self._end("abort", "closed")
-        except LogError:  # the server is gone; what it wrote is finalized or lost with it
+        except LogError:  # the server is gone: what it wrote is finalized or lost with it
             self._abandon()
+        except BaseException:  # this wait was cut short (a signal)
+            self._abandon()
+            raise
 
     def __enter__(self) -> LogProcess:
         return self

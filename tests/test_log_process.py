@@ -380,3 +380,60 @@ def test_runs_share_one_server_and_a_forked_process_gets_its_own(tmp_path, monke
     assert os.waitpid(child, 0)[1] == 0
     assert int((tmp_path / "pid").read_text()) not in (pids[0], None)
     assert messages(tmp_path / "c" / LOG_NAME) == messages(tmp_path / "a" / LOG_NAME)
+
+
+@LINUX
+def test_the_server_follows_the_working_directory_and_the_defaults(tmp_path, monkeypatch):
+    """The server was forked in another folder and with other module defaults: a relative run
+    folder and the compression of the moment still apply."""
+    from mjchain import log as mlog
+
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    monkeypatch.chdir(tmp_path / "a")
+    execute(short(), ("sampled",), Path("out"), log_process=True)
+    monkeypatch.chdir(tmp_path / "b")
+    monkeypatch.setattr(mlog, "COMPRESSION", "none")
+    execute(short(), ("sampled",), Path("out"), log_process=True)
+    a, b = tmp_path / "a" / "out" / LOG_NAME, tmp_path / "b" / "out" / LOG_NAME
+    assert messages(a) == messages(b)
+    assert b.stat().st_size > 2 * a.stat().st_size  # uncompressed
+
+
+@LINUX
+def test_a_server_that_died_between_runs_is_replaced(tmp_path, monkeypatch):
+    import mjchain.runner as runner
+
+    pids = []
+
+    def spy(*args, **kwargs):
+        w = open_log(*args, **kwargs)
+        pids.append(w.pid)
+        return w
+
+    monkeypatch.setattr(runner, "open_log", spy)
+    execute(short(), ("sampled",), tmp_path / "a", log_process=True)
+    os.kill(pids[0], signal.SIGKILL)
+    time.sleep(0.1)
+    execute(short(), ("sampled",), tmp_path / "b", log_process=True)  # not a LogError
+    assert pids[1] != pids[0]
+    assert read_run(tmp_path / "b" / LOG_NAME).complete
+
+
+@LINUX
+def test_a_forked_sibling_does_not_hold_the_server_open(tmp_path):
+    """A process forked while a server exists (a suite worker, any fork) closes its copies of
+    the server's pipe: stopping the server does not wait for the sibling."""
+    execute(short(), ("sampled",), tmp_path / "a", log_process=True)
+    assert log_process._SERVERS
+    sibling = os.fork()
+    if sibling == 0:
+        time.sleep(5)
+        os._exit(0)
+    try:
+        t0 = time.monotonic()
+        log_process.stop_servers()
+        assert time.monotonic() - t0 < 2.0
+    finally:
+        os.kill(sibling, signal.SIGKILL)
+        os.waitpid(sibling, 0)
