@@ -40,6 +40,23 @@ def fresh_server():
     log_process.stop_servers()
 
 
+@pytest.fixture
+def opened(monkeypatch) -> list:
+    """The writers `execute` opens (`runner.open_log`), in order; ``w.pid`` is the server's
+    process id while the run is open, recorded as ``(writer, pid)``."""
+    import mjchain.runner as runner
+
+    made: list = []
+
+    def spy(*args, **kwargs):
+        w = open_log(*args, **kwargs)
+        made.append((w, getattr(w, "pid", None)))
+        return w
+
+    monkeypatch.setattr(runner, "open_log", spy)
+    return made
+
+
 def short(path: Path = PAPER, duration: float = 4.0) -> Scenario:
     text = path.read_text()
     lines = [f"duration: {duration}" if ln.startswith("duration:") else ln
@@ -60,19 +77,10 @@ def metadata(path: Path) -> dict[str, dict]:
 
 
 @LINUX
-def test_the_runner_logs_through_a_child_process_where_it_can(tmp_path, monkeypatch):
-    import mjchain.runner as runner
-
-    made = []
-
-    def spy(*args, **kwargs):
-        w = open_log(*args, **kwargs)
-        made.append(w)
-        return w
-
-    monkeypatch.setattr(runner, "open_log", spy)
+def test_the_runner_logs_through_a_child_process_where_it_can(tmp_path, opened):
     execute(short(), ("sampled",), tmp_path / "a")
     execute(short(), ("sampled",), tmp_path / "b", log_process=False)
+    made = [w for w, _ in opened]
     assert [type(w) for w in made] == [LogProcess, RunLogWriter]
     assert made[0].pid is None  # the run is over; the server stays for the next one
     assert sum(srv.usable for srv in log_process._SERVERS) == 1
@@ -351,21 +359,12 @@ def test_a_log_that_cannot_be_written_is_a_clear_cli_error(tmp_path, monkeypatch
 
 
 @LINUX
-def test_runs_share_one_server_and_a_forked_process_gets_its_own(tmp_path, monkeypatch):
+def test_runs_share_one_server_and_a_forked_process_gets_its_own(tmp_path, opened):
     """One log server serves a process's runs one after another (one fork, not one per run);
     a process forked from it (a suite worker) forks a server of its own."""
-    import mjchain.runner as runner
-
-    pids = []
-
-    def spy(*args, **kwargs):
-        w = open_log(*args, **kwargs)
-        pids.append(w.pid)
-        return w
-
-    monkeypatch.setattr(runner, "open_log", spy)
     for name in ("a", "b"):
         execute(short(), ("sampled",), tmp_path / name, log_process=True)
+    pids = [pid for _, pid in opened]
     assert pids[0] == pids[1] is not None
     assert messages(tmp_path / "a" / LOG_NAME) == messages(tmp_path / "b" / LOG_NAME)
     child = os.fork()
@@ -373,7 +372,7 @@ def test_runs_share_one_server_and_a_forked_process_gets_its_own(tmp_path, monke
         code = 1
         try:
             execute(short(), ("sampled",), tmp_path / "c", log_process=True)
-            (tmp_path / "pid").write_text(str(pids[-1]))
+            (tmp_path / "pid").write_text(str(opened[-1][1]))
             code = 0
         finally:
             os._exit(code)
@@ -401,22 +400,12 @@ def test_the_server_follows_the_working_directory_and_the_defaults(tmp_path, mon
 
 
 @LINUX
-def test_a_server_that_died_between_runs_is_replaced(tmp_path, monkeypatch):
-    import mjchain.runner as runner
-
-    pids = []
-
-    def spy(*args, **kwargs):
-        w = open_log(*args, **kwargs)
-        pids.append(w.pid)
-        return w
-
-    monkeypatch.setattr(runner, "open_log", spy)
+def test_a_server_that_died_between_runs_is_replaced(tmp_path, opened):
     execute(short(), ("sampled",), tmp_path / "a", log_process=True)
-    os.kill(pids[0], signal.SIGKILL)
+    os.kill(opened[0][1], signal.SIGKILL)
     time.sleep(0.1)
     execute(short(), ("sampled",), tmp_path / "b", log_process=True)  # not a LogError
-    assert pids[1] != pids[0]
+    assert opened[1][1] != opened[0][1]
     assert read_run(tmp_path / "b" / LOG_NAME).complete
 
 
