@@ -15,6 +15,7 @@ import numpy as np
 
 __all__ = [
     "BLOCK_TICKS",
+    "BOOL_CHANNELS",
     "CHANNELS",
     "CHANNEL_UNITS",
     "MUJOCO_CHANNELS",
@@ -23,6 +24,7 @@ __all__ = [
     "Sink",
     "Status",
     "TimeSeries",
+    "channel_dtype",
     "empty_series",
     "next_flush",
     "series_of",
@@ -58,6 +60,7 @@ MUJOCO_CHANNEL_UNITS: dict[str, str] = {
     "x_meas": "m", "y_meas": "m", "theta_meas": "rad",
 }
 MUJOCO_CHANNELS: tuple[str, ...] = tuple(MUJOCO_CHANNEL_UNITS)
+BOOL_CHANNELS = frozenset({"saturated"})  # the channels that are not floats
 CHANNEL_UNITS.update(MUJOCO_CHANNEL_UNITS)
 
 
@@ -119,10 +122,10 @@ class Recorder:
 
     ``append(row)`` is the list's own ``append``. ``flush()`` turns the rows collected since the
     last flush into a float table (a block), hands it to ``sink`` if there is one, and keeps it;
-    modes call it after the ticks `next_flush` gives, so the log is written while the mode
-    runs. A sink
-    that keeps fewer rows than the block holds ends the run: ``flush()`` returns False and the
-    rest of the block is dropped (``stopped`` is then True). ``series()`` flushes the rest.
+    modes call it after the ticks `next_flush` gives, so the log is written while the mode runs.
+    A sink that keeps fewer rows than the block holds ends the run: ``flush()`` returns False
+    and the rest of the block is dropped (``stopped`` is then True). ``series()`` flushes the
+    rest.
     """
 
     def __init__(self, channels: tuple[str, ...], sink: Sink | None = None) -> None:
@@ -163,10 +166,13 @@ def series_of(channels: tuple[str, ...], blocks: list[np.ndarray]) -> TimeSeries
     if not blocks:
         return empty_series(channels)
     table = np.concatenate(blocks) if len(blocks) > 1 else blocks[0]
-    data = {c: table[:, i].copy() for i, c in enumerate(channels)}
-    if "saturated" in data:
-        data["saturated"] = data["saturated"].astype(bool)
+    data = {c: table[:, i].astype(channel_dtype(c)) for i, c in enumerate(channels)}
     return TimeSeries(data)
+
+
+def channel_dtype(channel: str) -> str:
+    """The numpy dtype of a channel in a `TimeSeries` (the float tables hold every one)."""
+    return "bool" if channel in BOOL_CHANNELS else "float64"
 
 
 def empty_series(channels: tuple[str, ...] = CHANNELS) -> TimeSeries:

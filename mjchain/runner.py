@@ -22,7 +22,7 @@ from .log import LOG_NAME, InterruptGate, RunLogWriter
 from .log_process import LogProcess, open_log
 from .metrics import DIVERGE_FACTOR, compare_series, initial_error, mode_metrics, runaway
 from .modes import STREAMING_MODES, get_mode
-from .result import ModeResult, TimeSeries, empty_series, series_of
+from .result import ModeResult, TimeSeries, channel_dtype, empty_series, series_of
 from .scenario import Scenario
 
 __all__ = [
@@ -211,7 +211,7 @@ class ModeStream:
 
     def _log(self, channels, table) -> None:
         if not self.sent:
-            dtypes = {c: "bool" if c == "saturated" else "float64" for c in channels}
+            dtypes = {c: channel_dtype(c) for c in channels}
             self.log.begin_mode(self.mode, channels, dtypes)
             self.sent = True
         self.log.add_table(self.mode, table)
