@@ -78,8 +78,9 @@ def bench_mode(scenario, mode: str, reps: int, workdir: Path, compression: str) 
     vers = versions()
 
     def write_only():
-        w = mlog.RunLogWriter(out / "write-only.mcap", scenario, vers, (mode,),
-                              compression=compression)
+        w = mlog.RunLogWriter(
+            out / "write-only.mcap", scenario, vers, (mode,), compression=compression
+        )
         w.add_mode(result)
         w.finish({})
 

@@ -76,14 +76,20 @@ def main(argv: list[str] | None = None) -> int:
             logged.append(time.perf_counter() - t0)
     sim = steps * h
     limit = statistics.median(phys)
-    print(f"{args.scenario.name}: {sim:g} simulated s, {steps} physics steps of {h:g} s, "
-          f"{ticks} control ticks; medians of {args.reps}")
-    print(f"physics limit  {limit:.3f} s  {sim / limit:7.1f} sim-s/s  "
-          f"({limit / steps * 1e6:.2f} µs per mj_step)")
+    print(
+        f"{args.scenario.name}: {sim:g} simulated s, {steps} physics steps of {h:g} s, "
+        f"{ticks} control ticks; medians of {args.reps}"
+    )
+    print(
+        f"physics limit  {limit:.3f} s  {sim / limit:7.1f} sim-s/s  "
+        f"({limit / steps * 1e6:.2f} µs per mj_step)"
+    )
     for name, times in (("mode", mode), ("mode + log", logged)):
         wall = statistics.median(times)
-        print(f"{name:14s} {wall:.3f} s  {sim / wall:7.1f} sim-s/s  ratio {limit / wall:.3f}  "
-              f"(+{(wall - limit) / ticks * 1e6:.1f} µs per tick beyond the physics)")
+        print(
+            f"{name:14s} {wall:.3f} s  {sim / wall:7.1f} sim-s/s  ratio {limit / wall:.3f}  "
+            f"(+{(wall - limit) / ticks * 1e6:.1f} µs per tick beyond the physics)"
+        )
     ratio = limit / statistics.median(logged)
     print(f"target ≥ {TARGET} with the log: {'met' if ratio >= TARGET else 'NOT met'}")
     return 0

@@ -108,9 +108,17 @@ class Config:
 
     @classmethod
     def quick_config(cls, reps: int, scenario: Path) -> Config:
-        return cls(reps=reps, scenario=scenario, duration=2.0, ideal_horizons=(2.0, 4.0),
-                   suite_files=SUITE_SCENARIOS[:2], suite_duration=1.0, peer_duration=2.0,
-                   ladder=(1e-6, 1e-8, 1e-10), quick=True)
+        return cls(
+            reps=reps,
+            scenario=scenario,
+            duration=2.0,
+            ideal_horizons=(2.0, 4.0),
+            suite_files=SUITE_SCENARIOS[:2],
+            suite_duration=1.0,
+            peer_duration=2.0,
+            ladder=(1e-6, 1e-8, 1e-10),
+            quick=True,
+        )
 
 
 @dataclass
@@ -142,8 +150,9 @@ class Section:
 # --------------------------------------------------------------------------- helpers
 
 
-def variant(path: Path | str, *, duration: float | None = None,
-            ideal: dict[str, Any] | None = None) -> Scenario:
+def variant(
+    path: Path | str, *, duration: float | None = None, ideal: dict[str, Any] | None = None
+) -> Scenario:
     """Scenario file ``path`` with its ``duration`` (s) and/or its ``ideal`` block replaced.
 
     Edits the YAML text (as ``tests/conftest.py`` does), so the result is validated like a file.
@@ -253,12 +262,18 @@ def _git_revision() -> str:
     try:
         out = subprocess.run(
             ["git", "-C", str(PROJECT_ROOT), "describe", "--always", "--dirty", "--abbrev=10"],
-            capture_output=True, text=True, timeout=10, check=True,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
         )
         rev = f"git {out.stdout.strip()}"
         status = subprocess.run(
             ["git", "-C", str(PROJECT_ROOT), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True, text=True, timeout=10, check=True,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
         )
         dirty = [line[3:] for line in status.stdout.splitlines() if line[3:].endswith(".py")]
         return rev + (f" (uncommitted changes measured: {', '.join(dirty)})" if dirty else "")
@@ -318,8 +333,13 @@ class ReplayedPhysics(PhysicsLimit):
         super().__init__(scenario)
         self.per_tick = self.nsteps // scenario.n_ticks
         n = scenario.n_ticks
-        self.commands = list(zip(result.series["wheel_l_cmd"][:n].tolist(),
-                                 result.series["wheel_r_cmd"][:n].tolist(), strict=True))
+        self.commands = list(
+            zip(
+                result.series["wheel_l_cmd"][:n].tolist(),
+                result.series["wheel_r_cmd"][:n].tolist(),
+                strict=True,
+            )
+        )
 
     def __call__(self) -> float:
         import mujoco
@@ -345,8 +365,9 @@ def physics_limit(scenario: Scenario, reps: int = MIN_REPS) -> float:
     return ph.nsteps * ph.timestep / _median(walls)
 
 
-def _mode_run(scenario: Scenario, mode: str, out: Path, mode_walls: list[float]
-              ) -> Callable[[], float]:
+def _mode_run(
+    scenario: Scenario, mode: str, out: Path, mode_walls: list[float]
+) -> Callable[[], float]:
     """A callable timing one `execute` of ``mode`` with the MCAP log (wall s)."""
     from .runner import execute
 
@@ -397,26 +418,57 @@ def bench_modes(cfg: Config, parts: set[str], workdir: Path) -> list[Section]:
             f"`mujoco.mj_step(m, d, nstep={ph.nsteps})` in one call on `models/diffdrive.xml` "
             f"(timestep {ph.timestep:g} s, the robot mujoco mode builds for {what}), wheels "
             f"held at {WHEEL_COMMAND[0]:g} / {WHEEL_COMMAND[1]:g} rad/s, from the start pose; "
-            "only the call is timed.")
+            "only the call is timed."
+        )
         s.lines.append("")
-        rows = [("physics limit", ph.nsteps, f"{psim:g}", f"{_median(w):.4g}", _spread(w),
-                 f"{_median(w) / ph.nsteps * 1e6:.3g}", f"{psim / _median(w):.4g}")]
+        rows = [
+            (
+                "physics limit",
+                ph.nsteps,
+                f"{psim:g}",
+                f"{_median(w):.4g}",
+                _spread(w),
+                f"{_median(w) / ph.nsteps * 1e6:.3g}",
+                f"{psim / _median(w):.4g}",
+            )
+        ]
         if "replay" in samples:
             wr = samples["replay"]
-            rows.append(("physics, the mujoco run's commands replayed", ph.nsteps, f"{psim:g}",
-                         f"{_median(wr):.4g}", _spread(wr),
-                         f"{_median(wr) / ph.nsteps * 1e6:.3g}", f"{psim / _median(wr):.4g}"))
+            rows.append(
+                (
+                    "physics, the mujoco run's commands replayed",
+                    ph.nsteps,
+                    f"{psim:g}",
+                    f"{_median(wr):.4g}",
+                    _spread(wr),
+                    f"{_median(wr) / ph.nsteps * 1e6:.3g}",
+                    f"{psim / _median(wr):.4g}",
+                )
+            )
             s.figures["replay"] = psim / _median(wr)
         s.lines += _table(
-            ("measure", "steps", "sim (s)", "wall median (s)", "wall min–max (s)",
-             "µs per step", "sim-s per wall-s"), rows)
+            (
+                "measure",
+                "steps",
+                "sim (s)",
+                "wall median (s)",
+                "wall min–max (s)",
+                "µs per step",
+                "sim-s per wall-s",
+            ),
+            rows,
+        )
         if "replay" in samples:
-            s.lines += ["", (
-                "The second row steps the same robot through the wheel commands a mujoco-mode "
-                f"run of `{scenario.name}` sent (set `d.ctrl`, `mj_step(m, d, "
-                f"{fns['replay'].per_tick})` per tick, nothing else): the physics cost of the "
-                "run's own manoeuvre, the real ceiling of mujoco mode on this scenario. Its "
-                "ratio to the first row is the most the target ratio can reach here.")]
+            s.lines += [
+                "",
+                (
+                    "The second row steps the same robot through the wheel commands a mujoco-mode "
+                    f"run of `{scenario.name}` sent (set `d.ctrl`, `mj_step(m, d, "
+                    f"{fns['replay'].per_tick})` per tick, nothing else): the physics cost of the "
+                    "run's own manoeuvre, the real ceiling of mujoco mode on this scenario. Its "
+                    "ratio to the first row is the most the target ratio can reach here."
+                ),
+            ]
         s.figures["physics"] = psim / _median(w)
         sections.append(s)
     for mode, title in (("mujoco", "2. mujoco mode"), ("sampled", "3. sampled mode")):
@@ -428,13 +480,29 @@ def bench_modes(cfg: Config, parts: set[str], workdir: Path) -> list[Section]:
             f"`mjchain.runner.execute(scenario, ({mode!r},), out, force=True, log=True)` on "
             f"{what} at {scenario.spec.control_rate:g} Hz: the whole run (controller, "
             + ("wheel mapping, physics, " if mode == "mujoco" else "exact arcs, ")
-            + "summary and MCAP log). `mode loop` is the mode's own `wall_time` (no log).")
+            + "summary and MCAP log). `mode loop` is the mode's own `wall_time` (no log)."
+        )
         s.lines.append("")
         s.lines += _table(
-            ("measure", "sim (s)", "wall median (s)", "wall min–max (s)", "mode loop (s)",
-             "sim-s per wall-s"),
-            [(f"{mode} mode", f"{sim:g}", f"{_median(w):.4g}", _spread(w),
-              f"{_median(mw):.4g}", f"{sim / _median(w):.4g}")])
+            (
+                "measure",
+                "sim (s)",
+                "wall median (s)",
+                "wall min–max (s)",
+                "mode loop (s)",
+                "sim-s per wall-s",
+            ),
+            [
+                (
+                    f"{mode} mode",
+                    f"{sim:g}",
+                    f"{_median(w):.4g}",
+                    _spread(w),
+                    f"{_median(mw):.4g}",
+                    f"{sim / _median(w):.4g}",
+                )
+            ],
+        )
         s.figures[mode] = sim / _median(w)
         s.figures[f"{mode}_loop"] = sim / _median(mw)
         sections.append(s)
@@ -456,8 +524,11 @@ def bench_ideal(cfg: Config, workdir: Path) -> Section:
             walls, loops = [], []
             result = None
             for _ in range(cfg.reps):
-                wall, (run, _) = _timed(lambda sc=scenario: execute(
-                    sc, ("ideal",), workdir / "ideal", force=True, log=True))
+                wall, (run, _) = _timed(
+                    lambda sc=scenario: execute(
+                        sc, ("ideal",), workdir / "ideal", force=True, log=True
+                    )
+                )
                 result = run.results["ideal"]
                 if result.status not in ("ok", "stalled"):
                     raise RuntimeError(f"{name} ideal ended {result.status}: {result.message}")
@@ -466,12 +537,20 @@ def bench_ideal(cfg: Config, workdir: Path) -> Section:
             assert result is not None
             reached = result.end_time
             stalled = "yes" if result.status == "stalled" else "no"
-            rows.append((
-                f"`{scenario.name}`", f"{horizon:g}", f"{reached:.4g}", stalled,
-                result.info["evaluations"], f"{_median(walls):.4g}", _spread(walls),
-                f"{_median(loops):.4g}", f"{_median(walls) / reached * 1e3:.4g}",
-                f"{_median(loops) / reached * 1e3:.4g}",
-            ))
+            rows.append(
+                (
+                    f"`{scenario.name}`",
+                    f"{horizon:g}",
+                    f"{reached:.4g}",
+                    stalled,
+                    result.info["evaluations"],
+                    f"{_median(walls):.4g}",
+                    _spread(walls),
+                    f"{_median(loops):.4g}",
+                    f"{_median(walls) / reached * 1e3:.4g}",
+                    f"{_median(loops) / reached * 1e3:.4g}",
+                )
+            )
     cfg_ideal = variant(PAPER_DIR / f"{FIGURES[0]}.yaml").spec.ideal
     s.lines.append(
         f"`execute(scenario, ('ideal',), out, force=True, log=True)`, solver {cfg_ideal.method}, "
@@ -479,12 +558,24 @@ def bench_ideal(cfg: Config, workdir: Path) -> Section:
         f"= {cfg_ideal.max_evaluations}. `reached` is the simulated time at the end (below the "
         "horizon when the work bound stalled the run; per-second costs divide by it). "
         "`solve` is the mode's own `wall_time` (no log). No target: the figures show how the "
-        "cost grows as V → 0 (SPEC §4).")
+        "cost grows as V → 0 (SPEC §4)."
+    )
     s.lines.append("")
     s.lines += _table(
-        ("scenario", "horizon (s)", "reached (s)", "stalled", "evaluations",
-         "wall median (s)", "wall min–max (s)", "solve (s)", "wall per sim-s (ms)",
-         "solve per sim-s (ms)"), rows)
+        (
+            "scenario",
+            "horizon (s)",
+            "reached (s)",
+            "stalled",
+            "evaluations",
+            "wall median (s)",
+            "wall min–max (s)",
+            "solve (s)",
+            "wall per sim-s (ms)",
+            "solve per sim-s (ms)",
+        ),
+        rows,
+    )
     return s
 
 
@@ -510,8 +601,12 @@ def bench_suite(cfg: Config, workdir: Path) -> Section:
 
     # (jobs, log_process): the default (a log child process where forking is safe: jobs=1,
     # not in the workers, which run a watcher thread) and every log written by its worker
-    configs = {"1": (1, None), "2": (2, None), "1 in-process": (1, False),
-               "2 in-process": (2, False)}
+    configs = {
+        "1": (1, None),
+        "2": (2, None),
+        "1 in-process": (1, False),
+        "2 in-process": (2, False),
+    }
     per_scenario: dict[str, list[list[float]]] = {k: [] for k in configs}
     cpu: dict[str, list[float]] = {k: [] for k in configs}
 
@@ -522,14 +617,16 @@ def bench_suite(cfg: Config, workdir: Path) -> Section:
         stop_servers()  # each suite forks its own log server, as `mjchain suite` does
         c0 = _cpu_seconds()
         t0 = time.perf_counter()
-        result = run_suite(files, out, jobs=jobs, plot=False, progress=False,
-                           log_process=log_process)
+        result = run_suite(
+            files, out, jobs=jobs, plot=False, progress=False, log_process=log_process
+        )
         wall = time.perf_counter() - t0
         stop_servers()  # its CPU time counts once it is waited for
         cpu[key].append(_cpu_seconds() - c0)
         if result.failed:
-            raise RuntimeError("suite scenario failed: " + "; ".join(
-                f"{o.name}: {o.error}" for o in result.failed))
+            raise RuntimeError(
+                "suite scenario failed: " + "; ".join(f"{o.name}: {o.error}" for o in result.failed)
+            )
         per_scenario[key].append([o.wall_time for o in result.outcomes])
         return wall
 
@@ -552,27 +649,52 @@ def bench_suite(cfg: Config, workdir: Path) -> Section:
         "scenario: the scaling of the workers alone. "
         f"Per-scenario serial cost, in-process logs (median over repetitions): "
         f"{min(serial):.3g}–{max(serial):.3g} s (sum {sum(serial):.3g} s). "
-        f"`os.cpu_count()` = {os.cpu_count()}.")
+        f"`os.cpu_count()` = {os.cpu_count()}."
+    )
     s.lines.append("")
     s.lines.append(
         "`CPU` is the CPU time (user + system) of this process and its finished children "
         "(workers, the log server, stopped after each call) during the call "
-        "(`resource.getrusage`), which machine load does not inflate as it does wall time.")
+        "(`resource.getrusage`), which machine load does not inflate as it does wall time."
+    )
     s.lines.append("")
     med_cpu = {k: _median(v[1:] or v) for k, v in cpu.items()}
     s.lines += _table(
-        ("measure", "scenarios", "wall median (s)", "wall min–max (s)", "scenarios per s",
-         "CPU median (s)"),
-        [(f"suite, jobs={k}", n, f"{_median(w):.4g}", _spread(w), f"{n / _median(w):.4g}",
-          f"{med_cpu[k]:.4g}") for k, w in samples.items()])
-    for key, what in (("", "default (jobs=1 logs in a child process)"),
-                      (" in-process", "every log written by its worker")):
+        (
+            "measure",
+            "scenarios",
+            "wall median (s)",
+            "wall min–max (s)",
+            "scenarios per s",
+            "CPU median (s)",
+        ),
+        [
+            (
+                f"suite, jobs={k}",
+                n,
+                f"{_median(w):.4g}",
+                _spread(w),
+                f"{n / _median(w):.4g}",
+                f"{med_cpu[k]:.4g}",
+            )
+            for k, w in samples.items()
+        ],
+    )
+    for key, what in (
+        ("", "default (jobs=1 logs in a child process)"),
+        (" in-process", "every log written by its worker"),
+    ):
         w1, w2 = samples["1" + key], samples["2" + key]
         ratio = _median(w1) / _median(w2)
         s.figures[f"suite_ratio{key.replace(' ', '_')}"] = ratio
-        s.targets.append(Target(f"suite: 2 workers vs 1 (throughput), {what}", ratio,
-                                TARGET_SUITE, f"wall(jobs=1) / wall(jobs=2) = "
-                                f"{_median(w1):.3f} / {_median(w2):.3f} s"))
+        s.targets.append(
+            Target(
+                f"suite: 2 workers vs 1 (throughput), {what}",
+                ratio,
+                TARGET_SUITE,
+                f"wall(jobs=1) / wall(jobs=2) = {_median(w1):.3f} / {_median(w2):.3f} s",
+            )
+        )
     return s
 
 
@@ -643,12 +765,14 @@ def peer_closed_loop(scenario: Scenario, counter: list[int] | None = None):
     if c.kind == "k_exponential":
         x1e, x2e, x3e = errors(0.0, start.x, start.y, theta0)[:3]
         o = math.sqrt(x1e * x1e + x2e * x2e + x3e * x3e)
-        x2d0 = 0.0 if o == 0.0 else math.sqrt(
-            -x1e * x1e + math.sqrt(x1e**4 + o ** (4.0 * c.epsilon)))
+        x2d0 = (
+            0.0 if o == 0.0 else math.sqrt(-x1e * x1e + math.sqrt(x1e**4 + o ** (4.0 * c.epsilon)))
+        )
     else:
         x2d0 = c.x2d0
-    system = control.nlsys(updfcn, None, states=4, inputs=0, outputs=4,
-                           name=f"peer-{scenario.name}")
+    system = control.nlsys(
+        updfcn, None, states=4, inputs=0, outputs=4, name=f"peer-{scenario.name}"
+    )
     return system, np.array([start.x, start.y, theta0, x2d0])
 
 
@@ -662,12 +786,15 @@ def peer_response(system, s0: np.ndarray, ticks: np.ndarray, rtol: float, atol: 
     import control
 
     return control.input_output_response(
-        system, timepts=ticks, initial_state=s0, solve_ivp_method="DOP853",
-        solve_ivp_kwargs={"rtol": rtol, "atol": atol})
+        system,
+        timepts=ticks,
+        initial_state=s0,
+        solve_ivp_method="DOP853",
+        solve_ivp_kwargs={"rtol": rtol, "atol": atol},
+    )
 
 
-def peer_final_state(scenario: Scenario, rtol: float = 1e-10, atol: float = 1e-12
-                     ) -> np.ndarray:
+def peer_final_state(scenario: Scenario, rtol: float = 1e-10, atol: float = 1e-12) -> np.ndarray:
     """The peer's state ``(x, y, θ, x2d)`` at the horizon."""
     system, s0 = peer_closed_loop(scenario)
     return np.asarray(peer_response(system, s0, peer_ticks(scenario), rtol, atol).states[:, -1])
@@ -690,13 +817,25 @@ def reference_solution(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, int]
 
     rtol, atol = REFERENCE_TOL
     T = scenario.n_ticks / scenario.spec.control_rate
-    sol = solve_ivp(closed_loop_rhs(scenario), (0.0, T), initial_state(scenario),
-                    method="DOP853", rtol=rtol, atol=atol)
+    sol = solve_ivp(
+        closed_loop_rhs(scenario),
+        (0.0, T),
+        initial_state(scenario),
+        method="DOP853",
+        rtol=rtol,
+        atol=atol,
+    )
     if not sol.success:
         raise RuntimeError(f"reference solution failed: {sol.message}")
     system, s0 = peer_closed_loop(scenario)
-    peer = solve_ivp(lambda t, s: system._rhs(t, s, np.zeros(0)), (0.0, T), s0,
-                     method="DOP853", rtol=rtol, atol=atol)
+    peer = solve_ivp(
+        lambda t, s: system._rhs(t, s, np.zeros(0)),
+        (0.0, T),
+        s0,
+        method="DOP853",
+        rtol=rtol,
+        atol=atol,
+    )
     if not peer.success:
         raise RuntimeError(f"peer reference solution failed: {peer.message}")
     return sol.y[:, -1], peer.y[:, -1], int(sol.nfev)
@@ -713,10 +852,17 @@ def bench_peer(cfg: Config) -> Section:
         import control
     except ImportError:
         s.lines.append(
-            "**Not measured: python-control is not installed** (`pip install -e \".[bench]\"` "
-            "or `pip install control`).")
-        s.targets.append(Target("ideal mode vs python-control peer (equal accuracy)", None,
-                                TARGET_PEER, "python-control not installed"))
+            '**Not measured: python-control is not installed** (`pip install -e ".[bench]"` '
+            "or `pip install control`)."
+        )
+        s.targets.append(
+            Target(
+                "ideal mode vs python-control peer (equal accuracy)",
+                None,
+                TARGET_PEER,
+                "python-control not installed",
+            )
+        )
         return s
     from .modes import get_mode
 
@@ -732,8 +878,11 @@ def bench_peer(cfg: Config) -> Section:
         for rtol in cfg.ladder:
             atol = rtol * ATOL_RATIO
             if mj_choice is None:
-                sc = variant(PAPER_DIR / f"{name}.yaml", duration=cfg.peer_duration,
-                             ideal={"method": "DOP853", "rtol": rtol, "atol": atol})
+                sc = variant(
+                    PAPER_DIR / f"{name}.yaml",
+                    duration=cfg.peer_duration,
+                    ideal={"method": "DOP853", "rtol": rtol, "atol": atol},
+                )
                 r = run_ideal(sc)
                 e = _err(mjchain_final_state(r), ref)
                 if r.status == "ok" and e <= PEER_ACCURACY:
@@ -745,23 +894,42 @@ def bench_peer(cfg: Config) -> Section:
                 e = _err(peer_response(system, s0, ticks, rtol, atol).states[:, -1], ref)
                 if e <= PEER_ACCURACY:
                     system, s0 = peer_closed_loop(base)  # without the counter, for timing
-                    peer_choice = (rtol, lambda a=(system, s0, ticks, rtol, atol):
-                                   peer_response(*a), e, counter[0])
+                    peer_choice = (
+                        rtol,
+                        lambda a=(system, s0, ticks, rtol, atol): peer_response(*a),
+                        e,
+                        counter[0],
+                    )
             if mj_choice and peer_choice:
                 break
         if mj_choice is None or peer_choice is None:
             raise RuntimeError(f"{name}: no tolerance in {cfg.ladder} reaches {PEER_ACCURACY:g}")
-        timings = _interleaved({"mjchain": lambda f=mj_choice[1]: _timed(f)[0],
-                                "peer": lambda f=peer_choice[1]: _timed(f)[0]}, cfg.reps)
+        timings = _interleaved(
+            {
+                "mjchain": lambda f=mj_choice[1]: _timed(f)[0],
+                "peer": lambda f=peer_choice[1]: _timed(f)[0],
+            },
+            cfg.reps,
+        )
         tm, tp = _median(timings["mjchain"]), _median(timings["peer"])
         ratios.append(tp / tm)
-        rows.append((
-            f"`{base.name}`", f"{base.n_ticks / base.spec.control_rate:g}", ref_evals,
-            f"{agree:.1e}",
-            f"{mj_choice[0]:.0e}", mj_choice[3], f"{mj_choice[2]:.1e}", f"{tm:.4g}",
-            f"{peer_choice[0]:.0e}", peer_choice[3], f"{peer_choice[2]:.1e}", f"{tp:.4g}",
-            f"{tp / tm:.3g}",
-        ))
+        rows.append(
+            (
+                f"`{base.name}`",
+                f"{base.n_ticks / base.spec.control_rate:g}",
+                ref_evals,
+                f"{agree:.1e}",
+                f"{mj_choice[0]:.0e}",
+                mj_choice[3],
+                f"{mj_choice[2]:.1e}",
+                f"{tm:.4g}",
+                f"{peer_choice[0]:.0e}",
+                peer_choice[3],
+                f"{peer_choice[2]:.1e}",
+                f"{tp:.4g}",
+                f"{tp / tm:.3g}",
+            )
+        )
     s.lines.append(
         f"The peer (`mjchain.bench.peer_closed_loop`) writes the same closed loop (robot "
         "unicycle, closed-form reference, introduced state `x2d`; state `(x, y, θ, x2d)`) from "
@@ -770,7 +938,8 @@ def bench_peer(cfg: Config) -> Section:
         "initial_state=s0, solve_ivp_method='DOP853', solve_ivp_kwargs={'rtol': r, 'atol': a})`; "
         "`ticks` are the control ticks, which mjchain's ideal mode also outputs (the system is "
         "built once, outside the timing). mjchain is timed as `get_mode('ideal')(scenario)` "
-        "(solver plus all output channels, no log). Both use scipy's DOP853.")
+        "(solver plus all output channels, no log). Both use scipy's DOP853."
+    )
     s.lines.append("")
     s.lines.append(
         f"**Equal accuracy**: the reference is DOP853 at rtol {REFERENCE_TOL[0]:g}, atol "
@@ -779,18 +948,38 @@ def bench_peer(cfg: Config) -> Section:
         f"loosest rtol of the ladder {', '.join(f'{r:.0e}' for r in cfg.ladder)} (atol = rtol × "
         f"{ATOL_RATIO:g}) at which its final state is within {PEER_ACCURACY:g} (max abs over "
         "x, y, θ, x2d) of the reference; `error` is that distance, `evals` the right-hand-side "
-        "evaluations. `speed-up` = peer time / mjchain time.")
+        "evaluations. `speed-up` = peer time / mjchain time."
+    )
     s.lines.append("")
     s.lines += _table(
-        ("scenario", "horizon (s)", "ref evals", "loops agree", "mjchain rtol", "mjchain evals",
-         "mjchain error", "mjchain (s)", "peer rtol", "peer evals", "peer error", "peer (s)",
-         "speed-up"), rows)
+        (
+            "scenario",
+            "horizon (s)",
+            "ref evals",
+            "loops agree",
+            "mjchain rtol",
+            "mjchain evals",
+            "mjchain error",
+            "mjchain (s)",
+            "peer rtol",
+            "peer evals",
+            "peer error",
+            "peer (s)",
+            "speed-up",
+        ),
+        rows,
+    )
     gm = math.exp(statistics.fmean(math.log(r) for r in ratios))
     s.figures["peer_ratio"] = gm
-    s.targets.append(Target(
-        "ideal mode vs python-control peer (equal accuracy)", gm, TARGET_PEER,
-        "geometric mean over Figs. 1–4 of peer time / mjchain time "
-        f"(each: {', '.join(f'{r:.2f}' for r in ratios)})"))
+    s.targets.append(
+        Target(
+            "ideal mode vs python-control peer (equal accuracy)",
+            gm,
+            TARGET_PEER,
+            "geometric mean over Figs. 1–4 of peer time / mjchain time "
+            f"(each: {', '.join(f'{r:.2f}' for r in ratios)})",
+        )
+    )
     return s
 
 
@@ -806,8 +995,12 @@ def run_benchmark(cfg: Config, parts: set[str]) -> tuple[list[Section], list[str
         jobs: list[tuple[str, Callable[[], Any]]] = []
         mode_parts = parts & {"physics", "mujoco", "sampled"}
         if mode_parts:
-            jobs.append(("/".join(p for p in PARTS if p in mode_parts),
-                         lambda: bench_modes(cfg, mode_parts, workdir)))
+            jobs.append(
+                (
+                    "/".join(p for p in PARTS if p in mode_parts),
+                    lambda: bench_modes(cfg, mode_parts, workdir),
+                )
+            )
         if "ideal" in parts:
             jobs.append(("ideal", lambda: [bench_ideal(cfg, workdir)]))
         if "suite" in parts:
@@ -839,38 +1032,65 @@ def mode_targets(sections: list[Section], parts: set[str]) -> list[Target]:
     out = []
     if "mujoco" in parts:
         ph, mj, rp = fig.get("physics"), fig.get("mujoco"), fig.get("replay")
-        how = (f"mujoco sim-s per wall-s / physics limit = {mj:.4g} / {ph:.4g}" if ph and mj
-               else "needs `--only physics` too")
+        how = (
+            f"mujoco sim-s per wall-s / physics limit = {mj:.4g} / {ph:.4g}"
+            if ph and mj
+            else "needs `--only physics` too"
+        )
         if ph and mj and rp:
-            how += (f"; against the replayed commands' physics ({rp:.4g}): {mj / rp:.3g}×, "
-                    f"and that physics is {rp / ph:.3g}× the limit")
-        out.append(Target("mujoco mode vs physics limit", mj / ph if ph and mj else None,
-                          TARGET_MUJOCO, how))
+            how += (
+                f"; against the replayed commands' physics ({rp:.4g}): {mj / rp:.3g}×, "
+                f"and that physics is {rp / ph:.3g}× the limit"
+            )
+        out.append(
+            Target(
+                "mujoco mode vs physics limit", mj / ph if ph and mj else None, TARGET_MUJOCO, how
+            )
+        )
     if "sampled" in parts:
         # the modes alone (each mode's own wall_time: its simulation, streaming its rows), and
         # the whole runs (plus summary and MCAP log, which the sampled run waits for)
         for name, key, what in (
-                ("sampled mode vs mujoco mode (per sim-s), the modes", "_loop",
-                 "mode `wall_time`s"),
-                ("sampled mode vs mujoco mode (per sim-s), whole runs with MCAP logs", "",
-                 "whole runs")):
+            ("sampled mode vs mujoco mode (per sim-s), the modes", "_loop", "mode `wall_time`s"),
+            (
+                "sampled mode vs mujoco mode (per sim-s), whole runs with MCAP logs",
+                "",
+                "whole runs",
+            ),
+        ):
             sa, mj = fig.get("sampled" + key), fig.get("mujoco" + key)
-            out.append(Target(
-                name, sa / mj if sa and mj else None, TARGET_SAMPLED,
-                f"sampled / mujoco sim-s per wall-s, {what} = {sa:.4g} / {mj:.4g}"
-                if sa and mj else "needs `--only mujoco` too"))
+            out.append(
+                Target(
+                    name,
+                    sa / mj if sa and mj else None,
+                    TARGET_SAMPLED,
+                    f"sampled / mujoco sim-s per wall-s, {what} = {sa:.4g} / {mj:.4g}"
+                    if sa and mj
+                    else "needs `--only mujoco` too",
+                )
+            )
     return out
 
 
-def render(cfg: Config, parts: set[str], sections: list[Section], errors: list[str],
-           command: str, elapsed: float, load_start: str = "unknown") -> str:
+def render(
+    cfg: Config,
+    parts: set[str],
+    sections: list[Section],
+    errors: list[str],
+    command: str,
+    elapsed: float,
+    load_start: str = "unknown",
+) -> str:
     """The Markdown report."""
     targets = mode_targets(sections, parts) + [t for s in sections for t in s.targets]
     when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     lines = ["# mjchain benchmark", ""]
     if cfg.quick:
-        lines += ["**Quick smoke run (`--quick`): short horizons and few repetitions; these "
-                  "figures are not measurements.**", ""]
+        lines += [
+            "**Quick smoke run (`--quick`): short horizons and few repetitions; these "
+            "figures are not measurements.**",
+            "",
+        ]
     lines += [
         f"Made with `{command}` on {when} in {elapsed:.0f} s. Figures are wall-clock "
         f"**medians of {cfg.reps} repetitions** (min–max beside them), after one warm-up run. "
@@ -884,14 +1104,25 @@ def render(cfg: Config, parts: set[str], sections: list[Section], errors: list[s
     ]
     info = machine()
     key = "load average (1, 5, 15 min)"
-    info[key] = (f"{load_start} at the start; {info[key]} at the end ({os.cpu_count()} cores: "
-                 "a load above that means other jobs competed for them)")
+    info[key] = (
+        f"{load_start} at the start; {info[key]} at the end ({os.cpu_count()} cores: "
+        "a load above that means other jobs competed for them)"
+    )
     lines += _table(("", ""), list(info.items()))
     lines += ["", "## Targets", ""]
     lines += _table(
         ("target", "measured", "required", "verdict", "how"),
-        [(t.name, f"{t.measured:.3g}×" if t.measured is not None else "n/a",
-          f"≥ {t.required:g}×", t.verdict, t.how) for t in targets])
+        [
+            (
+                t.name,
+                f"{t.measured:.3g}×" if t.measured is not None else "n/a",
+                f"≥ {t.required:g}×",
+                t.verdict,
+                t.how,
+            )
+            for t in targets
+        ],
+    )
     if errors:
         lines += ["", "## Errors", ""] + [f"- {e}" for e in errors]
     for s in sections:
@@ -904,31 +1135,50 @@ def render(cfg: Config, parts: set[str], sections: list[Section], errors: list[s
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``mjchain bench`` / ``benchmarks/bench.py``."""
-    parser.add_argument("--reps", type=int, default=None,
-                        help=f"repetitions per figure, medians reported (≥ {MIN_REPS}; "
-                        f"default {MIN_REPS}, 2 with --quick)")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
-                        help=f"the Markdown report (default {DEFAULT_OUT})")
-    parser.add_argument("--only", action="append", choices=PARTS, default=None,
-                        help="run only this part (repeatable; default all)")
-    parser.add_argument("--quick", action="store_true",
-                        help="smoke test: 2 repetitions, horizons of a few seconds")
-    parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO,
-                        help="scenario of parts 1–3 (default the paper's Fig. 2)")
+    parser.add_argument(
+        "--reps",
+        type=int,
+        default=None,
+        help=f"repetitions per figure, medians reported (≥ {MIN_REPS}; "
+        f"default {MIN_REPS}, 2 with --quick)",
+    )
+    parser.add_argument(
+        "--out", type=Path, default=DEFAULT_OUT, help=f"the Markdown report (default {DEFAULT_OUT})"
+    )
+    parser.add_argument(
+        "--only",
+        action="append",
+        choices=PARTS,
+        default=None,
+        help="run only this part (repeatable; default all)",
+    )
+    parser.add_argument(
+        "--quick", action="store_true", help="smoke test: 2 repetitions, horizons of a few seconds"
+    )
+    parser.add_argument(
+        "--scenario",
+        type=Path,
+        default=DEFAULT_SCENARIO,
+        help="scenario of parts 1–3 (default the paper's Fig. 2)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
     """Run the benchmark, print the targets, write the report. Exit 1 if a part errored."""
     reps = args.reps if args.reps is not None else (2 if args.quick else MIN_REPS)
     if reps < 1 or (reps < MIN_REPS and not args.quick):
-        print(f"bench: --reps must be at least {MIN_REPS} (got {reps}); --quick allows fewer",
-              file=sys.stderr)
+        print(
+            f"bench: --reps must be at least {MIN_REPS} (got {reps}); --quick allows fewer",
+            file=sys.stderr,
+        )
         return 2
-    cfg = (Config.quick_config(reps, args.scenario) if args.quick
-           else Config(reps=reps, scenario=args.scenario))
+    cfg = (
+        Config.quick_config(reps, args.scenario)
+        if args.quick
+        else Config(reps=reps, scenario=args.scenario)
+    )
     parts = set(args.only or PARTS)
-    command = "python benchmarks/bench.py" + "".join(
-        f" {a}" for a in _argv_echo(args))
+    command = "python benchmarks/bench.py" + "".join(f" {a}" for a in _argv_echo(args))
     t0 = time.perf_counter()
     load_start = _load()
     sections, errors = run_benchmark(cfg, parts)

@@ -38,9 +38,12 @@ def _onset(v: float | None) -> str:
     return "none" if v is None else f"{v:.2f} s"
 
 
-def _per_scenario(runs: Runs, mode: str, names: tuple[str, ...],
-                  cell: Callable[[dict[str, Any], dict[str, Any]], tuple[str, bool]]
-                  ) -> tuple[str, bool]:
+def _per_scenario(
+    runs: Runs,
+    mode: str,
+    names: tuple[str, ...],
+    cell: Callable[[dict[str, Any], dict[str, Any]], tuple[str, bool]],
+) -> tuple[str, bool]:
     """``cell(summary, mode figures)`` → (text, holds) for each scenario; holds if all hold
     (and every run exists, ran this mode and ended ``ok``)."""
     cells, ok = [], True
@@ -62,10 +65,13 @@ def _exp_convergence(runs: Runs, mode: str, names: tuple[str, ...]) -> tuple[str
         lyap = m.get("lyapunov", {})
         rate, since = lyap.get("decay_rate"), lyap.get("fit_from")
         needed = (1 - RATE_RTOL) * 2 * s["controller"]["k1"]
-        late = "" if since is None or since == s["analysis"]["settle_time"] else \
-            f" from {since:.1f} s"
-        return (f"{_fmt(rate, '.3f')}/s{late}, {_fmt(m.get('final_position_error'))} m",
-                rate is not None and rate >= needed)
+        late = (
+            "" if since is None or since == s["analysis"]["settle_time"] else f" from {since:.1f} s"
+        )
+        return (
+            f"{_fmt(rate, '.3f')}/s{late}, {_fmt(m.get('final_position_error'))} m",
+            rate is not None and rate >= needed,
+        )
 
     return _per_scenario(runs, mode, names, cell)
 
@@ -93,8 +99,10 @@ def _peaking_fig2(runs: Runs, peaking: Runs, mode: str, study: bool) -> tuple[st
 def _no_peaking(runs: Runs, mode: str, names: tuple[str, ...]) -> tuple[str, bool]:
     def cell(s: dict[str, Any], m: dict[str, Any]) -> tuple[str, bool]:
         onset = m.get("peaking_onset")
-        return (f"onset {_onset(onset)}, max rate {_fmt(m.get('max_oscillator_rate'))} rad/s",
-                onset is None)
+        return (
+            f"onset {_onset(onset)}, max rate {_fmt(m.get('max_oscillator_rate'))} rad/s",
+            onset is None,
+        )
 
     return _per_scenario(runs, mode, names, cell)
 
@@ -103,8 +111,10 @@ def _error_bound(runs: Runs, mode: str, names: tuple[str, ...]) -> tuple[str, bo
     def cell(s: dict[str, Any], m: dict[str, Any]) -> tuple[str, bool]:
         xe_parts = m.get("final_chained_error") or [None]
         xe = None if None in xe_parts else float(np.linalg.norm(xe_parts))
-        return (f"‖Xe‖ {_fmt(xe)}, position {_fmt(m.get('final_position_error'))} m",
-                xe is not None and xe <= s["controller"]["delta"])
+        return (
+            f"‖Xe‖ {_fmt(xe)}, position {_fmt(m.get('final_position_error'))} m",
+            xe is not None and xe <= s["controller"]["delta"],
+        )
 
     return _per_scenario(runs, mode, names, cell)
 
@@ -131,31 +141,50 @@ class Claim:
 
 EXP = ("paper-line-exp", "paper-circle-exp", "paper-point-exp")
 KEXP = ("paper-fig1-line-kexp", "paper-fig2-circle-kexp", "paper-point-kexp")
-PRACTICAL = ("paper-fig3-line-practical", "paper-fig4-circle-practical",
-             "paper-point-practical")
+PRACTICAL = ("paper-fig3-line-practical", "paper-fig4-circle-practical", "paper-point-practical")
 
 CLAIMS = (
-    Claim("Exponential convergence of the universal exponential regulator", "§2.1",
-          f"status ok, and V decays at least at the guaranteed rate: its fitted exponential "
-          f"rate after the settle time (and 1 s after the last saturated tick) ≥ "
-          f"{1 - RATE_RTOL:.2f} × 2 k1; rate and final position error shown",
-          lambda r, p, m, st: _exp_convergence(r, m, EXP)),
-    Claim("K-exponential stability (line, circle, point)", "Theorem 1, Figs. 1–2",
-          "as above", lambda r, p, m, st: _exp_convergence(r, m, KEXP)),
-    Claim("Severe peaking at about 27 s on the circle", "Fig. 2",
-          f"a peaking onset before {PAPER_HORIZON:g} s (the paper's horizon) on the circle, in "
-          "the paper run or in the peaking study's 90 s runs of this mode (MuJoCo alone, and "
-          "with noise and latency)",
-          lambda r, p, m, st: _peaking_fig2(r, p, m, st)),
-    Claim("No peaking under the practical controller", "Theorem 2, Figs. 3–4",
-          "no peaking onset and status ok", lambda r, p, m, st: _no_peaking(r, m, PRACTICAL)),
-    Claim("Error bound δ = 0.1 under the practical controller", "Theorem 2",
-          "final ‖Xe‖ (chained coordinates) ≤ δ and status ok",
-          lambda r, p, m, st: _error_bound(r, m, PRACTICAL[:2])),
-    Claim("v does not converge to vr on the circle under the practical controller", "§3.3",
-          f"mean \\|v − vr\\| over the last {SPEED_GAP_WINDOW:g} s > {SPEED_GAP:g} m/s and "
-          "status ok (K-exponential shown for contrast)",
-          lambda r, p, m, st: _v_not_vr(r, m)),
+    Claim(
+        "Exponential convergence of the universal exponential regulator",
+        "§2.1",
+        f"status ok, and V decays at least at the guaranteed rate: its fitted exponential "
+        f"rate after the settle time (and 1 s after the last saturated tick) ≥ "
+        f"{1 - RATE_RTOL:.2f} × 2 k1; rate and final position error shown",
+        lambda r, p, m, st: _exp_convergence(r, m, EXP),
+    ),
+    Claim(
+        "K-exponential stability (line, circle, point)",
+        "Theorem 1, Figs. 1–2",
+        "as above",
+        lambda r, p, m, st: _exp_convergence(r, m, KEXP),
+    ),
+    Claim(
+        "Severe peaking at about 27 s on the circle",
+        "Fig. 2",
+        f"a peaking onset before {PAPER_HORIZON:g} s (the paper's horizon) on the circle, in "
+        "the paper run or in the peaking study's 90 s runs of this mode (MuJoCo alone, and "
+        "with noise and latency)",
+        lambda r, p, m, st: _peaking_fig2(r, p, m, st),
+    ),
+    Claim(
+        "No peaking under the practical controller",
+        "Theorem 2, Figs. 3–4",
+        "no peaking onset and status ok",
+        lambda r, p, m, st: _no_peaking(r, m, PRACTICAL),
+    ),
+    Claim(
+        "Error bound δ = 0.1 under the practical controller",
+        "Theorem 2",
+        "final ‖Xe‖ (chained coordinates) ≤ δ and status ok",
+        lambda r, p, m, st: _error_bound(r, m, PRACTICAL[:2]),
+    ),
+    Claim(
+        "v does not converge to vr on the circle under the practical controller",
+        "§3.3",
+        f"mean \\|v − vr\\| over the last {SPEED_GAP_WINDOW:g} s > {SPEED_GAP:g} m/s and "
+        "status ok (K-exponential shown for contrast)",
+        lambda r, p, m, st: _v_not_vr(r, m),
+    ),
 )
 
 
@@ -166,8 +195,9 @@ def _summaries(folder: Path) -> Runs:
     return out
 
 
-def claims_table(paper_dir: Path | str, peaking_dir: Path | str | None = None
-                 ) -> list[dict[str, Any]]:
+def claims_table(
+    paper_dir: Path | str, peaking_dir: Path | str | None = None
+) -> list[dict[str, Any]]:
     """One row per claim: ``claim, source, criterion`` and per mode ``(text, holds)``."""
     runs = _summaries(Path(paper_dir))
     study = peaking_dir is not None and (Path(peaking_dir) / "runs").is_dir()

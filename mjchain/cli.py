@@ -155,23 +155,37 @@ def _suite(args, paths: list[Path], after=None) -> int:
     except OSError as exc:
         raise OutputError(f"{out}: cannot be read: {exc.strerror}") from None
     if used and not (args.force or args.resume):
-        raise OutputError(f"{out}: output folder exists; pass --force to replace its runs or "
-                          "--resume to run only what is missing")
-    result = run_suite(paths, out, jobs=args.jobs,
-                       modes=tuple(dict.fromkeys(args.mode)) if args.mode else None,
-                       plot=not args.no_plots, resume=args.resume, strict=True)
+        raise OutputError(
+            f"{out}: output folder exists; pass --force to replace its runs or "
+            "--resume to run only what is missing"
+        )
+    result = run_suite(
+        paths,
+        out,
+        jobs=args.jobs,
+        modes=tuple(dict.fromkeys(args.mode)) if args.mode else None,
+        plot=not args.no_plots,
+        resume=args.resume,
+        strict=True,
+    )
     print((out / "summary.md").read_text(), end="")
     print(f"wrote {out}/summary.csv, {out}/summary.md and {out}/runs/")
-    if after is not None and not result.interrupted and any(
-            o.summary is not None for o in result.outcomes):
+    if (
+        after is not None
+        and not result.interrupted
+        and any(o.summary is not None for o in result.outcomes)
+    ):
         after(out)
     if result.failed:
         print(f"mjchain: {len(result.failed)} scenario(s) failed:", file=sys.stderr)
         for o in result.failed:
             print(f"  {o.file}: {o.error}", file=sys.stderr)
     if result.interrupted:
-        print(f"mjchain: interrupted: {len(result.unfinished)} scenario(s) unfinished; "
-              "the same command with --resume runs only those", file=sys.stderr)
+        print(
+            f"mjchain: interrupted: {len(result.unfinished)} scenario(s) unfinished; "
+            "the same command with --resume runs only those",
+            file=sys.stderr,
+        )
         return EXIT_INTERRUPTED
     return EXIT_ERROR if result.failed else EXIT_OK
 
@@ -193,8 +207,11 @@ def cmd_claims(args) -> int:
 
     paper = Path(args.paper)
     if not (paper / "runs").is_dir():
-        print(f"mjchain: error: {paper}: no runs/ folder; run `mjchain suite scenarios/paper "
-              f"--out {paper}` first", file=sys.stderr)
+        print(
+            f"mjchain: error: {paper}: no runs/ folder; run `mjchain suite scenarios/paper "
+            f"--out {paper}` first",
+            file=sys.stderr,
+        )
         return EXIT_USAGE
     peaking = Path(args.peaking) if args.peaking else None
     out = write_claims(paper, peaking, Path(args.out) if args.out else paper / "claims.md")
@@ -222,9 +239,13 @@ def cmd_plot(args) -> int:
         print(f"mjchain: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     a = summary["analysis"]
-    fig = plot_run(run.modes, title=title_for(summary), settle_time=a["settle_time"],
-                   peak_threshold=a["peak_threshold"],
-                   rate_threshold=a.get("rate_threshold", RATE_THRESHOLD))
+    fig = plot_run(
+        run.modes,
+        title=title_for(summary),
+        settle_time=a["settle_time"],
+        peak_threshold=a["peak_threshold"],
+        rate_threshold=a.get("rate_threshold", RATE_THRESHOLD),
+    )
     out = Path(args.output) if args.output else path.with_name("figure.png")
     save_run_figure(fig, out)
     print(f"wrote {out}")
@@ -236,8 +257,11 @@ def _suite_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
     again = p.add_mutually_exclusive_group()
     again.add_argument("--force", action="store_true", help="replace runs in an existing folder")
-    again.add_argument("--resume", action="store_true",
-                       help="keep the complete runs of an existing folder, run only the rest")
+    again.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the complete runs of an existing folder, run only the rest",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -253,8 +277,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run one scenario and write its run folder")
     r.add_argument("file", type=Path)
-    r.add_argument("--mode", action="append", choices=MODE_NAMES,
-                   help="mode to run (repeatable; default: the scenario's modes)")
+    r.add_argument(
+        "--mode",
+        action="append",
+        choices=MODE_NAMES,
+        help="mode to run (repeatable; default: the scenario's modes)",
+    )
     r.add_argument("--out", help="run folder (default results/runs/<name>/)")
     r.add_argument("--force", action="store_true", help="replace an existing run folder")
     r.set_defaults(func=cmd_run)
@@ -264,15 +292,22 @@ def build_parser() -> argparse.ArgumentParser:
         help="recompute a run's summary from its MCAP log alone; exit 1 if it differs",
     )
     c.add_argument("log", type=Path, help="RUN.mcap, or a run folder holding run.mcap")
-    c.add_argument("--summary", type=Path,
-                   help="compare with this summary.json instead of the one stored in the log")
+    c.add_argument(
+        "--summary",
+        type=Path,
+        help="compare with this summary.json instead of the one stored in the log",
+    )
     c.set_defaults(func=cmd_compare)
 
     su = sub.add_parser("suite", help="run scenario files or folders in parallel")
     su.add_argument("paths", nargs="+", type=Path)
     su.add_argument("--out", default="results/suite", help="suite folder (default results/suite)")
-    su.add_argument("--mode", action="append", choices=MODE_NAMES,
-                    help="mode to run (repeatable; default: each scenario's modes)")
+    su.add_argument(
+        "--mode",
+        action="append",
+        choices=MODE_NAMES,
+        help="mode to run (repeatable; default: each scenario's modes)",
+    )
     su.add_argument("--no-plots", action="store_true", help="skip the per-scenario figures")
     _suite_options(su)
     su.set_defaults(func=cmd_suite)
@@ -282,8 +317,11 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("-o", "--output", help="PNG path (default: figure.png beside the log)")
     pl.set_defaults(func=cmd_plot)
 
-    pk = sub.add_parser("peaking", help="run the peaking study (scenarios/peaking) as a suite, "
-                        "then write its onset table and mechanism figure")
+    pk = sub.add_parser(
+        "peaking",
+        help="run the peaking study (scenarios/peaking) as a suite, "
+        "then write its onset table and mechanism figure",
+    )
     pk.add_argument("--scenarios", help="study folder (default: the bundled scenarios/peaking)")
     pk.add_argument("--out", default="results/peaking", help="default results/peaking")
     _suite_options(pk)
@@ -291,15 +329,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     cl = sub.add_parser("claims", help="check the paper's claims against a paper suite's runs")
     cl.add_argument("--paper", default="results/paper", help="paper suite folder")
-    cl.add_argument("--peaking", default="results/peaking",
-                    help="peaking study folder ('' to leave it out)")
+    cl.add_argument(
+        "--peaking", default="results/peaking", help="peaking study folder ('' to leave it out)"
+    )
     cl.add_argument("--out", help="Markdown file (default PAPER/claims.md)")
     cl.set_defaults(func=cmd_claims)
 
     from .bench import add_arguments as bench_arguments
 
-    be = sub.add_parser("bench", help="benchmark against the physics limit and a peer "
-                        "(writes results/bench.md)")
+    be = sub.add_parser(
+        "bench", help="benchmark against the physics limit and a peer (writes results/bench.md)"
+    )
     bench_arguments(be)
     be.set_defaults(func=cmd_bench)
 

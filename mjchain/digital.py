@@ -37,8 +37,7 @@ class DigitalController:
         dt: control period (s).
     """
 
-    __slots__ = ("_gains", "_k0", "_k1", "_refs", "controller", "dt", "reference", "theta",
-                 "x2d")
+    __slots__ = ("_gains", "_k0", "_k1", "_refs", "controller", "dt", "reference", "theta", "x2d")
 
     def __init__(self, controller: UniversalController, reference: Reference, dt: float):
         self.controller = controller
@@ -107,8 +106,34 @@ class DigitalController:
         if pose is not None:
             x, y, theta = pose
         return (  # v, omega = unicycle_inputs(u1, u2, x3), written out
-            k * dt, x, y, theta, xr, yr, thetar, vr, omegar,
-            x1, x2, x3, x1r, x2r, x3r, x1e, x2e, x3e,
-            x2d, V, W, z, e2, rate,
-            u1, u2, u1r, u2r, u2 + u1 * x3, u1,
+            k * dt,
+            x,
+            y,
+            theta,
+            xr,
+            yr,
+            thetar,
+            vr,
+            omegar,
+            x1,
+            x2,
+            x3,
+            x1r,
+            x2r,
+            x3r,
+            x1e,
+            x2e,
+            x3e,
+            x2d,
+            V,
+            W,
+            z,
+            e2,
+            rate,
+            u1,
+            u2,
+            u1r,
+            u2r,
+            u2 + u1 * x3,
+            u1,
         )

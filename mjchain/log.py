@@ -103,36 +103,58 @@ SCHEMA_TITLES = {
 }
 DESCRIPTIONS = {
     "t": "simulated time",
-    "x": "robot x", "y": "robot y", "theta": "robot heading, continuous",
-    "xr": "reference x", "yr": "reference y", "thetar": "reference heading",
-    "vr": "reference forward speed", "omegar": "reference yaw rate",
-    "x1": "chained x1 = theta", "x2": "chained x2 = x cos(theta) + y sin(theta)",
+    "x": "robot x",
+    "y": "robot y",
+    "theta": "robot heading, continuous",
+    "xr": "reference x",
+    "yr": "reference y",
+    "thetar": "reference heading",
+    "vr": "reference forward speed",
+    "omegar": "reference yaw rate",
+    "x1": "chained x1 = theta",
+    "x2": "chained x2 = x cos(theta) + y sin(theta)",
     "x3": "chained x3 = x sin(theta) - y cos(theta)",
-    "x1r": "reference x1", "x2r": "reference x2", "x3r": "reference x3",
-    "x1e": "error x1 - x1r", "x2e": "error x2 - x2r", "x3e": "error x3 - x3r",
-    "x2d": "introduced state x2d", "V": "V = (x1e^2 + x2d^2)/2", "W": "W = V + K",
-    "z": "z = 2 x3e - x1e x2e - 2 x2r x1e", "e2": "e2 = x2e - x2d",
+    "x1r": "reference x1",
+    "x2r": "reference x2",
+    "x3r": "reference x3",
+    "x1e": "error x1 - x1r",
+    "x2e": "error x2 - x2r",
+    "x3e": "error x3 - x3r",
+    "x2d": "introduced state x2d",
+    "V": "V = (x1e^2 + x2d^2)/2",
+    "W": "W = V + K",
+    "z": "z = 2 x3e - x1e x2e - 2 x2r x1e",
+    "e2": "e2 = x2e - x2d",
     "rate": "oscillator rate k3 z / W",
-    "u1": "chained control u1 (= omega)", "u2": "chained control u2",
-    "u1r": "reference chained control u1r", "u2r": "reference chained control u2r",
-    "v": "forward speed command", "omega": "yaw rate command",
+    "u1": "chained control u1 (= omega)",
+    "u2": "chained control u2",
+    "u1r": "reference chained control u1r",
+    "u2r": "reference chained control u2r",
+    "v": "forward speed command",
+    "omega": "yaw rate command",
     "wheel_l_cmd": "left wheel speed, commanded (after saturation)",
     "wheel_r_cmd": "right wheel speed, commanded (after saturation)",
-    "wheel_l": "left wheel speed, measured", "wheel_r": "right wheel speed, measured",
+    "wheel_l": "left wheel speed, measured",
+    "wheel_r": "right wheel speed, measured",
     "saturated": "wheel command saturated at this tick",
-    "roll": "chassis roll", "pitch": "chassis pitch",
-    "x_meas": "measured x (what the controller saw)", "y_meas": "measured y",
+    "roll": "chassis roll",
+    "pitch": "chassis pitch",
+    "x_meas": "measured x (what the controller saw)",
+    "y_meas": "measured y",
     "theta_meas": "measured heading, continuous",
 }
 NONFINITE_NOTE = 'Non-finite values are the strings "NaN", "Infinity", "-Infinity".'
 MODE_COLORS = {
-    "ideal": (0.20, 0.45, 0.95), "sampled": (0.15, 0.70, 0.30), "mujoco": (0.95, 0.50, 0.10),
+    "ideal": (0.20, 0.45, 0.95),
+    "sampled": (0.15, 0.70, 0.30),
+    "mujoco": (0.95, 0.50, 0.10),
 }
 REFERENCE_COLOR = (0.85, 0.85, 0.85)
 _NONFINITE = {"nan": '"NaN"', "inf": '"Infinity"', "-inf": '"-Infinity"'}
 # Metadata values are strings; these keys hold text as is, every other key holds JSON text.
-_TEXT_KEYS = frozenset({"format", "scenario_name", "scenario_sha256", "scenario_text",
-                        "mode", "status", "message"})
+_TEXT_KEYS = frozenset(
+    {"format", "scenario_name", "scenario_sha256", "scenario_text", "mode", "status", "message"}
+)
 
 
 class LogError(Exception):
@@ -152,17 +174,34 @@ def _obj(title: str, desc: str, props: dict) -> dict:
     return {"title": title, "description": desc, "type": "object", "properties": props}
 
 
-_TIME = {"type": "object", "title": "time", "properties": {
-    "sec": {"type": "integer", "minimum": 0},
-    "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}}
-_DURATION = {"type": "object", "title": "duration", "properties": {
-    "sec": {"type": "integer"}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}}
+_TIME = {
+    "type": "object",
+    "title": "time",
+    "properties": {
+        "sec": {"type": "integer", "minimum": 0},
+        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
+    },
+}
+_DURATION = {
+    "type": "object",
+    "title": "duration",
+    "properties": {
+        "sec": {"type": "integer"},
+        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
+    },
+}
 
 
 def _vec3(desc: str) -> dict:
-    return _obj("foxglove.Vector3", desc, {
-        "x": _num("x coordinate length"), "y": _num("y coordinate length"),
-        "z": _num("z coordinate length")})
+    return _obj(
+        "foxglove.Vector3",
+        desc,
+        {
+            "x": _num("x coordinate length"),
+            "y": _num("y coordinate length"),
+            "z": _num("z coordinate length"),
+        },
+    )
 
 
 def _quat(desc: str) -> dict:
@@ -170,15 +209,27 @@ def _quat(desc: str) -> dict:
 
 
 def _pose(desc: str) -> dict:
-    return _obj("foxglove.Pose", desc, {
-        "position": _vec3("Point denoting position in 3D space"),
-        "orientation": _quat("Quaternion denoting orientation in 3D space")})
+    return _obj(
+        "foxglove.Pose",
+        desc,
+        {
+            "position": _vec3("Point denoting position in 3D space"),
+            "orientation": _quat("Quaternion denoting orientation in 3D space"),
+        },
+    )
 
 
 def _color(desc: str) -> dict:
-    return _obj("foxglove.Color", desc, {
-        "r": _num("Red value between 0 and 1"), "g": _num("Green value between 0 and 1"),
-        "b": _num("Blue value between 0 and 1"), "a": _num("Alpha value between 0 and 1")})
+    return _obj(
+        "foxglove.Color",
+        desc,
+        {
+            "r": _num("Red value between 0 and 1"),
+            "g": _num("Green value between 0 and 1"),
+            "b": _num("Blue value between 0 and 1"),
+            "a": _num("Alpha value between 0 and 1"),
+        },
+    )
 
 
 def _array(items: dict, desc: str) -> dict:
@@ -186,93 +237,170 @@ def _array(items: dict, desc: str) -> dict:
 
 
 def _point3() -> dict:
-    return _obj("foxglove.Point3", "A point representing a position in 3D space", {
-        "x": _num("x coordinate position"), "y": _num("y coordinate position"),
-        "z": _num("z coordinate position")})
+    return _obj(
+        "foxglove.Point3",
+        "A point representing a position in 3D space",
+        {
+            "x": _num("x coordinate position"),
+            "y": _num("y coordinate position"),
+            "z": _num("z coordinate position"),
+        },
+    )
 
 
 def _frame_transform() -> dict:
-    return _obj("foxglove.FrameTransform", "A transform between two reference frames in 3D space", {
-        "timestamp": {**_TIME, "description": "Timestamp of transform"},
-        "parent_frame_id": {"type": "string", "description": "Name of the parent frame"},
-        "child_frame_id": {"type": "string", "description": "Name of the child frame"},
-        "translation": _vec3("Translation component of the transform"),
-        "rotation": _quat("Rotation component of the transform"),
-    })
+    return _obj(
+        "foxglove.FrameTransform",
+        "A transform between two reference frames in 3D space",
+        {
+            "timestamp": {**_TIME, "description": "Timestamp of transform"},
+            "parent_frame_id": {"type": "string", "description": "Name of the parent frame"},
+            "child_frame_id": {"type": "string", "description": "Name of the child frame"},
+            "translation": _vec3("Translation component of the transform"),
+            "rotation": _quat("Rotation component of the transform"),
+        },
+    )
 
 
 def frame_transforms_schema() -> dict:
     """The ``foxglove.FrameTransforms`` jsonschema."""
-    return _obj("foxglove.FrameTransforms", "An array of FrameTransform messages", {
-        "transforms": _array(_frame_transform(), "Array of transforms")})
+    return _obj(
+        "foxglove.FrameTransforms",
+        "An array of FrameTransform messages",
+        {"transforms": _array(_frame_transform(), "Array of transforms")},
+    )
 
 
 def scene_update_schema() -> dict:
     """The ``foxglove.SceneUpdate`` jsonschema (foxglove/schemas shapes)."""
-    line_type = {"title": "foxglove.LineType", "description": "Drawing primitive to use for lines",
-                 "oneOf": [
-                     {"title": "LINE_STRIP", "const": 0,
-                      "description": "Connected line segments: 0-1, 1-2, ..., (n-1)-n"},
-                     {"title": "LINE_LOOP", "const": 1,
-                      "description": "Closed polygon: 0-1, 1-2, ..., (n-1)-n, n-0"},
-                     {"title": "LINE_LIST", "const": 2,
-                      "description": "Individual line segments: 0-1, 2-3, 4-5, ..."}]}
+    line_type = {
+        "title": "foxglove.LineType",
+        "description": "Drawing primitive to use for lines",
+        "oneOf": [
+            {
+                "title": "LINE_STRIP",
+                "const": 0,
+                "description": "Connected line segments: 0-1, 1-2, ..., (n-1)-n",
+            },
+            {
+                "title": "LINE_LOOP",
+                "const": 1,
+                "description": "Closed polygon: 0-1, 1-2, ..., (n-1)-n, n-0",
+            },
+            {
+                "title": "LINE_LIST",
+                "const": 2,
+                "description": "Individual line segments: 0-1, 2-3, 4-5, ...",
+            },
+        ],
+    }
     indices = _array({"type": "integer", "minimum": 0}, "Indices into points and colors")
     colors = _array(_color("A color in RGBA format"), "Per-point colors")
     prim = {
-        "arrows": ("foxglove.ArrowPrimitive", "A primitive representing an arrow", {
-            "pose": _pose("Position of the arrow's tail and orientation of the arrow"),
-            "shaft_length": _num("Length of the arrow shaft"),
-            "shaft_diameter": _num("Diameter of the arrow shaft"),
-            "head_length": _num("Length of the arrow head"),
-            "head_diameter": _num("Diameter of the arrow head"),
-            "color": _color("Color of the arrow")}),
-        "cubes": ("foxglove.CubePrimitive", "A primitive representing a cube", {
-            "pose": _pose("Position of the center of the cube and orientation of the cube"),
-            "size": _vec3("Size of the cube along each axis"),
-            "color": _color("Color of the cube")}),
-        "spheres": ("foxglove.SpherePrimitive", "A primitive representing a sphere", {
-            "pose": _pose("Position of the center of the sphere and orientation"),
-            "size": _vec3("Size (diameter) of the sphere along each axis"),
-            "color": _color("Color of the sphere")}),
-        "cylinders": ("foxglove.CylinderPrimitive", "A primitive representing a cylinder", {
-            "pose": _pose("Position of the center of the cylinder and orientation"),
-            "size": _vec3("Size of the cylinder's bounding box"),
-            "bottom_scale": _num("0-1, ratio of the diameter of the cylinder's bottom face"),
-            "top_scale": _num("0-1, ratio of the diameter of the cylinder's top face"),
-            "color": _color("Color of the cylinder")}),
-        "lines": ("foxglove.LinePrimitive",
-                  "A primitive representing a series of points connected by lines", {
-            "type": line_type,
-            "pose": _pose("Origin of lines relative to reference frame"),
-            "thickness": _num("Line thickness"),
-            "scale_invariant": {"type": "boolean", "description":
-                                "Whether thickness is a fixed size in screen pixels"},
-            "points": _array(_point3(), "Points along the line"),
-            "color": _color("Solid color to use for the whole line"),
-            "colors": colors, "indices": indices}),
-        "triangles": ("foxglove.TriangleListPrimitive", "A primitive representing triangles", {
-            "pose": _pose("Origin of triangles relative to reference frame"),
-            "points": _array(_point3(), "Vertices to use for triangles"),
-            "color": _color("Solid color to use for the whole shape"),
-            "colors": colors, "indices": indices}),
-        "texts": ("foxglove.TextPrimitive", "A primitive representing a text label", {
-            "pose": _pose("Position of the center of the text box and orientation"),
-            "billboard": {"type": "boolean", "description": "Whether the text faces the camera"},
-            "font_size": _num("Font size (height of one line of text)"),
-            "scale_invariant": {"type": "boolean", "description":
-                                "Whether font_size is a fixed size in screen pixels"},
-            "color": _color("Color of the text"),
-            "text": {"type": "string", "description": "Text"}}),
-        "models": ("foxglove.ModelPrimitive", "A primitive representing a 3D model file", {
-            "pose": _pose("Origin of model relative to reference frame"),
-            "scale": _vec3("Scale factor to apply to the model along each axis"),
-            "color": _color("Solid color to use for the whole model"),
-            "override_color": {"type": "boolean", "description": "Whether to use color"},
-            "url": {"type": "string", "description": "URL pointing to model file"},
-            "media_type": {"type": "string", "description": "Model file media type"},
-            "data": {"type": "string", "contentEncoding": "base64",
-                     "description": "Embedded model"}}),
+        "arrows": (
+            "foxglove.ArrowPrimitive",
+            "A primitive representing an arrow",
+            {
+                "pose": _pose("Position of the arrow's tail and orientation of the arrow"),
+                "shaft_length": _num("Length of the arrow shaft"),
+                "shaft_diameter": _num("Diameter of the arrow shaft"),
+                "head_length": _num("Length of the arrow head"),
+                "head_diameter": _num("Diameter of the arrow head"),
+                "color": _color("Color of the arrow"),
+            },
+        ),
+        "cubes": (
+            "foxglove.CubePrimitive",
+            "A primitive representing a cube",
+            {
+                "pose": _pose("Position of the center of the cube and orientation of the cube"),
+                "size": _vec3("Size of the cube along each axis"),
+                "color": _color("Color of the cube"),
+            },
+        ),
+        "spheres": (
+            "foxglove.SpherePrimitive",
+            "A primitive representing a sphere",
+            {
+                "pose": _pose("Position of the center of the sphere and orientation"),
+                "size": _vec3("Size (diameter) of the sphere along each axis"),
+                "color": _color("Color of the sphere"),
+            },
+        ),
+        "cylinders": (
+            "foxglove.CylinderPrimitive",
+            "A primitive representing a cylinder",
+            {
+                "pose": _pose("Position of the center of the cylinder and orientation"),
+                "size": _vec3("Size of the cylinder's bounding box"),
+                "bottom_scale": _num("0-1, ratio of the diameter of the cylinder's bottom face"),
+                "top_scale": _num("0-1, ratio of the diameter of the cylinder's top face"),
+                "color": _color("Color of the cylinder"),
+            },
+        ),
+        "lines": (
+            "foxglove.LinePrimitive",
+            "A primitive representing a series of points connected by lines",
+            {
+                "type": line_type,
+                "pose": _pose("Origin of lines relative to reference frame"),
+                "thickness": _num("Line thickness"),
+                "scale_invariant": {
+                    "type": "boolean",
+                    "description": "Whether thickness is a fixed size in screen pixels",
+                },
+                "points": _array(_point3(), "Points along the line"),
+                "color": _color("Solid color to use for the whole line"),
+                "colors": colors,
+                "indices": indices,
+            },
+        ),
+        "triangles": (
+            "foxglove.TriangleListPrimitive",
+            "A primitive representing triangles",
+            {
+                "pose": _pose("Origin of triangles relative to reference frame"),
+                "points": _array(_point3(), "Vertices to use for triangles"),
+                "color": _color("Solid color to use for the whole shape"),
+                "colors": colors,
+                "indices": indices,
+            },
+        ),
+        "texts": (
+            "foxglove.TextPrimitive",
+            "A primitive representing a text label",
+            {
+                "pose": _pose("Position of the center of the text box and orientation"),
+                "billboard": {
+                    "type": "boolean",
+                    "description": "Whether the text faces the camera",
+                },
+                "font_size": _num("Font size (height of one line of text)"),
+                "scale_invariant": {
+                    "type": "boolean",
+                    "description": "Whether font_size is a fixed size in screen pixels",
+                },
+                "color": _color("Color of the text"),
+                "text": {"type": "string", "description": "Text"},
+            },
+        ),
+        "models": (
+            "foxglove.ModelPrimitive",
+            "A primitive representing a 3D model file",
+            {
+                "pose": _pose("Origin of model relative to reference frame"),
+                "scale": _vec3("Scale factor to apply to the model along each axis"),
+                "color": _color("Solid color to use for the whole model"),
+                "override_color": {"type": "boolean", "description": "Whether to use color"},
+                "url": {"type": "string", "description": "URL pointing to model file"},
+                "media_type": {"type": "string", "description": "Model file media type"},
+                "data": {
+                    "type": "string",
+                    "contentEncoding": "base64",
+                    "description": "Embedded model",
+                },
+            },
+        ),
     }
     entity_props: dict[str, Any] = {
         "timestamp": {**_TIME, "description": "Timestamp of the entity"},
@@ -280,23 +408,47 @@ def scene_update_schema() -> dict:
         "id": {"type": "string", "description": "Identifier for the entity"},
         "lifetime": {**_DURATION, "description": "Zero: visible until replaced or deleted"},
         "frame_locked": {"type": "boolean", "description": "Whether to follow frame_id"},
-        "metadata": _array(_obj("foxglove.KeyValuePair", "A key with its associated value", {
-            "key": {"type": "string", "description": "Key"},
-            "value": {"type": "string", "description": "Value"}}), "Additional metadata"),
+        "metadata": _array(
+            _obj(
+                "foxglove.KeyValuePair",
+                "A key with its associated value",
+                {
+                    "key": {"type": "string", "description": "Key"},
+                    "value": {"type": "string", "description": "Value"},
+                },
+            ),
+            "Additional metadata",
+        ),
     }
     for key, (title, desc, props) in prim.items():
         entity_props[key] = _array(_obj(title, desc, props), f"{key} primitives")
-    deletion = _obj("foxglove.SceneEntityDeletion", "Command to remove published entities", {
-        "timestamp": {**_TIME, "description": "Only matching entities earlier are deleted"},
-        "type": {"title": "foxglove.SceneEntityDeletionType", "description": "Deletion type",
-                 "oneOf": [{"title": "MATCHING_ID", "const": 0, "description": "Matching id"},
-                           {"title": "ALL", "const": 1, "description": "All entities"}]},
-        "id": {"type": "string", "description": "Identifier for MATCHING_ID"}})
-    return _obj("foxglove.SceneUpdate", "An update to the entities displayed in a 3D scene", {
-        "deletions": _array(deletion, "Scene entities to delete"),
-        "entities": _array(_obj("foxglove.SceneEntity", "A visual element in a 3D scene",
-                                entity_props), "Scene entities to add or replace"),
-    })
+    deletion = _obj(
+        "foxglove.SceneEntityDeletion",
+        "Command to remove published entities",
+        {
+            "timestamp": {**_TIME, "description": "Only matching entities earlier are deleted"},
+            "type": {
+                "title": "foxglove.SceneEntityDeletionType",
+                "description": "Deletion type",
+                "oneOf": [
+                    {"title": "MATCHING_ID", "const": 0, "description": "Matching id"},
+                    {"title": "ALL", "const": 1, "description": "All entities"},
+                ],
+            },
+            "id": {"type": "string", "description": "Identifier for MATCHING_ID"},
+        },
+    )
+    return _obj(
+        "foxglove.SceneUpdate",
+        "An update to the entities displayed in a 3D scene",
+        {
+            "deletions": _array(deletion, "Scene entities to delete"),
+            "entities": _array(
+                _obj("foxglove.SceneEntity", "A visual element in a 3D scene", entity_props),
+                "Scene entities to add or replace",
+            ),
+        },
+    )
 
 
 def group_schema(group: str, fields: tuple[str, ...], dtypes: dict[str, str]) -> dict:
@@ -325,8 +477,11 @@ def group_schema(group: str, fields: tuple[str, ...], dtypes: dict[str, str]) ->
 # by side, written out as is: no per-value Python.
 
 NUMBER_WIDTH = 23  # " D.DDDDDDDDDDDDDDDDe+XX": %.16e, as C prints it
-_DIGITS3 = np.array([[ord(c) for c in f"{i:03d}"] for i in range(1000)], dtype=np.uint8).view(
-    np.dtype((np.void, 3))).ravel()  # "000" … "999", one 3-byte item each
+_DIGITS3 = (
+    np.array([[ord(c) for c in f"{i:03d}"] for i in range(1000)], dtype=np.uint8)
+    .view(np.dtype((np.void, 3)))
+    .ravel()
+)  # "000" … "999", one 3-byte item each
 
 
 def _json_float(v: float) -> str:
@@ -444,7 +599,7 @@ def _float_field(a: np.ndarray) -> np.ndarray:
     texts = [_json_float(x) for x in a[slow].tolist()]  # up to 24 bytes ("-1.79…e+308")
     width = max(NUMBER_WIDTH, *map(len, texts))
     out = np.full((n, width), ord(" "), dtype=np.uint8)
-    out[fast, width - NUMBER_WIDTH:] = chars
+    out[fast, width - NUMBER_WIDTH :] = chars
     out[slow] = _strings_field(texts, width)
     return out
 
@@ -454,7 +609,7 @@ def _uint_field(a: np.ndarray, width: int = 1) -> np.ndarray:
     ``width`` characters wide."""
     a = np.asarray(a, dtype=np.int64)
     width = max(width, len(str(int(a.max()))) if len(a) else 1)
-    chars = _digits(a)[:, 18 - width:].copy()
+    chars = _digits(a)[:, 18 - width :].copy()
     lead = np.cumsum(chars != ord("0"), axis=1) == 0  # leading zeros
     lead[:, -1] = False  # "0" itself
     chars[lead] = ord(" ")
@@ -499,19 +654,25 @@ def _value_fields(columns: list[np.ndarray]) -> list[np.ndarray]:
         same.append(first.setdefault(key, i))
         if same[i] != i:
             continue
-        if col.dtype == bool or len(col) < 2 or (
-            col[0] == col[0] and (col == col[0]).all()
-            and (np.signbit(col) == np.signbit(col[0])).all()
+        if (
+            col.dtype == bool
+            or len(col) < 2
+            or (
+                col[0] == col[0]
+                and (col == col[0]).all()
+                and (np.signbit(col) == np.signbit(col[0])).all()
+            )
         ):
             out[i] = _value_field(col)  # booleans; a constant: one value's text, broadcast
         else:
             batch.append(i)
     if batch:
         n = len(columns[batch[0]])
-        chars = _float_field(np.concatenate([np.asarray(columns[i], dtype=np.float64)
-                                             for i in batch]))
+        chars = _float_field(
+            np.concatenate([np.asarray(columns[i], dtype=np.float64) for i in batch])
+        )
         for j, i in enumerate(batch):
-            out[i] = chars[j * n:(j + 1) * n]
+            out[i] = chars[j * n : (j + 1) * n]
     return [out[j] for j in same]  # type: ignore[misc]
 
 
@@ -532,10 +693,17 @@ def _object_parts(fields: tuple[str, ...]) -> list[str]:
 
 def _tf_parts(m: str) -> list[str]:
     """Literal parts of a two-transform ``foxglove.FrameTransforms`` message (10 values)."""
+
     def one(child: str) -> list[str]:
-        return ['{"timestamp":', f',"parent_frame_id":"world","child_frame_id":"{child}",'
-                '"translation":{"x":', ',"y":', ',"z":0},"rotation":{"x":0,"y":0,"z":', ',"w":',
-                "}}"]
+        return [
+            '{"timestamp":',
+            f',"parent_frame_id":"world","child_frame_id":"{child}","translation":{{"x":',
+            ',"y":',
+            ',"z":0},"rotation":{"x":0,"y":0,"z":',
+            ',"w":',
+            "}}",
+        ]
+
     a, b = one(f"{m}/base_link"), one(f"{m}/reference")
     return ['{"transforms":[' + a[0], *a[1:-1], a[-1] + "," + b[0], *b[1:-1], b[-1] + "]}"]
 
@@ -549,7 +717,7 @@ def _rows(pieces: list[np.ndarray], n: int) -> np.ndarray:
     variable = []
     for p, end, w in zip(pieces, ends, widths, strict=True):
         if p.strides[0] == 0:
-            template[end - w:end] = p[0]
+            template[end - w : end] = p[0]
         else:
             variable.append((end - w, end, p))
     out = np.empty((n, ends[-1]), dtype=np.uint8)
@@ -563,8 +731,11 @@ def _stamp_field(log_times: np.ndarray, sec_width: int = 1) -> np.ndarray:
     """``{"sec":S,"nsec":N}`` of times in ns (S up to 11 digits, at least ``sec_width`` wide;
     N 9 wide): the same width in every block of a run, however its ticks are split."""
     sec, nsec = np.divmod(log_times, 1_000_000_000)
-    pieces = _message_row(['{"sec":', ',"nsec":', "}"], [_uint_field(sec, sec_width),
-                                                        _uint_field(nsec, 9)], len(log_times))
+    pieces = _message_row(
+        ['{"sec":', ',"nsec":', "}"],
+        [_uint_field(sec, sec_width), _uint_field(nsec, 9)],
+        len(log_times),
+    )
     return _rows(pieces, len(log_times))
 
 
@@ -575,8 +746,10 @@ def _stamp_text(ns: int) -> str:
 
 def _points(x: np.ndarray, y: np.ndarray) -> list[str]:
     """``foxglove.Point3`` texts (mm), one per point, "" where a coordinate is not finite."""
-    return [f'{{"x":{a:.3f},"y":{b:.3f},"z":0}}' if math.isfinite(a) and math.isfinite(b)
-            else "" for a, b in zip(np.asarray(x).tolist(), np.asarray(y).tolist(), strict=True)]
+    return [
+        f'{{"x":{a:.3f},"y":{b:.3f},"z":0}}' if math.isfinite(a) and math.isfinite(b) else ""
+        for a, b in zip(np.asarray(x).tolist(), np.asarray(y).tolist(), strict=True)
+    ]
 
 
 def _join_points(*parts: str) -> str:
@@ -655,8 +828,15 @@ def _sec_width(duration: float) -> int:
     return len(str(int(duration) + 1)) if math.isfinite(duration) else 1
 
 
-def _encode_block(m: str, groups, tf: bool, names: tuple[str, ...], columns: list[np.ndarray],
-                  lo: int, sec_width: int) -> _Block:
+def _encode_block(
+    m: str,
+    groups,
+    tf: bool,
+    names: tuple[str, ...],
+    columns: list[np.ndarray],
+    lo: int,
+    sec_width: int,
+) -> _Block:
     """`_Block` of the ticks ``lo …`` of mode ``m`` whose channel ``names[i]`` is ``columns[i]``
     (``sec_width``: `_sec_width` of the run)."""
     col = dict(zip(names, columns, strict=True))
@@ -666,12 +846,31 @@ def _encode_block(m: str, groups, tf: bool, names: tuple[str, ...], columns: lis
     rows = [(_object_parts(fields), [encoded[f] for f in fields]) for _, fields in groups]
     if tf:
         stamp = _stamp_field(lts, sec_width)
-        half = np.concatenate([np.asarray(col["theta"], dtype=float),
-                               np.asarray(col["thetar"], dtype=float)]) / 2
+        half = (
+            np.concatenate(
+                [np.asarray(col["theta"], dtype=float), np.asarray(col["thetar"], dtype=float)]
+            )
+            / 2
+        )
         q = _unit_field(np.concatenate([np.sin(half), np.cos(half)]))
-        qz, qzr, qw, qwr = (q[j * nb:(j + 1) * nb] for j in range(4))
-        rows.append((_tf_parts(m), [stamp, encoded["x"], encoded["y"], qz, qw,
-                                    stamp, encoded["xr"], encoded["yr"], qzr, qwr]))
+        qz, qzr, qw, qwr = (q[j * nb : (j + 1) * nb] for j in range(4))
+        rows.append(
+            (
+                _tf_parts(m),
+                [
+                    stamp,
+                    encoded["x"],
+                    encoded["y"],
+                    qz,
+                    qw,
+                    stamp,
+                    encoded["xr"],
+                    encoded["yr"],
+                    qzr,
+                    qwr,
+                ],
+            )
+        )
     pieces, sizes = [], []
     for parts, values in rows:
         body = _message_row(parts, values, nb)
@@ -696,8 +895,16 @@ def _set_channels(block: _Block, channel_ids: list[int]) -> None:
 
 _MESSAGE_OPCODE = int(Opcode.MESSAGE)
 # A Message record's head: opcode, record length, channel, sequence, log time, publish time.
-_MESSAGE_HEAD = np.dtype([("op", "u1"), ("length", "<u8"), ("channel", "<u2"),
-                          ("sequence", "<u4"), ("log_time", "<u8"), ("publish_time", "<u8")])
+_MESSAGE_HEAD = np.dtype(
+    [
+        ("op", "u1"),
+        ("length", "<u8"),
+        ("channel", "<u2"),
+        ("sequence", "<u4"),
+        ("log_time", "<u8"),
+        ("publish_time", "<u8"),
+    ]
+)
 _HEAD_SIZE = _MESSAGE_HEAD.itemsize  # 31
 _HEAD = struct.Struct("<BQHIQQ")  # the same, for one record
 assert _HEAD_SIZE == 31
@@ -711,8 +918,9 @@ class _MessageIndex(MessageIndex):
         self.blocks: list[np.ndarray] = []  # (m, 2) uint64: log time, offset
 
     def write(self, stream) -> None:
-        entries = np.concatenate([*self.blocks, np.array(self.records, dtype=np.uint64)
-                                  .reshape(-1, 2)])
+        entries = np.concatenate(
+            [*self.blocks, np.array(self.records, dtype=np.uint64).reshape(-1, 2)]
+        )
         if self.records and self.blocks:  # offsets increase within a chunk
             entries = entries[np.argsort(entries[:, 1], kind="stable")]
         stream.start_record(Opcode.MESSAGE_INDEX)
@@ -735,8 +943,12 @@ class _BulkWriter(Writer):
         try:
             cb = self._Writer__chunk_builder  # type: ignore[attr-defined]
             stats = self._Writer__statistics  # type: ignore[attr-defined]
-            parts = (stats, cb, self._Writer__chunk_size,  # type: ignore[attr-defined]
-                     self._Writer__finalize_chunk)  # type: ignore[attr-defined]
+            parts = (
+                stats,
+                cb,
+                self._Writer__chunk_size,  # type: ignore[attr-defined]
+                self._Writer__finalize_chunk,
+            )  # type: ignore[attr-defined]
             cb.record_writer._buffer.tell, cb.message_indices, cb.num_messages  # noqa: B018
             cb.message_start_time, cb.message_end_time  # noqa: B018
             stats.channel_message_counts, stats.message_count, stats.message_start_time  # noqa: B018
@@ -744,8 +956,15 @@ class _BulkWriter(Writer):
             return None
         return parts if isinstance(cb.message_indices, dict) else None
 
-    def add_records(self, channels: np.ndarray, log_times: np.ndarray, sizes: np.ndarray,
-                    blob: list, *, fast: bool = True) -> None:
+    def add_records(
+        self,
+        channels: np.ndarray,
+        log_times: np.ndarray,
+        sizes: np.ndarray,
+        blob: list,
+        *,
+        fast: bool = True,
+    ) -> None:
         """Add Message records, ``blob`` being their bytes end to end (``sizes`` each, heads
         included; a list of buffers, concatenated) for ``channels`` and ``log_times``
         (= publish times)."""
@@ -761,9 +980,10 @@ class _BulkWriter(Writer):
             view = memoryview(chain.bytes())
             add = self.add_message
             starts = (ends - sizes).tolist()
-            for ch, t, a, b in zip(channels.tolist(), log_times.tolist(), starts, ends.tolist(),
-                                   strict=True):
-                add(ch, t, bytes(view[a + _HEAD_SIZE:b]), t)
+            for ch, t, a, b in zip(
+                channels.tolist(), log_times.tolist(), starts, ends.tolist(), strict=True
+            ):
+                add(ch, t, bytes(view[a + _HEAD_SIZE : b]), t)
             return
         stats, cb, chunk_size, finalize = parts
         # statistics, in first-seen channel order (as add_message counts them)
@@ -772,8 +992,9 @@ class _BulkWriter(Writer):
         for j in np.argsort(first, kind="stable").tolist():
             counts[int(chans[j])] += int(per[j])
         lo_t, hi_t = int(log_times.min()), int(log_times.max())
-        stats.message_start_time = lo_t if stats.message_count == 0 else min(
-            stats.message_start_time, lo_t)
+        stats.message_start_time = (
+            lo_t if stats.message_count == 0 else min(stats.message_start_time, lo_t)
+        )
         stats.message_end_time = max(stats.message_end_time, hi_t)
         stats.message_count += n
         a = 0
@@ -793,8 +1014,7 @@ class _BulkWriter(Writer):
                 if idx is None:
                     idx = indices[ch] = _MessageIndex(channel_id=ch, records=[])
                 elif not isinstance(idx, _MessageIndex):  # started by add_message
-                    idx.records.extend(zip(seg_t[sel].tolist(), offsets[sel].tolist(),
-                                           strict=True))
+                    idx.records.extend(zip(seg_t[sel].tolist(), offsets[sel].tolist(), strict=True))
                     continue
                 idx.blocks.append(np.stack([seg_t[sel], offsets[sel]], axis=1).astype(np.uint64))
             seg_lo, seg_hi = int(seg_t.min()), int(seg_t.max())
@@ -830,7 +1050,7 @@ class _ByteChain:
         start = 0
         for p, end in zip(self.pieces, self.ends, strict=True):
             if end > a and start < b:
-                write(p[max(a, start) - start:min(b, end) - start])
+                write(p[max(a, start) - start : min(b, end) - start])
             start = end
             if start >= b:
                 break
@@ -874,8 +1094,9 @@ def path_plan(scenario) -> tuple[list[int], np.ndarray, str]:
 class _ModeLog:
     """One mode's per-tick topics being written, block by block as the ticks come."""
 
-    def __init__(self, w: RunLogWriter, m: str, names: tuple[str, ...], dtypes: dict[str, str]
-                 ) -> None:
+    def __init__(
+        self, w: RunLogWriter, m: str, names: tuple[str, ...], dtypes: dict[str, str]
+    ) -> None:
         self.w, self.m, self.names, self.dtypes = w, m, names, dtypes
         self.topics = w._topics(m, names, dtypes)
         self.groups, self.tf = tick_groups(names), _has_pose(names)
@@ -885,11 +1106,19 @@ class _ModeLog:
         self.channel_ids = [tp.channel_id for tp in self.topics]
         self.path_id = None
         if self.tf:
-            tf_id = w._channel(f"/{m}/tf", "foxglove.FrameTransforms", frame_transforms_schema(),
-                               {"mode": m, "group": "tf"})
+            tf_id = w._channel(
+                f"/{m}/tf",
+                "foxglove.FrameTransforms",
+                frame_transforms_schema(),
+                {"mode": m, "group": "tf"},
+            )
             self.channel_ids.append(tf_id)
-            self.path_id = w._channel(f"/{m}/paths", "foxglove.SceneUpdate",
-                                      scene_update_schema(), {"mode": m, "group": "paths"})
+            self.path_id = w._channel(
+                f"/{m}/paths",
+                "foxglove.SceneUpdate",
+                scene_update_schema(),
+                {"mode": m, "group": "paths"},
+            )
             self.path_ticks, self.trace_idx, reference = w._plan()
             self.ref_entity = _line_entity("reference", reference, REFERENCE_COLOR, 0.02)
             self.rgb = MODE_COLORS.get(m, (0.8, 0.2, 0.8))
@@ -913,8 +1142,10 @@ class _ModeLog:
             pts = _join_points(pts, self.last_xy)  # the trace ends at tick k
         stamp_text = _stamp_text(lt)
         trace_entity = _line_entity("trace", pts, self.rgb, 0.03)
-        data = (f'{{"deletions":[],"entities":[{{"timestamp":{stamp_text}'
-                f'{self.ref_entity},{{"timestamp":{stamp_text}{trace_entity}]}}').encode()
+        data = (
+            f'{{"deletions":[],"entities":[{{"timestamp":{stamp_text}'
+            f'{self.ref_entity},{{"timestamp":{stamp_text}{trace_entity}]}}'
+        ).encode()
         self.last_path = k
         return _HEAD.pack(_MESSAGE_OPCODE, len(data) + 22, self.path_id, 0, lt, lt) + data
 
@@ -924,8 +1155,7 @@ class _ModeLog:
         if nb == 0:
             return
         lo, hi = self.n, self.n + nb
-        block = _encode_block(self.m, self.groups, self.tf, self.names, columns, lo,
-                              self.sec_width)
+        block = _encode_block(self.m, self.groups, self.tf, self.names, columns, lo, self.sec_width)
         _set_channels(block, self.channel_ids)
         blob: list = [memoryview(block.rows).cast("B")]  # tick-major records
         k_topics = len(self.channel_ids)
@@ -940,7 +1170,7 @@ class _ModeLog:
             ks = [k for k in self.path_ticks if lo <= k < hi]
             recs = []
             for k in ks:
-                self.last_xy = _points(x[k - lo:k - lo + 1], y[k - lo:k - lo + 1])[0]
+                self.last_xy = _points(x[k - lo : k - lo + 1], y[k - lo : k - lo + 1])[0]
                 recs.append(self._path_record(k, int(block.lts[k - lo])))
             self.last_xy = _points(x[-1:], y[-1:])[0]
             self.last_lt = int(block.lts[-1])
@@ -964,8 +1194,13 @@ class _ModeLog:
         number of ticks written."""
         if self.path_id is not None and self.n and self.last_path != self.n - 1:
             rec = self._path_record(self.n - 1, self.last_lt)
-            self.w._writer.add_records(np.array([self.path_id]), np.array([self.last_lt]),
-                                       np.array([len(rec)]), [rec], fast=self.w.fast)
+            self.w._writer.add_records(
+                np.array([self.path_id]),
+                np.array([self.last_lt]),
+                np.array([len(rec)]),
+                [rec],
+                fast=self.w.fast,
+            )
         return self.n
 
 
@@ -983,9 +1218,17 @@ class RunLogWriter:
     the file and renames it into place; ``close()`` finalizes without a summary (idempotent).
     """
 
-    def __init__(self, path: Path | str, scenario, versions: dict[str, str],
-                 modes: tuple[str, ...] = (), *, fast: bool = True,
-                 chunk_size: int = CHUNK_SIZE, compression: str | None = None) -> None:
+    def __init__(
+        self,
+        path: Path | str,
+        scenario,
+        versions: dict[str, str],
+        modes: tuple[str, ...] = (),
+        *,
+        fast: bool = True,
+        chunk_size: int = CHUNK_SIZE,
+        compression: str | None = None,
+    ) -> None:
         self.path = Path(path)
         self.part = self.path.with_name(self.path.name + PART_SUFFIX)
         self.scenario = scenario
@@ -993,26 +1236,33 @@ class RunLogWriter:
         self._file = open(self.part, "wb")  # closed in finish()
         self._done = False
         try:
-            self._writer = _BulkWriter(self._file, chunk_size=chunk_size,
-                                       compression=CompressionType[
-                                           (compression or COMPRESSION).upper()])
+            self._writer = _BulkWriter(
+                self._file,
+                chunk_size=chunk_size,
+                compression=CompressionType[(compression or COMPRESSION).upper()],
+            )
             self._writer.start(profile="", library=f"mjchain/{__version__}; {LIBRARY_IDENTIFIER}")
             self._schemas: dict[tuple[str, str], int] = {}
             self._modes: dict[str, _ModeLog] = {}
             self._path_plan: tuple | None = None
             spec = scenario.spec
-            self._writer.add_metadata("mjchain.run", _meta({
-                "format": FORMAT,
-                "scenario_name": scenario.name,
-                "scenario_file": str(scenario.path) if scenario.path is not None else None,
-                "scenario_sha256": scenario.sha256,
-                "scenario_text": scenario.text,
-                "seed": spec.seed,
-                "duration": spec.duration,
-                "control_rate": spec.control_rate,
-                "modes": list(modes),
-                "versions": versions,
-            }))
+            self._writer.add_metadata(
+                "mjchain.run",
+                _meta(
+                    {
+                        "format": FORMAT,
+                        "scenario_name": scenario.name,
+                        "scenario_file": str(scenario.path) if scenario.path is not None else None,
+                        "scenario_sha256": scenario.sha256,
+                        "scenario_text": scenario.text,
+                        "seed": spec.seed,
+                        "duration": spec.duration,
+                        "control_rate": spec.control_rate,
+                        "modes": list(modes),
+                        "versions": versions,
+                    }
+                ),
+            )
         except BaseException:
             self._file.close()
             raise
@@ -1031,8 +1281,9 @@ class RunLogWriter:
         return self._path_plan
 
     def _channel(self, topic: str, schema_name: str, schema: dict, meta: dict[str, str]) -> int:
-        return self._writer.register_channel(topic, "json", self._schema(schema_name, schema),
-                                             metadata=meta)
+        return self._writer.register_channel(
+            topic, "json", self._schema(schema_name, schema), metadata=meta
+        )
 
     def add_mode(self, result: ModeResult) -> None:
         """Log one finished mode: its series (all ticks, all channels) and its outcome."""
@@ -1040,7 +1291,7 @@ class RunLogWriter:
         names = tuple(series)
         self.begin_mode(result.mode, names, {c: str(series[c].dtype) for c in names})
         for lo in range(0, series.n, ENCODE_TICKS):
-            self.add_columns(result.mode, [series[c][lo:lo + ENCODE_TICKS] for c in names])
+            self.add_columns(result.mode, [series[c][lo : lo + ENCODE_TICKS] for c in names])
         self.end_mode(result)
 
     def begin_mode(self, m: str, channels: tuple[str, ...], dtypes: dict[str, str]) -> None:
@@ -1056,8 +1307,9 @@ class RunLogWriter:
     def add_table(self, m: str, table: np.ndarray) -> None:
         """`add_columns` from a float table, one row per tick (`mjchain.result.Recorder`)."""
         log = self._modes[m]
-        self.add_columns(m, [table[:, i].astype(log.dtypes[c], copy=False)
-                             for i, c in enumerate(log.names)])
+        self.add_columns(
+            m, [table[:, i].astype(log.dtypes[c], copy=False) for i, c in enumerate(log.names)]
+        )
 
     def end_mode(self, result: ModeResult) -> None:
         """Close mode ``result.mode``: its last path message, its chunk and its outcome record.
@@ -1067,30 +1319,40 @@ class RunLogWriter:
         log = self._modes[m]
         n = log.end()
         if n != result.series.n:
-            raise LogError(f"{self.path}: mode {m!r} logged {n} ticks, its series has "
-                           f"{result.series.n}")
+            raise LogError(
+                f"{self.path}: mode {m!r} logged {n} ticks, its series has {result.series.n}"
+            )
         flush = getattr(self._writer, "flush", None)
         if flush is not None:  # close the chunk: this mode survives a later truncation
             flush()
-        self._writer.add_metadata(f"mjchain.mode.{m}", _meta({
-            "mode": m,
-            "status": result.status,
-            "message": result.message,
-            "end_time": result.end_time,
-            "wall_time": result.wall_time,
-            "info": result.info,
-            "ticks": n,
-            "channels": list(log.names),
-            "dtypes": log.dtypes,
-            "topics": {tp.group: f"/{m}/{tp.group}" for tp in log.topics},
-        }))
+        self._writer.add_metadata(
+            f"mjchain.mode.{m}",
+            _meta(
+                {
+                    "mode": m,
+                    "status": result.status,
+                    "message": result.message,
+                    "end_time": result.end_time,
+                    "wall_time": result.wall_time,
+                    "info": result.info,
+                    "ticks": n,
+                    "channels": list(log.names),
+                    "dtypes": log.dtypes,
+                    "topics": {tp.group: f"/{m}/{tp.group}" for tp in log.topics},
+                }
+            ),
+        )
 
     def _topics(self, m: str, channels: tuple[str, ...], dtypes) -> list[_Topic]:
         topics = []
         for g, fields in tick_groups(channels):
             schema = group_schema(g, fields, dtypes)
-            cid = self._channel(f"/{m}/{g}", schema["title"], schema, {
-                "mode": m, "group": g, "fields": json.dumps(list(fields))})
+            cid = self._channel(
+                f"/{m}/{g}",
+                schema["title"],
+                schema,
+                {"mode": m, "group": g, "fields": json.dumps(list(fields))},
+            )
             topics.append(_Topic(g, fields, cid))
         return topics
 
@@ -1120,9 +1382,15 @@ class RunLogWriter:
         self.close()
 
 
-def write_run(path: Path | str, scenario, results: dict[str, ModeResult],
-              summary: dict[str, Any] | None, versions: dict[str, str], *,
-              fast: bool = True) -> Path:
+def write_run(
+    path: Path | str,
+    scenario,
+    results: dict[str, ModeResult],
+    summary: dict[str, Any] | None,
+    versions: dict[str, str],
+    *,
+    fast: bool = True,
+) -> Path:
     """Write a whole run's log at once (the runner writes mode by mode instead)."""
     w = RunLogWriter(path, scenario, versions, tuple(results), fast=fast)
     try:
@@ -1268,12 +1536,22 @@ class LoggedRun:
         for m, series in self.modes.items():
             info = self.mode_info.get(m)
             if info is None:
-                info = {"status": "interrupted", "end_time": float(series.t[-1]) if series.n
-                        else 0.0, "message": "log cut off before this mode's record",
-                        "info": {}, "wall_time": 0.0}
-            out[m] = ModeResult(m, info["status"], info["end_time"], series,
-                                info=info.get("info", {}), message=info.get("message", ""),
-                                wall_time=info.get("wall_time", 0.0))
+                info = {
+                    "status": "interrupted",
+                    "end_time": float(series.t[-1]) if series.n else 0.0,
+                    "message": "log cut off before this mode's record",
+                    "info": {},
+                    "wall_time": 0.0,
+                }
+            out[m] = ModeResult(
+                m,
+                info["status"],
+                info["end_time"],
+                series,
+                info=info.get("info", {}),
+                message=info.get("message", ""),
+                wall_time=info.get("wall_time", 0.0),
+            )
         return out
 
     def recompute_summary(self) -> dict[str, Any]:
@@ -1291,11 +1569,16 @@ def read_run(path: Path | str) -> LoggedRun:
     path = Path(path)
     s = _scan(path)
     if "mjchain.run" not in s.metadata:
-        raise LogError(f"{path}: not an mjchain run log (no mjchain.run metadata)"
-                       + (f"; reading stopped: {s.error}" if s.error else ""))
+        raise LogError(
+            f"{path}: not an mjchain run log (no mjchain.run metadata)"
+            + (f"; reading stopped: {s.error}" if s.error else "")
+        )
     metadata = _decode_meta(s.metadata["mjchain.run"])
-    mode_info = {name.removeprefix("mjchain.mode."): _decode_meta(v)
-                 for name, v in s.metadata.items() if name.startswith("mjchain.mode.")}
+    mode_info = {
+        name.removeprefix("mjchain.mode."): _decode_meta(v)
+        for name, v in s.metadata.items()
+        if name.startswith("mjchain.mode.")
+    }
     summary = None
     if "mjchain.summary" in s.metadata:
         summary = json.loads(s.metadata["mjchain.summary"]["summary"])
@@ -1327,13 +1610,18 @@ def read_run(path: Path | str) -> LoggedRun:
         modes[m] = TimeSeries({c: _column(columns[m][c][:n], dtypes.get(c, "")) for c in names})
     for m, info in mode_info.items():  # a mode that recorded no tick
         if m not in modes:
-            modes[m] = TimeSeries({c: np.empty(0, dtype=info.get("dtypes", {}).get(c, float))
-                                   for c in info.get("channels", [])})
+            modes[m] = TimeSeries(
+                {
+                    c: np.empty(0, dtype=info.get("dtypes", {}).get(c, float))
+                    for c in info.get("channels", [])
+                }
+            )
     return LoggedRun(path, metadata, summary, modes, mode_info, s.complete, s.error)
 
 
-def diff_summaries(expected: Any, actual: Any, *, ignore: tuple[str, ...] = ("wall_time",),
-                   where: str = "") -> list[str]:
+def diff_summaries(
+    expected: Any, actual: Any, *, ignore: tuple[str, ...] = ("wall_time",), where: str = ""
+) -> list[str]:
     """Differences between two summaries (JSON-like), as ``path: expected != actual`` lines.
 
     Keys in ``ignore`` are skipped at any depth. Floats must be equal exactly (NaN equals NaN).
@@ -1359,13 +1647,20 @@ def diff_summaries(expected: Any, actual: Any, *, ignore: tuple[str, ...] = ("wa
             out += diff_summaries(a, b, ignore=ignore, where=f"{where}[{i}]")
         return out
     same = expected == actual or (
-        isinstance(expected, float) and isinstance(actual, float)
-        and math.isnan(expected) and math.isnan(actual)
+        isinstance(expected, float)
+        and isinstance(actual, float)
+        and math.isnan(expected)
+        and math.isnan(actual)
     )
     if same and type(expected) is type(actual):
         return []
-    if same and isinstance(expected, int | float) and isinstance(actual, int | float) \
-            and not isinstance(expected, bool) and not isinstance(actual, bool):
+    if (
+        same
+        and isinstance(expected, int | float)
+        and isinstance(actual, int | float)
+        and not isinstance(expected, bool)
+        and not isinstance(actual, bool)
+    ):
         return []
     return [f"{where}: {json.dumps(expected)} != {json.dumps(actual)}"]
 

@@ -51,9 +51,12 @@ def fork_is_safe() -> bool:
     """Whether this process may fork a Python child: Linux, main thread, no other Python
     thread (a lock another thread held at the fork would stay held in the child). The native
     thread pools of OpenBLAS are fork-safe (they re-initialise in the child)."""
-    return (sys.platform == "linux" and hasattr(os, "fork")
-            and threading.current_thread() is threading.main_thread()
-            and threading.active_count() == 1)
+    return (
+        sys.platform == "linux"
+        and hasattr(os, "fork")
+        and threading.current_thread() is threading.main_thread()
+        and threading.active_count() == 1
+    )
 
 
 _EXITING: list[int] = []  # children that have finished their file and are exiting
@@ -92,8 +95,15 @@ class _Outcome:
 MAX_BATCH_TICKS = 4096  # blocks already waiting in the pipe are encoded together, up to this
 
 
-def _serve(conn, back, path: Path, scenario, versions: dict[str, str], modes: tuple[str, ...],
-           options: dict[str, Any]) -> bool:
+def _serve(
+    conn,
+    back,
+    path: Path,
+    scenario,
+    versions: dict[str, str],
+    modes: tuple[str, ...],
+    options: dict[str, Any],
+) -> bool:
     """One run's log: a `RunLogWriter` driven by the messages on ``conn`` until "finish" or
     "abort" (True: the server may take the next run) or the end of the pipe (False).
 
@@ -126,8 +136,7 @@ def _serve(conn, back, path: Path, scenario, versions: dict[str, str], modes: tu
                         tables.append(table(ahead[2]))
                         ticks += ahead[2][0]
                         ahead = None
-                    writer.add_table(m, np.concatenate(tables) if len(tables) > 1
-                                     else tables[0])
+                    writer.add_table(m, np.concatenate(tables) if len(tables) > 1 else tables[0])
                     continue
             except (EOFError, OSError):  # the parent is gone (maybe mid-message): keep what came
                 if tables:
@@ -191,8 +200,9 @@ class _Server:
             # forks only without other Python threads (`fork_is_safe`); the native ones are
             # OpenBLAS's pool, which re-initialises in the child (pthread_atfork) and which
             # the child does not use.
-            warnings.filterwarnings("ignore", r"This process .* is multi-threaded",
-                                    DeprecationWarning)
+            warnings.filterwarnings(
+                "ignore", r"This process .* is multi-threaded", DeprecationWarning
+            )
             pid = os.fork()
         if pid == 0:  # pragma: no cover - the child (coverage does not follow os.fork)
             code = 1
@@ -208,8 +218,11 @@ class _Server:
                 code = 0
             except BaseException as exc:
                 try:
-                    text = (str(exc) if isinstance(exc, LogError | OSError)
-                            else "".join(traceback.format_exception(exc)))
+                    text = (
+                        str(exc)
+                        if isinstance(exc, LogError | OSError)
+                        else "".join(traceback.format_exception(exc))
+                    )
                     back_send.send(("error", text))
                 except BaseException:
                     pass
@@ -308,19 +321,27 @@ class LogProcess:
     finalized (idempotent).
     """
 
-    def __init__(self, path: Path | str, scenario, versions: dict[str, str],
-                 modes: tuple[str, ...] = (), **options: Any) -> None:
+    def __init__(
+        self,
+        path: Path | str,
+        scenario,
+        versions: dict[str, str],
+        modes: tuple[str, ...] = (),
+        **options: Any,
+    ) -> None:
         self.path = Path(path)
         self._error: str | None = None
         self._ready = False  # the server's "opened" (this run's file is open) not yet read
         # the server keeps the working directory and module defaults of its fork: resolve here
-        options = {"compression": log_module.COMPRESSION, "chunk_size": log_module.CHUNK_SIZE,
-                   **options}
+        options = {
+            "compression": log_module.COMPRESSION,
+            "chunk_size": log_module.CHUNK_SIZE,
+            **options,
+        }
         self.server: _Server | None = _server()
         self.server.busy = True
         try:
-            self._send("open", self.path.absolute(), scenario, versions, tuple(modes),
-                       options)
+            self._send("open", self.path.absolute(), scenario, versions, tuple(modes), options)
         except BaseException:
             self._abandon()
             raise
@@ -361,8 +382,9 @@ class LogProcess:
         """Send ``message`` (pickled), then ``data`` as raw bytes if given."""
         srv = self.server
         if srv is None or srv.pid is None:
-            raise LogError(f"{self.path}: the log is closed"
-                           + (f" ({self._error})" if self._error else ""))
+            raise LogError(
+                f"{self.path}: the log is closed" + (f" ({self._error})" if self._error else "")
+            )
         if not self._ready and srv.back.poll():  # the server's first word: opened or failed
             self._ready = True
             self._expect("opened")
@@ -394,8 +416,10 @@ class LogProcess:
         names = tuple(series)
         self.begin_mode(result.mode, names, {c: str(series[c].dtype) for c in names})
         for lo in range(0, series.n, ENCODE_TICKS):
-            self.add_table(result.mode, np.stack([series[c][lo:lo + ENCODE_TICKS]
-                                                  for c in names], axis=1).astype(float))
+            self.add_table(
+                result.mode,
+                np.stack([series[c][lo : lo + ENCODE_TICKS] for c in names], axis=1).astype(float),
+            )
         self.end_mode(result)
 
     def _end(self, request: str, answer: str, summary: Any = None) -> None:
@@ -435,8 +459,15 @@ class LogProcess:
         self.close()
 
 
-def open_log(path: Path | str, scenario, versions: dict[str, str], modes: tuple[str, ...] = (),
-             *, process: bool | None = None, **options: Any) -> LogProcess | RunLogWriter:
+def open_log(
+    path: Path | str,
+    scenario,
+    versions: dict[str, str],
+    modes: tuple[str, ...] = (),
+    *,
+    process: bool | None = None,
+    **options: Any,
+) -> LogProcess | RunLogWriter:
     """The run's log writer: a `LogProcess` if ``process`` (default: where `fork_is_safe`),
     else the in-process `RunLogWriter`."""
     if process is None:

@@ -63,8 +63,9 @@ def initial_error(series) -> float:
     return float(e[0]) if np.isfinite(e[0]) else 0.0
 
 
-def runaway(series, diverge_error: float | None, e0: float | None = None
-            ) -> tuple[int, float, float] | None:
+def runaway(
+    series, diverge_error: float | None, e0: float | None = None
+) -> tuple[int, float, float] | None:
     """The first tick whose position error exceeds `divergence_bound` (index, error m, bound m).
 
     ``e0`` is the run's `initial_error` (default: that of ``series``, which then starts at the
@@ -93,8 +94,9 @@ def control_deviation(series) -> np.ndarray:
     return np.maximum(np.abs(series["u1"] - series["u1r"]), np.abs(series["u2"] - series["u2r"]))
 
 
-def peaking_onset(series, settle_time: float, rate_threshold: float = RATE_THRESHOLD
-                  ) -> float | None:
+def peaking_onset(
+    series, settle_time: float, rate_threshold: float = RATE_THRESHOLD
+) -> float | None:
     """First tick ``t ≥ settle_time`` with oscillator rate ``|k3 z / W| > rate_threshold`` (s).
 
     Peaking is the runaway of the rate of the ``(x1e, x2d)`` oscillator (SPEC §4): in a healthy
@@ -154,8 +156,9 @@ def _max_after(t: np.ndarray, values: np.ndarray, settle_time: float) -> float |
     return float(np.max(sel)) if sel.size else None
 
 
-def mode_metrics(series, settle_time: float, peak_threshold: float,
-                 rate_threshold: float = RATE_THRESHOLD) -> dict[str, Any]:
+def mode_metrics(
+    series, settle_time: float, peak_threshold: float, rate_threshold: float = RATE_THRESHOLD
+) -> dict[str, Any]:
     """The per-mode figures of ``summary.json`` (SI units; angles in rad).
 
     The final figures are those of the last tick; any that is not finite is None.

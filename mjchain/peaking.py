@@ -55,19 +55,25 @@ class Setting:
 
 
 ABLATION = (
-    Setting("full", "mujoco", "full: MuJoCo, 100 Hz, noise 1 mm/1 mrad, 10 ms latency, limits",
-            "nothing"),
+    Setting(
+        "full",
+        "mujoco",
+        "full: MuJoCo, 100 Hz, noise 1 mm/1 mrad, 10 ms latency, limits",
+        "nothing",
+    ),
     Setting("no-noise", "mujoco", "full − pose noise", "noise"),
     Setting("no-latency", "mujoco", "full − latency", "latency"),
     Setting("no-saturation", "mujoco", "full − wheel-speed limit (×10)", "saturation"),
-    Setting("fast-sampling", "mujoco", "full at 500 Hz (latency kept at 10 ms)",
-            "slow sampling"),
-    Setting("dynamics", "mujoco", "MuJoCo alone, 100 Hz (no noise, no latency)",
-            "noise, latency"),
+    Setting("fast-sampling", "mujoco", "full at 500 Hz (latency kept at 10 ms)", "slow sampling"),
+    Setting("dynamics", "mujoco", "MuJoCo alone, 100 Hz (no noise, no latency)", "noise, latency"),
     Setting("dynamics-fast", "mujoco", "MuJoCo alone, 500 Hz", "noise, latency, slow sampling"),
     Setting("dynamics", "sampled", "sampled kinematics, 100 Hz", "noise, latency, dynamics"),
-    Setting("dynamics-fast", "sampled", "sampled kinematics, 500 Hz",
-            "noise, latency, dynamics, slow sampling"),
+    Setting(
+        "dynamics-fast",
+        "sampled",
+        "sampled kinematics, 500 Hz",
+        "noise, latency, dynamics, slow sampling",
+    ),
     Setting("dynamics", "ideal", "ideal continuous time", "everything"),
 )
 
@@ -85,8 +91,14 @@ def _summary(runs_dir: Path, ref: str, key: str) -> dict[str, Any] | None:
 def _cell(m: dict[str, Any] | None) -> dict[str, Any]:
     """One run's figures for the table (None where the run or mode is missing)."""
     if m is None:
-        return {"onset": None, "status": "missing", "end_time": None, "final_error": None,
-                "max_rate": None, "max_dev": None}
+        return {
+            "onset": None,
+            "status": "missing",
+            "end_time": None,
+            "final_error": None,
+            "max_rate": None,
+            "max_dev": None,
+        }
     return {
         "onset": m.get("peaking_onset"),
         "status": m["status"],
@@ -145,7 +157,8 @@ def k1_markdown(rows: list[dict[str, Any]]) -> str:
                     text = "not run"
                 elif c["status"] != "ok":
                     text += f" ({c['status']}" + (
-                        f" at {c['end_time']:.1f} s)" if c["end_time"] is not None else ")")
+                        f" at {c['end_time']:.1f} s)" if c["end_time"] is not None else ")"
+                    )
                 cells += [text, "—" if c["onset"] is None else f"{c['onset'] * r['k1']:.2f}"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -169,8 +182,9 @@ def _describe(row: dict[str, Any], ref: str) -> str:
     return text
 
 
-def markdown(rows: list[dict[str, Any]], horizon: float, settle: float,
-             rate_threshold: float) -> str:
+def markdown(
+    rows: list[dict[str, Any]], horizon: float, settle: float, rate_threshold: float
+) -> str:
     """The onset table as Markdown (what the README shows)."""
     head = ["setting", "mode", "switched off"]
     for fig in REFERENCES.values():
@@ -185,8 +199,7 @@ def markdown(rows: list[dict[str, Any]], horizon: float, settle: float,
     for r in rows:
         cells = [r["setting"], r["mode"], r["off"]]
         for ref in REFERENCES:
-            cells += [_describe(r, ref), _fmt(r[f"{ref}_max_rate"]),
-                      _fmt(r[f"{ref}_final_error"])]
+            cells += [_describe(r, ref), _fmt(r[f"{ref}_max_rate"]), _fmt(r[f"{ref}_final_error"])]
         out.write("| " + " | ".join(cells) + " |\n")
     return out.getvalue()
 
@@ -196,8 +209,9 @@ def _write_csv(rows: list[dict[str, Any]], path: Path) -> None:
     w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
     w.writeheader()
     for r in rows:
-        w.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v)
-                    for k, v in r.items()})
+        w.writerow(
+            {k: ("" if v is None else repr(v) if isinstance(v, float) else v) for k, v in r.items()}
+        )
     _atomic(path, buf.getvalue())
 
 
@@ -217,11 +231,14 @@ def write_study(out_dir: Path | str) -> dict[str, Path]:
     rows = onset_rows(runs)
     base = _summary(runs, "circle", "full")
     if base is None:
-        raise StudyError(f"{runs}: no finished run of peaking-circle-full, the study's base "
-                         "setting (run `mjchain peaking` with the bundled scenarios first)")
+        raise StudyError(
+            f"{runs}: no finished run of peaking-circle-full, the study's base "
+            "setting (run `mjchain peaking` with the bundled scenarios first)"
+        )
     a = base["analysis"]
     horizon = base["scenario"].get("duration") or max(
-        r[f"{ref}_end_time"] or 0.0 for r in rows for ref in REFERENCES)
+        r[f"{ref}_end_time"] or 0.0 for r in rows for ref in REFERENCES
+    )
     md = markdown(rows, horizon, a["settle_time"], a["rate_threshold"])
     md += "\nOnset against k1 (MuJoCo and sampled at 100 Hz, no noise, no latency):\n\n"
     md += k1_markdown(k1_rows(runs))
@@ -229,25 +246,36 @@ def write_study(out_dir: Path | str) -> dict[str, Path]:
     _write_csv(rows, out_dir / "onsets.csv")
 
     series = {}
-    for key, mode, label in (("dynamics", "ideal", "ideal"),
-                             ("dynamics", "sampled", "sampled 100 Hz"),
-                             ("dynamics", "mujoco", "mujoco 100 Hz"),
-                             ("full", "mujoco", "mujoco full")):
+    for key, mode, label in (
+        ("dynamics", "ideal", "ideal"),
+        ("dynamics", "sampled", "sampled 100 Hz"),
+        ("dynamics", "mujoco", "mujoco 100 Hz"),
+        ("full", "mujoco", "mujoco full"),
+    ):
         log = runs / f"peaking-circle-{key}" / "run.mcap"
         if log.is_file():
             run = read_run(log)
             if mode in run.modes:
                 series[label] = run.modes[mode]
-    fig = plot_mechanism(series, title="Peaking mechanism — K-exponential, paper's circle "
-                         "(Fig. 2): the rate k3 z / W grows as V shrinks faster than z",
-                         settle_time=a["settle_time"], rate_threshold=a["rate_threshold"],
-                         k3=base["controller"]["k3"])
+    fig = plot_mechanism(
+        series,
+        title="Peaking mechanism — K-exponential, paper's circle "
+        "(Fig. 2): the rate k3 z / W grows as V shrinks faster than z",
+        settle_time=a["settle_time"],
+        rate_threshold=a["rate_threshold"],
+        k3=base["controller"]["k3"],
+    )
     png = save_run_figure(fig, out_dir / "mechanism.png")
     return {"table": out_dir / "onsets.md", "csv": out_dir / "onsets.csv", "figure": png}
 
 
-def run_study(out_dir: Path | str, *, jobs: int | None = None, progress: bool = True,
-              scenarios: Path | str = STUDY_DIR):
+def run_study(
+    out_dir: Path | str,
+    *,
+    jobs: int | None = None,
+    progress: bool = True,
+    scenarios: Path | str = STUDY_DIR,
+):
     """Run the study's scenarios as a suite into ``out_dir``, then write its table and figure.
 
     Returns the `SuiteResult` (the caller decides the exit code from its failures).
@@ -258,4 +286,3 @@ def run_study(out_dir: Path | str, *, jobs: int | None = None, progress: bool = 
     if not result.interrupted and any(o.summary is not None for o in result.outcomes):
         write_study(out_dir)
     return result
-

@@ -16,8 +16,14 @@ import numpy as np
 
 from .metrics import RATE_THRESHOLD, control_deviation, peaking_onset
 
-__all__ = ["MECHANISM_PANELS", "MODE_STYLE", "PANELS", "plot_mechanism", "plot_run",
-           "save_run_figure"]
+__all__ = [
+    "MECHANISM_PANELS",
+    "MODE_STYLE",
+    "PANELS",
+    "plot_mechanism",
+    "plot_run",
+    "save_run_figure",
+]
 
 MODE_STYLE = {
     "ideal": {"color": "#1f77b4", "ls": "-", "lw": 1.6},
@@ -25,7 +31,14 @@ MODE_STYLE = {
     "mujoco": {"color": "#2ca02c", "ls": "-", "lw": 1.1},
 }
 PANELS = (
-    "a-x1e", "a-x2e", "a-x3e", "b-v", "b-omega", "d-deviation", "c-locus", "d-rate",
+    "a-x1e",
+    "a-x2e",
+    "a-x3e",
+    "b-v",
+    "b-omega",
+    "d-deviation",
+    "c-locus",
+    "d-rate",
 )
 MECHANISM_PANELS = ("m-lyapunov", "m-rate", "m-deviation", "m-error")
 _TINY = 1e-18  # floor for log-scale panels
@@ -61,8 +74,9 @@ def plot_run(
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(15, 9.5))
-    gs = fig.add_gridspec(3, 3, left=0.06, right=0.985, bottom=0.06, top=0.92, wspace=0.25,
-                          hspace=0.32)
+    gs = fig.add_gridspec(
+        3, 3, left=0.06, right=0.985, bottom=0.06, top=0.92, wspace=0.25, hspace=0.32
+    )
     ax = {
         "a-x1e": fig.add_subplot(gs[0, 0]),
         "b-v": fig.add_subplot(gs[0, 1]),
@@ -95,20 +109,23 @@ def plot_run(
             for key in ("d-deviation", "d-rate"):
                 ax[key].axvline(onset, color=st["color"], ls=":", lw=1.5)
             ax["d-rate"].annotate(
-                f"{mode} onset {onset:.2f} s", (onset, rate_threshold),
-                textcoords="offset points", xytext=(4, 6), color=st["color"], fontsize=8,
+                f"{mode} onset {onset:.2f} s",
+                (onset, rate_threshold),
+                textcoords="offset points",
+                xytext=(4, 6),
+                color=st["color"],
+                fontsize=8,
             )
     if first is not None:
         t = first["t"]
         ax["b-v"].plot(t, first["vr"], color="k", ls=":", lw=1.0, label="reference")
         ax["b-omega"].plot(t, first["omegar"], color="k", ls=":", lw=1.0, label="reference")
-        ax["c-locus"].plot(first["xr"], first["yr"], color="k", ls=":", lw=1.2,
-                           label="reference")
+        ax["c-locus"].plot(first["xr"], first["yr"], color="k", ls=":", lw=1.2, label="reference")
         ax["c-locus"].plot(first["x"][:1], first["y"][:1], "ko", ms=4, label="robot start")
-        ax["c-locus"].plot(first["xr"][:1], first["yr"][:1], "ks", ms=4, mfc="none",
-                           label="reference start")
-    ax["d-deviation"].axhline(peak_threshold, color="r", lw=0.8, ls="--",
-                              label="spike threshold")
+        ax["c-locus"].plot(
+            first["xr"][:1], first["yr"][:1], "ks", ms=4, mfc="none", label="reference start"
+        )
+    ax["d-deviation"].axhline(peak_threshold, color="r", lw=0.8, ls="--", label="spike threshold")
     ax["d-rate"].axhline(rate_threshold, color="r", lw=0.8, ls="--", label="peaking threshold")
     for key in ("d-deviation", "d-rate"):
         ax[key].axvspan(0, settle_time, color="0.9", zorder=0)
@@ -196,28 +213,43 @@ def plot_mechanism(
     for i, (label, ts) in enumerate(runs.items()):
         color = _PALETTE[i % len(_PALETTE)]
         t = ts["t"]
-        ax["m-lyapunov"].plot(t, np.maximum(ts["V"], _TINY), color=color, lw=1.2,
-                              label=f"{label}: V")
+        ax["m-lyapunov"].plot(
+            t, np.maximum(ts["V"], _TINY), color=color, lw=1.2, label=f"{label}: V"
+        )
         tz, zmax = _envelope(t, np.abs(ts["z"]), 1.0)
-        ax["m-lyapunov"].plot(tz, np.maximum(zmax, _TINY), color=color, lw=0.9, ls="--",
-                              label=f"{label}: max |z| per s")
+        ax["m-lyapunov"].plot(
+            tz,
+            np.maximum(zmax, _TINY),
+            color=color,
+            lw=0.9,
+            ls="--",
+            label=f"{label}: max |z| per s",
+        )
         rate = np.abs(ts["rate"])
         ax["m-rate"].plot(t, np.maximum(rate, _TINY), color=color, lw=1.0, label=label)
-        ax["m-deviation"].plot(t, np.maximum(control_deviation(ts), _TINY), color=color,
-                               lw=1.0, label=label)
+        ax["m-deviation"].plot(
+            t, np.maximum(control_deviation(ts), _TINY), color=color, lw=1.0, label=label
+        )
         err = np.hypot(ts["x"] - ts["xr"], ts["y"] - ts["yr"])
         ax["m-error"].plot(t, np.maximum(err, _TINY), color=color, lw=1.0, label=label)
         onset = peaking_onset(ts, settle_time, rate_threshold)
         if onset is not None:
             for a in axes:
                 a.axvline(onset, color=color, ls=":", lw=1.4)
-            ax["m-rate"].annotate(f"{label}: onset {onset:.2f} s", (onset, rate_threshold),
-                                  textcoords="offset points", xytext=(4, 8 + 10 * i),
-                                  color=color, fontsize=8)
-    ax["m-rate"].axhline(rate_threshold, color="r", lw=0.8, ls="--",
-                         label=f"threshold {rate_threshold:g} rad/s")
-    ax["m-lyapunov"].set_title("(a) V = ½(x1e² + x2d²) (solid) and |z|, its maximum per second "
-                               "(dashed)")
+            ax["m-rate"].annotate(
+                f"{label}: onset {onset:.2f} s",
+                (onset, rate_threshold),
+                textcoords="offset points",
+                xytext=(4, 8 + 10 * i),
+                color=color,
+                fontsize=8,
+            )
+    ax["m-rate"].axhline(
+        rate_threshold, color="r", lw=0.8, ls="--", label=f"threshold {rate_threshold:g} rad/s"
+    )
+    ax["m-lyapunov"].set_title(
+        "(a) V = ½(x1e² + x2d²) (solid) and |z|, its maximum per second (dashed)"
+    )
     ax["m-rate"].set_title(f"(b) oscillator rate |k3 z / W|, k3 = {k3:g}")
     ax["m-deviation"].set_title("(c) control deviation max(|u1 − u1r|, |u2 − u2r|)")
     ax["m-error"].set_title("(d) position error")

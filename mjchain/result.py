@@ -36,28 +36,55 @@ Status = Literal["ok", "stalled", "diverged", "interrupted"]
 CHANNEL_UNITS: dict[str, str] = {
     "t": "s",
     # robot pose (theta continuous, unwrapped)
-    "x": "m", "y": "m", "theta": "rad",
+    "x": "m",
+    "y": "m",
+    "theta": "rad",
     # reference pose and inputs
-    "xr": "m", "yr": "m", "thetar": "rad", "vr": "m/s", "omegar": "rad/s",
+    "xr": "m",
+    "yr": "m",
+    "thetar": "rad",
+    "vr": "m/s",
+    "omegar": "rad/s",
     # chained state of the robot, of the reference, and the errors xi - xir
-    "x1": "rad", "x2": "m", "x3": "m",
-    "x1r": "rad", "x2r": "m", "x3r": "m",
-    "x1e": "rad", "x2e": "m", "x3e": "m",
+    "x1": "rad",
+    "x2": "m",
+    "x3": "m",
+    "x1r": "rad",
+    "x2r": "m",
+    "x3r": "m",
+    "x1e": "rad",
+    "x2e": "m",
+    "x3e": "m",
     # controller internals
-    "x2d": "1", "V": "1", "W": "1", "z": "m", "e2": "m", "rate": "rad/s",
+    "x2d": "1",
+    "V": "1",
+    "W": "1",
+    "z": "m",
+    "e2": "m",
+    "rate": "rad/s",
     # controls: chained, reference chained, unicycle
-    "u1": "rad/s", "u2": "m/s", "u1r": "rad/s", "u2r": "m/s", "v": "m/s", "omega": "rad/s",
+    "u1": "rad/s",
+    "u2": "m/s",
+    "u1r": "rad/s",
+    "u2r": "m/s",
+    "v": "m/s",
+    "omega": "rad/s",
 }
 CHANNELS: tuple[str, ...] = tuple(CHANNEL_UNITS)
 
 # Extra channels of the mujoco mode.
 MUJOCO_CHANNEL_UNITS: dict[str, str] = {
-    "wheel_l_cmd": "rad/s", "wheel_r_cmd": "rad/s",  # commanded, after saturation
-    "wheel_l": "rad/s", "wheel_r": "rad/s",  # measured joint speeds
+    "wheel_l_cmd": "rad/s",
+    "wheel_r_cmd": "rad/s",  # commanded, after saturation
+    "wheel_l": "rad/s",
+    "wheel_r": "rad/s",  # measured joint speeds
     "saturated": "bool",
-    "roll": "rad", "pitch": "rad",
+    "roll": "rad",
+    "pitch": "rad",
     # the pose the controller saw (true pose + seeded noise); x, y, theta are the true pose
-    "x_meas": "m", "y_meas": "m", "theta_meas": "rad",
+    "x_meas": "m",
+    "y_meas": "m",
+    "theta_meas": "rad",
 }
 MUJOCO_CHANNELS: tuple[str, ...] = tuple(MUJOCO_CHANNEL_UNITS)
 BOOL_CHANNELS = frozenset({"saturated"})  # the channels that are not floats
@@ -111,6 +138,7 @@ def next_flush(k: int, n: int) -> int:
     nxt, tail = k + BLOCK_TICKS, n - TAIL_TICKS
     return tail if k < tail < nxt else nxt
 
+
 # ``sink(channels, table) -> rows kept``: takes each flushed block (a float table, one row per
 # tick, columns in ``channels`` order) and says how many of its rows the run keeps (all of them,
 # or fewer to end the run at a tick of that block).
@@ -142,8 +170,9 @@ class Recorder:
             self.rows.clear()
             return not self.stopped
         nc = len(self.channels)
-        table = np.fromiter(chain.from_iterable(self.rows), float,
-                            count=len(self.rows) * nc).reshape(-1, nc)
+        table = np.fromiter(
+            chain.from_iterable(self.rows), float, count=len(self.rows) * nc
+        ).reshape(-1, nc)
         self.rows.clear()
         keep = len(table)
         try:

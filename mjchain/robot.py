@@ -143,7 +143,12 @@ class DiffDriveRobot:
     """
 
     def __init__(
-        self, model_path=DEFAULT_MODEL, *, timestep=None, friction=None, force_limit=None,
+        self,
+        model_path=DEFAULT_MODEL,
+        *,
+        timestep=None,
+        friction=None,
+        force_limit=None,
         wheel_speed_limit=None,
     ):
         self.model_path = Path(model_path)

@@ -159,8 +159,9 @@ def bound_runaway(scenario: Scenario, result: ModeResult) -> ModeResult:
         f"runaway: position error {err:.4g} m above max({DIVERGE_FACTOR:g} × initial error, "
         f"analysis.diverge_error {d:g} m) = {bound:.4g} m at t = {t:.6g} s"
     )
-    return ModeResult(result.mode, "diverged", t, series, info=info, message=message,
-                      wall_time=result.wall_time)
+    return ModeResult(
+        result.mode, "diverged", t, series, info=info, message=message, wall_time=result.wall_time
+    )
 
 
 class ModeStream:
@@ -175,9 +176,13 @@ class ModeStream:
     sent (a mode that does not stream, or a log written in this process).
     """
 
-    def __init__(self, scenario: Scenario, mode: str,
-                 log: LogProcess | RunLogWriter | None = None,
-                 gate: InterruptGate | None = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        mode: str,
+        log: LogProcess | RunLogWriter | None = None,
+        gate: InterruptGate | None = None,
+    ) -> None:
         self.mode, self.log, self.gate = mode, log, gate
         self.diverge_error = scenario.spec.analysis.diverge_error
         self.e0: float | None = None
@@ -235,8 +240,15 @@ class ModeStream:
         if series.n == result.series.n:
             return result
         t = float(series["t"][-1]) if series.n else 0.0
-        return ModeResult(result.mode, result.status, t, series, info=result.info,
-                          message=result.message, wall_time=result.wall_time)
+        return ModeResult(
+            result.mode,
+            result.status,
+            t,
+            series,
+            info=result.info,
+            message=result.message,
+            wall_time=result.wall_time,
+        )
 
     def finish(self, result: ModeResult) -> None:
         """Log the mode's outcome (and its whole series if it streamed none)."""
@@ -256,8 +268,7 @@ def run_scenario(scenario: Scenario, modes: Iterable[str] | None = None) -> RunR
         try:
             result = bound_runaway(scenario, stream.run(scenario))
         except KeyboardInterrupt:
-            result = ModeResult(name, "interrupted", 0.0, stream.series(),
-                                message="interrupted")
+            result = ModeResult(name, "interrupted", 0.0, stream.series(), message="interrupted")
         run.results[name] = result
         if result.status == "interrupted":
             break
@@ -345,8 +356,9 @@ def execute(
                             raise KeyboardInterrupt("stop requested")
                         result = stream.run(scenario)
                 except KeyboardInterrupt:
-                    result = ModeResult(name, "interrupted", 0.0, stream.series(),
-                                        message="interrupted")
+                    result = ModeResult(
+                        name, "interrupted", 0.0, stream.series(), message="interrupted"
+                    )
                 result = bound_runaway(scenario, stream.logged(result))
                 run.results[name] = result
                 stream.finish(result)

@@ -201,8 +201,9 @@ class ScenarioFile(_Model):
     description: Annotated[str, Field(strict=True)] = ""
     duration: PositiveReal = Field(description="s")
     control_rate: PositiveReal = Field(description="Hz, the digital controller's rate")
-    modes: Annotated[tuple[Literal["ideal", "sampled", "mujoco"], ...], Field(min_length=1)
-                     ] | None = None
+    modes: (
+        Annotated[tuple[Literal["ideal", "sampled", "mujoco"], ...], Field(min_length=1)] | None
+    ) = None
     seed: Annotated[int, Field(strict=True, ge=0)] = 0
     allow_unproven_gains: Annotated[bool, Field(strict=True)] = False
     robot: RobotSpec
@@ -279,8 +280,11 @@ class Scenario:
         def fail(field: str, expected: str, got: Any) -> ScenarioError:
             return ScenarioError(
                 MSG_FIELD.format(
-                    file=label, field=field, where=_where(node, field.split(".")),
-                    expected=expected, got=got,
+                    file=label,
+                    field=field,
+                    where=_where(node, field.split(".")),
+                    expected=expected,
+                    got=got,
                 )
             )
 
@@ -340,8 +344,11 @@ class Scenario:
         def fail(field: str, expected: str, got: Any) -> ScenarioError:
             return ScenarioError(
                 MSG_FIELD.format(
-                    file=label, field=field, where=_where(node, field.split(".")),
-                    expected=expected, got=got,
+                    file=label,
+                    field=field,
+                    where=_where(node, field.split(".")),
+                    expected=expected,
+                    got=got,
                 )
             )
 
@@ -355,13 +362,18 @@ class Scenario:
         from .robot import DiffDriveRobot, RobotModelError
 
         try:
-            robot = DiffDriveRobot(path, timestep=cfg.timestep, friction=cfg.friction,
-                                   force_limit=cfg.force_limit,
-                                   wheel_speed_limit=cfg.wheel_speed_limit)
+            robot = DiffDriveRobot(
+                path,
+                timestep=cfg.timestep,
+                friction=cfg.friction,
+                force_limit=cfg.force_limit,
+                wheel_speed_limit=cfg.wheel_speed_limit,
+            )
         except (RobotModelError, OSError, ValueError) as exc:
             why = " ".join(getattr(exc, "message", str(exc)).split())  # MuJoCo's: one line
-            raise fail("mujoco.model", "a valid MJCF model of the robot",
-                       f"'{cfg.model}': {why}") from None
+            raise fail(
+                "mujoco.model", "a valid MJCF model of the robot", f"'{cfg.model}': {why}"
+            ) from None
         _check_timestep(self.spec, robot.timestep, fail, model_timestep=cfg.timestep is None)
 
     def model_path(self) -> Path | None:
@@ -406,8 +418,9 @@ DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "models" / "diffdrive.x
 _DEFAULT_TIMESTEP: list[float] = []  # cache of the bundled model's timestep
 
 
-def _check_timestep(spec: ScenarioFile, timestep: float | None, fail,
-                    model_timestep: bool = False) -> None:
+def _check_timestep(
+    spec: ScenarioFile, timestep: float | None, fail, model_timestep: bool = False
+) -> None:
     """The control period must be a whole number of physics steps (``mujoco.timestep``)."""
     if timestep is None:
         if spec.mujoco.model is not None:
@@ -595,8 +608,10 @@ def _iter_errors(exc: ValidationError) -> Iterator[tuple[str, str, Any]]:
     for err in exc.errors(include_url=False):
         loc = [str(p) for p in err["loc"]]
         # drop the discriminator tag pydantic puts in the path ("reference.circle.radius")
-        if len(loc) >= 2 and loc[0] in ("reference", "controller") and loc[1] in (
-            "line", "circle", "point", "exponential", "k_exponential", "practical"
+        if (
+            len(loc) >= 2
+            and loc[0] in ("reference", "controller")
+            and loc[1] in ("line", "circle", "point", "exponential", "k_exponential", "practical")
         ):
             loc = [loc[0], *loc[2:]]
         yield ".".join(loc), err, err.get("input")
@@ -637,9 +652,11 @@ def _format_validation(exc: ValidationError, label: str, root: yaml.Node) -> str
             kind_expected = f"kind one of {ctx.get('expected_tags', '')}"
             lines.append(
                 MSG_FIELD.format(
-                    file=label, field=f"{field}.kind", where=_where(root, [*field.split("."),
-                                                                           "kind"]),
-                    expected=kind_expected, got=got_text,
+                    file=label,
+                    field=f"{field}.kind",
+                    where=_where(root, [*field.split("."), "kind"]),
+                    expected=kind_expected,
+                    got=got_text,
                 )
             )
             continue
@@ -652,12 +669,15 @@ def _format_validation(exc: ValidationError, label: str, root: yaml.Node) -> str
             msg = err["msg"]
             for prefix in ("Value error, ", "Input should be ", "String should "):
                 if msg.startswith(prefix):
-                    msg = msg[len(prefix):]
+                    msg = msg[len(prefix) :]
             expected = msg
         lines.append(
             MSG_FIELD.format(
-                file=label, field=field or "(top level)", where=_where(root, field.split(".")),
-                expected=expected, got=got_text,
+                file=label,
+                field=field or "(top level)",
+                where=_where(root, field.split(".")),
+                expected=expected,
+                got=got_text,
             )
         )
     return "\n".join(lines)

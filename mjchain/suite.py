@@ -43,10 +43,23 @@ MSG_INTERRUPTED = "interrupted before it finished (rerun with --resume)"
 MSG_NOT_RUN = "not run: interrupted (rerun with --resume)"
 
 SUITE_COLUMNS = (
-    "scenario", "controller", "reference", "mode", "status", "end_time",
-    "final_position_error", "final_heading_error", "peaking_onset", "max_control_deviation",
-    "max_oscillator_rate", "saturated_ticks", "vs_sampled_position_max", "vs_ideal_position_max",
-    "wall_time", "run_dir", "message",
+    "scenario",
+    "controller",
+    "reference",
+    "mode",
+    "status",
+    "end_time",
+    "final_position_error",
+    "final_heading_error",
+    "peaking_onset",
+    "max_control_deviation",
+    "max_oscillator_rate",
+    "saturated_ticks",
+    "vs_sampled_position_max",
+    "vs_ideal_position_max",
+    "wall_time",
+    "run_dir",
+    "message",
 )
 
 
@@ -96,19 +109,23 @@ class SuiteResult:
         rows = []
         for o in self.outcomes:
             if o.error is not None or (o.summary is None and o.scenario is None):
-                rows.append({"scenario": o.name, "status": "error", "message": o.error,
-                             "run_dir": ""})
+                rows.append(
+                    {"scenario": o.name, "status": "error", "message": o.error, "run_dir": ""}
+                )
                 continue
             s = o.summary
             if s is None:  # never started
                 sc = o.scenario
-                s = {"scenario": {"name": sc.name}, "controller": {"kind": sc.spec.controller.kind},
-                     "reference": {"kind": sc.spec.reference.kind}, "modes": {}}
+                s = {
+                    "scenario": {"name": sc.name},
+                    "controller": {"kind": sc.spec.controller.kind},
+                    "reference": {"kind": sc.spec.reference.kind},
+                    "modes": {},
+                }
             modes = dict(s["modes"])
             for mode in o.modes:  # modes an interruption kept from running
                 if mode not in modes:
-                    modes[mode] = {"status": "interrupted", "end_time": 0.0,
-                                   "message": MSG_NOT_RUN}
+                    modes[mode] = {"status": "interrupted", "end_time": 0.0, "message": MSG_NOT_RUN}
             for mode, m in modes.items():
                 cmp = s.get("comparison", {})
                 row = {
@@ -130,12 +147,15 @@ class SuiteResult:
                 }
                 if mode == "mujoco":
                     row["vs_sampled_position_max"] = cmp.get("mujoco_vs_sampled", {}).get(
-                        "position_max")
+                        "position_max"
+                    )
                     row["vs_ideal_position_max"] = cmp.get("mujoco_vs_ideal", {}).get(
-                        "position_max")
+                        "position_max"
+                    )
                 elif mode == "sampled":
                     row["vs_ideal_position_max"] = cmp.get("sampled_vs_ideal", {}).get(
-                        "position_max")
+                        "position_max"
+                    )
                 rows.append(row)
         return rows
 
@@ -170,6 +190,7 @@ def _worker_init(stop=None) -> None:
     signal.signal(signal.SIGTERM, _on_signal_between_runs)
     _STOP = stop
     if stop is not None:
+
         def watch() -> None:
             stop.wait()
             os.kill(os.getpid(), signal.SIGTERM)
@@ -177,9 +198,14 @@ def _worker_init(stop=None) -> None:
         threading.Thread(target=watch, name="mjchain-stop", daemon=True).start()
 
 
-def _run_one(file: str, out_dir: str, modes: tuple[str, ...] | None, plot: bool,
-             log_process: bool | None = None, should_stop=_stop_requested
-             ) -> dict[str, Any] | None:
+def _run_one(
+    file: str,
+    out_dir: str,
+    modes: tuple[str, ...] | None,
+    plot: bool,
+    log_process: bool | None = None,
+    should_stop=_stop_requested,
+) -> dict[str, Any] | None:
     """Run one scenario file into ``out_dir`` (replacing it), plot, return its summary.
 
     None: ``should_stop()`` before it started (nothing written). A stop while it runs ends it
@@ -190,15 +216,25 @@ def _run_one(file: str, out_dir: str, modes: tuple[str, ...] | None, plot: bool,
     if should_stop():
         return None
     scenario = load_scenario(file)
-    run, summary = execute(scenario, modes or scenario.modes, Path(out_dir), force=True,
-                           should_stop=should_stop, log_process=log_process)
+    run, summary = execute(
+        scenario,
+        modes or scenario.modes,
+        Path(out_dir),
+        force=True,
+        should_stop=should_stop,
+        log_process=log_process,
+    )
     if plot and not run.interrupted:
         from .plots import plot_run, save_run_figure, title_for
 
         a = scenario.spec.analysis
-        fig = plot_run({m: r.series for m, r in run.results.items()}, title=title_for(summary),
-                       settle_time=a.settle_time, peak_threshold=a.peak_threshold,
-                       rate_threshold=a.rate_threshold)
+        fig = plot_run(
+            {m: r.series for m, r in run.results.items()},
+            title=title_for(summary),
+            settle_time=a.settle_time,
+            peak_threshold=a.peak_threshold,
+            rate_threshold=a.rate_threshold,
+        )
         save_run_figure(fig, Path(out_dir) / FIGURE)
     return summary
 
@@ -251,8 +287,9 @@ class _StopOnSignal(SignalRoute):
 # --------------------------------------------------------------------------- planning
 
 
-def is_complete(run_dir: Path, scenario: Scenario, modes: tuple[str, ...], plot: bool) -> (
-        dict[str, Any] | None):
+def is_complete(
+    run_dir: Path, scenario: Scenario, modes: tuple[str, ...], plot: bool
+) -> dict[str, Any] | None:
     """The summary of ``run_dir`` if it is a complete run of ``scenario`` in ``modes``.
 
     Complete: ``summary.json`` reads, is of this version's format (`SUMMARY_FORMAT`: the
@@ -267,7 +304,8 @@ def is_complete(run_dir: Path, scenario: Scenario, modes: tuple[str, ...], plot:
         summary = json.loads((run_dir / "summary.json").read_text())
         ran = summary["modes"]
         if summary.get("format") != SUMMARY_FORMAT or (
-                summary["scenario"]["sha256"] != scenario.sha256):
+            summary["scenario"]["sha256"] != scenario.sha256
+        ):
             return None
         if list(ran) != list(modes) or any(m["status"] == "interrupted" for m in ran.values()):
             return None
@@ -278,8 +316,9 @@ def is_complete(run_dir: Path, scenario: Scenario, modes: tuple[str, ...], plot:
     return summary
 
 
-def plan_suite(paths: list[Path | str], modes: tuple[str, ...] | None = None
-               ) -> list[ScenarioOutcome]:
+def plan_suite(
+    paths: list[Path | str], modes: tuple[str, ...] | None = None
+) -> list[ScenarioOutcome]:
     """Load every scenario under ``paths``: one outcome each, in input order.
 
     A file that does not load, or whose name another file of the suite already has, gets its
@@ -297,11 +336,19 @@ def plan_suite(paths: list[Path | str], modes: tuple[str, ...] | None = None
             outcomes.append(ScenarioOutcome(str(f), Path(f).stem, error=str(exc)))
             continue
         if s.name in seen:
-            outcomes.append(ScenarioOutcome(
-                str(f), s.name,
-                error=MSG_FIELD.format(
-                    file=f, field="name", where="", expected="a name unique in the suite",
-                    got=f"'{s.name}' (also in {seen[s.name]})")))
+            outcomes.append(
+                ScenarioOutcome(
+                    str(f),
+                    s.name,
+                    error=MSG_FIELD.format(
+                        file=f,
+                        field="name",
+                        where="",
+                        expected="a name unique in the suite",
+                        got=f"'{s.name}' (also in {seen[s.name]})",
+                    ),
+                )
+            )
             continue
         seen[s.name] = str(f)
         outcomes.append(ScenarioOutcome(str(f), s.name, scenario=s, modes=todo))
@@ -368,15 +415,19 @@ def run_suite(
             todo.append(i)
     bar = _Progress(len(todo)) if progress else None
     if bar and resume:
-        bar.note(f"resuming: {len(outcomes) - len(todo)} complete run(s) kept, "
-                 f"{len(todo)} to run")
+        bar.note(f"resuming: {len(outcomes) - len(todo)} complete run(s) kept, {len(todo)} to run")
 
     def finish(i: int, summary=None, error=None, wall=0.0) -> None:
         o = outcomes[i]
         o.summary, o.error, o.wall_time = summary, error, wall
         if bar:
-            status = (_status_of(summary) if summary else f"error: {error}" if error
-                      else "interrupted (not started)")
+            status = (
+                _status_of(summary)
+                if summary
+                else f"error: {error}"
+                if error
+                else "interrupted (not started)"
+            )
             bar.update(o.name, status)
 
     def args(i: int) -> tuple:
@@ -423,8 +474,13 @@ def _pool_context(plot: bool):
         return multiprocessing.get_context("spawn")
     import importlib
 
-    for name in ("mjchain.runner", "mjchain.modes.ideal", "mjchain.modes.sampled",
-                 "mjchain.modes.mujoco_mode", "mjchain.log"):
+    for name in (
+        "mjchain.runner",
+        "mjchain.modes.ideal",
+        "mjchain.modes.sampled",
+        "mjchain.modes.mujoco_mode",
+        "mjchain.log",
+    ):
         importlib.import_module(name)
     if plot:
         importlib.import_module("mjchain.plots")
@@ -432,13 +488,15 @@ def _pool_context(plot: bool):
     return multiprocessing.get_context("fork")
 
 
-def _run_parallel(todo, args, finish, jobs: int, stop: _StopOnSignal, bar,
-                  plot: bool = True) -> None:
+def _run_parallel(
+    todo, args, finish, jobs: int, stop: _StopOnSignal, bar, plot: bool = True
+) -> None:
     """Run ``todo`` in a pool of ``jobs`` workers until done or ``stop`` is signalled."""
     ctx = _pool_context(plot)
     event = ctx.Event()
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init,
-                             initargs=(event,)) as pool:
+    with ProcessPoolExecutor(
+        max_workers=jobs, mp_context=ctx, initializer=_worker_init, initargs=(event,)
+    ) as pool:
         futures: dict[Future, tuple[int, float]] = {}
         for i in todo:
             futures[pool.submit(_run_one, *args(i))] = (i, time.perf_counter())
@@ -494,11 +552,16 @@ def write_tables(result: SuiteResult, out_dir: Path) -> None:
 
 
 MD_COLUMNS = (
-    ("scenario", "scenario"), ("mode", "mode"), ("status", "status"),
-    ("final_position_error", "pos. error (m)"), ("final_heading_error", "heading error (rad)"),
-    ("peaking_onset", "peaking onset (s)"), ("max_control_deviation", "max abs(u − ur)"),
+    ("scenario", "scenario"),
+    ("mode", "mode"),
+    ("status", "status"),
+    ("final_position_error", "pos. error (m)"),
+    ("final_heading_error", "heading error (rad)"),
+    ("peaking_onset", "peaking onset (s)"),
+    ("max_control_deviation", "max abs(u − ur)"),
     ("vs_sampled_position_max", "max dev. vs sampled (m)"),
-    ("vs_ideal_position_max", "max dev. vs ideal (m)"), ("wall_time", "wall (s)"),
+    ("vs_ideal_position_max", "max dev. vs ideal (m)"),
+    ("wall_time", "wall (s)"),
 )
 
 

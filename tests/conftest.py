@@ -32,8 +32,9 @@ def paper():
     return {k: load_scenario(p) for k, p in PAPER.items()}
 
 
-def signal_when(proc, ready, sig: int, *, timeout: float, settle: float,
-                poll: float = 0.05) -> tuple[str, str]:
+def signal_when(
+    proc, ready, sig: int, *, timeout: float, settle: float, poll: float = 0.05
+) -> tuple[str, str]:
     """Send ``sig`` to the subprocess ``proc`` once ``ready()`` holds (and ``settle`` s more),
     then wait for it to end: its (stdout, stderr). It is killed if anything goes wrong."""
     try:

@@ -37,8 +37,18 @@ def test_quick_physics_and_sampled(tmp_path, capsys):
     assert bench.main(args) == 0
     text = out.read_text()
     assert "Quick smoke run" in text
-    for key in ("CPU", "cores", "OS", "python", "mjchain", "mujoco", "numpy", "scipy", "mcap",
-                "control"):
+    for key in (
+        "CPU",
+        "cores",
+        "OS",
+        "python",
+        "mjchain",
+        "mujoco",
+        "numpy",
+        "scipy",
+        "mcap",
+        "control",
+    ):
         assert _row(text, key)[1]
     physics = _row(text, "physics limit")
     assert int(physics[1]) > 0  # steps
@@ -61,8 +71,9 @@ def test_reps_below_five_need_quick(tmp_path):
 
 
 def test_variant_replaces_duration_and_ideal_block():
-    s = bench.variant(PAPER["fig1-line-kexp"], duration=3.0,
-                      ideal={"method": "RK45", "rtol": 1e-6, "atol": 1e-8})
+    s = bench.variant(
+        PAPER["fig1-line-kexp"], duration=3.0, ideal={"method": "RK45", "rtol": 1e-6, "atol": 1e-8}
+    )
     assert s.spec.duration == 3.0
     assert (s.spec.ideal.method, s.spec.ideal.rtol, s.spec.ideal.atol) == ("RK45", 1e-6, 1e-8)
     again = bench.variant(PAPER["fig1-line-kexp"], ideal={"rtol": 1e-9})  # replaces, no dup

@@ -79,9 +79,9 @@ def test_k_exponential_initial_x2d():
     assert 0.5 * (0.64 + x2d**2) == pytest.approx(0.5 * math.sqrt(0.8**4 + o**2), rel=1e-14)
     assert c.initial_x2d(0.0, 0.0, 0.0) == 0.0
     # the constant rule for the other two
-    assert UniversalController("practical", Gains(0.2, 2, 1.5, 1.4), x2d0=0.3).initial_x2d(
-        *xe
-    ) == 0.3
+    assert (
+        UniversalController("practical", Gains(0.2, 2, 1.5, 1.4), x2d0=0.3).initial_x2d(*xe) == 0.3
+    )
 
 
 @pytest.mark.parametrize(

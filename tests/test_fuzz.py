@@ -18,21 +18,78 @@ from mjchain.scenario import Scenario, ScenarioError
 LABEL = "fuzz.yaml"
 BUNDLED = [p.read_text() for p in SCENARIOS]
 DOCS = [yaml.safe_load(t) for t in BUNDLED]
-FUZZ = settings(max_examples=200, deadline=None,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+FUZZ = settings(
+    max_examples=200,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 
 scalars = st.one_of(
-    st.none(), st.booleans(), st.integers(min_value=-(10**30), max_value=10**30),
-    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=20),
-    st.sampled_from(["ideal", "mujoco", "line", "circle", "point", "practical", "k_exponential",
-                     "exponential", "1e400", "-0.0", "nan", "0", "0x10", "~", "yes", "no"]),
+    st.none(),
+    st.booleans(),
+    st.integers(min_value=-(10**30), max_value=10**30),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=20),
+    st.sampled_from(
+        [
+            "ideal",
+            "mujoco",
+            "line",
+            "circle",
+            "point",
+            "practical",
+            "k_exponential",
+            "exponential",
+            "1e400",
+            "-0.0",
+            "nan",
+            "0",
+            "0x10",
+            "~",
+            "yes",
+            "no",
+        ]
+    ),
 )
-KEYS = st.one_of(st.text(max_size=12), st.sampled_from([
-    "name", "duration", "control_rate", "modes", "seed", "robot", "reference", "controller",
-    "analysis", "ideal", "mujoco", "kind", "start", "x", "y", "theta", "k1", "k2", "k3", "k4",
-    "delta", "epsilon", "x2d0", "speed", "radius", "timestep", "diverge_error"]))
-trees = st.recursive(scalars, lambda kids: st.one_of(
-    st.lists(kids, max_size=5), st.dictionaries(KEYS, kids, max_size=6)), max_leaves=30)
+KEYS = st.one_of(
+    st.text(max_size=12),
+    st.sampled_from(
+        [
+            "name",
+            "duration",
+            "control_rate",
+            "modes",
+            "seed",
+            "robot",
+            "reference",
+            "controller",
+            "analysis",
+            "ideal",
+            "mujoco",
+            "kind",
+            "start",
+            "x",
+            "y",
+            "theta",
+            "k1",
+            "k2",
+            "k3",
+            "k4",
+            "delta",
+            "epsilon",
+            "x2d0",
+            "speed",
+            "radius",
+            "timestep",
+            "diverge_error",
+        ]
+    ),
+)
+trees = st.recursive(
+    scalars,
+    lambda kids: st.one_of(st.lists(kids, max_size=5), st.dictionaries(KEYS, kids, max_size=6)),
+    max_leaves=30,
+)
 
 
 def outcome(text: str) -> Scenario | ScenarioError:
@@ -61,8 +118,13 @@ def test_random_text(text):
 
 def _paths(node, prefix=()):
     """Every key path into a nested document (mappings and lists)."""
-    items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(
-        node, list) else ()
+    items = (
+        node.items()
+        if isinstance(node, dict)
+        else enumerate(node)
+        if isinstance(node, list)
+        else ()
+    )
     for k, v in items:
         yield (*prefix, k)
         yield from _paths(v, (*prefix, k))
@@ -82,16 +144,37 @@ def _mutate(doc, data) -> dict:
             del parent[key]
         elif action == "replace":
             parent[key] = data.draw(trees, label="value")
-        elif action == "perturb" and isinstance(parent[key], (int, float)) and not isinstance(
-                parent[key], bool):
-            parent[key] = data.draw(st.sampled_from([
-                0, 0.0, -1.0, 1e-300, 1e300, math.nan, math.inf, -math.inf, 10**20,
-                parent[key] * -1, parent[key] * 1e6, parent[key] + 1e-9]), label="number")
+        elif (
+            action == "perturb"
+            and isinstance(parent[key], (int, float))
+            and not isinstance(parent[key], bool)
+        ):
+            parent[key] = data.draw(
+                st.sampled_from(
+                    [
+                        0,
+                        0.0,
+                        -1.0,
+                        1e-300,
+                        1e300,
+                        math.nan,
+                        math.inf,
+                        -math.inf,
+                        10**20,
+                        parent[key] * -1,
+                        parent[key] * 1e6,
+                        parent[key] + 1e-9,
+                    ]
+                ),
+                label="number",
+            )
         elif action == "add" and isinstance(parent, dict):
             parent[data.draw(KEYS, label="key")] = data.draw(scalars, label="value")
         elif action == "retype":
-            parent[key] = data.draw(st.sampled_from([str(parent[key]), [parent[key]],
-                                                     {"v": parent[key]}, None]), label="type")
+            parent[key] = data.draw(
+                st.sampled_from([str(parent[key]), [parent[key]], {"v": parent[key]}, None]),
+                label="type",
+            )
         if not doc:
             break
     return doc
@@ -112,9 +195,32 @@ def test_text_edits_of_the_bundled_scenarios(data):
     for _ in range(data.draw(st.integers(1, 3), label="edits")):
         i = data.draw(st.integers(0, len(text)), label="at")
         j = data.draw(st.integers(i, min(len(text), i + 8)), label="to")
-        text = text[:i] + data.draw(st.sampled_from(
-            ["", ":", " ", "\n", "[", "{", "&a", "*a", "!!python/none ", "- ", "\t", "'", "9e999",
-             ".nan", "#"]), label="insert") + text[j:]
+        text = (
+            text[:i]
+            + data.draw(
+                st.sampled_from(
+                    [
+                        "",
+                        ":",
+                        " ",
+                        "\n",
+                        "[",
+                        "{",
+                        "&a",
+                        "*a",
+                        "!!python/none ",
+                        "- ",
+                        "\t",
+                        "'",
+                        "9e999",
+                        ".nan",
+                        "#",
+                    ]
+                ),
+                label="insert",
+            )
+            + text[j:]
+        )
     outcome(text)
 
 

@@ -113,7 +113,8 @@ def test_topics_schemas_counts_metadata_and_crcs(run):
     v = json.loads(run_meta["versions"])
     assert v == versions() and {"mjchain", "mujoco", "numpy", "scipy"} <= set(v)
     assert json.loads(metadata["mjchain.summary"]["summary"]) == json.loads(
-        (out / "summary.json").read_text())
+        (out / "summary.json").read_text()
+    )
     for m in ("ideal", "sampled"):
         info = metadata[f"mjchain.mode.{m}"]
         assert info["status"] == "ok" and json.loads(info["end_time"]) == DURATION
@@ -160,8 +161,11 @@ def test_messages_follow_their_schemas_and_foxglove_shapes(run):
 def test_robot_message_times_are_the_simulated_time(run):
     result, _, out = run
     ts = result.results["sampled"].series
-    got = [(m.log_time, strict_json(m.data)["t"]) for m in iter_messages(out / LOG_NAME)
-           if m.topic == "/sampled/robot"]
+    got = [
+        (m.log_time, strict_json(m.data)["t"])
+        for m in iter_messages(out / LOG_NAME)
+        if m.topic == "/sampled/robot"
+    ]
     assert [t for _, t in got] == ts.t.tolist()
     assert [lt for lt, _ in got] == [round(t * 1e9) for t in ts.t.tolist()]
 
@@ -202,8 +206,7 @@ def test_compare_reports_a_difference(run, tmp_path, capsys):
     bad = json.loads(json.dumps(summary))
     bad["modes"]["sampled"]["final_position_error"] *= 1 + 1e-15
     bad["modes"]["ideal"]["wall_time"] += 1.0  # ignored
-    path = write_run(tmp_path / LOG_NAME, result.scenario, result.results, bad,
-                     summary["versions"])
+    path = write_run(tmp_path / LOG_NAME, result.scenario, result.results, bad, summary["versions"])
     assert main(["compare", str(path)]) == 1
     text = capsys.readouterr().out
     assert "modes.sampled.final_position_error" in text and "wall_time" not in text
@@ -212,15 +215,21 @@ def test_compare_reports_a_difference(run, tmp_path, capsys):
 
 def test_non_finite_and_extreme_values_round_trip(tmp_path):
     n = 9
-    special = np.array([np.nan, np.inf, -np.inf, -0.0, 0.0, 5e-324, 1.7976931348623157e308,
-                        1e-300, -123.456])
-    data = {c: np.linspace(-1, 1, n) for c in mlog.CHANNEL_UNITS if c not in (
-        "wheel_l_cmd", "wheel_r_cmd", "wheel_l", "wheel_r", "saturated", "roll", "pitch")}
+    special = np.array(
+        [np.nan, np.inf, -np.inf, -0.0, 0.0, 5e-324, 1.7976931348623157e308, 1e-300, -123.456]
+    )
+    data = {
+        c: np.linspace(-1, 1, n)
+        for c in mlog.CHANNEL_UNITS
+        if c
+        not in ("wheel_l_cmd", "wheel_r_cmd", "wheel_l", "wheel_r", "saturated", "roll", "pitch")
+    }
     data["t"] = np.arange(n) / 100.0
     data["rate"], data["V"], data["x2d"] = special, special[::-1].copy(), -special
     data["x"] = special  # the foxglove topics too
-    result = ModeResult("sampled", "diverged", 0.08, TimeSeries(data),
-                        message="non-finite control at t = 0.08 s")
+    result = ModeResult(
+        "sampled", "diverged", 0.08, TimeSeries(data), message="non-finite control at t = 0.08 s"
+    )
     s = short_scenario()
     path = write_run(tmp_path / LOG_NAME, s, {"sampled": result}, None, {})
     for m in iter_messages(path):
@@ -245,12 +254,26 @@ def _same(a: float, b: float) -> bool:
 def test_number_text_is_exact_for_any_double():
     rng = np.random.default_rng(7)
     bits = rng.integers(0, 2**64 - 1, 100_000, dtype=np.uint64, endpoint=True)
-    values = np.concatenate([
-        bits.view(np.float64),
-        rng.standard_normal(50_000) * 10.0 ** rng.integers(-40, 45, 50_000),
-        [0.1, 1.0, 30.0, 1e16, 1e17, 99999999999999999.0, 0.99999999999999994, 1e-38, 1e43,
-         2.0**53, -(2.0**60), 9.999999999999999e16],
-    ])
+    values = np.concatenate(
+        [
+            bits.view(np.float64),
+            rng.standard_normal(50_000) * 10.0 ** rng.integers(-40, 45, 50_000),
+            [
+                0.1,
+                1.0,
+                30.0,
+                1e16,
+                1e17,
+                99999999999999999.0,
+                0.99999999999999994,
+                1e-38,
+                1e43,
+                2.0**53,
+                -(2.0**60),
+                9.999999999999999e16,
+            ],
+        ]
+    )
     back = _decoded(values)
     assert all(_same(a, b) for a, b in zip(values.tolist(), back, strict=True))
 
@@ -267,8 +290,14 @@ def test_bulk_writing_gives_the_bytes_of_the_mcap_writer(run, tmp_path):
     result, summary, _ = run
     files = []
     for fast in (True, False):
-        w = RunLogWriter(tmp_path / f"f{fast}.mcap", result.scenario, {"x": "y"},
-                         ("ideal", "sampled"), fast=fast, chunk_size=50_000)
+        w = RunLogWriter(
+            tmp_path / f"f{fast}.mcap",
+            result.scenario,
+            {"x": "y"},
+            ("ideal", "sampled"),
+            fast=fast,
+            chunk_size=50_000,
+        )
         for r in result.results.values():
             w.add_mode(r)
         files.append(w.finish(summary).read_bytes())
@@ -283,8 +312,7 @@ def small_chunks(run, tmp_path_factory):
     """The short run re-logged with 64 KiB chunks (several per mode)."""
     result, summary, _ = run
     path = tmp_path_factory.mktemp("chunks") / LOG_NAME
-    w = RunLogWriter(path, result.scenario, versions(), tuple(result.results),
-                     chunk_size=64 * 1024)
+    w = RunLogWriter(path, result.scenario, versions(), tuple(result.results), chunk_size=64 * 1024)
     for r in result.results.values():
         w.add_mode(r)
     w.finish(summary)
@@ -294,17 +322,28 @@ def small_chunks(run, tmp_path_factory):
 def test_truncated_files_read_up_to_the_cut(small_chunks, tmp_path):
     result, path = small_chunks
     with open(path, "rb") as f:
-        official = [(c.topic, m.log_time, m.data)
-                    for _, c, m in make_reader(f, validate_crcs=True).iter_messages(
-                        log_time_order=False)]
+        official = [
+            (c.topic, m.log_time, m.data)
+            for _, c, m in make_reader(f, validate_crcs=True).iter_messages(log_time_order=False)
+        ]
     full = [(m.topic, m.log_time, m.data) for m in iter_messages(path)]
     assert full == official
     data = path.read_bytes()
-    chunk_starts = [c.chunk_start_offset for c in make_reader(open(path, "rb")).get_summary()
-                    .chunk_indexes]
+    chunk_starts = [
+        c.chunk_start_offset for c in make_reader(open(path, "rb")).get_summary().chunk_indexes
+    ]
     assert len(chunk_starts) >= 6
-    cuts = sorted({9, 100, 2000, *(s + d for s in chunk_starts[1:5] for d in (-1, 0, 1, 777)),
-                   len(data) // 2, len(data) - 1, len(data) - 100})
+    cuts = sorted(
+        {
+            9,
+            100,
+            2000,
+            *(s + d for s in chunk_starts[1:5] for d in (-1, 0, 1, 777)),
+            len(data) // 2,
+            len(data) - 1,
+            len(data) - 100,
+        }
+    )
     counts = []
     for cut in cuts:
         p = tmp_path / f"cut{cut}.mcap"
@@ -336,7 +375,10 @@ def _start_run(tmp_path: Path, out: Path) -> subprocess.Popen:
     scen.write_text(text)
     return subprocess.Popen(
         [sys.executable, "-m", "mjchain", "run", str(scen), "--mode", "ideal", "--out", str(out)],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
 
 
@@ -345,8 +387,13 @@ def test_interrupted_run_leaves_a_finalized_log(sig, tmp_path):
     out = tmp_path / "run"
     proc = _start_run(tmp_path, out)
     stdout, stderr = signal_when(  # once the mode is running
-        proc, lambda: list(tmp_path.glob(f".{out.name}.tmp-*/{LOG_NAME}.part")), sig,
-        timeout=30, settle=1.0, poll=0.02)
+        proc,
+        lambda: list(tmp_path.glob(f".{out.name}.tmp-*/{LOG_NAME}.part")),
+        sig,
+        timeout=30,
+        settle=1.0,
+        poll=0.02,
+    )
     assert proc.returncode == 130, (stdout, stderr)
     assert (out / "summary.json").exists() and not list(tmp_path.glob(".run.tmp-*"))
     with open(out / LOG_NAME, "rb") as f:
@@ -362,8 +409,7 @@ def test_interrupted_run_leaves_a_finalized_log(sig, tmp_path):
 
 
 @pytest.mark.parametrize("process", [True, False], ids=["log-process", "in-process"])
-def test_signal_while_logging_stops_the_run_before_the_next_mode(tmp_path, monkeypatch,
-                                                                  process):
+def test_signal_while_logging_stops_the_run_before_the_next_mode(tmp_path, monkeypatch, process):
     import mjchain.runner as runner
 
     finish = runner.ModeStream.finish
@@ -374,8 +420,7 @@ def test_signal_while_logging_stops_the_run_before_the_next_mode(tmp_path, monke
         finish(self, result)
 
     monkeypatch.setattr(runner.ModeStream, "finish", finish_and_signal)
-    run, _ = execute(short_scenario(), ("ideal", "sampled"), tmp_path / "r",
-                     log_process=process)
+    run, _ = execute(short_scenario(), ("ideal", "sampled"), tmp_path / "r", log_process=process)
     assert run.interrupted
     assert run.results["ideal"].status == "ok" and run.results["sampled"].status == "interrupted"
     logged = read_run(tmp_path / "r" / LOG_NAME)
@@ -403,8 +448,10 @@ def test_an_error_removes_the_temporary_folder(tmp_path, monkeypatch):
 
     def get_mode(name):
         if name == "sampled":
+
             def broken(scenario, sink=None):
                 raise RuntimeError("boom")
+
             return broken
         return real(name)
 
@@ -438,8 +485,10 @@ def test_diff_summaries():
     assert diff_summaries(a, json.loads(json.dumps(a))) == []
     b = {"modes": {"x": {"v": 1.5, "wall_time": 9.0, "l": [1]}}, "extra": 1}
     assert diff_summaries(a, b) == [
-        "modes.x.v: 1.0 != 1.5", "modes.x.l: 2 items != 1 items",
-        "k: null != (missing)", "extra: (missing) != 1",
+        "modes.x.v: 1.0 != 1.5",
+        "modes.x.l: 2 items != 1 items",
+        "k: null != (missing)",
+        "extra: (missing) != 1",
     ]
 
 

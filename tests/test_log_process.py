@@ -59,8 +59,9 @@ def opened(monkeypatch) -> list:
 
 def short(path: Path = PAPER, duration: float = 4.0) -> Scenario:
     text = path.read_text()
-    lines = [f"duration: {duration}" if ln.startswith("duration:") else ln
-             for ln in text.splitlines()]
+    lines = [
+        f"duration: {duration}" if ln.startswith("duration:") else ln for ln in text.splitlines()
+    ]
     return Scenario.from_text("\n".join(lines) + "\n", path)
 
 
@@ -72,8 +73,9 @@ def messages(path: Path) -> list[tuple[str, int, object]]:
 
 def metadata(path: Path) -> dict[str, dict]:
     run = read_run(path)
-    return {m: {k: v for k, v in info.items() if k != "wall_time"}
-            for m, info in run.mode_info.items()}
+    return {
+        m: {k: v for k, v in info.items() if k != "wall_time"} for m, info in run.mode_info.items()
+    }
 
 
 @LINUX
@@ -176,8 +178,13 @@ def test_a_killed_parent_leaves_a_finalized_log_of_what_it_streamed(tmp_path):
         print("start", flush=True)
         execute(s, ("mujoco",), Path({str(out)!r}), log_process=True)
     """)
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
 
     def parts() -> list[Path]:
         return list(tmp_path.glob(".r.tmp-*/run.mcap*"))
@@ -215,8 +222,9 @@ def log_process_block() -> int:
 
 @LINUX
 @pytest.mark.parametrize("mode", ["sampled", "mujoco"])
-def test_a_signal_while_a_block_is_handed_over_interrupts_the_run_cleanly(tmp_path,
-                                                                        monkeypatch, mode):
+def test_a_signal_while_a_block_is_handed_over_interrupts_the_run_cleanly(
+    tmp_path, monkeypatch, mode
+):
     """SIGINT arrives while the second block goes down the pipe: it is sent whole, the mode
     ends ``interrupted`` there, and the log, the summary and the series agree."""
     add_table = LogProcess.add_table
@@ -240,8 +248,7 @@ def test_a_signal_while_a_block_is_handed_over_interrupts_the_run_cleanly(tmp_pa
 
 
 @LINUX
-def test_a_message_cut_off_by_a_second_signal_fails_the_run_without_a_hang(tmp_path,
-                                                                         monkeypatch):
+def test_a_message_cut_off_by_a_second_signal_fails_the_run_without_a_hang(tmp_path, monkeypatch):
     """A second signal raises inside the pipe write (the escape hatch): the child finalizes
     what it received, the run fails with `LogError` and leaves nothing behind."""
     from multiprocessing.connection import Connection
@@ -325,12 +332,19 @@ def test_a_real_signal_during_a_streamed_sampled_mode(tmp_path, sig):
     scen.write_text(PAPER.read_text().replace("duration: 30.0", "duration: 3000.0"))
     out = tmp_path / "r"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "mjchain", "run", str(scen), "--mode", "sampled", "--out",
-         str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        [sys.executable, "-m", "mjchain", "run", str(scen), "--mode", "sampled", "--out", str(out)],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
     def streaming() -> bool:  # 2 MiB of the log written: blocks are flowing
-        return any(p.stat().st_size > 2 << 20 for p in tmp_path.glob(".r.tmp-*/run.mcap.part")
-                   if p.exists())
+        return any(
+            p.stat().st_size > 2 << 20
+            for p in tmp_path.glob(".r.tmp-*/run.mcap.part")
+            if p.exists()
+        )
 
     stdout, stderr = signal_when(proc, streaming, sig, timeout=60, settle=0.0, poll=0.01)
     assert proc.returncode == 130, (stdout, stderr)
@@ -342,8 +356,9 @@ def test_a_real_signal_during_a_streamed_sampled_mode(tmp_path, sig):
 
 
 @LINUX
-def test_a_log_that_cannot_be_written_is_a_clear_cli_error(tmp_path, monkeypatch, capsys,
-                                                          fresh_server):
+def test_a_log_that_cannot_be_written_is_a_clear_cli_error(
+    tmp_path, monkeypatch, capsys, fresh_server
+):
     """`mjchain run` whose log child fails: exit 2 with the cause, no traceback, no folder."""
     from mjchain.cli import main
 

@@ -276,7 +276,8 @@ def test_same_scenario_and_seed_give_identical_runs(noise):
     _assert_same_series(ts1, ts2)
     if noise:
         assert sum1["modes"]["mujoco"]["info"]["pose_noise"] == {
-            "position": 0.001, "heading": 0.001
+            "position": 0.001,
+            "heading": 0.001,
         }
 
 
@@ -339,10 +340,26 @@ def reference_loop(s: Scenario) -> dict[str, np.ndarray]:
             xm, ym, yawm = x, y, yaw
         theta_m = ctrl.unwrap(yawm)
         ev, row = ctrl.tick(t, xm, ym, theta_m)
-        wl, wr, sat = saturate(*wheel_speeds(ev.v, ev.omega, g.wheel_radius, g.track_width),
-                               g.wheel_speed_limit)
-        rows.append((t, x, y, true_theta, *row[4:], wl, wr, *robot.wheel_speeds(), sat,
-                     *robot.roll_pitch(), xm, ym, theta_m))
+        wl, wr, sat = saturate(
+            *wheel_speeds(ev.v, ev.omega, g.wheel_radius, g.track_width), g.wheel_speed_limit
+        )
+        rows.append(
+            (
+                t,
+                x,
+                y,
+                true_theta,
+                *row[4:],
+                wl,
+                wr,
+                *robot.wheel_speeds(),
+                sat,
+                *robot.roll_pitch(),
+                xm,
+                ym,
+                theta_m,
+            )
+        )
         if k == s.n_ticks:
             break
         pending.append((wl, wr))
@@ -352,12 +369,21 @@ def reference_loop(s: Scenario) -> dict[str, np.ndarray]:
     return {c: table[:, i] for i, c in enumerate(CHANNELS + MUJOCO_CHANNELS)}
 
 
-@pytest.mark.parametrize(("name", "changes"), [
-    ("fig2-circle-kexp", {"duration": 4.0}),
-    ("fig3-line-practical", {"duration": 4.0, "seed": 3,
-                             "mujoco": "{pose_noise: {position: 0.001, heading: 0.001}, "
-                                       "latency_ticks: 2}"}),
-], ids=["circle-kexp", "line-practical-noise-latency"])
+@pytest.mark.parametrize(
+    ("name", "changes"),
+    [
+        ("fig2-circle-kexp", {"duration": 4.0}),
+        (
+            "fig3-line-practical",
+            {
+                "duration": 4.0,
+                "seed": 3,
+                "mujoco": "{pose_noise: {position: 0.001, heading: 0.001}, latency_ticks: 2}",
+            },
+        ),
+    ],
+    ids=["circle-kexp", "line-practical-noise-latency"],
+)
 def test_fast_loop_equals_the_reference_loop(name, changes):
     """The mode's loop (fused controller step, one ``tolist`` of the state per tick, direct
     ``ctrl`` writes) gives the same doubles as the plain loop over the public APIs."""
@@ -387,7 +413,7 @@ def test_pose_noise_drawn_per_block_is_the_per_tick_stream():
         got += blocks.standard_normal((nxt - k, 3)).tolist()
         k = nxt
     assert sizes[:6] == [BLOCK_TICKS] * 4 + [18, BLOCK_TICKS]  # ticks 1024 … n − 32: cut short
-    assert got[:n + 1] == expected
+    assert got[: n + 1] == expected
     assert abs(expected[0][0]) > 0.0 and len({tuple(r) for r in got}) == len(got)  # real draws
 
 
@@ -579,12 +605,18 @@ def report(peaking: bool = True) -> None:  # pragma: no cover - fills docs/mujoc
         )
     if not peaking:
         return
-    print("scenario | status | saturated | onset st5 | max rate st5 | onset st10 | "
-          "max rate st10 | onset st20 | max rate st20 | first |rate|>10 after 10 s")
+    print(
+        "scenario | status | saturated | onset st5 | max rate st5 | onset st10 | "
+        "max rate st10 | onset st20 | max rate st20 | first |rate|>10 after 10 s"
+    )
     for name in sorted(PAPER):
         print(peaking_row(name))
-    for name in ("fig1-line-kexp", "fig3-line-practical", "fig2-circle-kexp",
-                 "fig4-circle-practical"):
+    for name in (
+        "fig1-line-kexp",
+        "fig3-line-practical",
+        "fig2-circle-kexp",
+        "fig4-circle-practical",
+    ):
         for duration in (60.0, 120.0):
             for label, changes in PEAKING_VARIANTS.items():
                 print(f"[{label}] " + peaking_row(name, duration=duration, **changes))

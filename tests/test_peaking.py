@@ -27,8 +27,10 @@ def _long(name: str) -> Scenario:
 
 @pytest.fixture(scope="module")
 def runs():
-    return {n: run_scenario(_long(n), ["ideal", "mujoco"]) for n in
-            ("fig1-line-kexp", "fig3-line-practical")}
+    return {
+        n: run_scenario(_long(n), ["ideal", "mujoco"])
+        for n in ("fig1-line-kexp", "fig3-line-practical")
+    }
 
 
 def test_k_exponential_peaks_in_mujoco(runs):

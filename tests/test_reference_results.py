@@ -28,9 +28,15 @@ RESULTS = ROOT / "results" / "paper"
 SUBSET = ("fig1-line-kexp", "fig4-circle-practical", "point-practical")
 RTOL, ATOL = 1e-6, 1e-9
 NUMERIC = (
-    "end_time", "final_position_error", "final_heading_error", "peaking_onset",
-    "max_control_deviation", "max_oscillator_rate", "saturated_ticks",
-    "vs_sampled_position_max", "vs_ideal_position_max",
+    "end_time",
+    "final_position_error",
+    "final_heading_error",
+    "peaking_onset",
+    "max_control_deviation",
+    "max_oscillator_rate",
+    "saturated_ticks",
+    "vs_sampled_position_max",
+    "vs_ideal_position_max",
 )
 
 
@@ -88,12 +94,19 @@ def test_rerun_matches_committed_peaking_study(name, mode):
     """Two of the peaking study's 90 s runs (the sampled loop's and the noisy MuJoCo one's
     onsets are the README's headline figures) against their committed summaries."""
     committed = json.loads((PEAKING / "runs" / f"peaking-{name}" / "summary.json").read_text())
-    m = run_scenario(load_scenario(ROOT / "scenarios" / "peaking" / f"{name}.yaml"),
-                     [mode]).summary()["modes"][mode]
+    m = run_scenario(
+        load_scenario(ROOT / "scenarios" / "peaking" / f"{name}.yaml"), [mode]
+    ).summary()["modes"][mode]
     ref = committed["modes"][mode]
     assert m["status"] == ref["status"]
-    for key in ("end_time", "peaking_onset", "control_spike_onset", "final_position_error",
-                "max_oscillator_rate", "max_control_deviation"):
+    for key in (
+        "end_time",
+        "peaking_onset",
+        "control_spike_onset",
+        "final_position_error",
+        "max_oscillator_rate",
+        "max_control_deviation",
+    ):
         got, want = m[key], ref[key]
         assert (got is None) == (want is None), key
         if got is not None:

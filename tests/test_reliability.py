@@ -51,8 +51,9 @@ def finalized_messages(path: Path) -> list[tuple[str, int, bytes]]:
     with open(path, "rb") as f:
         reader = make_reader(f, validate_crcs=True)
         assert reader.get_summary() is not None, f"{path} is not finalized"
-        return [(c.topic, m.log_time, m.data) for _, c, m in reader.iter_messages(
-            log_time_order=False)]
+        return [
+            (c.topic, m.log_time, m.data) for _, c, m in reader.iter_messages(log_time_order=False)
+        ]
 
 
 def rows(out: Path) -> list[dict[str, str]]:
@@ -73,19 +74,25 @@ def _dir_without_scenarios(tmp_path):
     (tmp_path / "empty").mkdir()
     (tmp_path / "empty" / "notes.txt").write_text("no scenarios here\n")
     return ["suite", str(tmp_path / "empty"), "--out", str(tmp_path / "out")], [
-        "empty", "found none"]
+        "empty",
+        "found none",
+    ]
 
 
 def _directory_as_file(tmp_path):
     (tmp_path / "dir.yaml").mkdir()
     return ["run", str(tmp_path / "dir.yaml"), "--out", str(tmp_path / "out")], [
-        "dir.yaml", "is a directory"]
+        "dir.yaml",
+        "is a directory",
+    ]
 
 
 def _not_utf8(tmp_path):
     (tmp_path / "latin1.yaml").write_bytes("name: caf\xe9\n".encode("latin-1"))
     return ["run", str(tmp_path / "latin1.yaml"), "--out", str(tmp_path / "out")], [
-        "latin1.yaml", "expected UTF-8 text"]
+        "latin1.yaml",
+        "expected UTF-8 text",
+    ]
 
 
 def _too_large(tmp_path):
@@ -96,8 +103,7 @@ def _too_large(tmp_path):
 def _unreadable(tmp_path):
     path = _good(tmp_path)
     if ROOT_USER:  # root reads anything: a path through a regular file fails for root too
-        return ["run", str(path / "x.yaml"), "--out", str(tmp_path / "out")], [
-            "good.yaml/x.yaml"]
+        return ["run", str(path / "x.yaml"), "--out", str(tmp_path / "out")], ["good.yaml/x.yaml"]
     path.chmod(0)
     return ["run", str(path), "--out", str(tmp_path / "out")], ["good.yaml", "cannot be read"]
 
@@ -107,33 +113,55 @@ def _duplicate_names(tmp_path):
     (tmp_path / "b").mkdir()
     _good(tmp_path / "b")
     return ["suite", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(tmp_path / "out")], [
-        "b/good.yaml", "name", "unique in the suite", "a/good.yaml"]
+        "b/good.yaml",
+        "name",
+        "unique in the suite",
+        "a/good.yaml",
+    ]
 
 
 def _run_output_exists(tmp_path):
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "summary.json").write_text("{}")
     return ["run", str(_good(tmp_path)), "--mode", "sampled", "--out", str(tmp_path / "out")], [
-        "out", "exists", "--force"]
+        "out",
+        "exists",
+        "--force",
+    ]
 
 
 def _suite_output_exists(tmp_path):
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "summary.csv").write_text("")
     return ["suite", str(_good(tmp_path)), "--out", str(tmp_path / "out")], [
-        "exists", "--force", "--resume"]
+        "exists",
+        "--force",
+        "--resume",
+    ]
 
 
 def _run_output_under_a_file(tmp_path):
     (tmp_path / "file.txt").write_text("")
-    return ["run", str(_good(tmp_path)), "--mode", "sampled", "--out",
-            str(tmp_path / "file.txt" / "out")], ["file.txt/out", "cannot be written"]
+    return [
+        "run",
+        str(_good(tmp_path)),
+        "--mode",
+        "sampled",
+        "--out",
+        str(tmp_path / "file.txt" / "out"),
+    ], ["file.txt/out", "cannot be written"]
 
 
 def _suite_output_under_a_file(tmp_path):
     (tmp_path / "file.txt").write_text("")
-    return ["suite", str(_good(tmp_path)), "--mode", "sampled", "--out",
-            str(tmp_path / "file.txt" / "out")], ["file.txt/out", "cannot be written"]
+    return [
+        "suite",
+        str(_good(tmp_path)),
+        "--mode",
+        "sampled",
+        "--out",
+        str(tmp_path / "file.txt" / "out"),
+    ], ["file.txt/out", "cannot be written"]
 
 
 def _output_read_only(tmp_path):
@@ -141,8 +169,14 @@ def _output_read_only(tmp_path):
         pytest.skip("chmod does not stop root (the 'under a file' cases cover root)")
     (tmp_path / "ro").mkdir()
     (tmp_path / "ro").chmod(0o555)
-    return ["suite", str(_good(tmp_path)), "--mode", "sampled", "--out",
-            str(tmp_path / "ro" / "out")], ["ro/out", "cannot be written"]
+    return [
+        "suite",
+        str(_good(tmp_path)),
+        "--mode",
+        "sampled",
+        "--out",
+        str(tmp_path / "ro" / "out"),
+    ], ["ro/out", "cannot be written"]
 
 
 # (id, setup(tmp_path) -> (argv, fragments the message must contain)); all exit 2
@@ -177,8 +211,7 @@ def test_bad_setups_exit_2_with_one_message(tmp_path, capsys, case_id, setup):
 
 
 @pytest.mark.parametrize("case_id, text, fragments", BAD, ids=[b[0] for b in BAD])
-def test_a_bad_file_stops_a_suite_before_anything_runs(tmp_path, capsys, case_id, text,
-                                                       fragments):
+def test_a_bad_file_stops_a_suite_before_anything_runs(tmp_path, capsys, case_id, text, fragments):
     """`mjchain suite` validates every file first: one bad file is exit 2, nothing written."""
     folder = tmp_path / "scen"
     folder.mkdir()
@@ -263,8 +296,9 @@ def test_a_runaway_after_peaking_is_diverged_not_ok():
     assert m["status"] == "diverged" and m["end_time"] == pytest.approx(46.14)
     assert "runaway" in m["message"] and "14.14 m" in m["message"]
     assert m["peaking_onset"] is not None and m["peaking_onset"] < m["end_time"]
-    off = Scenario.from_text(s.text.replace("peak_threshold: 1.0", "peak_threshold: 1.0\n"
-                                            "  diverge_error: null"), s.path)
+    off = Scenario.from_text(
+        s.text.replace("peak_threshold: 1.0", "peak_threshold: 1.0\n  diverge_error: null"), s.path
+    )
     assert run_scenario(off, ["mujoco"]).summary()["modes"]["mujoco"]["status"] == "ok"
 
 
@@ -279,11 +313,14 @@ def test_a_suite_carries_on_after_a_diverging_scenario(tmp_path):
     scen.mkdir()
     (scen / "a-diverging.yaml").write_text((DIVERGING / "unproven-gains.yaml").read_text())
     _good(scen, "z-good")
-    result = run_suite([scen], tmp_path / "out", jobs=1, plot=False, progress=False,
-                       modes=("sampled",))
+    result = run_suite(
+        [scen], tmp_path / "out", jobs=1, plot=False, progress=False, modes=("sampled",)
+    )
     assert not result.failed and not result.interrupted
     assert [(r["scenario"], r["status"]) for r in rows(tmp_path / "out")] == [
-        ("diverging-unproven-gains", "diverged"), ("z-good", "ok")]
+        ("diverging-unproven-gains", "diverged"),
+        ("z-good", "ok"),
+    ]
 
 
 # --------------------------------------------------------------------------- interruption
@@ -295,18 +332,33 @@ def _suite_folder(tmp_path: Path, long: bool) -> Path:
     """a-quick (0.5 s, finishes first), then three runs that take long unless ``long`` is off."""
     scen = tmp_path / "scen"
     scen.mkdir(exist_ok=True)
-    (scen / "a-quick.yaml").write_text(short("point-exp", 0.5).replace(
-        "name: paper-point-exp", "name: a-quick"))
+    (scen / "a-quick.yaml").write_text(
+        short("point-exp", 0.5).replace("name: paper-point-exp", "name: a-quick")
+    )
     for name in ("b-long", "c-long", "d-long"):
         text = short("fig2-circle-kexp", 300.0 if long else 0.5).replace(
-            "name: paper-fig2-circle-kexp", f"name: {name}")
+            "name: paper-fig2-circle-kexp", f"name: {name}"
+        )
         (scen / f"{name}.yaml").write_text(text + (LONG if long else ""))
     return scen
 
 
 def _suite_cmd(scen: Path, out: Path, *extra: str, jobs: int = 2) -> list[str]:
-    return [sys.executable, "-m", "mjchain", "suite", str(scen), "--out", str(out), "--jobs",
-            str(jobs), "--mode", "ideal", "--no-plots", *extra]
+    return [
+        sys.executable,
+        "-m",
+        "mjchain",
+        "suite",
+        str(scen),
+        "--out",
+        str(out),
+        "--jobs",
+        str(jobs),
+        "--mode",
+        "ideal",
+        "--no-plots",
+        *extra,
+    ]
 
 
 def _assert_complete_run_folders(runs: Path) -> dict[str, dict]:
@@ -322,21 +374,33 @@ def _assert_complete_run_folders(runs: Path) -> dict[str, dict]:
     return out
 
 
-@pytest.mark.parametrize("sig, jobs", [(signal.SIGINT, 2), (signal.SIGTERM, 2),
-                                       (signal.SIGTERM, 1)],
-                         ids=["SIGINT", "SIGTERM", "SIGTERM-jobs1"])
+@pytest.mark.parametrize(
+    "sig, jobs",
+    [(signal.SIGINT, 2), (signal.SIGTERM, 2), (signal.SIGTERM, 1)],
+    ids=["SIGINT", "SIGTERM", "SIGTERM-jobs1"],
+)
 def test_an_interrupted_suite_finalizes_and_resumes(sig, jobs, tmp_path):
     """Workers (``jobs=2``) or the suite's own process (``jobs=1``) stop at the signal."""
     scen, out = _suite_folder(tmp_path, long=True), tmp_path / "out"
-    proc = subprocess.Popen(_suite_cmd(scen, out, jobs=jobs), cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        _suite_cmd(scen, out, jobs=jobs),
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     stdout, stderr = signal_when(  # once one run finished, and the next has started
-        proc, (out / "runs" / "a-quick" / "summary.json").exists, sig, timeout=60, settle=0.5)
+        proc, (out / "runs" / "a-quick" / "summary.json").exists, sig, timeout=60, settle=0.5
+    )
     assert proc.returncode == 130, (stdout, stderr)
     assert "interrupted: 3 scenario(s) unfinished" in stderr and "Traceback" not in stderr
     status = {r["scenario"]: r["status"] for r in rows(out)}
-    assert status == {"a-quick": "ok", "b-long": "interrupted", "c-long": "interrupted",
-                      "d-long": "interrupted"}
+    assert status == {
+        "a-quick": "ok",
+        "b-long": "interrupted",
+        "c-long": "interrupted",
+        "d-long": "interrupted",
+    }
     assert "interrupted" in (out / "summary.md").read_text()
     kept = _assert_complete_run_folders(out / "runs")
     assert kept["a-quick"]["modes"]["ideal"]["status"] == "ok"
@@ -349,8 +413,9 @@ def test_an_interrupted_suite_finalizes_and_resumes(sig, jobs, tmp_path):
 
     # --resume: the finished run is kept as it is, only the rest runs (shortened, to be quick)
     _suite_folder(tmp_path, long=False)
-    again = subprocess.run(_suite_cmd(scen, out, "--resume"), cwd=ROOT, capture_output=True,
-                           text=True, timeout=120)
+    again = subprocess.run(
+        _suite_cmd(scen, out, "--resume"), cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
     assert again.returncode == 0, again.stderr
     assert "1 complete run(s) kept, 3 to run" in again.stderr
     assert quick.stat().st_mtime_ns == stamp
@@ -363,20 +428,26 @@ def test_resume_reruns_changed_and_incomplete_runs(tmp_path):
     run_suite([scen], out, jobs=1, modes=("sampled",), plot=False, progress=False)
     (out / "runs" / "b-long" / "summary.json").unlink()  # incomplete
     text = (scen / "c-long.yaml").read_text()
-    (scen / "c-long.yaml").write_text(text.replace("seed: 0", "seed: 3") if "seed:" in text
-                                      else text + "seed: 3\n")  # changed: another hash
-    stamps = {p.name: (p / "summary.json").stat().st_mtime_ns
-              for p in (out / "runs").iterdir() if (p / "summary.json").exists()}
-    result = run_suite([scen], out, jobs=1, modes=("sampled",), plot=False, progress=False,
-                       resume=True)
+    (scen / "c-long.yaml").write_text(
+        text.replace("seed: 0", "seed: 3") if "seed:" in text else text + "seed: 3\n"
+    )  # changed: another hash
+    stamps = {
+        p.name: (p / "summary.json").stat().st_mtime_ns
+        for p in (out / "runs").iterdir()
+        if (p / "summary.json").exists()
+    }
+    result = run_suite(
+        [scen], out, jobs=1, modes=("sampled",), plot=False, progress=False, resume=True
+    )
     assert [o.name for o in result.outcomes if o.kept] == ["a-quick", "d-long"]
     after = {p.name: (p / "summary.json").stat().st_mtime_ns for p in (out / "runs").iterdir()}
     assert after["a-quick"] == stamps["a-quick"] and after["d-long"] == stamps["d-long"]
     assert after["c-long"] != stamps["c-long"] and "b-long" in after
     assert [r["status"] for r in rows(out)] == ["ok"] * 4
     # other modes than the kept run's: run again
-    result = run_suite([scen], out, jobs=1, modes=("ideal",), plot=False, progress=False,
-                       resume=True)
+    result = run_suite(
+        [scen], out, jobs=1, modes=("ideal",), plot=False, progress=False, resume=True
+    )
     assert not [o for o in result.outcomes if o.kept]
 
 
@@ -387,7 +458,8 @@ def _determinism_folder(tmp_path: Path) -> Path:
     scen = tmp_path / "scen"
     scen.mkdir()
     noisy = short("fig2-circle-kexp", 1.5, seed=7) + (
-        "mujoco: {pose_noise: {position: 0.001, heading: 0.001}, latency_ticks: 1}\n")
+        "mujoco: {pose_noise: {position: 0.001, heading: 0.001}, latency_ticks: 1}\n"
+    )
     (scen / "circle-noisy.yaml").write_text(noisy)
     (scen / "point.yaml").write_text(short("point-practical", 1.5))
     return scen
@@ -399,8 +471,9 @@ def test_serial_and_parallel_suites_are_identical(mode, tmp_path):
     message payloads, whether the suite runs serially or in two worker processes."""
     scen = _determinism_folder(tmp_path)
     for jobs in (1, 2):
-        run_suite([scen], tmp_path / f"j{jobs}", jobs=jobs, modes=(mode,), plot=False,
-                  progress=False)
+        run_suite(
+            [scen], tmp_path / f"j{jobs}", jobs=jobs, modes=(mode,), plot=False, progress=False
+        )
     names = sorted(p.name for p in (tmp_path / "j1" / "runs").iterdir())
     assert names == ["paper-fig2-circle-kexp", "paper-point-practical"]
     for name in names:
@@ -463,7 +536,8 @@ def test_resume_reruns_runs_of_an_older_summary_format(tmp_path):
     old = json.loads(path.read_text())
     del old["format"]  # as written before the format was recorded
     path.write_text(json.dumps(old))
-    result = run_suite([scen], out, jobs=1, modes=("sampled",), plot=False, progress=False,
-                       resume=True)
+    result = run_suite(
+        [scen], out, jobs=1, modes=("sampled",), plot=False, progress=False, resume=True
+    )
     assert [o.name for o in result.outcomes if o.kept] == ["b-long", "c-long", "d-long"]
     assert "format" in json.loads(path.read_text())

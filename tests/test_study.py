@@ -65,8 +65,11 @@ def test_onset_table_reads_the_runs(tmp_path):
             path = d / "summary.json"
             summary = json.loads(path.read_text()) if path.exists() else {"modes": {}}
             summary["modes"][s.mode] = {
-                "status": "ok", "end_time": 90.0, "peaking_onset": 20.0 + i,
-                "final_position_error": 0.01, "max_oscillator_rate": 7.0,
+                "status": "ok",
+                "end_time": 90.0,
+                "peaking_onset": 20.0 + i,
+                "final_position_error": 0.01,
+                "max_oscillator_rate": 7.0,
                 "max_control_deviation": 0.5,
             }
             path.write_text(json.dumps(summary))
@@ -80,8 +83,13 @@ def test_onset_table_reads_the_runs(tmp_path):
 def test_mechanism_figure_has_its_panels():
     sc = variant("fig2-circle-kexp", duration=4.0)
     run = run_scenario(sc, ["sampled", "mujoco"])
-    fig = plot_mechanism({m: r.series for m, r in run.results.items()}, title="t",
-                         settle_time=1.0, rate_threshold=5.0, k3=1.5)
+    fig = plot_mechanism(
+        {m: r.series for m, r in run.results.items()},
+        title="t",
+        settle_time=1.0,
+        rate_threshold=5.0,
+        k3=1.5,
+    )
     gids = [a.get_gid() for a in fig.axes]
     assert gids == list(MECHANISM_PANELS)
     for a in fig.axes:
@@ -115,13 +123,25 @@ def test_a_diverged_run_never_makes_a_claim_hold(tmp_path):
     """Null figures of a diverged run (non-finite at the end) give ❌, not a crash."""
     run = tmp_path / "paper" / "runs" / "paper-fig4-circle-practical"
     run.mkdir(parents=True)
-    m = {"status": "diverged", "end_time": 3.2, "final_position_error": None,
-         "final_chained_error": [None, None, None], "final_speed_gap": None,
-         "peaking_onset": None, "max_oscillator_rate": None,
-         "lyapunov": {"decay_rate": None, "fit_from": 5.0}}
-    run.joinpath("summary.json").write_text(json.dumps({
-        "modes": {"sampled": m}, "controller": {"k1": 0.2, "delta": 0.1},
-        "analysis": {"settle_time": 5.0}}))
+    m = {
+        "status": "diverged",
+        "end_time": 3.2,
+        "final_position_error": None,
+        "final_chained_error": [None, None, None],
+        "final_speed_gap": None,
+        "peaking_onset": None,
+        "max_oscillator_rate": None,
+        "lyapunov": {"decay_rate": None, "fit_from": 5.0},
+    }
+    run.joinpath("summary.json").write_text(
+        json.dumps(
+            {
+                "modes": {"sampled": m},
+                "controller": {"k1": 0.2, "delta": 0.1},
+                "analysis": {"settle_time": 5.0},
+            }
+        )
+    )
     rows = {r["claim"]: r for r in claims_table(tmp_path / "paper")}
     assert rows[V_CLAIM]["sampled"][1] is False
     assert "(diverged)" in rows[V_CLAIM]["sampled"][0]
@@ -158,15 +178,28 @@ def test_mechanism_figure_marks_the_onset_in_every_panel():
     t = np.linspace(0.0, 20.0, 2001)
     rate = np.where(t < 12.0, 0.5, 20.0)  # runs away at 12 s
     zeros = np.zeros_like(t)
-    ts = {"t": t, "V": np.exp(-0.4 * t), "z": 1e-3 + zeros, "rate": rate, "u1": rate * 1e-2,
-          "u1r": zeros, "u2": zeros, "u2r": zeros, "x": t, "xr": t + 0.01, "y": zeros,
-          "yr": zeros}
-    fig = plot_mechanism({"synthetic": ts}, title="t", settle_time=5.0, rate_threshold=5.0,
-                         k3=1.5)
+    ts = {
+        "t": t,
+        "V": np.exp(-0.4 * t),
+        "z": 1e-3 + zeros,
+        "rate": rate,
+        "u1": rate * 1e-2,
+        "u1r": zeros,
+        "u2": zeros,
+        "u2r": zeros,
+        "x": t,
+        "xr": t + 0.01,
+        "y": zeros,
+        "yr": zeros,
+    }
+    fig = plot_mechanism({"synthetic": ts}, title="t", settle_time=5.0, rate_threshold=5.0, k3=1.5)
     for ax in fig.axes:
-        marks = [ln for ln in ax.get_lines()
-                 if len(set(np.atleast_1d(ln.get_xdata()))) == 1
-                 and np.atleast_1d(ln.get_xdata())[0] == pytest.approx(12.0, abs=0.011)]
+        marks = [
+            ln
+            for ln in ax.get_lines()
+            if len(set(np.atleast_1d(ln.get_xdata()))) == 1
+            and np.atleast_1d(ln.get_xdata())[0] == pytest.approx(12.0, abs=0.011)
+        ]
         assert marks, f"no onset line on {ax.get_gid()}"
     notes = [tx.get_text() for tx in fig.axes[1].texts]
     assert any("onset 12.00 s" in n for n in notes), notes

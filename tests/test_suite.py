@@ -35,8 +35,7 @@ def _rows(out):
 
 def test_parallel_equals_serial_and_failures_are_isolated(suite_dir, tmp_path):
     serial = run_suite([suite_dir], tmp_path / "serial", jobs=1, plot=False, progress=False)
-    parallel = run_suite([suite_dir], tmp_path / "parallel", jobs=2, plot=False,
-                         progress=False)
+    parallel = run_suite([suite_dir], tmp_path / "parallel", jobs=2, plot=False, progress=False)
     assert _rows(tmp_path / "serial") == _rows(tmp_path / "parallel")
     for result in (serial, parallel):
         assert [o.name for o in result.failed] == ["broken"]
@@ -60,10 +59,11 @@ def test_parallel_equals_serial_and_failures_are_isolated(suite_dir, tmp_path):
 def test_duplicate_names_are_reported(tmp_path):
     for i in range(2):
         (tmp_path / f"s{i}.yaml").write_text(
-            re.sub(r"^duration: .*$", "duration: 1.0", PAPER["point-exp"].read_text(),
-                   flags=re.M))
-    result = run_suite([tmp_path], tmp_path / "out", jobs=1, plot=False, progress=False,
-                       modes=("sampled",))
+            re.sub(r"^duration: .*$", "duration: 1.0", PAPER["point-exp"].read_text(), flags=re.M)
+        )
+    result = run_suite(
+        [tmp_path], tmp_path / "out", jobs=1, plot=False, progress=False, modes=("sampled",)
+    )
     assert len(result.failed) == 1
     assert "unique" in result.failed[0].error
 
@@ -74,8 +74,12 @@ def test_figure_has_the_paper_panels(tmp_path):
     s = variant("fig2-circle-kexp", duration=8.0)
     run = run_scenario(s, ["ideal", "sampled", "mujoco"])
     summary = run.summary()
-    fig = plot_run({m: r.series for m, r in run.results.items()}, title=title_for(summary),
-                   settle_time=5.0, peak_threshold=1.0)
+    fig = plot_run(
+        {m: r.series for m, r in run.results.items()},
+        title=title_for(summary),
+        settle_time=5.0,
+        peak_threshold=1.0,
+    )
     axes = {a.get_gid(): a for a in fig.axes}
     assert set(axes) == set(PANELS)
     assert axes["c-locus"].get_xlabel() == "x (m)"

@@ -128,8 +128,9 @@ def test_arc_step_is_exact(x, y, th, v, w):
         k3 = f(s + dt / 2 * k2)
         k4 = f(s + dt * k3)
         s = s + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    np.testing.assert_allclose([xa, ya, tha], s, rtol=0, atol=1e-12 * (1 + abs(v) + abs(x)
-                                                                        + abs(y) + abs(th)))
+    np.testing.assert_allclose(
+        [xa, ya, tha], s, rtol=0, atol=1e-12 * (1 + abs(v) + abs(x) + abs(y) + abs(th))
+    )
 
 
 def test_arc_step_straight_limit_is_continuous():

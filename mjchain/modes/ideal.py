@@ -64,8 +64,12 @@ def run(scenario: Scenario) -> ModeResult:
     ticks = np.arange(n + 1) / scenario.spec.control_rate
     s0 = initial_state(scenario)
     solver = SOLVERS[cfg.method](
-        closed_loop_rhs(scenario), 0.0, s0, t_bound=float(ticks[-1]),
-        rtol=cfg.rtol, atol=cfg.atol,
+        closed_loop_rhs(scenario),
+        0.0,
+        s0,
+        t_bound=float(ticks[-1]),
+        rtol=cfg.rtol,
+        atol=cfg.atol,
     )
     states = [s0[None, :]]
     k = 1  # next tick to output
@@ -119,6 +123,8 @@ def _series(scenario: Scenario, t: np.ndarray, table: np.ndarray) -> TimeSeries:
     ev = evaluate(scenario.controller, ref, x, y, th, x2d)
     values = row(t, x, y, th, x2d, ref, ev)
     return TimeSeries(
-        {c: np.broadcast_to(np.asarray(v, dtype=float), t.shape).copy()
-         for c, v in zip(CHANNELS, values, strict=True)}
+        {
+            c: np.broadcast_to(np.asarray(v, dtype=float), t.shape).copy()
+            for c, v in zip(CHANNELS, values, strict=True)
+        }
     )

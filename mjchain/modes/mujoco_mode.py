@@ -72,7 +72,9 @@ def steps_per_tick(scenario: Scenario, timestep: float) -> int:
     if nstep < 1 or abs(ratio - nstep) > 1e-6 * ratio:
         raise ScenarioError(
             MSG_FIELD.format(
-                file=scenario.path or "<scenario>", field="mujoco.timestep", where="",
+                file=scenario.path or "<scenario>",
+                field="mujoco.timestep",
+                where="",
                 expected=f"a physics timestep dividing the control period {scenario.dt:g} s",
                 got=f"{timestep:g} s ({ratio:.4g} steps per tick)",
             )
@@ -129,11 +131,11 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
             t = k * dt
             q, qd = qpos.tolist(), qvel.tolist()
             if site_at_origin:
-                x, y, _, w, qx, qy, qz = q[a:a + 7]
+                x, y, _, w, qx, qy, qz = q[a : a + 7]
                 yaw = atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
             else:  # the axle midpoint is off the body origin: the robot's own read-out
                 x, y, yaw = pose()
-                w, qx, qy, qz = q[a + 3:a + 7]
+                w, qx, qy, qz = q[a + 3 : a + 7]
             roll = atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
             sp = 2.0 * (w * qy - qz * qx)
             pitch = asin(1.0 if sp > 1.0 else -1.0 if sp < -1.0 else sp)
@@ -162,8 +164,7 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
                 if finite:
                     wl, wr, sat = saturate(wl, wr, limit)
                     saturated_ticks += sat
-                diverged = (not finite or (warnings and _unstable(robot))
-                            or not robot.is_finite())
+                diverged = not finite or (warnings and _unstable(robot)) or not robot.is_finite()
             # (a tuple concatenation: faster than unpacking into a new display)
             append(row + (wl, wr, qd[dl], qd[dr], sat, roll, pitch, xm, ym, theta_m))  # noqa: RUF005
             # MuJoCo reports an instability through the warning callback (the first time each

@@ -57,8 +57,11 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
         status=status,
         end_time=t,
         series=series,
-        info={"control_rate": scenario.spec.control_rate, "hold": "zero-order",
-              "integration": "closed-form unicycle arcs"},
+        info={
+            "control_rate": scenario.spec.control_rate,
+            "hold": "zero-order",
+            "integration": "closed-form unicycle arcs",
+        },
         message=message,
         wall_time=time.perf_counter() - wall0,
     )
