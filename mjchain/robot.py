@@ -33,6 +33,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from .assets import DEFAULT_MODEL
+
 __all__ = [
     "DEFAULT_MODEL",
     "DiffDriveRobot",
@@ -40,7 +42,6 @@ __all__ = [
     "RobotModelError",
 ]
 
-DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "models" / "diffdrive.xml"
 
 # Element names the code relies on (names only -- every number comes from the model).
 CHASSIS_BODY = "chassis"

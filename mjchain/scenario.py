@@ -17,6 +17,7 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from .assets import DEFAULT_MODEL
 from .controllers import Gains, UniversalController, gain_violations
 from .references import Circle, Line, Point, Reference
 
@@ -414,7 +415,6 @@ def _model_timestep(path: Path) -> float:
     return float(option.get("timestep", 0.002)) if option is not None else 0.002
 
 
-DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "models" / "diffdrive.xml"
 _DEFAULT_TIMESTEP: list[float] = []  # cache of the bundled model's timestep
 
 

@@ -1,0 +1,17 @@
+"""Files shipped inside the package: the bundled robot model.
+
+The project's top-level ``models/`` folder is installed as the data package ``mjchain.models``
+(``pyproject.toml``), so the robot is found the same way from a source checkout, an editable
+install or a wheel, from any working folder.
+"""
+
+from __future__ import annotations
+
+from importlib.resources import files
+from pathlib import Path
+
+__all__ = ["DEFAULT_MODEL"]
+
+# MuJoCo reads models by file name, so the resource must be a real file (it is, for a source
+# tree and for an installed wheel; a zipped install is not supported).
+DEFAULT_MODEL = Path(str(files("mjchain.models").joinpath("diffdrive.xml")))

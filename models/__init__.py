@@ -1,0 +1,1 @@
+"""The bundled MJCF robot models, installed as the data package ``mjchain.models``."""
