@@ -13,6 +13,7 @@ import json
 import sys
 from pathlib import Path
 
+from .diff import Tolerances
 from .scenario import MODE_NAMES, ScenarioError
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -71,6 +72,15 @@ def cmd_validate(args) -> int:
         warn = f" ({len(s.warnings)} warning(s))" if s.warnings else ""
         print(f"{path}: ok: {s.name}, {s.spec.controller.kind} on {s.reference.kind}{warn}")
     return EXIT_USAGE if failed else EXIT_OK
+
+
+def cmd_diff(args) -> int:
+    from .diff import diff_folders
+
+    tol = Tolerances(time=args.time_tol, rtol=args.rtol, atol=args.atol)
+    result = diff_folders(args.a, args.b, tol)
+    print(result.report(full=args.all))
+    return EXIT_OK if result.agree else EXIT_ERROR
 
 
 def cmd_schema(args) -> int:
@@ -343,6 +353,24 @@ def build_parser() -> argparse.ArgumentParser:
     bench_arguments(be)
     be.set_defaults(func=cmd_bench)
 
+    d = sub.add_parser(
+        "diff",
+        help="the figures that moved between two results folders (exit 1 if beyond tolerance)",
+    )
+    d.add_argument("a", help="results folder, e.g. the committed results/paper")
+    d.add_argument("b", help="results folder to compare with it, e.g. a rerun")
+    d.add_argument(
+        "--time-tol", type=float, default=Tolerances.time, help="s, onsets and end times (0.5)"
+    )
+    d.add_argument(
+        "--rtol", type=float, default=Tolerances.rtol, help="relative, other figures (1e-6)"
+    )
+    d.add_argument(
+        "--atol", type=float, default=Tolerances.atol, help="absolute, other figures (1e-9)"
+    )
+    d.add_argument("--all", action="store_true", help="list every figure that moved")
+    d.set_defaults(func=cmd_diff)
+
     s = sub.add_parser("schema", help="print the scenario JSON Schema")
     s.set_defaults(func=cmd_schema)
     return p
@@ -350,24 +378,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from .log import LogError
-    from .peaking import StudyError
-    from .robot import RobotModelError
-    from .runner import OutputError
-
     try:
         return args.func(args)
-    except (ScenarioError, OutputError, RobotModelError, StudyError) as exc:
-        print(f"mjchain: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except LogError as exc:  # a log that cannot be written (e.g. the disk is full)
-        print(f"mjchain: error: {exc}", file=sys.stderr)
-        return exc.exit_code
     except KeyboardInterrupt:
         print("mjchain: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:
         return EXIT_OK
+    except Exception as exc:
+        # The package's user-facing errors (ScenarioError, OutputError, RobotModelError,
+        # StudyError, LogError, ResultsError) carry their exit code: one line, no traceback.
+        # Caught by that attribute so that no command imports the modules of another.
+        code = getattr(exc, "exit_code", None)
+        if not isinstance(code, int):
+            raise
+        print(f"mjchain: error: {exc}", file=sys.stderr)
+        return code
 
 
 if __name__ == "__main__":

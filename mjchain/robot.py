@@ -75,6 +75,8 @@ class RobotModelError(ValueError):
         message: the underlying reason -- MuJoCo's own error text when loading failed.
     """
 
+    exit_code = 2  # a user's mistake (the CLI prints it, no traceback)
+
     def __init__(self, path, message: str):
         self.path = str(path)
         self.message = str(message)
