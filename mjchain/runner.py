@@ -50,23 +50,20 @@ class OutputError(Exception):
     exit_code = 2
 
 
+RECORDED = ("numpy", "scipy", "mujoco", "mcap", "matplotlib", "pydantic", "pyyaml")
+
+
 def versions() -> dict[str, str]:
-    """Exact versions of mjchain and the numerical stack (recorded with every result)."""
-    import numpy
-    import scipy
+    """Exact versions of mjchain, Python and every runtime dependency (recorded with every
+    result; the lock, constraints.txt, pins the same)."""
+    from importlib.metadata import PackageNotFoundError, version
 
-    out = {
-        "mjchain": __version__,
-        "python": sys.version.split()[0],
-        "numpy": numpy.__version__,
-        "scipy": scipy.__version__,
-    }
-    try:
-        import mujoco
-
-        out["mujoco"] = mujoco.__version__
-    except ImportError:  # pragma: no cover - mujoco is a hard dependency
-        out["mujoco"] = "not installed"
+    out = {"mjchain": __version__, "python": sys.version.split()[0]}
+    for lib in RECORDED:
+        try:
+            out[lib] = version(lib)
+        except PackageNotFoundError:  # pragma: no cover - all are hard dependencies
+            out[lib] = "not installed"
     return out
 
 

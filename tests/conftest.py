@@ -48,3 +48,39 @@ def signal_when(
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+# ----------------------------------------------------------------------- exact vs science
+# Exact regression numbers (relative 1e-6, exact end times) hold only with the library versions
+# the committed results were made with: the lock, constraints.txt. Science checks always run.
+NUMERICAL = ("mujoco", "numpy", "scipy")
+
+
+def _locked() -> dict[str, str]:
+    pins = {}
+    for line in (ROOT / "constraints.txt").read_text().splitlines():
+        name, sep, version = line.partition("==")
+        if sep and not line.startswith("#"):
+            pins[name.strip().lower()] = version.strip()
+    return pins
+
+
+LOCKED = _locked()
+
+
+def _version_mismatch() -> str | None:
+    from importlib.metadata import version
+
+    moved = [
+        f"{lib} {version(lib)} installed, {LOCKED[lib]} locked"
+        for lib in NUMERICAL
+        if version(lib) != LOCKED[lib]
+    ]
+    if not moved:
+        return None
+    return "exact regression numbers need the locked versions (constraints.txt): " + "; ".join(
+        moved
+    )
+
+
+exact = pytest.mark.skipif(_version_mismatch() is not None, reason=_version_mismatch() or "")

@@ -8,7 +8,9 @@ change that moves a published figure fails here and the results must be regenera
 Tolerances: relative 1e-6 (absolute 1e-9 m / rad / s near zero) on every number; statuses and
 the presence of a peaking onset must match exactly. The runs are deterministic on one machine
 (tests/test_reliability.py); the tolerance leaves room only for floating-point differences
-between builds of the same library versions (results/paper/versions.json).
+between builds of the same library versions. These exact tests run only with the locked
+versions (constraints.txt, which results/*/versions.json agree with) and skip otherwise, naming
+both; tests/test_science_regression.py checks what must hold on any supported version.
 """
 
 from __future__ import annotations
@@ -18,9 +20,9 @@ import json
 import math
 
 import pytest
-from conftest import PAPER, ROOT
+from conftest import LOCKED, NUMERICAL, PAPER, ROOT, exact
 
-from mjchain.runner import run_scenario, versions
+from mjchain.runner import run_scenario
 from mjchain.scenario import load_scenario
 from mjchain.suite import ScenarioOutcome, SuiteResult
 
@@ -61,15 +63,17 @@ def rerun():
     return rows
 
 
-def test_committed_results_were_made_with_these_versions():
-    made = json.loads((RESULTS / "versions.json").read_text())
-    now = versions()
-    for lib in ("mujoco", "numpy", "scipy"):
-        assert made[lib].split(".")[:2] == now[lib].split(".")[:2], (
-            f"results/paper was made with {lib} {made[lib]}, this is {now[lib]}: regenerate it"
+@pytest.mark.parametrize("folder", ["paper", "peaking"])
+def test_committed_results_were_made_with_the_locked_versions(folder):
+    made = json.loads((ROOT / "results" / folder / "versions.json").read_text())
+    for lib in NUMERICAL:
+        assert made[lib] == LOCKED[lib], (
+            f"results/{folder} was made with {lib} {made[lib]}, constraints.txt locks "
+            f"{LOCKED[lib]}: regenerate the results or the lock"
         )
 
 
+@exact
 def test_rerun_matches_committed_summary(rerun):
     committed = _committed()
     assert len(rerun) == 3 * len(SUBSET)
@@ -89,6 +93,7 @@ def test_rerun_matches_committed_summary(rerun):
 PEAKING = ROOT / "results" / "peaking"
 
 
+@exact
 @pytest.mark.parametrize("name, mode", [("circle-dynamics", "sampled"), ("circle-full", "mujoco")])
 def test_rerun_matches_committed_peaking_study(name, mode):
     """Two of the peaking study's 90 s runs (the sampled loop's and the noisy MuJoCo one's

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PAPER, ROOT, signal_when, variant
+from conftest import PAPER, ROOT, exact, signal_when, variant
 from mcap.reader import make_reader
 from test_scenario import BAD
 
@@ -287,19 +287,32 @@ def test_metrics_ignore_non_finite_samples():
     json.dumps(m, allow_nan=False)
 
 
-def test_a_runaway_after_peaking_is_diverged_not_ok():
+RUNAWAY = dict(duration=50.0, mujoco="{latency_ticks: 1}")  # Fig. 1, one tick of latency
+
+
+@pytest.fixture(scope="module")
+def runaway_run():
+    return run_scenario(variant("fig1-line-kexp", **RUNAWAY), ["mujoco"]).summary()["modes"]
+
+
+def test_a_runaway_after_peaking_is_diverged_not_ok(runaway_run):
     """Fig. 1 (K-exponential), mujoco, one tick of latency: the robot peaks and then runs away
-    (45 m off the line by 120 s, measured); the bound max(10 × 1.41 m, 10 m) stops it at 46.14 s.
+    (45 m off the line by 120 s, measured); the bound max(10 × 1.41 m, 10 m) stops it after
+    the onset (46.14 s with the locked MuJoCo 4.0.1, 46.01 s with 4.1.0).
     Without latency the same scenario stays 'ok' (and peaks: tests/test_peaking.py)."""
-    s = variant("fig1-line-kexp", duration=50.0, mujoco="{latency_ticks: 1}")
-    m = run_scenario(s, ["mujoco"]).summary()["modes"]["mujoco"]
-    assert m["status"] == "diverged" and m["end_time"] == pytest.approx(46.14)
-    assert "runaway" in m["message"] and "14.14 m" in m["message"]
-    assert m["peaking_onset"] is not None and m["peaking_onset"] < m["end_time"]
+    m = runaway_run["mujoco"]
+    assert m["status"] == "diverged" and "runaway" in m["message"] and "14.14 m" in m["message"]
+    assert m["peaking_onset"] is not None and m["peaking_onset"] < m["end_time"] < 50.0
+    s = variant("fig1-line-kexp", **RUNAWAY)
     off = Scenario.from_text(
         s.text.replace("peak_threshold: 1.0", "peak_threshold: 1.0\n  diverge_error: null"), s.path
     )
     assert run_scenario(off, ["mujoco"]).summary()["modes"]["mujoco"]["status"] == "ok"
+
+
+@exact
+def test_the_runaway_ends_at_its_locked_time(runaway_run):
+    assert runaway_run["mujoco"]["end_time"] == pytest.approx(46.14)
 
 
 def test_bound_runaway_keeps_ordinary_runs():
