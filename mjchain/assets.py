@@ -1,8 +1,9 @@
 """Files shipped inside the package: the bundled robot model.
 
 The project's top-level ``models/`` folder is installed as the data package ``mjchain.models``
-(``pyproject.toml``), so the robot is found the same way from a source checkout, an editable
-install or a wheel, from any working folder.
+(``pyproject.toml``), so the robot is found the same way from an editable install of a checkout
+or from a wheel, whatever the working folder (mjchain must be installed: a bare checkout on
+``PYTHONPATH`` does not map ``models/`` into the package).
 """
 
 from __future__ import annotations

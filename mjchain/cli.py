@@ -13,7 +13,6 @@ import json
 import sys
 from pathlib import Path
 
-from .diff import Tolerances
 from .scenario import MODE_NAMES, ScenarioError
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -75,9 +74,10 @@ def cmd_validate(args) -> int:
 
 
 def cmd_diff(args) -> int:
-    from .diff import diff_folders
+    from .diff import Tolerances, diff_folders
 
-    tol = Tolerances(time=args.time_tol, rtol=args.rtol, atol=args.atol)
+    given = {"time": args.time_tol, "rtol": args.rtol, "atol": args.atol}
+    tol = Tolerances(**{k: v for k, v in given.items() if v is not None})
     result = diff_folders(args.a, args.b, tol)
     print(result.report(full=args.all))
     return EXIT_OK if result.agree else EXIT_ERROR
@@ -359,15 +359,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     d.add_argument("a", help="results folder, e.g. the committed results/paper")
     d.add_argument("b", help="results folder to compare with it, e.g. a rerun")
-    d.add_argument(
-        "--time-tol", type=float, default=Tolerances.time, help="s, onsets and end times (0.5)"
-    )
-    d.add_argument(
-        "--rtol", type=float, default=Tolerances.rtol, help="relative, other figures (1e-6)"
-    )
-    d.add_argument(
-        "--atol", type=float, default=Tolerances.atol, help="absolute, other figures (1e-9)"
-    )
+    d.add_argument("--time-tol", type=float, help="s, onsets and end times (default 0.5)")
+    d.add_argument("--rtol", type=float, help="relative, other figures (default 1e-6)")
+    d.add_argument("--atol", type=float, help="absolute, other figures (default 1e-9)")
     d.add_argument("--all", action="store_true", help="list every figure that moved")
     d.set_defaults(func=cmd_diff)
 
@@ -390,7 +384,7 @@ def main(argv: list[str] | None = None) -> int:
         # StudyError, LogError, ResultsError) carry their exit code: one line, no traceback.
         # Caught by that attribute so that no command imports the modules of another.
         code = getattr(exc, "exit_code", None)
-        if not isinstance(code, int):
+        if not (isinstance(code, int) and type(exc).__module__.startswith("mjchain.")):
             raise
         print(f"mjchain: error: {exc}", file=sys.stderr)
         return code

@@ -40,6 +40,12 @@ class Tolerances:
     rtol: float = 1e-6
     atol: float = 1e-9
 
+    def __post_init__(self):
+        for name in ("time", "rtol", "atol"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ResultsError(f"tolerance {name}: expected a finite number ≥ 0, got {value}")
+
     def describe(self) -> str:
         return (
             "status and the presence of each onset must agree; onsets and end times within "
@@ -47,9 +53,9 @@ class Tolerances:
         )
 
     def agree(self, figure: str, a: Any, b: Any) -> bool:
-        if a is None or b is None or isinstance(a, str) or isinstance(b, str):
+        if not (_number(a) and _number(b)):  # status, None, a figure in one folder only
             return a == b
-        if figure.endswith("_onset") or figure == "end_time":
+        if is_time(figure):
             return abs(a - b) <= self.time
         return math.isclose(a, b, rel_tol=self.rtol, abs_tol=self.atol)
 
@@ -105,13 +111,13 @@ class Diff:
         for label, runs in (("A", self.only_a), ("B", self.only_b)):
             if runs:
                 lines.append(f"Only in {label}: " + ", ".join(f"{s} ({m})" for s, m in runs))
-        head = [c for c in self.changes if c.figure in HEADLINE]
+        head = [c for c in self.changes if headline(c.figure)]
         if head:
             lines += ["", "## Statuses, onsets and end times that moved", ""]
             lines += _table(head)
         rest = {}
         for c in beyond:
-            if c.figure not in HEADLINE:
+            if not headline(c.figure):
                 rest.setdefault((c.scenario, c.mode), []).append(c)
         if rest:
             lines += [
@@ -134,7 +140,17 @@ class Diff:
         return "\n".join(lines)
 
 
-HEADLINE = ("status", "end_time", "peaking_onset", "control_spike_onset")
+def is_time(figure: str) -> bool:
+    """Onsets and end times (s): compared within `Tolerances.time`."""
+    return figure.endswith("_onset") or figure == "end_time"
+
+
+def headline(figure: str) -> bool:
+    """The figures the report shows first: a mode's status, its onsets and end time."""
+    return figure == "status" or is_time(figure)
+
+
+MISSING = "absent"  # a figure one folder has and the other has not
 
 
 def _table(changes: list[Change]) -> list[str]:
@@ -189,7 +205,8 @@ def _flatten(prefix: str, value: Any, out: dict[str, Any]) -> None:
 def load_folder(folder: Path | str) -> tuple[dict[str, str], dict[tuple[str, str], dict]]:
     """The versions and the figures per (scenario, mode) of a results folder.
 
-    Raises `ResultsError` if ``folder`` holds no ``runs/*/summary.json``.
+    Raises `ResultsError` if ``folder`` holds no ``runs/*/summary.json``, or one that is not a
+    run summary.
     """
     folder = Path(folder)
     summaries = sorted(folder.glob("runs/*/summary.json"))
@@ -200,18 +217,28 @@ def load_folder(folder: Path | str) -> tuple[dict[str, str], dict[tuple[str, str
             f"{'no such folder' if not folder.is_dir() else 'none'}"
         )
     versions_path = folder / "versions.json"
-    versions = json.loads(versions_path.read_text()) if versions_path.exists() else {}
+    versions: dict[str, str] = {}
+    if versions_path.exists():
+        versions = _read_json(versions_path, "versions (a JSON object)")
+        if not isinstance(versions, dict):
+            raise ResultsError(f"{versions_path}: expected a JSON object, got {versions!r:.60}")
     runs: dict[tuple[str, str], dict] = {}
     for path in summaries:
+        summary = _read_json(path, "a run summary (summary.json)")
         try:
-            summary = json.loads(path.read_text())
             name = summary["scenario"]["name"]
             modes = summary["modes"]
-        except (json.JSONDecodeError, KeyError, TypeError) as exc:
+            entries = [(mode, dict(entry)) for mode, entry in modes.items()]
+        except (KeyError, TypeError, AttributeError, ValueError) as exc:
             raise ResultsError(
-                f"{path}: expected a run summary (summary.json), got {type(exc).__name__}: {exc}"
+                f"{path}: expected a run summary with scenario.name and modes (an object of "
+                f"objects), got {type(exc).__name__}: {exc}"
             ) from None
-        for mode, entry in modes.items():
+        for mode, entry in entries:
+            if (name, mode) in runs:
+                raise ResultsError(
+                    f"{path}: expected one run folder per scenario, got a second {name!r}"
+                )
             figures: dict[str, Any] = {}
             _flatten("", {k: v for k, v in entry.items() if k not in SKIPPED}, figures)
             for key, cmp in summary.get("comparison", {}).items():
@@ -223,6 +250,13 @@ def load_folder(folder: Path | str) -> tuple[dict[str, str], dict[tuple[str, str
     return versions, runs
 
 
+def _read_json(path: Path, what: str) -> Any:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ResultsError(f"{path}: expected {what}, got {type(exc).__name__}: {exc}") from None
+
+
 def diff_folders(a: Path | str, b: Path | str, tolerances: Tolerances | None = None) -> Diff:
     """Compare results folder ``b`` against ``a``."""
     tol = tolerances or Tolerances()
@@ -232,7 +266,7 @@ def diff_folders(a: Path | str, b: Path | str, tolerances: Tolerances | None = N
     for key in sorted(runs_a.keys() & runs_b.keys()):
         fa, fb = runs_a[key], runs_b[key]
         for figure in sorted(fa.keys() | fb.keys(), key=lambda f: (f != "status", f)):
-            va, vb = fa.get(figure), fb.get(figure)
+            va, vb = fa.get(figure, MISSING), fb.get(figure, MISSING)
             compared += figure in fa and figure in fb
             if va == vb:
                 continue

@@ -80,3 +80,38 @@ def test_a_folder_that_is_not_results_is_exit_2(tmp_path, capsys, make):
     err = capsys.readouterr().err
     assert err.startswith(f"mjchain: error: {bad}") and "expected" in err
     assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("option", [["--rtol", "-1"], ["--time-tol", "nan"], ["--atol", "inf"]])
+def test_a_bad_tolerance_is_exit_2(capsys, option):
+    assert main(["diff", str(PEAKING), str(PEAKING), *option]) == 2
+    err = capsys.readouterr().err
+    assert "expected a finite number ≥ 0" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "file, text, expected",
+    [
+        ("versions.json", "{broken", "expected versions"),
+        ("versions.json", "[1, 2]", "expected a JSON object"),
+        ("runs/peaking-line-full/summary.json", '{"scenario": {"name": "x"}, "modes": [1]}',
+         "expected a run summary with scenario.name and modes"),
+    ],
+)  # fmt: skip
+def test_a_broken_results_file_is_exit_2(tmp_path, capsys, file, text, expected):
+    b = _copy(tmp_path)
+    (b / file).write_text(text)
+    assert main(["diff", str(PEAKING), str(b)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"mjchain: error: {b / file}: {expected}") and "Traceback" not in err
+
+
+def test_a_figure_null_in_one_folder_and_absent_in_the_other_moved(tmp_path):
+    b = _copy(tmp_path)
+    path = b / "runs" / "peaking-circle-no-saturation" / "summary.json"
+    s = json.loads(path.read_text())
+    assert s["modes"]["mujoco"]["peaking_onset"] is None
+    del s["modes"]["mujoco"]["peaking_onset"]
+    path.write_text(json.dumps(s))
+    (c,) = diff_folders(PEAKING, b).changes
+    assert (c.figure, c.a, c.b, c.agrees) == ("peaking_onset", None, "absent", False)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -11,17 +12,40 @@ import zipfile
 from conftest import ROOT
 
 
+def _clean_tree(dest):
+    """The project's files (tracked, or new and not ignored) copied to ``dest``: no build/,
+    egg-info or other leftovers of earlier builds that setuptools would reuse."""
+    files = subprocess.run(
+        ["git", "ls-files", "--cached", "--others", "--exclude-standard", "-z"],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.split("\0")
+    for name in filter(None, files):
+        src = ROOT / name
+        if src.is_file():
+            (dest / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dest / name)
+    return dest
+
+
 def test_the_wheel_ships_the_robot_and_runs_it_from_any_folder(tmp_path):
-    """A non-editable build holds models/diffdrive.xml as mjchain/models; installed on its
-    own (``--target``) and run from an unrelated folder, the bundled robot loads and runs."""
+    """A non-editable build from a clean copy holds models/diffdrive.xml as mjchain/models;
+    installed on its own (``--target``) and run from an unrelated folder by an interpreter that
+    cannot see the editable install (``-S``, no .pth files), the bundled robot loads and runs,
+    and every mjchain module comes from the wheel."""
+    tree = _clean_tree(tmp_path / "tree")
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", str(ROOT), "-w", str(tmp_path)],
+        [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", str(tree), "-w", str(tmp_path)],
         check=True,
         capture_output=True,
     )
     (wheel,) = tmp_path.glob("mjchain-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
     assert "mjchain/models/diffdrive.xml" in names
+    packages = {p.parent.relative_to(ROOT).as_posix() for p in ROOT.glob("mjchain/**/__init__.py")}
+    assert {f"{p}/__init__.py" for p in packages} <= set(names)
     site = tmp_path / "site"
     subprocess.run(
         [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), wheel],
@@ -30,27 +54,33 @@ def test_the_wheel_ships_the_robot_and_runs_it_from_any_folder(tmp_path):
     )
     work = tmp_path / "elsewhere"
     work.mkdir()
-    scenario = work / "s.yaml"
     text = (ROOT / "scenarios" / "validation" / "line-gentle.yaml").read_text()
-    scenario.write_text(text.replace("duration: 30.0", "duration: 1.0"))
+    (work / "s.yaml").write_text(text.replace("duration: 30.0", "duration: 1.0"))
     code = (
-        "import json, sys; from mjchain.cli import main; import mjchain.assets as a; "
-        "print(json.dumps(str(a.DEFAULT_MODEL))); sys.exit(main(sys.argv[1:]))"
+        "import json, sys; from mjchain.cli import main; code = main(sys.argv[1:]); "
+        "print(json.dumps({m.__name__: m.__file__ for m in list(sys.modules.values()) "
+        "if m.__name__.split('.')[0] == 'mjchain' and getattr(m, '__file__', None)})); "
+        "sys.exit(code)"
     )
-    env = {**os.environ, "PYTHONPATH": str(site), "MPLBACKEND": "Agg"}
+    deps = [p for p in sys.path if p.endswith("site-packages")]  # mujoco, numpy, … (no .pth)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), *deps]), "MPLBACKEND": "Agg"}
     proc = subprocess.run(
-        [sys.executable, "-c", code, "run", "s.yaml", "--mode", "mujoco", "--out", "out"],
+        [sys.executable, "-S", "-c", code, "run", "s.yaml", "--mode", "mujoco", "--out", "out"],
         cwd=work,
         env=env,
         capture_output=True,
         text=True,
     )
     assert proc.returncode == 0, proc.stderr
-    model = json.loads(proc.stdout.splitlines()[0])
-    assert model.startswith(str(site)), model  # the installed copy, not the source tree
+    modules = json.loads(proc.stdout.splitlines()[-1])
+    assert "mjchain.modes.mujoco_mode" in modules
+    outside = {m: f for m, f in modules.items() if not f.startswith(str(site))}
+    assert not outside, outside
     summary = json.loads((work / "out" / "summary.json").read_text())
     assert summary["modes"]["mujoco"]["status"] == "ok"
-    assert summary["modes"]["mujoco"]["info"]["model"] == model
+    assert summary["modes"]["mujoco"]["info"]["model"] == str(
+        site / "mjchain" / "models" / "diffdrive.xml"
+    )
 
 
 def test_schema_and_validate_import_neither_mujoco_nor_mcap():

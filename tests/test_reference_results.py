@@ -123,3 +123,18 @@ def test_readme_shows_the_committed_tables():
     readme = (ROOT / "README.md").read_text()
     for table in (RESULTS / "claims.md", PEAKING / "onsets.md"):
         assert table.read_text().strip() in readme, f"README is out of date with {table}"
+
+
+def test_the_lock_pins_every_dependency_and_extra():
+    """constraints.txt covers pyproject.toml: a dependency added without `bash .ci/lock`
+    would be installed at whatever version the index holds."""
+    import re
+    import tomllib
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    wanted = list(project["dependencies"])
+    for extra in project["optional-dependencies"].values():
+        wanted += extra
+    names = {re.match(r"[A-Za-z0-9_.-]+", w).group(0).lower().replace("_", "-") for w in wanted}
+    missing = sorted(n for n in names if n not in LOCKED)
+    assert not missing, f"not in constraints.txt (run bash .ci/lock): {missing}"

@@ -7,9 +7,10 @@ and scipy is what the results say:
 - which runs of the peaking study peak and which do not, and their onsets within
   `ONSET_TOL` of the committed ones (every sampled and mujoco run of ``scenarios/peaking``; the
   ideal runs, 15 s of solver and independent of MuJoCo, are left out);
-- the status up to the onset: a run that peaks is still running at its onset (what follows a
-  peak is chaotic: with MuJoCo 4.1.0 several line runs end ``diverged`` at other times, and
-  some that diverged run to the end); a run that never peaks keeps its status and end time;
+- the status up to the onset: a run that peaks is still running at its onset and ends, if
+  before its horizon, only by the runaway bound after it (what follows a peak is chaotic: with
+  MuJoCo 4.1.0 several line runs end ``diverged`` at other times, and some that diverged run
+  to the end); a run that never peaks keeps its status and end time;
 - the claims table's verdicts, from a rerun of the paper suite;
 - the closed-loop identities (``tests/test_modes.py``, which always runs).
 
@@ -28,7 +29,7 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
-from mjchain.claims import MODES, claims_table
+from mjchain.claims import MODES, PAPER_HORIZON, claims_table
 from mjchain.runner import run_scenario
 from mjchain.scenario import load_scenario
 from mjchain.suite import run_suite
@@ -76,7 +77,12 @@ def test_peaking_onsets_hold(study, stem, mode):
         assert got["end_time"] == pytest.approx(ref["end_time"], abs=TIME_TOL)
     else:
         assert got["peaking_onset"] == pytest.approx(ref["peaking_onset"], abs=ONSET_TOL)
-        assert got["end_time"] >= got["peaking_onset"]  # still running at its onset
+        # its status up to the onset: running, ended (if at all) only by the runaway bound
+        # after the onset, never by a non-finite state or an instability before or at it
+        assert got["status"] in ("ok", "diverged"), (stem, mode, got["status"])
+        if got["status"] == "diverged":
+            assert "runaway" in got["message"], (stem, mode, got["message"])
+            assert got["end_time"] > got["peaking_onset"]
 
 
 def _onset(study, stem: str) -> float:
@@ -94,13 +100,13 @@ def test_latency_brings_the_line_onset_forward(study):
 
 
 def test_without_wheel_limits_the_circle_never_converges(study):
-    """README: removing the wheel-speed limit does not help; no onset is detected in the
-    paper's window and beyond (before 60 s: none with 4.0.1 or 4.1.0), because the loop never
-    converges: over 30–60 s the position error averages 2.34 m (4.0.1) and 2.45 m (4.1.0) and
-    never falls below 0.44 m and 0.24 m."""
+    """README: removing the wheel-speed limit does not help; no onset within the paper's 30 s,
+    because the loop never converges: over 30–60 s the position error averages 2.34 m (4.0.1)
+    and 2.45 m (4.1.0) and never falls below 0.44 m and 0.24 m. (Later the run is chaotic: no
+    onset up to 90 s with 4.0.1, one at 66.35 s with 4.1.0.)"""
     summary, results = study["circle-no-saturation"]
     onset = summary["modes"]["mujoco"]["peaking_onset"]
-    assert onset is None or onset > 60.0
+    assert onset is None or onset > PAPER_HORIZON
     ts = results["mujoco"].series
     window = (ts["t"] >= 30.0) & (ts["t"] <= 60.0)
     error = np.hypot(ts["x"] - ts["xr"], ts["y"] - ts["yr"])[window]
