@@ -6,6 +6,9 @@ The public API is small; modules are named by concept (`mjchain.transform`,
 
 __version__ = "0.1.0"
 
+from .api import RunData as RunData
+from .api import load_run as load_run
+from .api import run as run
 from .controllers import Gains as Gains
 from .controllers import UniversalController as UniversalController
 from .controllers import control_law as control_law
@@ -24,11 +27,14 @@ __all__ = [
     "Line",
     "ModeResult",
     "Point",
+    "RunData",
     "Scenario",
     "ScenarioError",
     "TimeSeries",
     "UniversalController",
     "__version__",
     "control_law",
+    "load_run",
     "load_scenario",
+    "run",
 ]

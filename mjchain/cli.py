@@ -262,6 +262,25 @@ def cmd_plot(args) -> int:
     return EXIT_OK
 
 
+def cmd_render(args) -> int:
+    from .render import parse_size, render_run
+
+    r = render_run(
+        args.run,
+        args.output,
+        fps=args.fps,
+        size=parse_size(args.size),
+        start=args.start,
+        end=args.end,
+        speed=args.speed,
+    )
+    print(
+        f"wrote {r.path}: {r.frames} frames of {r.width}x{r.height}, t = {r.start:.2f}–"
+        f"{r.end:.2f} s at {args.speed:g}x, {r.frames_per_second:.1f} frames/s"
+    )
+    return EXIT_OK
+
+
 def _suite_options(p: argparse.ArgumentParser) -> None:
     """``--jobs`` and ``--force | --resume``, shared by the commands that run a suite."""
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
@@ -364,6 +383,18 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--atol", type=float, help="absolute, other figures (default 1e-9)")
     d.add_argument("--all", action="store_true", help="list every figure that moved")
     d.set_defaults(func=cmd_diff)
+
+    rd = sub.add_parser(
+        "render", help="a video of a logged run's mujoco mode, replayed from its log (MP4, GIF)"
+    )
+    rd.add_argument("run", type=Path, help="run folder, or its run.mcap")
+    rd.add_argument("-o", "--output", help="FILE.mp4 or FILE.gif (default: mujoco.mp4 beside it)")
+    rd.add_argument("--fps", type=float, default=30.0, help="frames per second (30)")
+    rd.add_argument("--size", default="640x480", help="WIDTHxHEIGHT in px (640x480)")
+    rd.add_argument("--from", dest="start", type=float, default=0.0, help="s, logged time (0)")
+    rd.add_argument("--to", dest="end", type=float, default=None, help="s (the run's end)")
+    rd.add_argument("--speed", type=float, default=1.0, help="logged s per video s (1)")
+    rd.set_defaults(func=cmd_render)
 
     s = sub.add_parser("schema", help="print the scenario JSON Schema")
     s.set_defaults(func=cmd_schema)
