@@ -45,6 +45,8 @@ __all__ = [
     "RenderReport",
     "Replay",
     "ReplayRenderer",
+    "frame_times",
+    "gif_delay",
     "load_replay",
     "parse_size",
     "render_run",
@@ -175,8 +177,15 @@ def _lagged(t: np.ndarray, p: np.ndarray, lag: float) -> np.ndarray:
     return out
 
 
+def _gl_backend() -> str:
+    """The GL backend mujoco loaded when it was imported (``MUJOCO_GL`` then), e.g. ``egl``."""
+    module = getattr(getattr(mujoco, "GLContext", None), "__module__", "")
+    name = module.removeprefix("mujoco.")
+    return name if name in ("egl", "osmesa", "glfw", "cgl", "wgl") else "unknown"
+
+
 def _open_renderer(model: mujoco.MjModel, width: int, height: int, max_geom: int):
-    gl = os.environ.get("MUJOCO_GL", "") or "unset"
+    gl = _gl_backend()
     model.vis.global_.offwidth = max(width, model.vis.global_.offwidth)
     model.vis.global_.offheight = max(height, model.vis.global_.offheight)
     try:
@@ -284,6 +293,7 @@ class ReplayRenderer:
                 np.eye(3).ravel(),
                 np.array([0.9, 0.9, 0.9, 0.8], dtype=np.float32),
             )
+            g.segid = scene.ngeom  # as mjv_updateScene numbers its geoms (segmentation)
             scene.ngeom += 1
 
     def _lines(self, scene, points: np.ndarray, rgba) -> None:
@@ -296,6 +306,7 @@ class ReplayRenderer:
             mujoco.mjv_connector(
                 g, mujoco.mjtGeom.mjGEOM_LINE, self._line_width, points[i], points[i + 1]
             )
+            g.segid = scene.ngeom
             scene.ngeom += 1
 
     def frame(self, k: int) -> np.ndarray:
@@ -459,6 +470,12 @@ GIF_COLORS = 64  # one palette for the whole GIF (a following camera moves every
 GIF_PALETTE_FRAMES = 16  # the frames the palette is taken from, evenly spaced
 
 
+def gif_delay(fps: float) -> int:
+    """A GIF frame's delay, ms: the format counts 10 ms units, and viewers slow delays under
+    20 ms down, so ``fps`` is approximated (15 → 70 ms, 14.3 frames/s)."""
+    return 10 * max(2, math.floor(100.0 / fps + 0.5))
+
+
 def _encode(path: Path, frames, fps: float) -> None:
     """Write the frames (an iterable of (h, w, 3) uint8) as MP4 (imageio-ffmpeg, streamed) or
     GIF (pillow: all frames held, one palette without dithering)."""
@@ -480,7 +497,7 @@ def _encode(path: Path, frames, fps: float) -> None:
             format="GIF",
             save_all=True,
             append_images=images[1:],
-            duration=round(1000.0 / fps),  # ms (the format keeps 10 ms units)
+            duration=gif_delay(fps),
             loop=0,
         )
         return

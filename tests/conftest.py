@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import os
+
+# headless offscreen rendering (tests/test_render.py): mujoco reads it when first imported
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 import re
 import time
 from pathlib import Path
