@@ -138,7 +138,8 @@ REPLAY_CHANNELS = ("t", "x", "y", "theta", "roll", "pitch", "wheel_l", "wheel_r"
 def load_replay(path: Path | str) -> Replay:
     """The ``mujoco`` mode of a logged run (a run folder or its ``run.mcap``).
 
-    The one place this module reads a log: through `mjchain.load_run`, by channel names.
+    The one place this module reads a log: through `mjchain.load_run`, by channel names. A
+    run that diverged on a non-finite state ends at its last tick with a finite pose.
     """
     run = load_run(path)
     series = run.modes.get("mujoco")
@@ -146,6 +147,12 @@ def load_replay(path: Path | str) -> Replay:
         modes = ", ".join(m for m, s in run.modes.items() if s.n) or "none"
         raise RenderError(MSG_NO_MUJOCO.format(path=path, modes=modes))
     cols = {c: np.asarray(series[c], dtype=float) for c in (*REPLAY_CHANNELS, "rate")}
+    # a run that diverged on a non-finite state is shown up to its last finite tick
+    finite = np.logical_and.reduce([np.isfinite(cols[c]) for c in REPLAY_CHANNELS])
+    n = len(finite) if finite.all() else int(np.argmin(finite))
+    if n == 0:
+        raise RenderError(f"{path}: expected a finite logged pose, got none at the first tick")
+    cols = {c: v[:n] for c, v in cols.items()}
     summary = (run.summary or {}).get("modes", {}).get("mujoco", {})
     return Replay(run.scenario, **cols, onset=summary.get("peaking_onset"))
 

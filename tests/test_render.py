@@ -59,6 +59,8 @@ def test_mp4_of_two_seconds(logged, capsys):
     assert f"wrote {out}: 20 frames of 320x240, t = 0.00–1.90 s" in capsys.readouterr().out
     frames = imageio.mimread(out, memtest=False)
     assert len(frames) == 20  # 2 s at 10 frames/s
+    with imageio.get_reader(out) as reader:
+        assert reader.get_meta_data()["fps"] == 10.0
     assert all(f.shape == (240, 320, 3) and f.dtype == np.uint8 for f in frames)
     # the camera, the robot, its trace and the overlay's clock move every frame
     assert min(_frames_differ(frames)) > 0.25
@@ -223,3 +225,20 @@ def test_no_gl_backend_exits_2_in_one_line(logged, tmp_path):
     )
     assert "MUJOCO_GL=egl (system packages libegl1 libgl1-mesa-dri)" in lines[0]
     assert not list(tmp_path.iterdir())  # nothing written, no temporary file left
+
+
+def test_a_non_finite_pose_ends_the_replay(logged, monkeypatch):
+    import mjchain.render as render
+
+    run = mjchain.load_run(logged)
+    series = dict(run["mujoco"])
+    series["y"] = series["y"].copy()
+    series["y"][150:] = np.nan  # a state gone non-finite at tick 150
+    cut = mjchain.RunData(run.scenario, {"mujoco": mjchain.TimeSeries(series)}, run.summary)
+    monkeypatch.setattr(render, "load_run", lambda path: cut)
+    replay = load_replay(logged)
+    assert replay.n == 150 and np.isfinite(replay.y).all()
+    assert replay.t[-1] == run["mujoco"].t[149]
+    series["y"][:] = np.nan
+    with pytest.raises(render.RenderError, match="expected a finite logged pose"):
+        load_replay(logged)
