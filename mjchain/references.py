@@ -2,7 +2,8 @@
 
 A reference is a unicycle trajectory with known ``(xr, yr, θr, vr, ωr)(t)``; it maps to chained
 form through the same transform as the robot (`mjchain.transform`): ``u1r = ωr``,
-``u2r = vr − ωr x3r``. Evaluation works on a float ``t`` (s) and on numpy arrays of times.
+``u2r = vr − ωr x3r``. One method, ``at(t)``, evaluates a reference at a float ``t`` (s) or at
+an array of times, with the same doubles either way.
 """
 
 from __future__ import annotations
@@ -12,8 +13,6 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-
-from .transform import chained_inputs, to_chained
 
 __all__ = ["Circle", "Line", "Point", "Reference", "ReferenceSample"]
 
@@ -36,34 +35,34 @@ class ReferenceSample(NamedTuple):
     u2: float
 
 
-def _sample(x, y, theta, v, omega) -> ReferenceSample:
-    x1, x2, x3 = to_chained(x, y, theta)
-    u1, u2 = chained_inputs(v, omega, x3)
-    return ReferenceSample(x, y, theta, v, omega, x1, x2, x3, u1, u2)
-
-
-def _is_scalar(t) -> bool:
-    return isinstance(t, float | int)
-
-
-def _ticks(k0: int, k1: int, dt: float) -> np.ndarray:
-    """``[k * dt for k in range(k0, k1)]`` as an array: the same doubles (an exact int → float
-    conversion, then one rounded product)."""
-    return np.arange(k0, k1, dtype=np.int64) * dt
-
-
-def _table(x, y, theta, v, omega, c, s) -> list[tuple]:
-    """Rows of `_sample` from arrays (or floats, broadcast) of the pose and inputs, with
-    ``c, s = cos θ, sin θ`` already evaluated by `math` (elementwise + − × only below, which
-    numpy rounds exactly as Python floats do)."""
+def _sample(t, x, y, theta, v, omega, s, c) -> ReferenceSample:
+    """The sample of pose ``(x, y, theta)`` (with ``s, c = sin θ, cos θ``) and inputs ``(v,
+    omega)``: floats, or arrays shaped like ``t`` (constants are broadcast to it). The chained
+    state and inputs are `to_chained` and `chained_inputs`, written out on ``s, c``."""
     x2, x3 = x * c + y * s, x * s - y * c
     u2 = v - omega * x3
-    n = len(x2)
-    x, y, theta, v, omega, x2, x3, u2 = (
-        a.tolist() if isinstance(a, np.ndarray) else [a] * n
-        for a in (x, y, theta, v, omega, x2, x3, u2)
+    values = (x, y, theta, v, omega, theta, x2, x3, omega, u2)
+    if not isinstance(t, float | int):
+        values = (np.broadcast_to(a, t.shape) for a in values)
+    return ReferenceSample(*values)
+
+
+def _sin_cos(a):
+    """``(sin a, cos a)`` by `math`, elementwise for an array: the same doubles for a float and
+    for the same float in an array (numpy's own may differ in the last bit). With this, the
+    formulas below (+ − × only otherwise, which numpy rounds exactly as Python does) give a
+    tick's reference bit for bit whether it is asked for alone or in a block."""
+    if isinstance(a, float | int):
+        return math.sin(a), math.cos(a)
+    values = a.tolist()
+    return (
+        np.fromiter(map(math.sin, values), float, len(values)).reshape(a.shape),
+        np.fromiter(map(math.cos, values), float, len(values)).reshape(a.shape),
     )
-    return list(zip(x, y, theta, v, omega, theta, x2, x3, omega, u2, strict=True))
+
+
+def _times(t):
+    return t if isinstance(t, float | int) else np.asarray(t, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -78,23 +77,11 @@ class Line:
     kind = "line"
 
     def at(self, t) -> ReferenceSample:
-        """Evaluate at time ``t`` (s, float or array)."""
-        c, s = math.cos(self.theta0), math.sin(self.theta0)
-        if _is_scalar(t):
-            d = self.speed * t
-            return _sample(self.x0 + d * c, self.y0 + d * s, self.theta0, self.speed, 0.0)
-        t = np.asarray(t, dtype=float)
+        """Evaluate at time ``t`` (s, a float or an array of times)."""
+        t = _times(t)
+        s, c = _sin_cos(self.theta0)
         d = self.speed * t
-        full = np.full_like(t, 1.0)
-        return _sample(
-            self.x0 + d * c, self.y0 + d * s, self.theta0 * full, self.speed * full, 0.0 * full
-        )
-
-    def table(self, k0: int, k1: int, dt: float) -> list[tuple]:
-        """``tuple(self.at(k * dt))`` for ``k0 ≤ k < k1``, bit for bit, vectorised."""
-        c, s = math.cos(self.theta0), math.sin(self.theta0)
-        d = self.speed * _ticks(k0, k1, dt)
-        return _table(self.x0 + d * c, self.y0 + d * s, self.theta0, self.speed, 0.0, c, s)
+        return _sample(t, self.x0 + d * c, self.y0 + d * s, self.theta0, self.speed, 0.0, s, c)
 
 
 @dataclass(frozen=True)
@@ -118,34 +105,14 @@ class Circle:
             raise ValueError("circle radius must be nonzero")
 
     def at(self, t) -> ReferenceSample:
-        """Evaluate at time ``t`` (s, float or array)."""
+        """Evaluate at time ``t`` (s, a float or an array of times)."""
+        t = _times(t)
         r = self.radius
         w = self.speed / r
-        if _is_scalar(t):
-            th = self.theta0 + w * t
-            sin, cos = math.sin, math.cos
-            v, om = self.speed, w
-        else:
-            t = np.asarray(t, dtype=float)
-            th = self.theta0 + w * t
-            sin, cos = np.sin, np.cos
-            v, om = np.full_like(t, self.speed), np.full_like(t, w)
-        x = self.x0 + r * (sin(th) - math.sin(self.theta0))
-        y = self.y0 - r * (cos(th) - math.cos(self.theta0))
-        return _sample(x, y, th, v, om)
-
-    def table(self, k0: int, k1: int, dt: float) -> list[tuple]:
-        """``tuple(self.at(k * dt))`` for ``k0 ≤ k < k1``, bit for bit, vectorised (the sines
-        and cosines by `math`, numpy's may differ in the last bit)."""
-        r = self.radius
-        w = self.speed / r
-        th = self.theta0 + w * _ticks(k0, k1, dt)
-        angles, n = th.tolist(), len(th)
-        sin = np.fromiter(map(math.sin, angles), float, n)
-        cos = np.fromiter(map(math.cos, angles), float, n)
-        x = self.x0 + r * (sin - math.sin(self.theta0))
-        y = self.y0 - r * (cos - math.cos(self.theta0))
-        return _table(x, y, th, self.speed, w, cos, sin)
+        th = self.theta0 + w * t
+        s, c = _sin_cos(th)
+        s0, c0 = _sin_cos(self.theta0)
+        return _sample(t, self.x0 + r * (s - s0), self.y0 - r * (c - c0), th, self.speed, w, s, c)
 
 
 @dataclass(frozen=True)
@@ -159,15 +126,9 @@ class Point:
     kind = "point"
 
     def at(self, t) -> ReferenceSample:
-        """Evaluate at time ``t`` (s, float or array)."""
-        if _is_scalar(t):
-            return _sample(self.x0, self.y0, self.theta0, 0.0, 0.0)
-        full = np.ones_like(np.asarray(t, dtype=float))
-        return _sample(self.x0 * full, self.y0 * full, self.theta0 * full, 0 * full, 0 * full)
-
-    def table(self, k0: int, k1: int, dt: float) -> list[tuple]:
-        """``tuple(self.at(k * dt))`` for ``k0 ≤ k < k1``: one constant row."""
-        return [tuple(self.at(0.0))] * max(0, k1 - k0)
+        """Evaluate at time ``t`` (s, a float or an array of times)."""
+        s, c = _sin_cos(self.theta0)
+        return _sample(_times(t), self.x0, self.y0, self.theta0, 0.0, 0.0, s, c)
 
 
 Reference = Line | Circle | Point

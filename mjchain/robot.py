@@ -406,25 +406,38 @@ class DiffDriveRobot:
         """Advance ``nstep`` physics steps (``nstep * timestep`` s); ``nstep <= 0`` does nothing."""
         mujoco.mj_step(self.model, self.data, nstep)
 
+    def state(self) -> tuple[float, float, float, float, float, float, float, bool]:
+        """Everything a control tick reads, from one copy of ``qpos`` and of ``qvel``:
+        ``(x m, y m, yaw rad, roll rad, pitch rad, omega_l rad/s, omega_r rad/s, finite)``.
+
+        The values of `pose`, `roll_pitch` and `wheel_speeds` (which read through it), and
+        whether every entry of ``qpos`` and ``qvel`` is finite.
+        """
+        q, qd = self._qpos.tolist(), self._qvel.tolist()
+        a = self._qadr
+        x, y, _, w, qx, qy, qz = q[a : a + 7]
+        yaw = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        if not self._site_offset_zero:
+            ox, oy = self._rotate_offset((w, qx, qy, qz))
+            x += ox
+            y += oy
+        roll = math.atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+        s = 2.0 * (w * qy - qz * qx)
+        pitch = math.asin(1.0 if s > 1.0 else -1.0 if s < -1.0 else s)
+        total = sum(qd, sum(q, 0.0))  # finite only if every entry is
+        return x, y, yaw, roll, pitch, qd[self._dl], qd[self._dr], total - total == 0.0
+
     def pose(self) -> tuple[float, float, float]:
         """Current pose ``(x, y, yaw)``: axle midpoint (site ``base``) in m, yaw in rad.
 
         Computed from the free-joint state after the last step (not from ``site_xpos``, which
         ``mj_step`` leaves one step stale). Yaw is wrapped to (-pi, pi]; unwrap it if needed.
         """
-        a = self._qadr
-        x, y, _, w, qx, qy, qz = self._qpos[a : a + 7].tolist()
-        yaw = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        if not self._site_offset_zero:
-            ox, oy = self._rotate_offset((w, qx, qy, qz))
-            x += ox
-            y += oy
-        return x, y, yaw
+        return self.state()[:3]
 
     def wheel_speeds(self) -> tuple[float, float]:
         """Actual wheel joint velocities ``(omega_l, omega_r)``, rad/s."""
-        v = self._qvel
-        return float(v[self._dl]), float(v[self._dr])
+        return self.state()[5:7]
 
     def roll_pitch(self) -> tuple[float, float]:
         """Chassis roll and pitch, rad (intrinsic z-y-x / yaw-pitch-roll Euler angles).
@@ -432,12 +445,7 @@ class DiffDriveRobot:
         Roll is about the body x (forward) axis, positive = left side up; pitch is about the
         body y (left) axis, positive = nose down.
         """
-        a = self._qadr
-        w, x, y, z = self._qpos[a + 3 : a + 7].tolist()
-        roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-        s = 2.0 * (w * y - z * x)
-        pitch = math.asin(1.0 if s > 1.0 else -1.0 if s < -1.0 else s)
-        return roll, pitch
+        return self.state()[3:5]
 
     def support_contacts(self) -> tuple[int, int, int]:
         """Number of active contacts of (left wheel, right wheel, caster) with anything."""

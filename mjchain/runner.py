@@ -1,8 +1,10 @@
-"""Run a scenario in its modes, build the summary, and write the run folder.
+"""Run a scenario's modes, log them, and write the run folder.
 
-A run folder ``DIR/`` holds ``summary.json`` (and, with the logger, ``run.mcap``). It is written
-under a temporary name and renamed into place when complete, so a folder that exists is a
-finished one; an existing folder is replaced only with ``force``.
+`run_scenario` is the one loop over a scenario's modes: each mode runs with a `RunawayCheck` on
+its recorded ticks, its result is bounded (`bound_runaway`) and handed to the log (if any) as
+soon as it ends. `execute` wraps it in a run folder ``DIR/`` holding ``summary.json`` and
+``run.mcap``: built under a temporary name and renamed into place when complete, so a folder
+that exists is a finished one; an existing folder is replaced only with ``force``.
 """
 
 from __future__ import annotations
@@ -13,35 +15,31 @@ import shutil
 import sys
 import time
 from collections.abc import Callable, Iterable
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .log import LOG_NAME, InterruptGate, RunLogWriter
-from .log_process import LogProcess, open_log
-from .metrics import DIVERGE_FACTOR, compare_series, initial_error, mode_metrics, runaway
+from .log import LOG_NAME, RunLog
+from .metrics import DIVERGE_FACTOR, initial_error, runaway
 from .modes import STREAMING_MODES, get_mode
-from .result import ModeResult, TimeSeries, channel_dtype, empty_series, series_of
+from .result import ModeResult, TimeSeries, empty_series, series_of
 from .scenario import Scenario
+from .signals import InterruptGate
+from .summary import SUMMARY_FORMAT, build_summary
 
 __all__ = [
-    "ModeStream",
+    "SUMMARY_FORMAT",
     "OutputError",
     "RunResult",
+    "RunawayCheck",
     "bound_runaway",
     "default_out_dir",
     "execute",
     "run_scenario",
     "versions",
 ]
-
-PROJECT_ROOT = Path(__file__).resolve().parent.parent
-
-
-# The summary's layout and the definitions of its figures; a resumed suite re-runs runs of
-# another format. 2: peaking onset by the oscillator rate, V's decay rate, final |v − vr|.
-SUMMARY_FORMAT = 2
 
 
 class OutputError(Exception):
@@ -52,22 +50,17 @@ class OutputError(Exception):
 
 def versions() -> dict[str, str]:
     """Exact versions of mjchain and the numerical stack (recorded with every result)."""
+    import mujoco
     import numpy
     import scipy
 
-    out = {
+    return {
         "mjchain": __version__,
         "python": sys.version.split()[0],
         "numpy": numpy.__version__,
         "scipy": scipy.__version__,
+        "mujoco": mujoco.__version__,
     }
-    try:
-        import mujoco
-
-        out["mujoco"] = mujoco.__version__
-    except ImportError:  # pragma: no cover - mujoco is a hard dependency
-        out["mujoco"] = "not installed"
-    return out
 
 
 @dataclass
@@ -84,58 +77,6 @@ class RunResult:
     @property
     def interrupted(self) -> bool:
         return any(r.status == "interrupted" for r in self.results.values())
-
-
-def controller_summary(scenario: Scenario) -> dict[str, Any]:
-    spec = scenario.spec.controller.model_dump(exclude_none=True)
-    spec["K"] = scenario.controller.gains.K
-    return spec
-
-
-def build_summary(scenario: Scenario, results: dict[str, ModeResult]) -> dict[str, Any]:
-    """Summary of a run from its scenario and mode results (shared by run and compare)."""
-    a = scenario.spec.analysis
-    modes: dict[str, Any] = {}
-    for name, r in results.items():
-        entry: dict[str, Any] = {"status": r.status, "end_time": r.end_time}
-        if r.message:
-            entry["message"] = r.message
-        entry.update(mode_metrics(r.series, a.settle_time, a.peak_threshold, a.rate_threshold))
-        entry.update({k: v for k, v in r.info.items() if k in _SUMMARY_INFO})
-        entry["wall_time"] = r.wall_time
-        entry["info"] = {k: v for k, v in r.info.items() if k not in _SUMMARY_INFO}
-        modes[name] = entry
-    out: dict[str, Any] = {
-        "format": SUMMARY_FORMAT,
-        "scenario": {
-            "name": scenario.name,
-            "file": str(scenario.path) if scenario.path is not None else None,
-            "sha256": scenario.sha256,
-            "duration": scenario.spec.duration,
-            "control_rate": scenario.spec.control_rate,
-        },
-        "controller": controller_summary(scenario),
-        "reference": scenario.spec.reference.model_dump(),
-        "seed": scenario.spec.seed,
-        "analysis": a.model_dump(),
-        "warnings": list(scenario.warnings),
-        "modes": modes,
-    }
-    comparison = {}
-    for other in ("sampled", "ideal"):
-        if "mujoco" in results and other in results:
-            comparison[f"mujoco_vs_{other}"] = compare_series(
-                results["mujoco"].series, results[other].series
-            )
-    if "sampled" in results and "ideal" in results:
-        comparison["sampled_vs_ideal"] = compare_series(
-            results["sampled"].series, results["ideal"].series
-        )
-    out["comparison"] = comparison
-    return out
-
-
-_SUMMARY_INFO = ("saturated_ticks",)
 
 
 def bound_runaway(scenario: Scenario, result: ModeResult) -> ModeResult:
@@ -164,112 +105,67 @@ def bound_runaway(scenario: Scenario, result: ModeResult) -> ModeResult:
     )
 
 
-class ModeStream:
-    """The sink a streaming mode hands its recorded blocks to (`mjchain.result.Recorder`).
+class RunawayCheck:
+    """The sink a digital mode hands its recorded blocks to (`mjchain.result.Recorder`).
 
     Each block is checked for a runaway (`mjchain.metrics.runaway`, against the position error
-    of the mode's first tick): the run ends at the first runaway tick, so the mode stops
-    simulating past it and the log never holds ticks beyond it; `bound_runaway` then gives
-    the result its status and message, as for a mode that is not streamed. If ``log`` is a
-    `LogProcess`, the kept rows go on to it, signals deferred while they are handed over
-    (``gate``). ``finish(result)`` logs the mode's outcome, or its whole result if nothing was
-    sent (a mode that does not stream, or a log written in this process).
+    of the mode's first tick): the mode stops at the first runaway tick instead of simulating
+    past it; `bound_runaway` then gives the result its status and message. The blocks kept are
+    the series of a mode interrupted between two blocks (``series()``).
     """
 
-    def __init__(
-        self,
-        scenario: Scenario,
-        mode: str,
-        log: LogProcess | RunLogWriter | None = None,
-        gate: InterruptGate | None = None,
-    ) -> None:
-        self.mode, self.log, self.gate = mode, log, gate
+    def __init__(self, scenario: Scenario) -> None:
         self.diverge_error = scenario.spec.analysis.diverge_error
         self.e0: float | None = None
         self.channels: tuple[str, ...] = ()
         self.blocks: list = []
-        # blocks go to the log as they come only if a child process writes it: in this
-        # process, encoding the whole series at the end costs less (fewer, larger blocks)
-        self.streams = isinstance(log, LogProcess)
-        self.sent = False
 
     def __call__(self, channels: tuple[str, ...], table) -> int:
-        keep = len(table)
-        if keep == 0:
+        if len(table) == 0:
             return 0
         cols = {c: table[:, i] for i, c in enumerate(channels) if c in ("t", "x", "y", "xr", "yr")}
         if self.e0 is None:
             self.channels, self.e0 = channels, initial_error(cols)
         hit = runaway(cols, self.diverge_error, self.e0)
-        if hit is not None:
-            keep = hit[0] + 1
-            table = table[:keep]
-        if self.streams:
-            if self.gate is not None:
-                with self.gate.deferred():  # a signal raises after the block is sent and kept
-                    self._log(channels, table)
-            else:
-                self._log(channels, table)
-        else:
-            self.blocks.append(table)
+        keep = len(table) if hit is None else hit[0] + 1
+        self.blocks.append(table[:keep])
         return keep
 
-    def _log(self, channels, table) -> None:
-        if not self.sent:
-            dtypes = {c: channel_dtype(c) for c in channels}
-            self.log.begin_mode(self.mode, channels, dtypes)
-            self.sent = True
-        self.log.add_table(self.mode, table)
-        self.blocks.append(table)  # exactly the blocks the log received
-
     def series(self) -> TimeSeries:
-        """What was streamed so far (the series of a mode cut off between its blocks)."""
+        """The ticks checked so far."""
         return series_of(self.channels, self.blocks) if self.blocks else empty_series()
 
-    def run(self, scenario: Scenario) -> ModeResult:
-        """Run the mode, through this sink if it streams."""
-        run = get_mode(self.mode)
-        return run(scenario, sink=self) if self.mode in STREAMING_MODES else run(scenario)
 
-    def logged(self, result: ModeResult) -> ModeResult:
-        """``result`` with the series the log received, where a signal made them differ (it
-        arrived while a block was handed over: the mode kept one block more or fewer)."""
-        if not self.sent:
-            return result
-        series = self.series()
-        if series.n == result.series.n:
-            return result
-        t = float(series["t"][-1]) if series.n else 0.0
-        return ModeResult(
-            result.mode,
-            result.status,
-            t,
-            series,
-            info=result.info,
-            message=result.message,
-            wall_time=result.wall_time,
-        )
+def run_scenario(
+    scenario: Scenario,
+    modes: Iterable[str] | None = None,
+    *,
+    log: RunLog | None = None,
+    gate: InterruptGate | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> RunResult:
+    """Run ``scenario`` in ``modes`` (default: the scenario's own list), in order.
 
-    def finish(self, result: ModeResult) -> None:
-        """Log the mode's outcome (and its whole series if it streamed none)."""
-        if self.log is None:
-            return
-        if self.sent:
-            self.log.end_mode(result)
-        else:
-            self.log.add_mode(result)
-
-
-def run_scenario(scenario: Scenario, modes: Iterable[str] | None = None) -> RunResult:
-    """Run ``scenario`` in ``modes`` (default: the scenario's own list), in order."""
+    Each mode's result passes `bound_runaway` and goes to ``log`` as soon as the mode ends. A
+    `KeyboardInterrupt` (inside ``gate.interruptible()`` when a gate is given: a signal) ends the
+    mode ``interrupted`` and the run after it; so does ``should_stop()``, checked before each
+    mode.
+    """
     run = RunResult(scenario)
     for name in modes if modes is not None else scenario.modes:
-        stream = ModeStream(scenario, name)
+        check = RunawayCheck(scenario)
         try:
-            result = bound_runaway(scenario, stream.run(scenario))
+            with gate.interruptible() if gate is not None else nullcontext():
+                if should_stop is not None and should_stop():
+                    raise KeyboardInterrupt("stop requested")
+                mode = get_mode(name)
+                result = mode(scenario, sink=check) if name in STREAMING_MODES else mode(scenario)
         except KeyboardInterrupt:
-            result = ModeResult(name, "interrupted", 0.0, stream.series(), message="interrupted")
+            result = ModeResult(name, "interrupted", 0.0, check.series(), message="interrupted")
+        result = bound_runaway(scenario, result)
         run.results[name] = result
+        if log is not None:
+            log.add_mode(result)
         if result.status == "interrupted":
             break
     return run
@@ -318,9 +214,8 @@ def execute(
     force: bool = False,
     log: bool = True,
     should_stop: Callable[[], bool] | None = None,
-    log_process: bool | None = None,
 ) -> tuple[RunResult, dict[str, Any]]:
-    """Run ``scenario`` and write its run folder ``out_dir`` atomically.
+    """Run ``scenario`` (`run_scenario`) and write its run folder ``out_dir`` atomically.
 
     The folder (``summary.json`` and, with ``log``, the MCAP log ``run.mcap``) is built in a
     temporary sibling and renamed into place when complete. It is checked before anything runs
@@ -330,40 +225,18 @@ def execute(
     series; one arriving while a mode's log is written stops the run before the next mode.
     Either way the run folder is completed (summary and finalized log of what ran). A real
     error removes the temporary folder (its log is finalized first) and propagates.
-    ``should_stop()`` (a suite's stop request), checked before each mode inside the gate, ends
-    the run the same way. Each mode's result passes `bound_runaway` before it is logged.
-
-    The log is written while the modes run, by a child process where forking is safe
-    (``log_process``: None = `mjchain.log_process.fork_is_safe`; False = in this process).
+    ``should_stop()`` (a suite's stop request) ends the run the same way.
     """
     out_dir = Path(out_dir)
     modes = tuple(modes)
     tmp = prepare_out_dir(out_dir, force)
-    writer: LogProcess | RunLogWriter | None = None
+    writer: RunLog | None = None
     try:
         with InterruptGate() as gate:
             vers = versions()
-            for name in modes:  # imports: before the log (a child process) starts
-                get_mode(name)
             if log:
-                writer = open_log(tmp / LOG_NAME, scenario, vers, modes, process=log_process)
-            run = RunResult(scenario)
-            for name in modes:
-                stream = ModeStream(scenario, name, writer, gate)
-                try:
-                    with gate.interruptible():
-                        if should_stop is not None and should_stop():
-                            raise KeyboardInterrupt("stop requested")
-                        result = stream.run(scenario)
-                except KeyboardInterrupt:
-                    result = ModeResult(
-                        name, "interrupted", 0.0, stream.series(), message="interrupted"
-                    )
-                result = bound_runaway(scenario, stream.logged(result))
-                run.results[name] = result
-                stream.finish(result)
-                if result.status == "interrupted":
-                    break
+                writer = RunLog(tmp / LOG_NAME, scenario, vers, modes)
+            run = run_scenario(scenario, modes, log=writer, gate=gate, should_stop=should_stop)
             summary = run.summary()
             summary["versions"] = vers
             write_json(tmp / "summary.json", summary)

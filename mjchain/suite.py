@@ -8,7 +8,7 @@ parallel suite writes the same tables as a serial one.
 
 SIGINT or SIGTERM stops a suite: scenarios not started are not started, running ones stop at
 once (their modes end ``interrupted``; each worker completes its run folder, finalized MCAP
-included, through `mjchain.log.InterruptGate`), and the tables are written with every unfinished
+included, through `mjchain.signals.InterruptGate`), and the tables are written with every unfinished
 row ``interrupted``. ``resume=True`` keeps the run folders that are complete (`is_complete`) and
 runs only the rest; the tables then cover all.
 """
@@ -31,9 +31,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .log import SignalRoute
-from .log_process import fork_is_safe
 from .scenario import MSG_FIELD, Scenario, ScenarioError, find_scenarios, load_scenario
+from .signals import SignalRoute
 
 __all__ = ["SUITE_COLUMNS", "SuiteResult", "is_complete", "plan_suite", "run_suite"]
 
@@ -203,7 +202,6 @@ def _run_one(
     out_dir: str,
     modes: tuple[str, ...] | None,
     plot: bool,
-    log_process: bool | None = None,
     should_stop=_stop_requested,
 ) -> dict[str, Any] | None:
     """Run one scenario file into ``out_dir`` (replacing it), plot, return its summary.
@@ -222,7 +220,6 @@ def _run_one(
         Path(out_dir),
         force=True,
         should_stop=should_stop,
-        log_process=log_process,
     )
     if plot and not run.interrupted:
         from .plots import plot_run, save_run_figure, title_for
@@ -298,7 +295,7 @@ def is_complete(
     ``plot``. Anything else (None) is run again by a resumed suite.
     """
     from .log import LOG_NAME
-    from .runner import SUMMARY_FORMAT
+    from .summary import SUMMARY_FORMAT
 
     try:
         summary = json.loads((run_dir / "summary.json").read_text())
@@ -384,7 +381,6 @@ def run_suite(
     progress: bool = True,
     resume: bool = False,
     strict: bool = False,
-    log_process: bool | None = None,
 ) -> SuiteResult:
     """Run every scenario under ``paths`` into ``out_dir`` with ``jobs`` worker processes.
 
@@ -394,9 +390,7 @@ def run_suite(
     such message, one per line) before anything is written. ``resume`` keeps complete run
     folders (`is_complete`). SIGINT/SIGTERM stop the suite (see the module docstring):
     ``SuiteResult.interrupted`` is then True and the tables are still written. An output folder
-    that cannot be written raises `mjchain.runner.OutputError`. ``log_process`` is passed to
-    `mjchain.runner.execute` (None: a log child process where forking is safe, which in
-    practice means ``jobs=1``; a worker runs a watcher thread).
+    that cannot be written raises `mjchain.runner.OutputError`.
     """
     out_dir = Path(out_dir)
     outcomes = plan_suite(paths, modes)
@@ -432,7 +426,7 @@ def run_suite(
 
     def args(i: int) -> tuple:
         o = outcomes[i]
-        return str(o.scenario.path), str(out_dir / RUNS / o.name), o.modes, plot, log_process
+        return str(o.scenario.path), str(out_dir / RUNS / o.name), o.modes, plot
 
     jobs = jobs or os.cpu_count() or 1
     with _StopOnSignal() as stop:
@@ -456,6 +450,18 @@ def run_suite(
 
     _atomic_write(out_dir / "versions.json", json.dumps(versions(), indent=2) + "\n")
     return result
+
+
+def fork_is_safe() -> bool:
+    """Whether this process may fork a Python child: Linux, main thread, no other Python
+    thread (a lock another thread held at the fork would stay held in the child). The native
+    thread pools of OpenBLAS are fork-safe (they re-initialise in the child)."""
+    return (
+        sys.platform == "linux"
+        and hasattr(os, "fork")
+        and threading.current_thread() is threading.main_thread()
+        and threading.active_count() == 1
+    )
 
 
 def _pool_context(plot: bool):

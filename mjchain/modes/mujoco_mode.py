@@ -1,10 +1,11 @@
 """``mujoco`` mode: the digital controller driving the MJCF robot (SPEC §6).
 
-At each control tick (``control_rate``): read the pose from the simulator (free joint; yaw from
-the quaternion, unwrapped; optional seeded Gaussian noise), evaluate the same
-`mjchain.digital.DigitalController` as the ``sampled`` mode, map ``(v, ω)`` to wheel speeds with
-curvature-preserving saturation (`mjchain.wheels`), optionally delay the command by
-``latency_ticks``, and hold it over ``nstep`` physics steps (``mj_step`` with ``nstep``).
+At each control tick (``control_rate``): read the robot's state (`DiffDriveRobot.state`: the
+pose, yaw from the quaternion, unwrapped; optional seeded Gaussian noise on what the controller
+sees), evaluate the same `mjchain.digital.DigitalController` as the ``sampled`` mode, map
+``(v, ω)`` to wheel speeds with curvature-preserving saturation (`mjchain.wheels`), optionally
+delay the command by ``latency_ticks``, and hold it over the physics steps of one control period
+(`mjchain.scenario.steps_per_tick`, `DiffDriveRobot.step`).
 
 Recorded per tick, beyond the common channels: commanded (after saturation) and measured wheel
 speeds, the saturation flag, chassis roll and pitch, and the measured pose the controller saw
@@ -27,16 +28,10 @@ import numpy as np
 
 from ..digital import DigitalController
 from ..result import CHANNELS, MUJOCO_CHANNELS, ModeResult, Recorder, Sink, next_flush
-from ..robot import (
-    BASE_SITE,
-    DEFAULT_MODEL,
-    ROOT_JOINT,
-    WHEEL_JOINTS,
-    WHEEL_MOTORS,
-    DiffDriveRobot,
-)
-from ..scenario import MSG_FIELD, Scenario, ScenarioError
-from ..wheels import saturate
+from ..robot import DEFAULT_MODEL, DiffDriveRobot
+from ..scenario import MSG_FIELD, Scenario, ScenarioError, steps_per_tick
+from ..transform import unwrap_step
+from ..wheels import saturate, wheel_speeds
 
 __all__ = ["NOISE_STREAM", "load_robot", "run"]
 
@@ -65,30 +60,23 @@ def load_robot(scenario: Scenario) -> DiffDriveRobot:
     )
 
 
-def steps_per_tick(scenario: Scenario, timestep: float) -> int:
-    """Physics steps per control period; the period must be a whole number of steps."""
-    ratio = scenario.dt / timestep
-    nstep = round(ratio)
-    if nstep < 1 or abs(ratio - nstep) > 1e-6 * ratio:
-        raise ScenarioError(
-            MSG_FIELD.format(
-                file=scenario.path or "<scenario>",
-                field="mujoco.timestep",
-                where="",
-                expected=f"a physics timestep dividing the control period {scenario.dt:g} s",
-                got=f"{timestep:g} s ({ratio:.4g} steps per tick)",
-            )
-        )
-    return nstep
-
-
 def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     """Run ``scenario`` in mujoco mode; ``sink`` takes the recorded blocks as they fill
     (`mjchain.result.Recorder`) and may end the run at one of their ticks."""
     wall0 = time.perf_counter()
     cfg = scenario.spec.mujoco
     robot = load_robot(scenario)
-    nstep = steps_per_tick(scenario, robot.timestep)
+    nstep = steps_per_tick(scenario.dt, robot.timestep)
+    if nstep is None:
+        raise ScenarioError(
+            MSG_FIELD.format(
+                file=scenario.path or "<scenario>",
+                field="mujoco.timestep",
+                where="",
+                expected=f"a physics timestep dividing the control period {scenario.dt:g} s",
+                got=f"{robot.timestep:g} s ({scenario.dt / robot.timestep:.4g} steps per tick)",
+            )
+        )
     geo = robot.geometry
     r, b, limit = geo.wheel_radius, geo.track_width, geo.wheel_speed_limit
     dt, n = scenario.dt, scenario.n_ticks
@@ -98,7 +86,7 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     ctrl = DigitalController(scenario.controller, scenario.reference, dt)
     true_theta = ctrl.initial_heading(start.theta)
     # the measured heading, continued by `unwrap_step` from θr(0) (at the first tick that is
-    # `DigitalController.initial_heading`: the same doubles as `DigitalController.unwrap`)
+    # `DigitalController.initial_heading` of the measured yaw)
     theta_m = ctrl.reference.at(0.0).theta
 
     sigma_p, sigma_h = cfg.pose_noise.position, cfg.pose_noise.heading
@@ -113,48 +101,25 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     mujoco.set_mju_user_warning(warnings.append)  # MuJoCo's warnings, not its log file
     rec = Recorder(CHANNELS + MUJOCO_CHANNELS, sink)
     status, message, t, saturated_ticks = "ok", "", 0.0, 0
-    # The state read-out: the formulas of `DiffDriveRobot.pose`, `~DiffDriveRobot.wheel_speeds`
-    # and `~DiffDriveRobot.roll_pitch` (so the same numbers) on one ``tolist`` of ``qpos`` and
-    # of ``qvel``; ``state`` (the sum of all their entries) is finite only if all of them are.
-    model, data = robot.model, robot.data
-    qpos, qvel, ctrl_in = data.qpos, data.qvel, memoryview(data.ctrl)
-    a = int(model.joint(ROOT_JOINT).qposadr[0])
-    dl, dr = (int(model.joint(j).dofadr[0]) for j in WHEEL_JOINTS)
-    cl, cr = (int(model.actuator(j).id) for j in WHEEL_MOTORS)
-    site_at_origin = not np.any(model.site(BASE_SITE).pos)
-    # the loop's per-tick names, bound once
-    isfinite, atan2, asin, remainder = math.isfinite, math.atan2, math.asin, math.remainder
-    pi, two_pi = math.pi, 2.0 * math.pi
-    append, step, mj_step, pose = rec.append, ctrl.step, mujoco.mj_step, robot.pose
+    isfinite = math.isfinite
+    append, tick, read = rec.append, ctrl.tick, robot.state
+    set_wheel_speeds, step = robot.set_wheel_speeds, robot.step
     try:
         for k in range(n + 1):
             t = k * dt
-            q, qd = qpos.tolist(), qvel.tolist()
-            if site_at_origin:
-                x, y, _, w, qx, qy, qz = q[a : a + 7]
-                yaw = atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-            else:  # the axle midpoint is off the body origin: the robot's own read-out
-                x, y, yaw = pose()
-                w, qx, qy, qz = q[a + 3 : a + 7]
-            roll = atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-            sp = 2.0 * (w * qy - qz * qx)
-            pitch = asin(1.0 if sp > 1.0 else -1.0 if sp < -1.0 else sp)
-            e = remainder(yaw - true_theta, two_pi)  # true_theta = unwrap_step(true_theta, yaw)
-            true_theta += pi if e == -pi else e
+            x, y, yaw, roll, pitch, wl_meas, wr_meas, finite = read()
+            true_theta = unwrap_step(true_theta, yaw)
             if noisy:
                 ex, ey, eh = next(noise)
                 xm, ym, yawm = x + sigma_p * ex, y + sigma_p * ey, yaw + sigma_h * eh
             else:
                 xm, ym, yawm = x, y, yaw
-            e = remainder(yawm - theta_m, two_pi)  # theta_m = unwrap_step(theta_m, yawm)
-            theta_m += pi if e == -pi else e
-            row = step(k, xm, ym, theta_m, (x, y, true_theta))  # recording the true pose
-            v = row[-2]
-            half = 0.5 * row[-1] * b  # wl, wr = wheel_speeds(v, ω, r, b)
-            wl, wr = (v - half) / r, (v + half) / r
+            theta_m = unwrap_step(theta_m, yawm)
+            row = tick(k, xm, ym, theta_m, (x, y, true_theta))  # recording the true pose
+            wl, wr = wheel_speeds(row[-2], row[-1], r, b)
             sat = False
-            state = sum(qd, sum(q, wl + wr + x + y))
-            if state - state == 0.0:  # all finite: every qpos, qvel, the pose and the command
+            command = wl + wr + x + y
+            if finite and command - command == 0.0:  # every qpos, qvel, the pose and command
                 if not (-limit <= wl <= limit and -limit <= wr <= limit):
                     wl, wr, sat = saturate(wl, wr, limit)
                     saturated_ticks += 1
@@ -166,7 +131,7 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
                     saturated_ticks += sat
                 diverged = not finite or (warnings and _unstable(robot)) or not robot.is_finite()
             # (a tuple concatenation: faster than unpacking into a new display)
-            append(row + (wl, wr, qd[dl], qd[dr], sat, roll, pitch, xm, ym, theta_m))  # noqa: RUF005
+            append(row + (wl, wr, wl_meas, wr_meas, sat, roll, pitch, xm, ym, theta_m))  # noqa: RUF005
             # MuJoCo reports an instability through the warning callback (the first time each
             # counter moves)
             if diverged:
@@ -185,9 +150,8 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
             if pending:
                 pending.append((wl, wr))
                 wl, wr = pending.popleft()
-            ctrl_in[cl] = wl  # robot.set_wheel_speeds(wl, wr)
-            ctrl_in[cr] = wr
-            mj_step(model, data, nstep)  # robot.step(nstep)
+            set_wheel_speeds(wl, wr)
+            step(nstep)
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t = {t:.6g} s"
     finally:

@@ -29,11 +29,11 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     theta = ctrl.initial_heading(start.theta)
     rec = Recorder(CHANNELS, sink)
     status, message, t = "ok", "", 0.0
-    isfinite, append, step, flush_at = math.isfinite, rec.append, ctrl.step, next_flush(-1, n)
+    isfinite, append, tick, flush_at = math.isfinite, rec.append, ctrl.tick, next_flush(-1, n)
     try:
         for k in range(n + 1):
             t = k * dt
-            r = step(k, x, y, theta)
+            r = tick(k, x, y, theta)
             append(r)
             v, omega = r[-2], r[-1]
             s = v + omega + ctrl.x2d  # finite only if all three are (s - s is then 0)
