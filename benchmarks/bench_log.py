@@ -5,7 +5,7 @@
 For each mode (``sampled``; ``mujoco`` when `mjchain.modes.mujoco_mode` exists) it times
 `mjchain.runner.execute` on the scenario (default: the paper's Fig. 2, 30 s at 100 Hz) with
 ``log=True`` and ``log=False``, alternating, and prints the medians, their ratio, the time spent
-writing the log alone (`RunLogWriter.add_mode` + finish, median), and the log's size per
+writing the log alone (`RunLog.add_mode` + finish, median), and the log's size per
 simulated minute. Timings are wall-clock medians of ``--reps`` (≥ 5) repetitions: run it on a
 quiet machine.
 """
@@ -25,7 +25,6 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from mjchain import log as mlog  # noqa: E402
-from mjchain.log_process import stop_servers  # noqa: E402
 from mjchain.modes import get_mode  # noqa: E402
 from mjchain.runner import execute, versions  # noqa: E402
 from mjchain.scenario import load_scenario  # noqa: E402
@@ -60,16 +59,11 @@ def bench_mode(scenario, mode: str, reps: int, workdir: Path, compression: str) 
     on, off = statistics.median(with_log), statistics.median(without)
     paired = statistics.median(a / b for a, b in zip(with_log, without, strict=True))
     lowest = min(with_log) / min(without)
-    # CPU seconds per run of this process and its children (the log server), in two phases;
-    # a child's CPU time counts once it is waited for: the phase forks its own server and
-    # stops it at its end
-    cpu = {}
+    cpu = {}  # CPU seconds per run, with and without the log
     for flag in (True, False):
-        stop_servers()
         c0 = cpu_seconds()
         for _ in range(reps):
             execute(scenario, (mode,), out / str(flag), force=True, log=flag)
-        stop_servers()
         cpu[flag] = (cpu_seconds() - c0) / reps
     size = (out / "True" / mlog.LOG_NAME).stat().st_size
     minutes = scenario.spec.duration / 60.0
@@ -78,9 +72,7 @@ def bench_mode(scenario, mode: str, reps: int, workdir: Path, compression: str) 
     vers = versions()
 
     def write_only():
-        w = mlog.RunLogWriter(
-            out / "write-only.mcap", scenario, vers, (mode,), compression=compression
-        )
+        w = mlog.RunLog(out / "write-only.mcap", scenario, vers, (mode,), compression=compression)
         w.add_mode(result)
         w.finish({})
 

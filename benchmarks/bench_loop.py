@@ -8,8 +8,8 @@ the run's number of physics steps by one ``mujoco.mj_step(m, d, nstep=N)`` and n
 *Mode*: `mjchain.modes.mujoco_mode.run` (robot loading, controller, wheel mapping, recording);
 *mode + log*: `mjchain.runner.execute` with the MCAP log (what ``mjchain run --mode mujoco``
 does). The three are timed in turn, ``--reps`` times, and the medians are printed with each one's
-simulated seconds per wall second, its ratio to the physics limit (target ≥ 0.85 with the log),
-and the Python time per control tick beyond the physics. Wall-clock timings: run it on a quiet
+simulated seconds per wall second, its ratio to the physics limit, and the Python time per
+control tick beyond the physics. Wall-clock timings: run it on a quiet
 machine.
 """
 
@@ -29,17 +29,16 @@ import mujoco  # noqa: E402
 
 from mjchain.modes import mujoco_mode  # noqa: E402
 from mjchain.runner import execute  # noqa: E402
-from mjchain.scenario import load_scenario  # noqa: E402
+from mjchain.scenario import load_scenario, steps_per_tick  # noqa: E402
 from mjchain.wheels import wheel_speeds  # noqa: E402
 
 DEFAULT = ROOT / "scenarios" / "paper" / "fig2-circle-kexp.yaml"
-TARGET = 0.85
 
 
 def physics_only(scenario) -> tuple[float, int, float]:
     """Wall time (s) of the run's physics steps alone, the step count and the timestep (s)."""
     robot = mujoco_mode.load_robot(scenario)
-    nstep = mujoco_mode.steps_per_tick(scenario, robot.timestep)
+    nstep = steps_per_tick(scenario.dt, robot.timestep)
     steps = scenario.n_ticks * nstep
     start, ref = scenario.spec.robot.start, scenario.reference.at(0.0)
     geo = robot.geometry
@@ -90,8 +89,6 @@ def main(argv: list[str] | None = None) -> int:
             f"{name:14s} {wall:.3f} s  {sim / wall:7.1f} sim-s/s  ratio {limit / wall:.3f}  "
             f"(+{(wall - limit) / ticks * 1e6:.1f} µs per tick beyond the physics)"
         )
-    ratio = limit / statistics.median(logged)
-    print(f"target ≥ {TARGET} with the log: {'met' if ratio >= TARGET else 'NOT met'}")
     return 0
 
 

@@ -220,12 +220,6 @@ def cmd_claims(args) -> int:
     return EXIT_OK
 
 
-def cmd_bench(args) -> int:
-    from .bench import main as bench_main
-
-    return bench_main(args)
-
-
 def cmd_plot(args) -> int:
     from .log import LogError, read_run
     from .metrics import RATE_THRESHOLD
@@ -334,14 +328,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cl.add_argument("--out", help="Markdown file (default PAPER/claims.md)")
     cl.set_defaults(func=cmd_claims)
-
-    from .bench import add_arguments as bench_arguments
-
-    be = sub.add_parser(
-        "bench", help="benchmark against the physics limit and a peer (writes results/bench.md)"
-    )
-    bench_arguments(be)
-    be.set_defaults(func=cmd_bench)
 
     s = sub.add_parser("schema", help="print the scenario JSON Schema")
     s.set_defaults(func=cmd_schema)

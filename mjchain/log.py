@@ -320,7 +320,8 @@ class RunLog:
         tick = w.register_channel(f"/{m}/tick", "json", self._tick, metadata=meta)
         messages = tick_messages(series)
         lt = [round(t * 1e9) for t in series["t"].tolist()] if messages else []
-        views = self._views(m, series, lt) if {"x", "y", "theta"} <= set(names) else {}
+        has_pose = messages and {"x", "y", "theta", "xr", "yr", "thetar"} <= set(names)
+        views = self._views(m, series, lt) if has_pose else {}
         add = w.add_message
         for i, data in enumerate(messages):
             add(tick, lt[i], data, lt[i], i)
@@ -540,7 +541,7 @@ def read_run(path: Path | str) -> LoggedRun:
         elif isinstance(rec, Channel):
             channels[rec.id] = rec
             if rec.topic.endswith("/tick") and "channels" in rec.metadata:
-                ticks[rec.id] = []
+                ticks.setdefault(rec.id, [])  # (channels are repeated in the summary)
         elif isinstance(rec, Metadata):
             metadata[rec.name] = dict(rec.metadata)
         elif isinstance(rec, Footer):

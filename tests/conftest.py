@@ -9,6 +9,8 @@ from pathlib import Path
 import pytest
 
 from mjchain.scenario import Scenario, load_scenario
+from mjchain.tracking import evaluate, row
+from mjchain.transform import nearest_angle, unwrap_step
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = sorted((ROOT / "scenarios").rglob("*.yaml"))
@@ -24,6 +26,36 @@ def variant(name: str, **changes) -> Scenario:
         if n == 0:
             text += f"{key}: {value}\n"
     return Scenario.from_text(text, path)
+
+
+class PlainController:
+    """The digital controller written plainly, through `mjchain.tracking.evaluate` and
+    `mjchain.tracking.row` (the ideal mode's evaluation) and `Reference.at` one tick at a time:
+    the test oracle `mjchain.digital.DigitalController.tick` must equal bit for bit."""
+
+    def __init__(self, controller, reference, dt: float) -> None:
+        self.controller, self.reference, self.dt = controller, reference, dt
+        self.x2d: float | None = None
+        self.theta: float | None = None
+
+    def unwrap(self, measured: float) -> float:
+        """The continuous heading (rad): nearest θr(0) at the first tick, then continued."""
+        if self.theta is None:
+            self.theta = nearest_angle(measured, self.reference.at(0.0).theta)
+        else:
+            self.theta = unwrap_step(self.theta, measured)
+        return self.theta
+
+    def tick(self, t: float, x: float, y: float, theta: float):
+        """``(evaluation, row)`` at time ``t``; ``x2d`` set by the rule, then advanced."""
+        ref = self.reference.at(t)
+        if self.x2d is None:
+            ev0 = evaluate(self.controller, ref, x, y, theta, 0.0)
+            self.x2d = self.controller.initial_x2d(theta - ref.x1, ev0.x2e, ev0.x3e)
+        x2d = self.x2d
+        ev = evaluate(self.controller, ref, x, y, theta, x2d)
+        self.x2d = x2d + ev.law.x2d_dot * self.dt
+        return ev, row(t, x, y, theta, x2d, ref, ev)
 
 
 @pytest.fixture(scope="session")

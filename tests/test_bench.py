@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
+import sys
 
 import numpy as np
 import pytest
-from conftest import PAPER
+from conftest import PAPER, ROOT
 
-from mjchain import bench
 from mjchain.modes import get_mode
+
+# the benchmark harness is a script of the checkout, not a module of the package
+_spec = importlib.util.spec_from_file_location("bench", ROOT / "benchmarks" / "bench.py")
+bench = sys.modules["bench"] = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(bench)
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:

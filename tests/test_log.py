@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import os
@@ -12,6 +11,7 @@ import signal
 import subprocess
 import sys
 import time
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -23,25 +23,17 @@ from mcap.reader import make_reader
 
 from mjchain import log as mlog
 from mjchain.cli import main
-from mjchain.log import (
-    LOG_NAME,
-    InterruptGate,
-    LogError,
-    RunLogWriter,
-    diff_summaries,
-    iter_messages,
-    read_run,
-    write_run,
-)
-from mjchain.result import ModeResult, TimeSeries
+from mjchain.log import LOG_NAME, LogError, RunLog, diff_summaries, iter_messages, read_run
+from mjchain.result import CHANNEL_UNITS, ModeResult, TimeSeries
 from mjchain.runner import OutputError, execute, versions
 from mjchain.scenario import Scenario
+from mjchain.signals import InterruptGate
 
 SCENARIO = PAPER["fig2-circle-kexp"]
 DURATION, RATE = 3.0, 100.0
 TICKS = round(DURATION * RATE) + 1
-PER_TICK = ("robot", "reference", "chained", "controller", "controls", "tf")
-HAS_MUJOCO = importlib.util.find_spec("mjchain.modes.mujoco_mode") is not None
+VIEW_TICKS = len(range(0, TICKS, round(RATE / mlog.VIEW_RATE)))  # /M/tf: every 3rd tick, 101
+LAYOUT = ROOT / "foxglove" / "mjchain-layout.json"
 
 
 def scenario_text(**changes) -> str:
@@ -76,37 +68,55 @@ def run(tmp_path_factory):
 # --------------------------------------------------------------------------- file content
 
 
+def write_log(path: Path, scenario: Scenario, results: dict, summary=None, **kw) -> Path:
+    """A log written by `RunLog` itself (what `execute` does, without running anything)."""
+    w = RunLog(path, scenario, versions(), tuple(results), **kw)
+    for r in results.values():
+        w.add_mode(r)
+    return w.finish(summary)
+
+
 def test_topics_schemas_counts_metadata_and_crcs(run):
     result, _, out = run
     path = out / LOG_NAME
     assert path.exists() and not (out / (LOG_NAME + ".part")).exists()
     counts: dict[str, int] = {}
     schemas: dict[str, str] = {}
+    sequences: dict[str, list[int]] = {}
     with open(path, "rb") as f:
         reader = make_reader(f, validate_crcs=True)
-        for schema, channel, message in reader.iter_messages():
+        header = reader.get_header()
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             schemas[channel.topic] = schema.name
+            sequences.setdefault(channel.topic, []).append(message.sequence)
             assert channel.message_encoding == "json" and schema.encoding == "jsonschema"
             assert message.log_time == message.publish_time
             strict_json(message.data)
-        stats = reader.get_summary().statistics
+        summary = reader.get_summary()
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
-        chunks = reader.get_summary().chunk_indexes
-    expected = {f"/{m}/{g}" for m in ("ideal", "sampled") for g in (*PER_TICK, "paths")}
+    assert header.profile == mlog.PROFILE == "mjchain"
+    assert header.library.startswith("mjchain/")
+    expected = {f"/{m}/{g}" for m in ("ideal", "sampled") for g in ("tick", "tf", "paths")}
     assert set(counts) == expected
     for m in ("ideal", "sampled"):
-        for g in PER_TICK:
-            assert counts[f"/{m}/{g}"] == TICKS == DURATION * RATE + 1
+        assert counts[f"/{m}/tick"] == TICKS == DURATION * RATE + 1
+        assert counts[f"/{m}/tf"] == VIEW_TICKS == 101  # about 30 Hz: every 3rd tick
         assert counts[f"/{m}/paths"] == 7  # 2 Hz over 0 … 3 s
+        assert schemas[f"/{m}/tick"] == "mjchain.Tick"
         assert schemas[f"/{m}/tf"] == "foxglove.FrameTransforms"
         assert schemas[f"/{m}/paths"] == "foxglove.SceneUpdate"
-        assert schemas[f"/{m}/controller"] == "mjchain.ControllerState"
+        # sequence = tick index: 0, 1, 2, … on /M/tick; the viewer ticks on the others
+        assert sequences[f"/{m}/tick"] == list(range(TICKS))
+        assert sequences[f"/{m}/tf"] == list(range(0, TICKS, 3))
+        assert sequences[f"/{m}/paths"] == list(range(0, TICKS, 50))
+    stats = summary.statistics
     assert stats.message_count == sum(counts.values())
     assert sum(stats.channel_message_counts.values()) == stats.message_count
-    assert {c.compression for c in chunks} == {mlog.COMPRESSION}
+    assert {c.compression for c in summary.chunk_indexes} == {mlog.COMPRESSION}
 
     run_meta = metadata["mjchain.run"]
+    assert run_meta["format"] == mlog.FORMAT
     assert run_meta["scenario_text"] == scenario_text()
     assert run_meta["scenario_sha256"] == result.scenario.sha256
     assert json.loads(run_meta["seed"]) == 0
@@ -122,52 +132,100 @@ def test_topics_schemas_counts_metadata_and_crcs(run):
         assert json.loads(info["info"]) == result.results[m].info
 
 
-def test_messages_follow_their_schemas_and_foxglove_shapes(run):
+def test_the_data_section_crc_is_written(run):
+    """The DataEnd record holds the CRC-32 of every byte before it (0 would mean "none")."""
+    from mcap.records import DataEnd
+    from mcap.stream_reader import StreamReader
+
+    data = (run[2] / LOG_NAME).read_bytes()
+    with open(run[2] / LOG_NAME, "rb") as f:
+        end = next(r for r in StreamReader(f).records if isinstance(r, DataEnd))
+    offset = data.rindex(b"\x0f" + (4).to_bytes(8, "little"))  # DataEnd: opcode, length 4
+    assert end.data_section_crc != 0
+    assert end.data_section_crc == zlib.crc32(data[:offset])
+
+
+def test_foxglove_schemas_are_the_published_ones(run):
+    """The file embeds @foxglove/schemas' JSON Schemas byte for byte, `required` lists and all."""
+    with open(run[2] / LOG_NAME, "rb") as f:
+        got = {s.name: s.data for s in make_reader(f).get_summary().schemas.values()}
+    for name in ("foxglove.FrameTransforms", "foxglove.SceneUpdate"):
+        published = (ROOT / "mjchain" / "schemas" / f"{name}.json").read_bytes()
+        assert got[name] == published
+        schema = json.loads(published)
+        assert schema["title"] == name and schema["required"]
+    tick = json.loads(got["mjchain.Tick"])
+    assert tick["required"] == ["t", "robot", "reference", "chained", "controller", "controls"]
+
+
+def test_every_message_follows_its_schema(run):
     jsonschema = pytest.importorskip("jsonschema")
-    result, _, out = run
-    seen: dict[str, int] = {}
+    _, _, out = run
+    validators = {}
+    n = 0
     with open(out / LOG_NAME, "rb") as f:
-        for schema, channel, message in make_reader(f).iter_messages():
-            k = seen[channel.topic] = seen.get(channel.topic, 0) + 1
-            if k > 3 and channel.topic.split("/")[-1] not in ("paths",):
-                continue  # the first few of each per-tick topic, every SceneUpdate
-            data = strict_json(message.data)
-            jsonschema.validate(data, json.loads(schema.data))
-            sec, nsec = divmod(message.log_time, 1_000_000_000)
-            if channel.topic.endswith("/tf"):
-                mode = channel.topic.split("/")[1]
-                ts = result.results[mode].series
-                i = k - 1
-                t_ns = round(ts.t[i] * 1e9)
-                assert message.log_time == t_ns
-                robot, ref = data["transforms"]
-                assert robot["parent_frame_id"] == ref["parent_frame_id"] == "world"
-                assert robot["child_frame_id"] == f"{mode}/base_link"
-                assert ref["child_frame_id"] == f"{mode}/reference"
-                assert robot["timestamp"] == {"sec": sec, "nsec": nsec}
-                assert robot["translation"] == {"x": ts.x[i], "y": ts.y[i], "z": 0}
-                q = robot["rotation"]
-                assert (q["x"], q["y"]) == (0, 0)
-                assert q["z"] == pytest.approx(math.sin(ts.theta[i] / 2), abs=1e-9)
-                assert q["w"] == pytest.approx(math.cos(ts.theta[i] / 2), abs=1e-9)
-            if channel.topic.endswith("/paths"):
-                ref, trace = data["entities"]
-                assert ref["frame_id"] == trace["frame_id"] == "world"
-                line = trace["lines"][0]
-                assert line["type"] == 0 and len(line["points"]) >= 1
-                assert trace["timestamp"] == {"sec": sec, "nsec": nsec}
+        for schema, _, message in make_reader(f).iter_messages():
+            if schema.id not in validators:
+                validators[schema.id] = jsonschema.Draft202012Validator(json.loads(schema.data))
+            validators[schema.id].validate(strict_json(message.data))
+            n += 1
+    assert n == 2 * (TICKS + VIEW_TICKS + 7)
 
 
-def test_robot_message_times_are_the_simulated_time(run):
+def test_ticks_hold_the_series_nested_by_group(run):
+    """``/M/tick`` at tick k: ``t`` and every channel under its group (``controller.rate``), the
+    same doubles as the live series; log time = round(t · 1e9) ns."""
     result, _, out = run
     ts = result.results["sampled"].series
-    got = [
-        (m.log_time, strict_json(m.data)["t"])
+    ticks = [
+        (m.log_time, strict_json(m.data))
         for m in iter_messages(out / LOG_NAME)
-        if m.topic == "/sampled/robot"
+        if m.topic == "/sampled/tick"
     ]
-    assert [t for _, t in got] == ts.t.tolist()
-    assert [lt for lt, _ in got] == [round(t * 1e9) for t in ts.t.tolist()]
+    assert [d["t"] for _, d in ticks] == ts.t.tolist()
+    assert [lt for lt, _ in ticks] == [round(t * 1e9) for t in ts.t.tolist()]
+    for k in (0, 1, 150, TICKS - 1):
+        d = ticks[k][1]
+        assert set(d) == {"t", "robot", "reference", "chained", "controller", "controls"}
+        assert d["controller"]["rate"] == ts.rate[k] and d["robot"]["theta"] == ts.theta[k]
+        assert d["controls"] == {c: ts[c][k] for c in ("u1", "u2", "u1r", "u2r", "v", "omega")}
+
+
+def test_transforms_place_the_robot_and_the_reference(run):
+    result, _, out = run
+    for topic, mode in (("/ideal/tf", "ideal"), ("/sampled/tf", "sampled")):
+        ts = result.results[mode].series
+        msgs = [m for m in iter_messages(out / LOG_NAME) if m.topic == topic]
+        for j, m in enumerate(msgs):
+            i = 3 * j
+            assert m.log_time == round(ts.t[i] * 1e9)
+            robot, ref = strict_json(m.data)["transforms"]
+            sec, nsec = divmod(m.log_time, 1_000_000_000)
+            assert robot["parent_frame_id"] == ref["parent_frame_id"] == "world"
+            assert robot["child_frame_id"] == f"{mode}/base_link"
+            assert ref["child_frame_id"] == f"{mode}/reference"
+            assert robot["timestamp"] == {"sec": sec, "nsec": nsec}
+            assert robot["translation"] == {"x": ts.x[i], "y": ts.y[i], "z": 0}
+            assert ref["translation"] == {"x": ts.xr[i], "y": ts.yr[i], "z": 0}
+            q = robot["rotation"]
+            assert (q["x"], q["y"]) == (0, 0)
+            assert q["z"] == pytest.approx(math.sin(ts.theta[i] / 2), abs=1e-15)
+            assert q["w"] == pytest.approx(math.cos(ts.theta[i] / 2), abs=1e-15)
+
+
+def test_paths_hold_the_reference_and_the_trace_so_far(run):
+    result, _, out = run
+    ts = result.results["sampled"].series
+    msgs = [m for m in iter_messages(out / LOG_NAME) if m.topic == "/sampled/paths"]
+    for j, m in enumerate(msgs):
+        i = 50 * j
+        ref, trace = strict_json(m.data)["entities"]
+        assert ref["frame_id"] == trace["frame_id"] == "world"
+        assert [e["id"] for e in (ref, trace)] == ["reference", "trace"]
+        points = trace["lines"][0]["points"]
+        assert len(points) == i // 20 + 1 + (i % 20 > 0)  # one per 0.2 s up to now, and now
+        assert points[-1] == {"x": round(ts.x[i], 3), "y": round(ts.y[i], 3), "z": 0}
+        assert len(ref["lines"][0]["points"]) == TICKS // 20 + 1  # the planned horizon
 
 
 # --------------------------------------------------------------------------- round trip
@@ -185,7 +243,7 @@ def test_logged_series_equal_the_live_series_exactly(run):
         assert list(back) == list(live)
         for c in live:
             assert back[c].dtype == live[c].dtype, c
-            assert np.array_equal(back[c], live[c]), c
+            assert np.array_equal(back[c].view(np.int64), live[c].view(np.int64)), c
         assert logged.mode_info[m]["status"] == r.status
         assert logged.mode_info[m]["end_time"] == r.end_time
 
@@ -206,102 +264,75 @@ def test_compare_reports_a_difference(run, tmp_path, capsys):
     bad = json.loads(json.dumps(summary))
     bad["modes"]["sampled"]["final_position_error"] *= 1 + 1e-15
     bad["modes"]["ideal"]["wall_time"] += 1.0  # ignored
-    path = write_run(tmp_path / LOG_NAME, result.scenario, result.results, bad, summary["versions"])
+    path = write_log(tmp_path / LOG_NAME, result.scenario, result.results, bad)
     assert main(["compare", str(path)]) == 1
     text = capsys.readouterr().out
     assert "modes.sampled.final_position_error" in text and "wall_time" not in text
     assert main(["compare", str(tmp_path / "missing.mcap")]) == 2
 
 
-def test_non_finite_and_extreme_values_round_trip(tmp_path):
-    n = 9
-    special = np.array(
-        [np.nan, np.inf, -np.inf, -0.0, 0.0, 5e-324, 1.7976931348623157e308, 1e-300, -123.456]
-    )
-    data = {
-        c: np.linspace(-1, 1, n)
-        for c in mlog.CHANNEL_UNITS
-        if c
-        not in ("wheel_l_cmd", "wheel_r_cmd", "wheel_l", "wheel_r", "saturated", "roll", "pitch")
-    }
+SPECIAL = [np.nan, np.inf, -np.inf, -0.0, 0.0, 5e-324, 1.7976931348623157e308, 1e-300, -123.456]
+
+
+def _special_result(n: int = 9) -> ModeResult:
+    kinematic = [
+        c for c in CHANNEL_UNITS if c not in mlog.GROUPS["wheels"] + mlog.GROUPS["measured"]
+    ]
+    data = {c: np.linspace(-1, 1, n) for c in kinematic}
+    special = np.array(SPECIAL)
     data["t"] = np.arange(n) / 100.0
     data["rate"], data["V"], data["x2d"] = special, special[::-1].copy(), -special
-    data["x"] = special  # the foxglove topics too
-    result = ModeResult(
+    data["x"] = special  # a non-finite pose: no transform at that tick
+    data["extra"] = special  # a channel in no group: "/M/tick.other.extra"
+    return ModeResult(
         "sampled", "diverged", 0.08, TimeSeries(data), message="non-finite control at t = 0.08 s"
     )
-    s = short_scenario()
-    path = write_run(tmp_path / LOG_NAME, s, {"sampled": result}, None, {})
-    for m in iter_messages(path):
-        strict_json(m.data)  # "NaN", "Infinity", "-Infinity" are strings
+
+
+def test_non_finite_and_extreme_values_round_trip_within_the_schema(tmp_path):
+    """NaN, ±Infinity: ``null`` in the message, named in its ``nonfinite`` object, both allowed
+    by the file's own schema; read back bit for bit (NaN as NaN), −0.0 and subnormals kept."""
+    jsonschema = pytest.importorskip("jsonschema")
+    result = _special_result()
+    path = write_log(tmp_path / LOG_NAME, short_scenario(), {"sampled": result})
+    with open(path, "rb") as f:
+        msgs = [(s, c, m) for s, c, m in make_reader(f).iter_messages()]
+    ticks = [strict_json(m.data) for _, c, m in msgs if c.topic == "/sampled/tick"]
+    for s, _, m in msgs:
+        jsonschema.validate(strict_json(m.data), json.loads(s.data))
+    assert ticks[0]["controller"]["rate"] is None and ticks[0]["robot"]["x"] is None
+    assert ticks[0]["nonfinite"] == {
+        "robot.x": "NaN",
+        "controller.x2d": "NaN",
+        "controller.rate": "NaN",
+        "other.extra": "NaN",
+    }
+    assert ticks[1]["nonfinite"]["controller.x2d"] == "-Infinity"
+    assert ticks[8]["nonfinite"] == {"controller.V": "NaN"}
+    assert "nonfinite" not in ticks[4] and ticks[3]["robot"]["x"] == -0.0
+    tf_ticks = [m.sequence for _, c, m in msgs if c.topic == "/sampled/tf"]
+    assert tf_ticks == [3, 6, 8]  # every 3rd tick and the last, but tick 0 (x NaN)
     back = read_run(path).modes["sampled"]
-    for c in data:
-        a, b = data[c], back[c]
+    for c, a in result.series.items():
+        b = back[c]
         assert np.array_equal(a, b, equal_nan=True), c
         real = ~np.isnan(a)
-        assert np.array_equal(np.signbit(a[real]), np.signbit(b[real])), c  # -0.0 kept
+        assert np.array_equal(a[real].view(np.int64), b[real].view(np.int64)), c  # -0.0 kept
     assert read_run(path).mode_info["sampled"]["status"] == "diverged"
 
 
-def _decoded(values: np.ndarray) -> list[float]:
-    return [float(json.loads(bytes(row))) for row in mlog._float_field(values)]
-
-
-def _same(a: float, b: float) -> bool:
-    return (a == b and math.copysign(1, a) == math.copysign(1, b)) or (a != a and b != b)
-
-
-def test_number_text_is_exact_for_any_double():
-    rng = np.random.default_rng(7)
-    bits = rng.integers(0, 2**64 - 1, 100_000, dtype=np.uint64, endpoint=True)
-    values = np.concatenate(
-        [
-            bits.view(np.float64),
-            rng.standard_normal(50_000) * 10.0 ** rng.integers(-40, 45, 50_000),
-            [
-                0.1,
-                1.0,
-                30.0,
-                1e16,
-                1e17,
-                99999999999999999.0,
-                0.99999999999999994,
-                1e-38,
-                1e43,
-                2.0**53,
-                -(2.0**60),
-                9.999999999999999e16,
-            ],
-        ]
-    )
-    back = _decoded(values)
-    assert all(_same(a, b) for a, b in zip(values.tolist(), back, strict=True))
-
-
-@settings(max_examples=200, deadline=None)
-@given(st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=1, max_size=40))
-def test_number_text_round_trips(values):
-    a = np.array(values, dtype=np.float64)
-    assert all(_same(x, y) for x, y in zip(a.tolist(), _decoded(a), strict=True))
-
-
-def test_bulk_writing_gives_the_bytes_of_the_mcap_writer(run, tmp_path):
-    """The fast path writes exactly what ``Writer.add_message`` would (small chunks: many)."""
-    result, summary, _ = run
-    files = []
-    for fast in (True, False):
-        w = RunLogWriter(
-            tmp_path / f"f{fast}.mcap",
-            result.scenario,
-            {"x": "y"},
-            ("ideal", "sampled"),
-            fast=fast,
-            chunk_size=50_000,
-        )
-        for r in result.results.values():
-            w.add_mode(r)
-        files.append(w.finish(summary).read_bytes())
-    assert files[0] == files[1]
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=1, max_size=30))
+def test_any_double_round_trips(tmp_path_factory, values):
+    n = len(values)
+    data = {"t": np.arange(n) / 100.0, "x2d": np.array(values), "z": -np.array(values)}
+    result = ModeResult("sampled", "ok", (n - 1) / 100, TimeSeries(data))
+    path = write_log(tmp_path_factory.mktemp("any") / LOG_NAME, short_scenario(), {"s": result})
+    back = read_run(path).modes["sampled"]
+    for c in data:
+        a, b = data[c], back[c]
+        same = (a.view(np.int64) == b.view(np.int64)) | (np.isnan(a) & np.isnan(b))
+        assert same.all(), (c, a[~same], b[~same])
 
 
 # --------------------------------------------------------------------------- truncation
@@ -309,13 +340,10 @@ def test_bulk_writing_gives_the_bytes_of_the_mcap_writer(run, tmp_path):
 
 @pytest.fixture(scope="module")
 def small_chunks(run, tmp_path_factory):
-    """The short run re-logged with 64 KiB chunks (several per mode)."""
+    """The short run re-logged with 32 KiB chunks (several per mode)."""
     result, summary, _ = run
     path = tmp_path_factory.mktemp("chunks") / LOG_NAME
-    w = RunLogWriter(path, result.scenario, versions(), tuple(result.results), chunk_size=64 * 1024)
-    for r in result.results.values():
-        w.add_mode(r)
-    w.finish(summary)
+    write_log(path, result.scenario, result.results, summary, chunk_size=32 * 1024)
     return result, path
 
 
@@ -408,19 +436,16 @@ def test_interrupted_run_leaves_a_finalized_log(sig, tmp_path):
     assert diff_summaries(summary, logged.recompute_summary()) == []
 
 
-@pytest.mark.parametrize("process", [True, False], ids=["log-process", "in-process"])
-def test_signal_while_logging_stops_the_run_before_the_next_mode(tmp_path, monkeypatch, process):
-    import mjchain.runner as runner
+def test_signal_while_logging_stops_the_run_before_the_next_mode(tmp_path, monkeypatch):
+    add_mode = RunLog.add_mode
 
-    finish = runner.ModeStream.finish
-
-    def finish_and_signal(self, result):
+    def add_mode_and_signal(self, result):
         if result.mode == "ideal":
             os.kill(os.getpid(), signal.SIGINT)  # deferred: the log is written in full
-        finish(self, result)
+        add_mode(self, result)
 
-    monkeypatch.setattr(runner.ModeStream, "finish", finish_and_signal)
-    run, _ = execute(short_scenario(), ("ideal", "sampled"), tmp_path / "r", log_process=process)
+    monkeypatch.setattr(RunLog, "add_mode", add_mode_and_signal)
+    run, _ = execute(short_scenario(), ("ideal", "sampled"), tmp_path / "r")
     assert run.interrupted
     assert run.results["ideal"].status == "ok" and run.results["sampled"].status == "interrupted"
     logged = read_run(tmp_path / "r" / LOG_NAME)
@@ -495,16 +520,55 @@ def test_diff_summaries():
 # --------------------------------------------------------------------------- mujoco
 
 
-@pytest.mark.skipif(not HAS_MUJOCO, reason="mjchain.modes.mujoco_mode does not exist yet")
 def test_mujoco_mode_is_logged_with_its_wheels(tmp_path):
     result, summary = execute(short_scenario(duration=1.0), ("mujoco",), tmp_path / "m")
     r = result.results["mujoco"]
     logged = read_run(tmp_path / "m" / LOG_NAME)
-    counts: dict[str, int] = {}
-    for m in iter_messages(tmp_path / "m" / LOG_NAME):
-        counts[m.topic] = counts.get(m.topic, 0) + 1
-    assert counts["/mujoco/wheels"] == counts["/mujoco/robot"] == r.series.n
+    ticks = [strict_json(m.data) for m in iter_messages(tmp_path / "m" / LOG_NAME)]
+    ticks = [d for d in ticks if "t" in d]
+    assert len(ticks) == r.series.n == 101
+    assert ticks[50]["wheels"]["wheel_l_cmd"] == r.series.wheel_l_cmd[50]
+    assert ticks[50]["wheels"]["saturated"] is bool(r.series.saturated[50])
+    assert ticks[50]["measured"]["theta_meas"] == r.series.theta_meas[50]
     for c in r.series:
         assert np.array_equal(logged.modes["mujoco"][c], r.series[c]), c
         assert logged.modes["mujoco"][c].dtype == r.series[c].dtype, c
     assert diff_summaries(summary, logged.recompute_summary()) == []
+
+
+# --------------------------------------------------------------------------- Foxglove layout
+
+
+def _message_paths(node) -> list[str]:
+    """Every message path a Foxglove layout's panels plot (``"value"`` of plot series)."""
+    if isinstance(node, dict):
+        out = [node["value"]] if isinstance(node.get("value"), str) else []
+        return out + [p for v in node.values() for p in _message_paths(v)]
+    if isinstance(node, list):
+        return [p for v in node for p in _message_paths(v)]
+    return []
+
+
+def test_the_foxglove_layout_plots_fields_the_log_has(run):
+    """Every plotted path of the shipped layout is ``/M/tick.group.channel`` of a real mode and
+    a channel of that group (a typo would plot nothing); the 3D panel shows frame ``world``
+    and topics the log has; the oscillator rate is plotted as ``log10 |rate|`` (Foxglove's
+    Plot panel has no log axis: its ``.@abs.@log10`` modifiers are the log scale)."""
+    layout = json.loads(LAYOUT.read_text())
+    panels = layout["configById"]
+    paths = _message_paths(panels)
+    assert len(paths) >= 10
+    for p in paths:
+        m = re.fullmatch(r"/(\w+)/tick\.(\w+)\.(\w+)((?:\.@\w+)*)", p)
+        assert m is not None, p
+        mode, group, channel, _ = m.groups()
+        assert mode in ("ideal", "sampled", "mujoco") and channel in mlog.GROUPS[group], p
+    assert {"rate.@abs.@log10", "x1e", "x2e", "x3e", "v", "vr", "omega", "omegar"} <= {
+        p.split(".", 2)[-1] for p in paths
+    }
+    three_d = [v for k, v in panels.items() if k.startswith("3D!")]
+    assert len(three_d) == 1 and three_d[0]["followTf"] == "world"
+    with open(run[2] / LOG_NAME, "rb") as f:
+        logged = {c.topic for c in make_reader(f).get_summary().channels.values()}
+    shown = {t.replace("/mujoco/", "/sampled/") for t in three_d[0]["topics"]}
+    assert shown <= logged  # the run has no mujoco mode: its topics are named alike

@@ -19,10 +19,9 @@ from conftest import PAPER, ROOT, variant
 from mjchain.cli import main
 from mjchain.metrics import compare_series, mode_metrics
 from mjchain.modes import get_mode
-from mjchain.modes.mujoco_mode import steps_per_tick
 from mjchain.robot import RobotModelError
 from mjchain.runner import run_scenario
-from mjchain.scenario import Scenario, ScenarioError, load_scenario
+from mjchain.scenario import Scenario, ScenarioError, load_scenario, steps_per_tick
 from mjchain.wheels import body_speeds, wheel_speeds
 
 VALIDATION = ROOT / "scenarios" / "validation"
@@ -306,12 +305,13 @@ def test_pose_noise_is_seeded():
 
 
 def reference_loop(s: Scenario) -> dict[str, np.ndarray]:
-    """The mujoco mode's loop written plainly: the robot's public read-outs and commands, the
-    digital controller's reference path `DigitalController.tick` (the mode runs fused fast
-    paths of both). Returns the channels of the series (no divergence handling)."""
+    """The mujoco mode's loop written plainly: the robot's read-outs one at a time (`pose`,
+    `wheel_speeds`, `roll_pitch`), the plain controller (`conftest.PlainController`), noise
+    drawn per tick. Returns the channels of the series (no divergence handling)."""
     from collections import deque
 
-    from mjchain.digital import DigitalController
+    from conftest import PlainController
+
     from mjchain.modes.mujoco_mode import NOISE_STREAM, load_robot
     from mjchain.result import CHANNELS, MUJOCO_CHANNELS
     from mjchain.transform import unwrap_step
@@ -319,12 +319,12 @@ def reference_loop(s: Scenario) -> dict[str, np.ndarray]:
 
     cfg = s.spec.mujoco
     robot = load_robot(s)
-    nstep = steps_per_tick(s, robot.timestep)
+    nstep = steps_per_tick(s.dt, robot.timestep)
     g = robot.geometry
     start = s.spec.robot.start
     robot.reset(start.x, start.y, start.theta)
-    ctrl = DigitalController(s.controller, s.reference, s.dt)
-    true_theta = ctrl.initial_heading(start.theta)
+    ctrl = PlainController(s.controller, s.reference, s.dt)
+    true_theta = PlainController(s.controller, s.reference, s.dt).unwrap(start.theta)
     rng = np.random.default_rng([s.spec.seed, NOISE_STREAM])
     sp, sh = cfg.pose_noise.position, cfg.pose_noise.heading
     pending = deque([(0.0, 0.0)] * cfg.latency_ticks)
@@ -385,8 +385,8 @@ def reference_loop(s: Scenario) -> dict[str, np.ndarray]:
     ids=["circle-kexp", "line-practical-noise-latency"],
 )
 def test_fast_loop_equals_the_reference_loop(name, changes):
-    """The mode's loop (fused controller step, one ``tolist`` of the state per tick, direct
-    ``ctrl`` writes) gives the same doubles as the plain loop over the public APIs."""
+    """The mode's loop (`DigitalController.tick`, one `DiffDriveRobot.state` read per tick,
+    noise drawn per block) gives the same doubles as the plain loop."""
     m = get_mode("mujoco")(variant(name, **changes))
     assert m.status == "ok" and m.info["saturated_ticks"] > 0  # saturation is exercised
     expected = reference_loop(variant(name, **changes))
@@ -500,7 +500,7 @@ def test_timestep_must_divide_the_control_period(tmp_path, capsys):
     ok = _write_scenario(tmp_path, "mujoco:\n  timestep: 0.001\n")
     assert get_mode("mujoco")(load_scenario(ok)).info["nstep"] == 10
     fast = variant("point-kexp", duration=0.1, control_rate=500.0, mujoco="{timestep: 0.002}")
-    assert steps_per_tick(fast, 0.002) == 1
+    assert steps_per_tick(fast.dt, 0.002) == 1 and steps_per_tick(0.01, 0.003) is None
     assert get_mode("mujoco")(fast).info["nstep"] == 1
 
 
@@ -538,16 +538,17 @@ def actuator_limited_kinematics(s: Scenario, accel: float, substeps: int = 20) -
     """Diagnostic (report only): the digital controller on unicycle kinematics whose wheels obey
     the model's speed limit (curvature-keeping saturation) and a rim-acceleration limit
     ``accel`` (m/s²), integrated with ``substeps`` arcs per tick. Returns the (x, y) per tick."""
-    from mjchain.digital import DigitalController
+    from conftest import PlainController
+
     from mjchain.kinematics import arc_step
     from mjchain.robot import DiffDriveRobot
     from mjchain.wheels import saturate
 
     g = DiffDriveRobot().geometry
     r, b = g.wheel_radius, g.track_width
-    ctrl = DigitalController(s.controller, s.reference, s.dt)
+    ctrl = PlainController(s.controller, s.reference, s.dt)
     start = s.spec.robot.start
-    x, y, th = start.x, start.y, ctrl.initial_heading(start.theta)
+    x, y, th = start.x, start.y, ctrl.unwrap(start.theta)
     h = s.dt / substeps
     dw = accel / r * h
     wl = wr = 0.0

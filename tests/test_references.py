@@ -61,29 +61,34 @@ def _bits(rows) -> np.ndarray:
     return np.array(rows, dtype=float).view(np.int64)
 
 
+def _rows(sample: ReferenceSample) -> list[tuple]:
+    """An array sample as one row per time (the digital controller's reference table)."""
+    return list(zip(*(a.tolist() for a in sample), strict=True))
+
+
 @pytest.mark.parametrize("ref", REFS, ids=lambda r: f"{r.kind}")
 @pytest.mark.parametrize("dt", [0.01, 0.001, 1 / 30, 0.002])
-def test_table_is_at_bit_for_bit(ref, dt):
-    """``ref.table(k0, k1, dt)`` (vectorised, the digital controller's per-block reference) is
-    ``tuple(ref.at(k * dt))`` for every tick, the same 64-bit doubles: over 30 000 ticks from
-    0 and over a block far out (k up to 10⁶)."""
+def test_at_an_array_is_at_each_float_bit_for_bit(ref, dt):
+    """``ref.at(times)`` on an array of tick times (the digital controller's reference block)
+    is ``tuple(ref.at(k * dt))`` for every tick, the same 64-bit doubles: over 30 000 ticks
+    from 0 and over a block far out (k up to 10⁶)."""
     for k0, k1 in ((0, 30_001), (999_744, 1_000_000)):
-        table = ref.table(k0, k1, dt)
+        times = np.arange(k0, k1, dtype=np.int64) * dt
+        sample = ref.at(times)
+        assert all(np.shape(a) == times.shape for a in sample)
         expected = [tuple(ref.at(k * dt)) for k in range(k0, k1)]
-        assert len(table) == k1 - k0
-        assert all(len(row) == len(ReferenceSample._fields) for row in table)
-        np.testing.assert_array_equal(_bits(table), _bits(expected))
-    assert ref.table(5, 5, dt) == []
+        np.testing.assert_array_equal(_bits(_rows(sample)), _bits(expected))
+    assert _rows(ref.at(np.empty(0))) == []
 
 
-def test_table_values_are_real_samples():
+def test_samples_are_real_samples():
     """Spot values (not only self-consistency): the circle of radius 1 at 1 m/s from
     (0, 0, −π/6) at t = 1 s (tick 100 of 0.01 s) has θr = 1 − π/6 and ωr = u1r = 1."""
     c = Circle(0.0, 0.0, -math.pi / 6, 1.0, 1.0)
-    row = c.table(100, 101, 0.01)[0]
+    row = _rows(c.at(np.array([100 * 0.01])))[0]
     th = -math.pi / 6 + 1.0
     assert row[2] == th and row[4] == row[8] == 1.0 and row[3] == 1.0
     assert row[0] == pytest.approx(math.sin(th) - math.sin(-math.pi / 6), abs=1e-15)
     assert row[1] == pytest.approx(-(math.cos(th) - math.cos(-math.pi / 6)), abs=1e-15)
     line = Line(2.0, -1.0, 0.0, 0.5)
-    assert line.table(10, 11, 0.1)[0][:5] == (2.5, -1.0, 0.0, 0.5, 0.0)
+    assert tuple(line.at(10 * 0.1))[:5] == (2.5, -1.0, 0.0, 0.5, 0.0)
