@@ -62,7 +62,10 @@ class DigitalController:
         if not self._k0 <= k < self._k1:
             self._k0, self._k1 = k, k + TABLE_TICKS
             times = np.arange(k, k + TABLE_TICKS, dtype=np.int64) * self.dt  # = k * dt exactly
-            self._refs = list(zip(*(a.tolist() for a in self.reference.at(times)), strict=True))
+            sample = self.reference.at(times)  # constant fields are floats
+            n = TABLE_TICKS
+            columns = (a.tolist() if isinstance(a, np.ndarray) else [a] * n for a in sample)
+            self._refs = list(zip(*columns, strict=True))
         xr, yr, thetar, vr, omegar, x1r, x2r, x3r, u1r, u2r = self._refs[k - self._k0]
         c, s = cos(theta), sin(theta)  # to_chained(x, y, theta), written out
         x2, x3 = x * c + y * s, x * s - y * c

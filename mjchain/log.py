@@ -362,7 +362,7 @@ class RunLog:
         stride = max(1, round(rate * max(PATH_POINT_PERIOD, duration / MAX_PATH_POINTS)))
         planned = np.arange(0, self.scenario.n_ticks + 1, stride) * self.scenario.dt
         ref = self.scenario.reference.at(planned)
-        reference = _points(np.broadcast_to(ref.x, planned.shape), ref.y + 0 * planned)
+        reference = _points(*(np.broadcast_to(a, planned.shape) for a in (ref.x, ref.y)))
         trace = _points(s.x[::stride], s.y[::stride])
         color = MODE_COLORS.get(m, (0.6, 0.6, 0.6))
         for i in sorted({*range(0, n, every), n - 1}):
@@ -553,6 +553,12 @@ def read_run(path: Path | str) -> LoggedRun:
             f"{path}: not an mjchain run log (no mjchain.run metadata)"
             + (f"; reading stopped: {error}" if error else "")
         )
+    metadata_run = _decode_meta(metadata["mjchain.run"])
+    if metadata_run.get("format") != FORMAT:
+        raise LogError(
+            f"{path}: log format {metadata_run.get('format')!r}, expected {FORMAT!r} (written by "
+            "another version of mjchain: run the scenario again)"
+        )
     mode_info = {
         name.removeprefix("mjchain.mode."): _decode_meta(v)
         for name, v in metadata.items()
@@ -568,7 +574,7 @@ def read_run(path: Path | str) -> LoggedRun:
         summary = json.loads(metadata["mjchain.summary"]["summary"])
     return LoggedRun(
         path,
-        _decode_meta(metadata["mjchain.run"]),
+        metadata_run,
         summary,
         modes,
         mode_info,

@@ -3,7 +3,8 @@
 A reference is a unicycle trajectory with known ``(xr, yr, θr, vr, ωr)(t)``; it maps to chained
 form through the same transform as the robot (`mjchain.transform`): ``u1r = ωr``,
 ``u2r = vr − ωr x3r``. One method, ``at(t)``, evaluates a reference at a float ``t`` (s) or at
-an array of times, with the same doubles either way.
+an array of times, with the same doubles either way; on an array, a field that does not vary
+(a line's heading, a point's pose) is the float itself, which broadcasts.
 """
 
 from __future__ import annotations
@@ -35,16 +36,12 @@ class ReferenceSample(NamedTuple):
     u2: float
 
 
-def _sample(t, x, y, theta, v, omega, s, c) -> ReferenceSample:
+def _sample(x, y, theta, v, omega, s, c) -> ReferenceSample:
     """The sample of pose ``(x, y, theta)`` (with ``s, c = sin θ, cos θ``) and inputs ``(v,
-    omega)``: floats, or arrays shaped like ``t`` (constants are broadcast to it). The chained
-    state and inputs are `to_chained` and `chained_inputs`, written out on ``s, c``."""
+    omega)``, floats or arrays of times. The chained state and inputs are `to_chained` and
+    `chained_inputs`, written out on ``s, c``."""
     x2, x3 = x * c + y * s, x * s - y * c
-    u2 = v - omega * x3
-    values = (x, y, theta, v, omega, theta, x2, x3, omega, u2)
-    if not isinstance(t, float | int):
-        values = (np.broadcast_to(a, t.shape) for a in values)
-    return ReferenceSample(*values)
+    return ReferenceSample(x, y, theta, v, omega, theta, x2, x3, omega, v - omega * x3)
 
 
 def _sin_cos(a):
@@ -81,7 +78,7 @@ class Line:
         t = _times(t)
         s, c = _sin_cos(self.theta0)
         d = self.speed * t
-        return _sample(t, self.x0 + d * c, self.y0 + d * s, self.theta0, self.speed, 0.0, s, c)
+        return _sample(self.x0 + d * c, self.y0 + d * s, self.theta0, self.speed, 0.0, s, c)
 
 
 @dataclass(frozen=True)
@@ -112,7 +109,7 @@ class Circle:
         th = self.theta0 + w * t
         s, c = _sin_cos(th)
         s0, c0 = _sin_cos(self.theta0)
-        return _sample(t, self.x0 + r * (s - s0), self.y0 - r * (c - c0), th, self.speed, w, s, c)
+        return _sample(self.x0 + r * (s - s0), self.y0 - r * (c - c0), th, self.speed, w, s, c)
 
 
 @dataclass(frozen=True)
@@ -128,7 +125,7 @@ class Point:
     def at(self, t) -> ReferenceSample:
         """Evaluate at time ``t`` (s, a float or an array of times)."""
         s, c = _sin_cos(self.theta0)
-        return _sample(_times(t), self.x0, self.y0, self.theta0, 0.0, 0.0, s, c)
+        return _sample(self.x0, self.y0, self.theta0, 0.0, 0.0, s, c)
 
 
 Reference = Line | Circle | Point

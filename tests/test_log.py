@@ -497,12 +497,24 @@ def test_an_existing_run_folder_is_kept_without_force(run, tmp_path):
     assert list(read_run(out / LOG_NAME).modes) == ["sampled"]
 
 
-def test_not_a_log(tmp_path):
+def test_not_a_log(tmp_path, capsys):
     (tmp_path / "x.mcap").write_text("hello")
     with pytest.raises(LogError, match="not an MCAP file"):
         read_run(tmp_path / "x.mcap")
     with pytest.raises(LogError, match="no such file"):
         read_run(tmp_path / "y.mcap")
+    from mcap.writer import Writer
+
+    with open(tmp_path / "old.mcap", "wb") as f:  # a log of the format before this one
+        w = Writer(f)
+        w.start()
+        w.add_metadata("mjchain.run", {"format": "mjchain-log/1"})
+        w.finish()
+    with pytest.raises(LogError, match=r"log format 'mjchain-log/1', expected 'mjchain-log/2'"):
+        read_run(tmp_path / "old.mcap")
+    assert main(["compare", str(tmp_path / "old.mcap")]) == 2
+    err = capsys.readouterr().err
+    assert "old.mcap: log format" in err and "Traceback" not in err
 
 
 def test_diff_summaries():

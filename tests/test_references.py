@@ -32,12 +32,13 @@ def test_reference_is_a_unicycle_trajectory(ref):
 
 @pytest.mark.parametrize("ref", REFS, ids=lambda r: f"{r.kind}")
 def test_scalar_and_array_agree(ref):
+    """The same doubles (the constant fields of an array sample are floats, which broadcast)."""
     t = np.array([0.0, 0.5, 7.25])
     arr = ref.at(t)
     for i, ti in enumerate(t):
         sc = ref.at(float(ti))
         for name in sc._fields:
-            assert getattr(sc, name) == pytest.approx(getattr(arr, name)[i], abs=1e-14)
+            assert getattr(sc, name) == np.broadcast_to(getattr(arr, name), t.shape)[i], name
 
 
 def test_circle_geometry():
@@ -48,7 +49,7 @@ def test_circle_geometry():
     centre = (-math.sin(-math.pi / 6), math.cos(-math.pi / 6))  # left of the heading
     s = c.at(np.linspace(0, 10, 200))
     np.testing.assert_allclose(np.hypot(s.x - centre[0], s.y - centre[1]), 1.0, atol=1e-14)
-    assert s.omega[0] == 1.0
+    assert s.omega == 1.0 and np.shape(s.theta) == (200,)
 
 
 def test_circle_rejects_zero_radius():
@@ -61,9 +62,9 @@ def _bits(rows) -> np.ndarray:
     return np.array(rows, dtype=float).view(np.int64)
 
 
-def _rows(sample: ReferenceSample) -> list[tuple]:
-    """An array sample as one row per time (the digital controller's reference table)."""
-    return list(zip(*(a.tolist() for a in sample), strict=True))
+def _rows(sample: ReferenceSample, n: int) -> list[tuple]:
+    """A sample at ``n`` times as one row per time (the digital controller's reference table)."""
+    return list(zip(*(np.broadcast_to(a, n).tolist() for a in sample), strict=True))
 
 
 @pytest.mark.parametrize("ref", REFS, ids=lambda r: f"{r.kind}")
@@ -75,17 +76,17 @@ def test_at_an_array_is_at_each_float_bit_for_bit(ref, dt):
     for k0, k1 in ((0, 30_001), (999_744, 1_000_000)):
         times = np.arange(k0, k1, dtype=np.int64) * dt
         sample = ref.at(times)
-        assert all(np.shape(a) == times.shape for a in sample)
+        assert all(np.shape(a) in ((), times.shape) for a in sample)  # constants: floats
         expected = [tuple(ref.at(k * dt)) for k in range(k0, k1)]
-        np.testing.assert_array_equal(_bits(_rows(sample)), _bits(expected))
-    assert _rows(ref.at(np.empty(0))) == []
+        np.testing.assert_array_equal(_bits(_rows(sample, k1 - k0)), _bits(expected))
+    assert _rows(ref.at(np.empty(0)), 0) == []
 
 
 def test_samples_are_real_samples():
     """Spot values (not only self-consistency): the circle of radius 1 at 1 m/s from
     (0, 0, −π/6) at t = 1 s (tick 100 of 0.01 s) has θr = 1 − π/6 and ωr = u1r = 1."""
     c = Circle(0.0, 0.0, -math.pi / 6, 1.0, 1.0)
-    row = _rows(c.at(np.array([100 * 0.01])))[0]
+    row = _rows(c.at(np.array([100 * 0.01])), 1)[0]
     th = -math.pi / 6 + 1.0
     assert row[2] == th and row[4] == row[8] == 1.0 and row[3] == 1.0
     assert row[0] == pytest.approx(math.sin(th) - math.sin(-math.pi / 6), abs=1e-15)
