@@ -347,9 +347,9 @@ class RunLog:
         tf = w.register_channel(f"/{m}/tf", "json", self._tf, metadata={"mode": m})
         paths = w.register_channel(f"/{m}/paths", "json", self._scene, metadata={"mode": m})
         out: dict[int, list[tuple[int, bytes]]] = {}
+        # /M/tf at about VIEW_RATE: the robot and the reference (finite poses only)
         pose = np.column_stack([s[c] for c in ("x", "y", "theta", "xr", "yr", "thetar")])
-        finite = np.isfinite(pose).all(axis=1).tolist()
-        rows = pose.tolist()
+        finite, rows = np.isfinite(pose).all(axis=1).tolist(), pose.tolist()
         for i in sorted({*range(0, n, max(1, round(rate / VIEW_RATE))), n - 1}):
             if finite[i]:
                 x, y, th, xr, yr, thr = rows[i]
@@ -357,20 +357,23 @@ class RunLog:
                 robot = _transform(stamp, f"{m}/base_link", x, y, th)
                 ref = _transform(stamp, f"{m}/reference", xr, yr, thr)
                 out.setdefault(i, []).append((tf, orjson.dumps({"transforms": [robot, ref]})))
-        duration = self.scenario.spec.duration
-        every = max(1, round(rate * max(1.0 / PATH_RATE, duration / MAX_PATH_MESSAGES)))
-        stride = max(1, round(rate * max(PATH_POINT_PERIOD, duration / MAX_PATH_POINTS)))
-        planned = np.arange(0, self.scenario.n_ticks + 1, stride) * self.scenario.dt
-        ref = self.scenario.reference.at(planned)
+        # /M/paths at PATH_RATE: the reference over the planned horizon, the trace up to now
+        sc = self.scenario
+        every = max(1, round(rate * max(1.0 / PATH_RATE, sc.spec.duration / MAX_PATH_MESSAGES)))
+        stride = max(1, round(rate * max(PATH_POINT_PERIOD, sc.spec.duration / MAX_PATH_POINTS)))
+        planned = np.arange(0, sc.n_ticks + 1, stride) * sc.dt
+        ref = sc.reference.at(planned)
         reference = _points(*(np.broadcast_to(a, planned.shape) for a in (ref.x, ref.y)))
-        trace = _points(s.x[::stride], s.y[::stride])
+        xs, ys = s.x[::stride], s.y[::stride]
+        trace = _points(xs, ys)
+        upto = np.cumsum(np.isfinite(xs) & np.isfinite(ys)).tolist()  # points kept so far
         color = MODE_COLORS.get(m, (0.6, 0.6, 0.6))
         for i in sorted({*range(0, n, every), n - 1}):
             stamp = _stamp(lt[i])
             here = _points(s.x[i : i + 1], s.y[i : i + 1]) if i % stride else []
             entities = [
                 _line("reference", stamp, reference, REFERENCE_COLOR, 0.02),
-                _line("trace", stamp, trace[: i // stride + 1] + here, color, 0.03),
+                _line("trace", stamp, trace[: upto[i // stride]] + here, color, 0.03),
             ]
             scene = orjson.dumps({"deletions": [], "entities": entities})
             out.setdefault(i, []).append((paths, scene))

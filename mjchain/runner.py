@@ -234,6 +234,8 @@ def execute(
     try:
         with InterruptGate() as gate:
             vers = versions()
+            for name in modes:  # imported (or refused) before the log is opened
+                get_mode(name)
             if log:
                 writer = RunLog(tmp / LOG_NAME, scenario, vers, modes)
             run = run_scenario(scenario, modes, log=writer, gate=gate, should_stop=should_stop)
