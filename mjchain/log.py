@@ -116,7 +116,8 @@ def tick_schema() -> dict:
     def field(c: str) -> dict:
         if c == "saturated":
             return {"type": "boolean", "description": "wheel command saturated at this tick"}
-        return {"type": ["number", "null"], "description": f"{CHANNEL_UNITS[c]}; null: nonfinite"}
+        unit = CHANNEL_UNITS[c]
+        return {"type": ["number", "null"], "description": f"{c} ({unit}); null if not finite"}
 
     def group(g: str, fields: tuple[str, ...]) -> dict:
         props = {c: field(c) for c in fields}
@@ -171,7 +172,8 @@ def _nonfinite(series: TimeSeries, layout) -> dict[int, dict[str, str]]:
             if a.dtype.kind == "f":
                 for i in np.flatnonzero(~np.isfinite(a)).tolist():
                     v = a[i]
-                    out.setdefault(i, {})[f"{g}.{c}"] = NONFINITE[0 if v != v else 1 + (v < 0)]
+                    text = "NaN" if v != v else "Infinity" if v > 0 else "-Infinity"
+                    out.setdefault(i, {})[f"{g}.{c}"] = text
     return out
 
 
@@ -186,7 +188,7 @@ def tick_messages(series: TimeSeries) -> list[bytes]:
     for i, t in enumerate(series["t"].tolist()):
         msg = {"t": t}
         for g, cs, rows in groups:
-            msg[g] = dict(zip(cs, rows[i], strict=True))
+            msg[g] = dict(zip(cs, rows[i], strict=False))  # (rows are of cs)
         if i in bad:
             msg["nonfinite"] = bad[i]
         out.append(dumps(msg))
