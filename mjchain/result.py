@@ -1,7 +1,8 @@
 """Run results: per-tick time series and the outcome of one mode.
 
 A `TimeSeries` holds one numpy array per channel, one row per control tick (``t`` = 0, dt, …).
-The MCAP logger and the plots consume it; `mjchain.metrics` reduces it to the summary.
+The MCAP log (`mjchain.log`) and the plots consume it; `mjchain.metrics` reduces it to the
+summary.
 """
 
 from __future__ import annotations
@@ -123,11 +124,13 @@ class TimeSeries(Mapping[str, np.ndarray]):
         return len(self.data["t"]) if "t" in self.data else 0
 
 
-# Ticks a digital mode records between two `Recorder.flush` calls: the unit streamed to the log
-# writer while the mode runs, and the granularity of the runaway check (`mjchain.runner`).
+# Ticks a digital mode records between two `Recorder.flush` calls: the granularity of the
+# runaway check (`mjchain.runner.RunawayCheck`: a runaway mode stops at the end of the block)
+# and of the mujoco mode's noise draws.
 BLOCK_TICKS = 256
-# The last block before the end of a run is cut short so that the block left when the loop ends
-# holds this many ticks: what the log still has to write once the mode is over.
+# The last block before the end of a run is cut short to this many ticks (when the blocks fed a
+# streaming log, what it still had to write at the end; kept, since where a runaway mode stops
+# decides which MuJoCo warnings its result reports).
 TAIL_TICKS = 32
 
 
@@ -150,7 +153,7 @@ class Recorder:
 
     ``append(row)`` is the list's own ``append``. ``flush()`` turns the rows collected since the
     last flush into a float table (a block), hands it to ``sink`` if there is one, and keeps it;
-    modes call it after the ticks `next_flush` gives, so the log is written while the mode runs.
+    modes call it after the ticks `next_flush` gives.
     A sink that keeps fewer rows than the block holds ends the run: ``flush()`` returns False
     and the rest of the block is dropped (``stopped`` is then True). ``series()`` flushes the
     rest.
