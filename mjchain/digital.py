@@ -65,7 +65,7 @@ class DigitalController:
             sample = self.reference.at(times)  # constant fields are floats
             n = TABLE_TICKS
             columns = (a.tolist() if isinstance(a, np.ndarray) else [a] * n for a in sample)
-            self._refs = list(zip(*columns, strict=True))
+            self._refs = list(zip(*columns, strict=False))  # (equal lengths; strict costs 20 %)
         xr, yr, thetar, vr, omegar, x1r, x2r, x3r, u1r, u2r = self._refs[k - self._k0]
         c, s = cos(theta), sin(theta)  # to_chained(x, y, theta), written out
         x2, x3 = x * c + y * s, x * s - y * c

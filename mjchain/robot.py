@@ -115,6 +115,9 @@ def _quat_mul(a, b):
     )
 
 
+_atan2, _asin = math.atan2, math.asin  # (`DiffDriveRobot.state` runs at every control tick)
+
+
 def _yaw(w, x, y, z) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
@@ -416,14 +419,14 @@ class DiffDriveRobot:
         q, qd = self._qpos.tolist(), self._qvel.tolist()
         a = self._qadr
         x, y, _, w, qx, qy, qz = q[a : a + 7]
-        yaw = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        yaw = _atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         if not self._site_offset_zero:
             ox, oy = self._rotate_offset((w, qx, qy, qz))
             x += ox
             y += oy
-        roll = math.atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+        roll = _atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
         s = 2.0 * (w * qy - qz * qx)
-        pitch = math.asin(1.0 if s > 1.0 else -1.0 if s < -1.0 else s)
+        pitch = _asin(1.0 if s > 1.0 else -1.0 if s < -1.0 else s)
         total = sum(qd, sum(q, 0.0))  # finite only if every entry is
         return x, y, yaw, roll, pitch, qd[self._dl], qd[self._dr], total - total == 0.0
 
