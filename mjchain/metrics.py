@@ -218,3 +218,42 @@ def compare_series(a, b) -> dict[str, Any]:
     for thr in DEVIATION_THRESHOLDS:
         out[f"first_exceeds_{round(thr * 100)}cm"] = first_exceedance(t, dpos, thr)
     return out
+
+
+# --------------------------------------------------------------------------- issue 14
+
+EFFORT_UNITS = "m²/s"  # control_effort = ∫ (v² + (ω b/2)²) dt = ½ ∫ (vL² + vR²) dt
+
+
+def motion_metrics(
+    series, settle_time: float, wheel_radius: float, track_width: float, wheel_speed_limit: float
+) -> dict[str, Any]:
+    """The figures every run gets, whatever its controller (SI units):
+
+    - ``rms_position_error``: RMS of the position error over ``t ≥ settle_time`` (m);
+    - ``max_speed``, ``max_turn_rate``: largest commanded ``|v|`` (m/s) and ``|ω|`` (rad/s);
+    - ``control_effort``: ``∫ (v² + (ω b/2)²) dt`` over the held commands (ticks × period),
+      ``b`` the track width: half the integral of the squared wheel rim speeds, in m²/s
+      (`EFFORT_UNITS`);
+    - ``over_limit_ticks``: ticks whose command asks a wheel speed beyond the limit
+      (rad/s; the ticks the mujoco mode saturates; a kinematic mode delivers them anyway).
+    """
+    if series.n == 0:
+        return {}
+    t, v, w = series["t"], series["v"], series["omega"]
+    err = position_error(series)[t >= settle_time]
+    err = err[np.isfinite(err)]
+    dt = float(t[1] - t[0]) if series.n > 1 else 0.0
+    half = 0.5 * track_width * w
+    with np.errstate(over="ignore", invalid="ignore"):
+        rim2 = v[:-1] ** 2 + half[:-1] ** 2
+        rim2 = rim2[np.isfinite(rim2)]
+        wl, wr = np.abs(v - half) / wheel_radius, np.abs(v + half) / wheel_radius
+        return {
+            "rms_position_error": _finite(np.sqrt(np.mean(err**2))) if err.size else None,
+            "max_speed": _max_after(t, np.abs(v), -np.inf),
+            "max_turn_rate": _max_after(t, np.abs(w), -np.inf),
+            "control_effort": _finite(np.sum(rim2) * dt),
+            "control_effort_units": EFFORT_UNITS,
+            "over_limit_ticks": int(np.sum((wl > wheel_speed_limit) | (wr > wheel_speed_limit))),
+        }

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
+from .leaderboard import run_figures, scenario_extras  # issue 14
 from .log import LOG_NAME, InterruptGate, RunLogWriter
 from .log_process import LogProcess, open_log
 from .metrics import DIVERGE_FACTOR, compare_series, initial_error, mode_metrics, runaway
@@ -88,7 +89,8 @@ class RunResult:
 
 def controller_summary(scenario: Scenario) -> dict[str, Any]:
     spec = scenario.spec.controller.model_dump(exclude_none=True)
-    spec["K"] = scenario.controller.gains.K
+    if hasattr(scenario.controller, "gains"):  # issue 14: a baseline has no K
+        spec["K"] = scenario.controller.gains.K
     return spec
 
 
@@ -101,6 +103,7 @@ def build_summary(scenario: Scenario, results: dict[str, ModeResult]) -> dict[st
         if r.message:
             entry["message"] = r.message
         entry.update(mode_metrics(r.series, a.settle_time, a.peak_threshold, a.rate_threshold))
+        entry.update(run_figures(scenario, r))  # issue 14: motion, switches, disturbances
         entry.update({k: v for k, v in r.info.items() if k in _SUMMARY_INFO})
         entry["wall_time"] = r.wall_time
         entry["info"] = {k: v for k, v in r.info.items() if k not in _SUMMARY_INFO}
@@ -121,6 +124,7 @@ def build_summary(scenario: Scenario, results: dict[str, ModeResult]) -> dict[st
         "warnings": list(scenario.warnings),
         "modes": modes,
     }
+    out.update(scenario_extras(scenario))  # issue 14: disturbances, benchmark cell
     comparison = {}
     for other in ("sampled", "ideal"):
         if "mujoco" in results and other in results:

@@ -15,10 +15,18 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+)
 
+from .baselines import Kanayama, Polar, Switching
 from .controllers import Gains, UniversalController, gain_violations
-from .references import Circle, Line, Point, Reference
+from .references import Circle, Line, Point, Reference, Segments
 
 __all__ = [
     "MAX_FILE_BYTES",
@@ -95,6 +103,49 @@ class PointSpec(_Model):
     start: Pose
 
 
+# issue 14: the stop-and-go reference (SPEC §8)
+class LineSegment(_Model):
+    kind: Literal["line"]
+    speed: Real = Field(description="m/s (negative: backward)")
+    duration: PositiveReal = Field(description="s")
+
+
+class StopSegment(_Model):
+    kind: Literal["stop"]
+    duration: PositiveReal = Field(description="s")
+
+
+class ArcSegment(_Model):
+    kind: Literal["arc"]
+    speed: Real = Field(description="m/s")
+    radius: Real = Field(description="m, positive = counter-clockwise, nonzero")
+    duration: PositiveReal = Field(description="s")
+
+    @field_validator("radius")
+    @classmethod
+    def _nonzero(cls, r: float) -> float:
+        if r == 0.0:
+            raise ValueError("a nonzero radius (m)")
+        return r
+
+
+class TurnSegment(_Model):
+    kind: Literal["turn"]
+    rate: Real = Field(description="rad/s, in place")
+    duration: PositiveReal = Field(description="s")
+
+
+SegmentSpec = Annotated[
+    LineSegment | StopSegment | ArcSegment | TurnSegment, Field(discriminator="kind")
+]
+
+
+class SegmentsSpec(_Model):
+    kind: Literal["segments"]
+    start: Pose
+    segments: Annotated[tuple[SegmentSpec, ...], Field(min_length=1)]
+
+
 def _nonzero_x2d0(v: float) -> float:
     if v == 0.0:
         raise ValueError("a nonzero x2d(0)")
@@ -136,6 +187,121 @@ class PracticalSpec(_GainsSpec):
         return _nonzero_x2d0(v)
 
 
+# issue 14: the baseline controllers (SPEC §7). Defaults for this robot (wheel-speed limit
+# 1.755 m/s, the paper's start 1.4 m from the reference): Kanayama's ky = 4 1/m², kθ = 4 1/m
+# give a critically damped lateral response (kθ / (2 √ky) = 1) at vr √ky = 2 rad/s at 1 m/s,
+# kx = 1 1/s a 1 s along-track time constant; polar kρ = 0.5 1/s asks 0.7 m/s at 1.4 m (inside
+# the limit), kα = 1.5, kβ = −0.3 meet the strong-stability condition kα + 5/3 kβ − 2/π kρ > 0.
+class KanayamaGains(_Model):
+    kx: Real = Field(1.0, description="1/s, along-track gain (> 0)")
+    ky: Real = Field(4.0, description="1/m², lateral gain (> 0)")
+    ktheta: Real = Field(4.0, description="1/m, heading gain (> 0)")
+
+
+class PolarGains(_Model):
+    k_rho: Real = Field(0.5, description="1/s (> 0)")
+    k_alpha: Real = Field(1.5, description="1/s (k_alpha − k_rho > 0)")
+    k_beta: Real = Field(-0.3, description="1/s (< 0)")
+    reverse: Annotated[bool, Field(strict=True)] = Field(
+        True, description="drive backward to a goal behind the robot (|α| > π/2)"
+    )
+
+
+class KanayamaSpec(KanayamaGains):
+    kind: Literal["kanayama"]
+
+
+class PolarSpec(PolarGains):
+    kind: Literal["polar"]
+
+
+class SwitchingSpec(_Model):
+    kind: Literal["switching"]
+    v_switch: PositiveReal = Field(
+        0.01, description="m/s; below it (and |ωr| below v_switch / 1 m) the reference is stopped"
+    )
+    tracking: KanayamaGains = KanayamaGains()
+    stabilization: PolarGains = PolarGains()
+
+
+def baseline_violations(c) -> list[str]:
+    """The conditions of SPEC §7 a baseline's gains break, as human-readable strings."""
+    out = []
+    if isinstance(c, KanayamaGains):
+        for name in ("kx", "ky", "ktheta"):
+            if not getattr(c, name) > 0:
+                out.append(f"{name} > 0 required, got {name} = {getattr(c, name)}")
+    if isinstance(c, PolarGains):
+        if not c.k_rho > 0:
+            out.append(f"k_rho > 0 required, got k_rho = {c.k_rho}")
+        if not c.k_beta < 0:
+            out.append(f"k_beta < 0 required, got k_beta = {c.k_beta}")
+        if not c.k_alpha - c.k_rho > 0:
+            out.append(
+                f"k_alpha − k_rho > 0 required, got k_alpha = {c.k_alpha}, k_rho = {c.k_rho}"
+            )
+    if isinstance(c, SwitchingSpec):
+        out += [f"tracking: {p}" for p in baseline_violations(c.tracking)]
+        out += [f"stabilization: {p}" for p in baseline_violations(c.stabilization)]
+    return out
+
+
+# issue 14: disturbances (SPEC §8)
+class KidnapSpec(_Model):
+    kind: Literal["kidnap"]
+    at: PositiveReal = Field(
+        description="s; applied before the controller reads the pose at the "
+        "first tick at or after it"
+    )
+    dx: Real = Field(0.0, description="m, world frame")
+    dy: Real = Field(0.0, description="m, world frame")
+    dtheta: Real = Field(0.0, description="rad, in (−π, π)")
+
+    @field_validator("dtheta")
+    @classmethod
+    def _half_turn(cls, v: float) -> float:
+        if not -math.pi < v < math.pi:
+            raise ValueError("a heading jump in (−π, π) rad")
+        return v
+
+
+class Force2(_Model):
+    x: Real = Field(description="N, world frame")
+    y: Real = Field(description="N, world frame")
+
+
+class PushSpec(_Model):
+    kind: Literal["push"]
+    at: NonNegReal = Field(description="s")
+    duration: PositiveReal = Field(description="s (at least one control period is applied)")
+    force: Force2
+
+
+class SlipSpec(_Model):
+    kind: Literal["slip"]
+    start: NonNegReal = Field(description="s")
+    end: PositiveReal = Field(description="s, after start")
+    friction: NonNegReal = Field(description="the wheels' sliding friction over [start, end)")
+
+    @field_validator("end")
+    @classmethod
+    def _after_start(cls, end: float, info: ValidationInfo) -> float:
+        start = info.data.get("start")
+        if start is not None and not end > start:
+            raise ValueError(f"end > start = {start} s")
+        return end
+
+
+DisturbanceSpec = Annotated[KidnapSpec | PushSpec | SlipSpec, Field(discriminator="kind")]
+
+
+class BenchmarkSpec(_Model):
+    """Where a scenario sits in the benchmark's leaderboard (``mjchain benchmark``)."""
+
+    task: Annotated[str, Field(strict=True, pattern=r"^[a-z0-9_-]+$", max_length=60)]
+    controller: Annotated[str, Field(strict=True, pattern=r"^[a-z0-9_-]+$", max_length=60)]
+
+
 class AnalysisSpec(_Model):
     settle_time: NonNegReal = Field(5.0, description="s; peaking is looked for after it")
     rate_threshold: PositiveReal = Field(
@@ -148,6 +314,9 @@ class AnalysisSpec(_Model):
         10.0,
         description="m; a position error above max(10 × the initial error, this) is a runaway: "
         "the mode ends 'diverged' at that tick (null: no such check)",
+    )
+    recovered_error: PositiveReal = Field(
+        0.05, description="m; a disturbance is recovered from once the error stays below it 1 s"
     )
 
 
@@ -181,10 +350,14 @@ class MujocoSpec(_Model):
     latency_ticks: Annotated[int, Field(strict=True, ge=0)] = 0
 
 
-ReferenceSpec = Annotated[LineSpec | CircleSpec | PointSpec, Field(discriminator="kind")]
-ControllerSpec = Annotated[
-    ExponentialSpec | KExponentialSpec | PracticalSpec, Field(discriminator="kind")
+ReferenceSpec = Annotated[
+    LineSpec | CircleSpec | PointSpec | SegmentsSpec, Field(discriminator="kind")
 ]
+ControllerSpec = Annotated[
+    ExponentialSpec | KExponentialSpec | PracticalSpec | KanayamaSpec | PolarSpec | SwitchingSpec,
+    Field(discriminator="kind"),
+]
+UNIVERSAL_SPECS = (ExponentialSpec, KExponentialSpec, PracticalSpec)
 
 
 class ScenarioFile(_Model):
@@ -212,6 +385,8 @@ class ScenarioFile(_Model):
     analysis: AnalysisSpec = AnalysisSpec()
     ideal: IdealSpec = IdealSpec()
     mujoco: MujocoSpec = MujocoSpec()
+    disturbances: tuple[DisturbanceSpec, ...] = ()
+    benchmark: BenchmarkSpec | None = None
 
 
 def scenario_json_schema() -> dict[str, Any]:
@@ -300,13 +475,21 @@ class Scenario:
 
         c = spec.controller
         k4 = getattr(c, "k4", None)
-        problems = gain_violations(c.k1, c.k2, c.k3, k4, getattr(c, "delta", None))
+        if isinstance(c, UNIVERSAL_SPECS):
+            problems = gain_violations(c.k1, c.k2, c.k3, k4, getattr(c, "delta", None))
+        else:  # issue 14: a baseline's conditions (SPEC §7)
+            problems = baseline_violations(c)
         warnings: list[str] = []
         if problems:
             if not spec.allow_unproven_gains:
+                meeting = (
+                    "the theorems' conditions"
+                    if isinstance(c, UNIVERSAL_SPECS)
+                    else f"the {c.kind} law's conditions (SPEC §7)"
+                )
                 raise fail(
                     "controller",
-                    "gains meeting the theorems' conditions (or allow_unproven_gains: true)",
+                    f"gains meeting {meeting} (or allow_unproven_gains: true)",
                     "; ".join(problems),
                 )
             warnings += [f"unproven gains allowed: {p}" for p in problems]
@@ -320,12 +503,32 @@ class Scenario:
                 ref = Circle(s.x, s.y, s.theta, v, r)
             case PointSpec():
                 ref = Point(s.x, s.y, s.theta)
-        controller = UniversalController(
-            kind=c.kind,
-            gains=Gains(c.k1, c.k2, c.k3, float(k4) if k4 is not None else 0.0),
-            x2d0=getattr(c, "x2d0", 1.0),
-            epsilon=getattr(c, "epsilon", 0.5),
-        )
+            case SegmentsSpec(segments=pieces):
+                ref = Segments.build(
+                    s.x,
+                    s.y,
+                    s.theta,
+                    [
+                        (
+                            p.kind,
+                            getattr(p, "speed", 0.0),
+                            getattr(p, "radius", None),
+                            getattr(p, "rate", 0.0),
+                            p.duration,
+                        )
+                        for p in pieces
+                    ],
+                )
+        controller: Any
+        if isinstance(c, UNIVERSAL_SPECS):
+            controller = UniversalController(
+                kind=c.kind,
+                gains=Gains(c.k1, c.k2, c.k3, float(k4) if k4 is not None else 0.0),
+                x2d0=getattr(c, "x2d0", 1.0),
+                epsilon=getattr(c, "epsilon", 0.5),
+            )
+        else:
+            controller = _baseline(c)
         digest = hashlib.sha256(text.encode()).hexdigest()
         return cls(spec, path, text, digest, ref, controller, tuple(warnings))
 
@@ -395,6 +598,22 @@ class Scenario:
             if c.exists():
                 return c
         return candidates[0]
+
+
+def _baseline(c) -> Kanayama | Polar | Switching:
+    """The baseline controller of a validated spec (issue 14)."""
+
+    def kan(g: KanayamaGains) -> Kanayama:
+        return Kanayama(g.kx, g.ky, g.ktheta)
+
+    def pol(g: PolarGains) -> Polar:
+        return Polar(g.k_rho, g.k_alpha, g.k_beta, g.reverse)
+
+    if isinstance(c, KanayamaSpec):
+        return kan(c)
+    if isinstance(c, PolarSpec):
+        return pol(c)
+    return Switching(c.v_switch, kan(c.tracking), pol(c.stabilization))
 
 
 def steps_per_tick(dt: float, timestep: float) -> int | None:
@@ -614,7 +833,24 @@ def _iter_errors(exc: ValidationError) -> Iterator[tuple[str, str, Any]]:
             and loc[1] in ("line", "circle", "point", "exponential", "k_exponential", "practical")
         ):
             loc = [loc[0], *loc[2:]]
+        # issue 14: the new unions' tags (after "reference", "controller", or a list index:
+        # "reference.segments.0.arc.radius", "disturbances.1.push.at")
+        loc = [
+            p
+            for i, p in enumerate(loc)
+            if not (
+                i > 0
+                and p in _TAGS
+                and (loc[i - 1] in ("reference", "controller") or loc[i - 1].isdigit())
+            )
+        ]
         yield ".".join(loc), err, err.get("input")
+
+
+_TAGS = frozenset(
+    {"segments", "kanayama", "polar", "switching", "line", "stop", "arc", "turn"}
+    | {"kidnap", "push", "slip"}
+)
 
 
 _EXPECTED = {

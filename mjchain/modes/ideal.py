@@ -16,9 +16,12 @@ import time
 import numpy as np
 from scipy import integrate
 
+from ..baselines import evaluate  # issue 14: the universal law or a baseline's
+from ..disturbances import Schedule  # issue 14
+from ..references import Segments  # issue 14
 from ..result import CHANNELS, ModeResult, TimeSeries
 from ..scenario import Scenario
-from ..tracking import evaluate, row
+from ..tracking import row
 from ..transform import nearest_angle
 
 __all__ = ["closed_loop_rhs", "initial_state", "run"]
@@ -42,9 +45,10 @@ def initial_state(scenario: Scenario) -> np.ndarray:
     return np.array([s.x, s.y, theta, x2d])
 
 
-def closed_loop_rhs(scenario: Scenario):
-    """The closed loop's right-hand side ``f(t, s)`` as a plain function of floats."""
-    at, controller = scenario.reference.at, scenario.controller
+def closed_loop_rhs(scenario: Scenario, reference=None):
+    """The closed loop's right-hand side ``f(t, s)`` as a plain function of floats (``reference``:
+    instead of the scenario's, e.g. one piece of a `Segments` reference, issue 14)."""
+    at, controller = (reference or scenario.reference).at, scenario.controller
     cos, sin = math.cos, math.sin
 
     def rhs(t, s):
@@ -63,23 +67,17 @@ def run(scenario: Scenario) -> ModeResult:
     n = scenario.n_ticks
     ticks = np.arange(n + 1) / scenario.spec.control_rate
     s0 = initial_state(scenario)
-    solver = SOLVERS[cfg.method](
-        closed_loop_rhs(scenario),
-        0.0,
-        s0,
-        t_bound=float(ticks[-1]),
-        rtol=cfg.rtol,
-        atol=cfg.atol,
-    )
+    plan = _Plan(scenario, ticks)  # issue 14: one solver per piece (reference joins, kidnaps)
+    solver = plan.solver(0.0, s0)
     states = [s0[None, :]]
     k = 1  # next tick to output
     status, message = "ok", ""
     try:
         while solver.status == "running":
-            if solver.nfev >= cfg.max_evaluations:
+            if plan.used + solver.nfev >= cfg.max_evaluations:
                 status = "stalled"
                 message = (
-                    f"work bound reached: {solver.nfev} right-hand-side evaluations "
+                    f"work bound reached: {plan.used + solver.nfev} right-hand-side evaluations "
                     f"(max_evaluations = {cfg.max_evaluations}) at t = {solver.t:.6g} s"
                 )
                 break
@@ -90,10 +88,12 @@ def run(scenario: Scenario) -> ModeResult:
             if not np.all(np.isfinite(solver.y)):
                 status, message = "diverged", f"non-finite state at t = {solver.t:.6g} s"
                 break
-            j = int(np.searchsorted(ticks, solver.t, side="right"))
+            j = plan.cap(int(np.searchsorted(ticks, solver.t, side="right")))
             if j > k:
                 states.append(solver.dense_output()(ticks[k:j]).T)
                 k = j
+            if solver.status == "finished":  # issue 14: the kidnap at its end, the next piece
+                solver, k = plan.advance(solver, states, k)
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t = {solver.t:.6g} s"
     table = np.concatenate(states)
@@ -109,8 +109,10 @@ def run(scenario: Scenario) -> ModeResult:
             "rtol": cfg.rtol,
             "atol": cfg.atol,
             "max_evaluations": cfg.max_evaluations,
-            "evaluations": int(solver.nfev),
+            "evaluations": int(plan.used + solver.nfev),
             "jacobian_evaluations": int(getattr(solver, "njev", 0)),
+            **({"disturbances": plan.schedule.info()} if scenario.spec.disturbances else {}),
+            **({"pieces": plan.count} if plan.count > 1 else {}),  # issue 14
         },
         message=message,
         wall_time=time.perf_counter() - wall0,
@@ -128,3 +130,57 @@ def _series(scenario: Scenario, t: np.ndarray, table: np.ndarray) -> TimeSeries:
             for c, v in zip(CHANNELS, values, strict=True)
         }
     )
+
+
+class _Plan:
+    """The horizon cut into pieces integrated one after another, each by its own solver
+    (issue 14): at a join of a `Segments` reference the right-hand side jumps (each piece's rhs
+    uses that piece's closed form up to its end, so the identities hold piecewise), and at a
+    kidnap's tick (`mjchain.disturbances.Schedule`) the state jumps. The tick at a kidnap records
+    the jumped state (the pose the controller reads there). One piece without either."""
+
+    def __init__(self, scenario: Scenario, ticks: np.ndarray) -> None:
+        self.scenario, self.ticks = scenario, ticks
+        self.schedule = Schedule(scenario, "ideal")
+        end, n = float(ticks[-1]), len(ticks) - 1
+        cuts: dict[float, int | None] = {}
+        ref = scenario.reference
+        for t in ref.joins if isinstance(ref, Segments) else ():
+            if 0.0 < t < end:
+                cuts[t] = None
+        for kk in self.schedule.kidnap_ticks:
+            if 0 < kk <= n:
+                cuts[float(ticks[kk])] = kk
+        edges = [0.0, *sorted(t for t in cuts if t < end), end]
+        self.pieces = [(b, cuts.get(b)) for b in edges[1:]]  # (end, kidnap tick or None)
+        self.count = len(self.pieces)
+        self.used = 0  # evaluations of the finished pieces
+        self.jump: int | None = None  # the kidnap tick at the end of the current piece
+
+    def solver(self, t0: float, s0: np.ndarray):
+        """The solver of the next piece, from ``(t0, s0)``."""
+        t1, self.jump = self.pieces.pop(0)
+        ref = self.scenario.reference
+        if isinstance(ref, Segments):
+            ref = ref.pieces[ref.piece_index(t0)]
+        cfg = self.scenario.spec.ideal
+        return SOLVERS[cfg.method](
+            closed_loop_rhs(self.scenario, ref), t0, s0, t_bound=t1, rtol=cfg.rtol, atol=cfg.atol
+        )
+
+    def cap(self, j: int) -> int:
+        """Output ticks below ``j``, but not the kidnap's tick (it gets the jumped state)."""
+        return j if self.jump is None else min(j, self.jump)
+
+    def advance(self, solver, states: list, k: int):
+        """At the end of a piece: apply its kidnap (recording that tick), start the next piece.
+        Returns the solver to go on with and the next tick to output."""
+        s = solver.y.copy()
+        if self.jump is not None:
+            s[:3] = self.schedule.kidnap(self.jump, *s[:3].tolist())
+            states.append(s[None, :])
+            k = self.jump + 1
+        if not self.pieces:
+            return solver, k
+        self.used += solver.nfev
+        return self.solver(float(solver.t), s), k

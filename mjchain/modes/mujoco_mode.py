@@ -25,7 +25,8 @@ from collections import deque
 import mujoco
 import numpy as np
 
-from ..digital import DigitalController
+from ..baselines import digital_controller  # issue 14
+from ..disturbances import Schedule  # issue 14
 from ..result import CHANNELS, MUJOCO_CHANNELS, ModeResult, Recorder, Sink, next_flush
 from ..robot import (
     BASE_SITE,
@@ -95,7 +96,8 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
 
     start = scenario.spec.robot.start
     robot.reset(start.x, start.y, start.theta)
-    ctrl = DigitalController(scenario.controller, scenario.reference, dt)
+    ctrl = digital_controller(scenario)  # issue 14: the universal or a baseline controller
+    disturb = Schedule(scenario, "mujoco")  # issue 14
     true_theta = ctrl.initial_heading(start.theta)
     # the measured heading, continued by `unwrap_step` from θr(0) (at the first tick that is
     # `DigitalController.initial_heading`: the same doubles as `DigitalController.unwrap`)
@@ -129,6 +131,8 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     try:
         for k in range(n + 1):
             t = k * dt
+            if k in disturb.events:  # issue 14: kidnap, push, slip, before the pose is read
+                disturb.fire_mujoco(k, robot)
             q, qd = qpos.tolist(), qvel.tolist()
             if site_at_origin:
                 x, y, _, w, qx, qy, qz = q[a : a + 7]
@@ -216,6 +220,7 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
             "pose_noise": {"position": sigma_p, "heading": sigma_h},
             "latency_ticks": cfg.latency_ticks,
             "mujoco_warnings": warnings,
+            **({"disturbances": disturb.info()} if scenario.spec.disturbances else {}),  # 14
         },
         message=message,
         wall_time=time.perf_counter() - wall0,

@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 import time
 
-from ..digital import DigitalController
+from ..baselines import digital_controller  # issue 14
+from ..disturbances import Schedule  # issue 14
 from ..kinematics import arc_step
 from ..result import CHANNELS, ModeResult, Recorder, Sink, next_flush
 from ..scenario import Scenario
@@ -23,7 +24,8 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     (`mjchain.result.Recorder`) and may end the run at one of their ticks."""
     wall0 = time.perf_counter()
     dt, n = scenario.dt, scenario.n_ticks
-    ctrl = DigitalController(scenario.controller, scenario.reference, dt)
+    ctrl = digital_controller(scenario)  # issue 14: the universal or a baseline controller
+    kidnaps = Schedule(scenario, "sampled")  # issue 14
     start = scenario.spec.robot.start
     x, y = start.x, start.y
     theta = ctrl.initial_heading(start.theta)
@@ -33,6 +35,8 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     try:
         for k in range(n + 1):
             t = k * dt
+            if k in kidnaps.events:  # issue 14: before the controller reads the pose
+                x, y, theta = kidnaps.kidnap(k, x, y, theta)
             r = step(k, x, y, theta)
             append(r)
             v, omega = r[-2], r[-1]
@@ -61,6 +65,7 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
             "control_rate": scenario.spec.control_rate,
             "hold": "zero-order",
             "integration": "closed-form unicycle arcs",
+            **({"disturbances": kidnaps.info()} if scenario.spec.disturbances else {}),  # 14
         },
         message=message,
         wall_time=time.perf_counter() - wall0,

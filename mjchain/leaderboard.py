@@ -1,0 +1,311 @@
+"""The benchmark (issue 14): the figures every run gets, and the leaderboard of
+``scenarios/benchmark/`` (tasks × controllers, one table per mode, one figure per task).
+
+A scenario enters the leaderboard through its ``benchmark: {task, controller}`` block: adding a
+controller or a task takes only new scenario files. ``mjchain benchmark`` runs the folder as a
+suite (`mjchain.suite`) and then `write_leaderboard` reads the run folders' ``summary.json``
+and logs and writes ``leaderboard.md``, ``leaderboard.csv`` and ``task-<task>.png``.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import json
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .baselines import switch_events
+from .disturbances import disturbance_summary
+from .metrics import motion_metrics
+
+if TYPE_CHECKING:
+    from .result import ModeResult
+    from .scenario import Scenario
+
+__all__ = [
+    "BENCHMARK_DIR",
+    "COLUMNS",
+    "LEADERBOARD_FIGURES",
+    "leaderboard_rows",
+    "run_figures",
+    "scenario_extras",
+    "write_leaderboard",
+]
+
+BENCHMARK_DIR = Path("scenarios") / "benchmark"
+# (summary key, heading, unit, best = smallest?) of each leaderboard figure
+LEADERBOARD_FIGURES = (
+    ("final_position_error", "final error", "m"),
+    ("rms_position_error", "RMS error", "m"),
+    ("recovery_time", "recovery", "s"),
+    ("peaking_onset", "onset", "s"),
+    ("over_limit_ticks", "saturated ticks", ""),
+)
+COLUMNS = (
+    "task",
+    "controller",
+    "mode",
+    "scenario",
+    "status",
+    "end_time",
+    "final_position_error",
+    "rms_position_error",
+    "recovery_time",
+    "peaking_onset",
+    "control_spike_onset",
+    "over_limit_ticks",
+    "saturated_ticks",
+    "max_speed",
+    "max_turn_rate",
+    "control_effort",
+    "switches",
+)
+
+
+@functools.lru_cache(maxsize=8)
+def _wheels(model: str | None, wheel_speed_limit: float | None) -> tuple[float, float, float]:
+    """``(r m, b m, limit rad/s)`` of the scenario's MJCF robot (read from the model)."""
+    from .robot import DEFAULT_MODEL, DiffDriveRobot
+
+    geo = DiffDriveRobot(model or DEFAULT_MODEL, wheel_speed_limit=wheel_speed_limit).geometry
+    return geo.wheel_radius, geo.track_width, geo.wheel_speed_limit
+
+
+def run_figures(scenario: Scenario, result: ModeResult) -> dict[str, Any]:
+    """The figures every run gets beyond `mjchain.metrics.mode_metrics` (issue 14): the
+    `mjchain.metrics.motion_metrics` (``rms_position_error``, ``max_speed``,
+    ``max_turn_rate``, ``control_effort`` in m²/s, ``over_limit_ticks``, with the wheel radius,
+    track width and limit of the scenario's robot), a switching controller's ``switches``
+    (`mjchain.baselines.switch_events`), and ``disturbances``
+    (`mjchain.disturbances.disturbance_summary`) when the scenario has any."""
+    if result.series.n == 0:
+        return {}
+    path = scenario.model_path()
+    r, b, limit = _wheels(
+        str(path) if path is not None else None, scenario.spec.mujoco.wheel_speed_limit
+    )
+    out = motion_metrics(result.series, scenario.spec.analysis.settle_time, r, b, limit)
+    if scenario.spec.controller.kind == "switching":
+        out["switches"] = switch_events(scenario.controller, result.series)
+    if scenario.spec.disturbances:
+        out["disturbances"] = disturbance_summary(scenario, result)
+    return out
+
+
+def scenario_extras(scenario: Scenario) -> dict[str, Any]:
+    """The summary's top-level ``disturbances`` and ``benchmark`` entries, where present."""
+    out: dict[str, Any] = {}
+    if scenario.spec.disturbances:
+        out["disturbances"] = [d.model_dump() for d in scenario.spec.disturbances]
+    if scenario.spec.benchmark is not None:
+        out["benchmark"] = scenario.spec.benchmark.model_dump()
+    return out
+
+
+# --------------------------------------------------------------------------- the table
+
+
+def _recovery(m: dict[str, Any]) -> float | None:
+    """The largest recovery time of a mode's applied disturbances (None if none applied, or
+    if one never recovered: then ``inf``)."""
+    recs = [d for d in m.get("disturbances", []) if d["applied"]]
+    if not recs:
+        return None
+    times = [d["recovery_time"] for d in recs]
+    return math.inf if any(t is None for t in times) else max(times)
+
+
+def leaderboard_rows(run_dirs: list[Path]) -> list[dict[str, Any]]:
+    """One row per benchmark run folder and mode (`COLUMNS`), from its ``summary.json``."""
+    rows = []
+    for d in run_dirs:
+        s = json.loads((d / "summary.json").read_text())
+        if "benchmark" not in s:
+            continue
+        for mode, m in s["modes"].items():
+            rec = _recovery(m)
+            rows.append(
+                {
+                    "task": s["benchmark"]["task"],
+                    "controller": s["benchmark"]["controller"],
+                    "mode": mode,
+                    "scenario": s["scenario"]["name"],
+                    "status": m["status"],
+                    "end_time": m["end_time"],
+                    "final_position_error": m.get("final_position_error"),
+                    "rms_position_error": m.get("rms_position_error"),
+                    "recovery_time": rec,
+                    "peaking_onset": m.get("peaking_onset"),
+                    "control_spike_onset": m.get("control_spike_onset"),
+                    "over_limit_ticks": m.get("over_limit_ticks"),
+                    "saturated_ticks": m.get("saturated_ticks"),
+                    "max_speed": m.get("max_speed"),
+                    "max_turn_rate": m.get("max_turn_rate"),
+                    "control_effort": m.get("control_effort"),
+                    "switches": len(m["switches"]) if "switches" in m else None,
+                    "_disturbances": m.get("disturbances", []),
+                }
+            )
+    return rows
+
+
+def _fmt(v: Any, unit: str) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float) and math.isinf(v):
+        return "never"
+    if isinstance(v, int) and not isinstance(v, bool):
+        return str(v)
+    return f"{v:.3g}"
+
+
+def _best(cells: dict[str, Any], key: str) -> set[str]:
+    """Controllers with the best value of ``key`` in a row: smallest error, recovery and
+    saturated ticks; the latest peaking onset, no onset counting best of all (None only
+    ranks for the onset)."""
+    if key == "peaking_onset":
+        vals = {c: (math.inf if v is None else v) for c, v in cells.items()}
+        top = max(vals.values(), default=None)
+        if top is None or all(v == math.inf for v in vals.values()):
+            return set()  # no controller peaks: nothing to mark
+        return {c for c, v in vals.items() if v == top}
+    vals = {c: v for c, v in cells.items() if v is not None and not math.isinf(v)}
+    if not vals:
+        return set()
+    low = min(vals.values())
+    return {c for c, v in vals.items() if v <= low * (1 + 1e-9) + 1e-15}
+
+
+def _markdown(rows: list[dict[str, Any]], tasks: list[str], controllers: list[str]) -> str:
+    lines = [
+        "# Benchmark leaderboard",
+        "",
+        "Made by `mjchain benchmark` from `scenarios/benchmark/` (one scenario per task × "
+        "controller). Per mode, each figure is a table: rows task, columns controller; "
+        "**bold** marks the best of a row (smallest error, recovery time and saturated ticks; "
+        "the latest peaking onset, '—' = none: no peaking). Units: m, s; 'saturated ticks' are "
+        "the control ticks whose command asks a wheel speed beyond the limit (the ticks the "
+        "mujoco mode saturates). 'recovery' is the longest recovery time of the task's applied "
+        "disturbances (error below `analysis.recovered_error` for 1 s; 'never' if one never "
+        "recovers, '—' if none applies in that mode). A status other than ok is noted "
+        "beside the value.",
+        "",
+    ]
+    by = {(r["task"], r["controller"], r["mode"]): r for r in rows}
+    modes = [m for m in ("ideal", "sampled", "mujoco") if any(r["mode"] == m for r in rows)]
+    for mode in modes:
+        lines += [f"## {mode}", ""]
+        for key, heading, unit in LEADERBOARD_FIGURES:
+            lines += [f"### {heading}" + (f" ({unit})" if unit else ""), ""]
+            lines.append("| task | " + " | ".join(controllers) + " |")
+            lines.append("| --- |" + " ---: |" * len(controllers))
+            for task in tasks:
+                cells = {c: by[(task, c, mode)][key] for c in controllers if (task, c, mode) in by}
+                best = _best(cells, key)
+                out = []
+                for c in controllers:
+                    r = by.get((task, c, mode))
+                    if r is None:
+                        out.append("")
+                        continue
+                    text = _fmt(r[key], unit)
+                    if c in best:
+                        text = f"**{text}**"
+                    if r["status"] != "ok":
+                        text += f" ({r['status']} {r['end_time']:.4g} s)"
+                    out.append(text)
+                lines.append(f"| {task} | " + " | ".join(out) + " |")
+            lines.append("")
+    return "\n".join(lines)
+
+
+def _order(values: list[str], preferred: tuple[str, ...]) -> list[str]:
+    seen = list(dict.fromkeys(values))
+    return [v for v in preferred if v in seen] + sorted(v for v in seen if v not in preferred)
+
+
+PREFERRED_CONTROLLERS = ("k_exponential", "practical", "kanayama", "polar", "switching")
+PREFERRED_TASKS = ("circle", "point", "stop-and-go", "kidnap", "push", "slip")
+
+
+def write_leaderboard(out: Path, dpi: int = 72) -> dict[str, Path]:
+    """From a benchmark suite folder ``out`` (``out/runs/<name>/``): ``leaderboard.md``,
+    ``leaderboard.csv`` (full precision, every mode, plus each disturbance's figures as
+    ``disturbances`` JSON) and one ``task-<task>.png`` per task (paths and position errors
+    of the controllers overlaid, one column per mode), read from the runs' logs."""
+    out = Path(out)
+    runs = sorted(p for p in (out / "runs").iterdir() if (p / "summary.json").is_file())
+    rows = leaderboard_rows(runs)
+    tasks = _order([r["task"] for r in rows], PREFERRED_TASKS)
+    controllers = _order([r["controller"] for r in rows], PREFERRED_CONTROLLERS)
+    written = {"table": out / "leaderboard.md", "csv": out / "leaderboard.csv"}
+    written["table"].write_text(_markdown(rows, tasks, controllers) + "\n")
+    with open(written["csv"], "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=[*COLUMNS, "disturbances"])
+        w.writeheader()
+        for r in sorted(
+            rows, key=lambda r: (tasks.index(r["task"]), controllers.index(r["controller"]))
+        ):
+            row = {k: r[k] for k in COLUMNS}
+            row["disturbances"] = json.dumps(r["_disturbances"]) if r["_disturbances"] else ""
+            w.writerow(row)
+    for task in tasks:
+        names = {r["controller"]: r["scenario"] for r in rows if r["task"] == task and r["mode"]}
+        path = out / f"task-{task}.png"
+        _task_figure(out, task, names, controllers, path, dpi)
+        written[f"task-{task}"] = path
+    return written
+
+
+_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2")
+
+
+def _task_figure(out: Path, task, names: dict[str, str], controllers, path: Path, dpi) -> None:
+    """Paths (top) and position errors (bottom, log scale) of every controller, per mode."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    from .log import LOG_NAME, read_run
+    from .metrics import position_error
+
+    logs = {c: read_run(out / "runs" / names[c] / LOG_NAME) for c in controllers if c in names}
+    modes = [m for m in ("ideal", "sampled", "mujoco") if any(m in r.modes for r in logs.values())]
+    fig = Figure(figsize=(4.2 * len(modes), 7.0))
+    axes = fig.subplots(2, len(modes), squeeze=False)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.08, top=0.9, wspace=0.25, hspace=0.3)
+    for j, mode in enumerate(modes):
+        top, bottom = axes[0, j], axes[1, j]
+        ref_drawn = False
+        for i, c in enumerate(controllers):
+            run = logs.get(c)
+            if run is None or mode not in run.modes or run.modes[mode].n == 0:
+                continue
+            s = run.modes[mode]
+            color = _COLORS[i % len(_COLORS)]
+            if not ref_drawn:
+                top.plot(s["xr"], s["yr"], color="k", ls=":", lw=1.2, label="reference")
+                ref_drawn = True
+            top.plot(s["x"], s["y"], color=color, lw=1.0, label=c)
+            err = position_error(s)
+            bottom.semilogy(s["t"], np.maximum(err, 1e-6), color=color, lw=1.0, label=c)
+        top.set_title(f"{mode}: paths")
+        top.set_xlabel("x (m)")
+        top.set_ylabel("y (m)")
+        top.set_aspect("equal", adjustable="datalim")
+        top.grid(True, alpha=0.3)
+        bottom.set_title(f"{mode}: position error")
+        bottom.set_xlabel("t (s)")
+        bottom.set_ylabel("m")
+        bottom.grid(True, alpha=0.3)
+        if j == 0:
+            top.legend(fontsize=7, loc="best")
+    fig.suptitle(f"benchmark task '{task}': controllers overlaid")
+    tmp = path.with_name(path.name + ".part")
+    fig.savefig(tmp, format="png", dpi=dpi)
+    tmp.replace(path)
