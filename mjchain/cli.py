@@ -202,6 +202,19 @@ def cmd_peaking(args) -> int:
     return _suite(args, [Path(args.scenarios) if args.scenarios else STUDY_DIR], report)
 
 
+def cmd_leaderboard(args) -> int:
+    """issue 14: the benchmark (scenarios/benchmark) as a suite, then its leaderboard."""
+    from .leaderboard import BENCHMARK_DIR, write_leaderboard
+
+    def report(out: Path) -> None:
+        written = write_leaderboard(out)
+        print(written["table"].read_text(), end="")
+        print(f"wrote {', '.join(str(p) for p in written.values())}")
+
+    args.no_plots = True  # the per-task figures stand for the per-run ones
+    return _suite(args, [Path(args.scenarios) if args.scenarios else BENCHMARK_DIR], report)
+
+
 def cmd_claims(args) -> int:
     from .claims import write_claims
 
@@ -326,6 +339,19 @@ def build_parser() -> argparse.ArgumentParser:
     pk.add_argument("--out", default="results/peaking", help="default results/peaking")
     _suite_options(pk)
     pk.set_defaults(func=cmd_peaking)
+
+    lb = sub.add_parser(  # issue 14
+        "leaderboard",
+        help="run the benchmark (scenarios/benchmark: tasks × controllers) as a suite, then "
+        "write its leaderboard per mode and one figure per task",
+    )
+    lb.add_argument("--scenarios", help="benchmark folder (default scenarios/benchmark)")
+    lb.add_argument("--out", default="results/benchmark", help="default results/benchmark")
+    lb.add_argument(
+        "--mode", action="append", choices=MODE_NAMES, help="mode to run (default: all three)"
+    )
+    _suite_options(lb)
+    lb.set_defaults(func=cmd_leaderboard)
 
     cl = sub.add_parser("claims", help="check the paper's claims against a paper suite's runs")
     cl.add_argument("--paper", default="results/paper", help="paper suite folder")

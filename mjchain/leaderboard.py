@@ -40,6 +40,7 @@ BENCHMARK_DIR = Path("scenarios") / "benchmark"
 # (summary key, heading, unit, best = smallest?) of each leaderboard figure
 LEADERBOARD_FIGURES = (
     ("final_position_error", "final error", "m"),
+    ("final_heading_error", "final heading error", "rad"),
     ("rms_position_error", "RMS error", "m"),
     ("recovery_time", "recovery", "s"),
     ("peaking_onset", "onset", "s"),
@@ -53,6 +54,7 @@ COLUMNS = (
     "status",
     "end_time",
     "final_position_error",
+    "final_heading_error",
     "rms_position_error",
     "recovery_time",
     "peaking_onset",
@@ -137,6 +139,7 @@ def leaderboard_rows(run_dirs: list[Path]) -> list[dict[str, Any]]:
                     "status": m["status"],
                     "end_time": m["end_time"],
                     "final_position_error": m.get("final_position_error"),
+                    "final_heading_error": _abs(m.get("final_heading_error")),
                     "rms_position_error": m.get("rms_position_error"),
                     "recovery_time": rec,
                     "peaking_onset": m.get("peaking_onset"),
@@ -151,6 +154,10 @@ def leaderboard_rows(run_dirs: list[Path]) -> list[dict[str, Any]]:
                 }
             )
     return rows
+
+
+def _abs(v: float | None) -> float | None:
+    return None if v is None else abs(v)
 
 
 def _fmt(v: Any, unit: str) -> str:
@@ -184,9 +191,10 @@ def _markdown(rows: list[dict[str, Any]], tasks: list[str], controllers: list[st
     lines = [
         "# Benchmark leaderboard",
         "",
-        "Made by `mjchain benchmark` from `scenarios/benchmark/` (one scenario per task × "
+        "Made by `mjchain leaderboard` from `scenarios/benchmark/` (one scenario per task × "
         "controller). Per mode, each figure is a table: rows task, columns controller; "
-        "**bold** marks the best of a row (smallest error, recovery time and saturated ticks; "
+        "**bold** marks the best of a row (smallest error, |heading error|, recovery time and "
+        "saturated ticks; "
         "the latest peaking onset, '—' = none: no peaking). Units: m, s; 'saturated ticks' are "
         "the control ticks whose command asks a wheel speed beyond the limit (the ticks the "
         "mujoco mode saturates). 'recovery' is the longest recovery time of the task's applied "

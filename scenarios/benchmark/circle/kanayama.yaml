@@ -1,0 +1,16 @@
+name: bench-circle-kanayama
+description: Benchmark, the paper's circle (vr = 1 m/s, R = 1 m), with Kanayama's tracking law
+duration: 30.0  # s
+control_rate: 100.0  # Hz
+benchmark: {task: circle, controller: kanayama}
+robot:
+  start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}  # (−1 m, −1 m, π/4), the paper's
+reference:
+  kind: circle
+  start: {x: 0.0, y: 0.0, theta: -0.5235987755982988}  # (0, 0, −π/6)
+  speed: 1.0  # m/s
+  radius: 1.0  # m
+controller: {kind: kanayama, kx: 1.0, ky: 4.0, ktheta: 4.0}
+analysis:
+  settle_time: 5.0  # s
+  peak_threshold: 1.0

@@ -1,0 +1,21 @@
+name: bench-point-practical
+description: Benchmark, the paper's point stabilization, with the universal practical controller (Theorem 2, paper gains)
+duration: 30.0  # s
+control_rate: 100.0  # Hz
+benchmark: {task: point, controller: practical}
+robot:
+  start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}  # (−1 m, −1 m, π/4), the paper's
+reference:
+  kind: point
+  start: {x: 0.0, y: 0.0, theta: -0.5235987755982988}  # (0, 0, −π/6)
+controller:
+  kind: practical
+  k1: 0.2
+  k2: 2.0
+  k3: 1.5
+  k4: 1.4
+  delta: 0.1
+  x2d0: 1.0
+analysis:
+  settle_time: 5.0  # s
+  peak_threshold: 1.0

@@ -1,0 +1,25 @@
+name: bench-stop-and-go-k-exponential
+description: Benchmark, stop-and-go (line, stop, arc, turn in place, backward line, then hold from 28 s), with the universal K-exponential controller (Theorem 1, paper gains)
+duration: 40.0  # s
+control_rate: 100.0  # Hz
+benchmark: {task: stop-and-go, controller: k_exponential}
+robot:
+  start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}  # (−1 m, −1 m, π/4), the paper's
+reference:
+  kind: segments
+  start: {x: 0.0, y: 0.0, theta: 0.0}
+  segments:
+    - {kind: line, speed: 0.5, duration: 8.0}
+    - {kind: stop, duration: 6.0}
+    - {kind: arc, speed: 0.5, radius: 1.0, duration: 6.0}    # radius > 0 counter-clockwise
+    - {kind: turn, rate: 0.5, duration: 3.0}                  # in place, rad/s
+    - {kind: line, speed: -0.3, duration: 5.0}                # backward
+controller:
+  kind: k_exponential
+  k1: 0.2
+  k2: 2.0
+  k3: 1.5
+  epsilon: 0.5
+analysis:
+  settle_time: 5.0  # s
+  peak_threshold: 1.0
