@@ -143,7 +143,14 @@ SegmentSpec = Annotated[
 class SegmentsSpec(_Model):
     kind: Literal["segments"]
     start: Pose
-    segments: Annotated[tuple[SegmentSpec, ...], Field(min_length=1)]
+    segments: tuple[SegmentSpec, ...]
+
+    @field_validator("segments")
+    @classmethod
+    def _some(cls, pieces):
+        if not pieces:
+            raise ValueError("at least one segment")
+        return pieces
 
 
 def _nonzero_x2d0(v: float) -> float:
