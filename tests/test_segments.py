@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -33,7 +34,7 @@ def test_pose_agrees_with_integrating_vr_omegar(ref):
     right-hand side jumps at the joins), at 0.05 s steps: the closed form agrees to 1e-12."""
     state, err = np.array(START), 0.0
     edges = [0.0, *ref.joins, ref.joins[-1] + 4.0]  # and 4 s of the final hold
-    for a, b in zip(edges[:-1], edges[1:], strict=True):
+    for a, b in itertools.pairwise(edges):
         mid = ref.at(0.5 * (a + b))
         v, w = mid.v, mid.omega  # the piece's constant inputs
 
