@@ -55,6 +55,10 @@ SUITE_COLUMNS = (
     "max_control_deviation",
     "max_oscillator_rate",
     "saturated_ticks",
+    "rms_position_error",  # issue 14: the figures every run gets
+    "max_speed",
+    "max_turn_rate",
+    "control_effort",
     "vs_sampled_position_max",
     "vs_ideal_position_max",
     "wall_time",
@@ -141,6 +145,7 @@ class SuiteResult:
                     "max_control_deviation": m.get("max_control_deviation"),
                     "max_oscillator_rate": m.get("max_oscillator_rate"),
                     "saturated_ticks": m.get("saturated_ticks"),
+                    **{k: m.get(k) for k in _MOTION},  # issue 14
                     "wall_time": m.get("wall_time"),
                     "run_dir": str(Path(RUNS) / s["scenario"]["name"]) if o.summary else "",
                     "message": m.get("message", ""),
@@ -159,6 +164,8 @@ class SuiteResult:
                 rows.append(row)
         return rows
 
+
+_MOTION = ("rms_position_error", "max_speed", "max_turn_rate", "control_effort")  # issue 14
 
 # --------------------------------------------------------------------------- workers
 
@@ -559,6 +566,8 @@ MD_COLUMNS = (
     ("final_heading_error", "heading error (rad)"),
     ("peaking_onset", "peaking onset (s)"),
     ("max_control_deviation", "max abs(u − ur)"),
+    ("rms_position_error", "RMS error (m)"),  # issue 14
+    ("control_effort", "effort (m²/s)"),  # issue 14: ∫ (v² + (ω b/2)²) dt
     ("vs_sampled_position_max", "max dev. vs sampled (m)"),
     ("vs_ideal_position_max", "max dev. vs ideal (m)"),
     ("wall_time", "wall (s)"),

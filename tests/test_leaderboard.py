@@ -1,0 +1,87 @@
+"""The benchmark's leaderboard (issue 14): tables from scenario files alone, per mode."""
+
+from __future__ import annotations
+
+import csv
+
+from mjchain.cli import main
+
+CONTROLLERS = {
+    "kanayama": "controller: {kind: kanayama}\n",
+    "practical": "controller: {kind: practical, k1: 0.2, k2: 2.0, k3: 1.5, k4: 1.4, delta: 0.1}\n",
+    "polar": "controller: {kind: polar}\n",
+}
+TASKS = {
+    "line": "",
+    "kidnap": "disturbances:\n  - {kind: kidnap, at: 1.5, dx: 0.0, dy: 0.2}\n",
+}
+
+
+def write(folder, task: str, controller: str) -> None:
+    (folder / f"{task}-{controller}.yaml").write_text(
+        f"name: b-{task}-{controller}\nduration: 3.0\ncontrol_rate: 100.0\n"
+        f"benchmark: {{task: {task}, controller: {controller}}}\n"
+        "robot:\n  start: {x: -0.3, y: -0.3, theta: 0.3}\n"
+        "reference: {kind: line, start: {x: 0.0, y: 0.0, theta: 0.0}, speed: 0.5}\n"
+        + CONTROLLERS[controller]
+        + TASKS[task]
+    )
+
+
+def test_leaderboard_from_scenario_files(tmp_path, capsys):
+    scen, out = tmp_path / "bench", tmp_path / "out"
+    scen.mkdir()
+    for task in TASKS:
+        for c in ("kanayama", "practical"):
+            write(scen, task, c)
+    args = ["leaderboard", "--scenarios", str(scen), "--out", str(out), "--mode", "sampled"]
+    assert main([*args, "--jobs", "1"]) == 0
+    md = (out / "leaderboard.md").read_text()
+    assert "## sampled" in md and "## mujoco" not in md
+    assert "| task | practical | kanayama |" in md
+    with open(out / "leaderboard.csv", newline="") as f:
+        rows = {(r["task"], r["controller"]): r for r in csv.DictReader(f)}
+    assert set(rows) == {(t, c) for t in TASKS for c in ("kanayama", "practical")}
+    # the best final error of each row is marked, and only it
+    table = md.split("### final error (m)")[1].split("###")[0]
+    for task in TASKS:
+        errs = {
+            c: float(rows[(task, c)]["final_position_error"]) for c in ("practical", "kanayama")
+        }
+        best = min(errs, key=errs.get)
+        line = next(x for x in table.splitlines() if x.startswith(f"| {task} |"))
+        cells = dict(zip(("practical", "kanayama"), line.split("|")[2:4], strict=True))
+        assert cells[best].strip().startswith("**")
+        assert not cells[next(c for c in errs if c != best)].strip().startswith("**")
+    assert rows[("kidnap", "kanayama")]["disturbances"]  # the per-disturbance figures
+    assert rows[("line", "kanayama")]["recovery_time"] == ""  # no disturbance: no recovery
+    for task in TASKS:
+        assert (out / f"task-{task}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # a new controller: one new scenario file per task, nothing else
+    for task in TASKS:
+        write(scen, task, "polar")
+    assert main([*args, "--resume"]) == 0
+    md = (out / "leaderboard.md").read_text()
+    assert "| task | practical | kanayama | polar |" in md
+    capsys.readouterr()
+
+
+def test_compare_recomputes_baseline_and_disturbance_figures(tmp_path, capsys):
+    """`mjchain compare` rebuilds the new figures (switches, disturbances, effort) from the
+    log alone, equal to the stored summary."""
+    f = tmp_path / "s.yaml"
+    f.write_text(
+        "name: c\nduration: 2.0\ncontrol_rate: 100.0\n"
+        "robot:\n  start: {x: -0.3, y: -0.3, theta: 0.3}\n"
+        "reference:\n  kind: segments\n  start: {x: 0.0, y: 0.0, theta: 0.0}\n"
+        "  segments:\n    - {kind: line, speed: 0.5, duration: 1.0}\n"
+        "    - {kind: stop, duration: 0.5}\n"
+        "controller: {kind: switching}\n"
+        "disturbances:\n  - {kind: kidnap, at: 0.5, dy: 0.1}\n"
+        "  - {kind: push, at: 0.7, duration: 0.1, force: {x: 50.0, y: 0.0}}\n"
+    )
+    out = tmp_path / "run"
+    assert main(["run", str(f), "--out", str(out)]) == 0
+    assert main(["compare", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "matches the summary stored in the log" in text
