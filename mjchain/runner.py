@@ -42,7 +42,9 @@ PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
 # The summary's layout and the definitions of its figures; a resumed suite re-runs runs of
 # another format. 2: peaking onset by the oscillator rate, V's decay rate, final |v − vr|.
-SUMMARY_FORMAT = 2
+# 3 (issue 14): rms error, max speed and turn rate, control effort, over-limit ticks,
+# switches, disturbances.
+SUMMARY_FORMAT = 3
 
 
 class OutputError(Exception):
