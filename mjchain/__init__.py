@@ -6,12 +6,16 @@ The public API is small; modules are named by concept (`mjchain.transform`,
 
 __version__ = "0.1.0"
 
+from .baselines import Kanayama as Kanayama
+from .baselines import Polar as Polar
+from .baselines import Switching as Switching
 from .controllers import Gains as Gains
 from .controllers import UniversalController as UniversalController
 from .controllers import control_law as control_law
 from .references import Circle as Circle
 from .references import Line as Line
 from .references import Point as Point
+from .references import Segments as Segments
 from .result import ModeResult as ModeResult
 from .result import TimeSeries as TimeSeries
 from .scenario import Scenario as Scenario
@@ -21,11 +25,15 @@ from .scenario import load_scenario as load_scenario
 __all__ = [
     "Circle",
     "Gains",
+    "Kanayama",
     "Line",
     "ModeResult",
     "Point",
+    "Polar",
     "Scenario",
     "ScenarioError",
+    "Segments",
+    "Switching",
     "TimeSeries",
     "UniversalController",
     "__version__",

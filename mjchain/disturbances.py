@@ -29,6 +29,8 @@ if TYPE_CHECKING:
     from .scenario import Scenario
 
 __all__ = [
+    "NOT_PHYSICS",
+    "NOT_REACHED",
     "PHYSICS_ONLY",
     "RECOVERY_HOLD",
     "Schedule",
@@ -46,7 +48,10 @@ NOT_REACHED = "not applied: the run ended before it"
 def first_tick_at(t: float, dt: float) -> int:
     """The first control tick ``k`` with ``k dt ≥ t`` (``t`` s, ``dt`` s), robust to the
     rounding of ``t / dt`` (30 s at 100 Hz is tick 3000)."""
-    k = round(t / dt)
+    ratio = t / dt
+    if not ratio < 1e15:  # far beyond any run (MAX_TICKS), or not finite: never reached
+        return 1 << 62
+    k = round(ratio)
     if k * dt < t - 1e-9 * max(1.0, abs(t)):
         k += 1
     return max(k, 0)

@@ -257,6 +257,8 @@ class Segments:
                 p = Piece(p.kind, t, t1, *pose, v=p.v, omega=0.0)
             pieces.append(p)
             t, pose = t1, p.end_pose()
+            if not (math.isfinite(t) and all(map(math.isfinite, pose))):
+                raise ValueError(f"segment {len(pieces) - 1} ends at t = {t:g} s, pose {pose}")
         if not pieces:
             raise ValueError("at least one segment")
         pieces.append(Piece("hold", t, math.inf, *pose, v=0.0, omega=0.0))

@@ -415,7 +415,8 @@ class Scenario:
         spec: the validated document.
         path: the file it came from (None if built in memory).
         text: the file's text; ``sha256`` its hash.
-        reference: the closed-form reference; ``controller``: the universal controller.
+        reference: the closed-form reference; ``controller``: the universal controller, or a
+            baseline (`mjchain.baselines`: `Kanayama`, `Polar`, `Switching`).
         warnings: messages the summary records (e.g. unproven gains allowed).
     """
 
@@ -424,7 +425,7 @@ class Scenario:
     text: str
     sha256: str
     reference: Reference
-    controller: UniversalController
+    controller: UniversalController | Kanayama | Polar | Switching
     warnings: tuple[str, ...]
 
     @property
@@ -511,21 +512,7 @@ class Scenario:
             case PointSpec():
                 ref = Point(s.x, s.y, s.theta)
             case SegmentsSpec(segments=pieces):
-                ref = Segments.build(
-                    s.x,
-                    s.y,
-                    s.theta,
-                    [
-                        (
-                            p.kind,
-                            getattr(p, "speed", 0.0),
-                            getattr(p, "radius", None),
-                            getattr(p, "rate", 0.0),
-                            p.duration,
-                        )
-                        for p in pieces
-                    ],
-                )
+                ref = _segments(s, pieces, fail)
         controller: Any
         if isinstance(c, UNIVERSAL_SPECS):
             controller = UniversalController(
@@ -605,6 +592,29 @@ class Scenario:
             if c.exists():
                 return c
         return candidates[0]
+
+
+def _segments(start: Pose, pieces, fail) -> Segments:
+    """The `Segments` reference of a validated spec (issue 14); a pose or time that overflows
+    is the user's error (`ScenarioError` naming ``reference.segments``)."""
+    try:
+        return Segments.build(
+            start.x,
+            start.y,
+            start.theta,
+            [
+                (
+                    p.kind,
+                    getattr(p, "speed", 0.0),
+                    getattr(p, "radius", None),
+                    getattr(p, "rate", 0.0),
+                    p.duration,
+                )
+                for p in pieces
+            ],
+        )
+    except (ValueError, OverflowError) as exc:
+        raise fail("reference.segments", "finite times and poses", str(exc)) from None
 
 
 def _baseline(c) -> Kanayama | Polar | Switching:

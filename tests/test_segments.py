@@ -156,3 +156,14 @@ def test_ideal_mode_integrates_each_piece():
     assert r.status == "ok" and r.info["pieces"] == 4
     t, V = r.series["t"], r.series["V"]
     assert np.max(np.abs(V / (V[0] * np.exp(-2 * 0.2 * t)) - 1)) < 1e-7
+
+
+def test_segments_that_overflow_are_a_scenario_error():
+    with pytest.raises(ScenarioError) as err:
+        Scenario.from_text(
+            _segments("    - {kind: line, speed: 1.0e+308, duration: 1.0e+308}\n"), "s.yaml"
+        )
+    assert str(err.value) == (
+        "s.yaml: reference.segments (line 10, column 5): expected finite times and poses, got "
+        "segment 0 ends at t = 1e+308 s, pose (inf, nan, 0.0)"
+    )
