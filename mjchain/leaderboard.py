@@ -247,6 +247,10 @@ def write_leaderboard(out: Path, dpi: int = 72) -> dict[str, Path]:
     of the controllers overlaid, one column per mode), read from the runs' logs."""
     out = Path(out)
     runs = sorted(p for p in (out / "runs").iterdir() if (p / "summary.json").is_file())
+    if (out / "summary.csv").is_file():  # only this suite's runs (not leftovers of another)
+        with open(out / "summary.csv", newline="") as f:
+            names = {r["scenario"] for r in csv.DictReader(f)}
+        runs = [p for p in runs if p.name in names]
     rows = leaderboard_rows(runs)
     tasks = _order([r["task"] for r in rows], PREFERRED_TASKS)
     controllers = _order([r["controller"] for r in rows], PREFERRED_CONTROLLERS)
@@ -309,7 +313,7 @@ def _task_figure(out: Path, task, names: dict[str, str], controllers, path: Path
         top.grid(True, alpha=0.3)
         bottom.set_title(f"{mode}: position error")
         bottom.set_xlabel("t (s)")
-        bottom.set_ylabel("m")
+        bottom.set_ylabel("m (floored at 1e-6)")
         bottom.grid(True, alpha=0.3)
         if j == 0:
             top.legend(fontsize=7, loc="best")
