@@ -6,6 +6,9 @@ The public API is small; modules are named by concept (`mjchain.transform`,
 
 __version__ = "0.1.0"
 
+from .api import RunData as RunData
+from .api import load_run as load_run
+from .api import run as run
 from .baselines import Kanayama as Kanayama
 from .baselines import Polar as Polar
 from .baselines import Switching as Switching
@@ -30,6 +33,7 @@ __all__ = [
     "ModeResult",
     "Point",
     "Polar",
+    "RunData",
     "Scenario",
     "ScenarioError",
     "Segments",
@@ -38,5 +42,7 @@ __all__ = [
     "UniversalController",
     "__version__",
     "control_law",
+    "load_run",
     "load_scenario",
+    "run",
 ]

@@ -73,6 +73,16 @@ def cmd_validate(args) -> int:
     return EXIT_USAGE if failed else EXIT_OK
 
 
+def cmd_diff(args) -> int:
+    from .diff import Tolerances, diff_folders
+
+    given = {"time": args.time_tol, "rtol": args.rtol, "atol": args.atol}
+    tol = Tolerances(**{k: v for k, v in given.items() if v is not None})
+    result = diff_folders(args.a, args.b, tol)
+    print(result.report(full=args.all))
+    return EXIT_OK if result.agree else EXIT_ERROR
+
+
 def cmd_schema(args) -> int:
     from .scenario import scenario_json_schema
 
@@ -265,6 +275,25 @@ def cmd_plot(args) -> int:
     return EXIT_OK
 
 
+def cmd_render(args) -> int:
+    from .render import parse_size, render_run
+
+    r = render_run(
+        args.run,
+        args.output,
+        fps=args.fps,
+        size=parse_size(args.size),
+        start=args.start,
+        end=args.end,
+        speed=args.speed,
+    )
+    print(
+        f"wrote {r.path}: {r.frames} frames of {r.width}x{r.height}, t = {r.start:.2f}–"
+        f"{r.end:.2f} s at {args.speed:g}x, {r.frames_per_second:.1f} frames/s"
+    )
+    return EXIT_OK
+
+
 def _suite_options(p: argparse.ArgumentParser) -> None:
     """``--jobs`` and ``--force | --resume``, shared by the commands that run a suite."""
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
@@ -369,6 +398,30 @@ def build_parser() -> argparse.ArgumentParser:
     bench_arguments(be)
     be.set_defaults(func=cmd_bench)
 
+    d = sub.add_parser(
+        "diff",
+        help="the figures that moved between two results folders (exit 1 if beyond tolerance)",
+    )
+    d.add_argument("a", help="results folder, e.g. the committed results/paper")
+    d.add_argument("b", help="results folder to compare with it, e.g. a rerun")
+    d.add_argument("--time-tol", type=float, help="s, onsets and end times (default 0.5)")
+    d.add_argument("--rtol", type=float, help="relative, other figures (default 1e-6)")
+    d.add_argument("--atol", type=float, help="absolute, other figures (default 1e-9)")
+    d.add_argument("--all", action="store_true", help="list every figure that moved")
+    d.set_defaults(func=cmd_diff)
+
+    rd = sub.add_parser(
+        "render", help="a video of a logged run's mujoco mode, replayed from its log (MP4, GIF)"
+    )
+    rd.add_argument("run", type=Path, help="run folder, or its run.mcap")
+    rd.add_argument("-o", "--output", help="FILE.mp4 or FILE.gif (default: mujoco.mp4 beside it)")
+    rd.add_argument("--fps", type=float, default=30.0, help="frames per second (30)")
+    rd.add_argument("--size", default="640x480", help="WIDTHxHEIGHT in px (640x480)")
+    rd.add_argument("--from", dest="start", type=float, default=0.0, help="s, logged time (0)")
+    rd.add_argument("--to", dest="end", type=float, default=None, help="s (the run's end)")
+    rd.add_argument("--speed", type=float, default=1.0, help="logged s per video s (1)")
+    rd.set_defaults(func=cmd_render)
+
     s = sub.add_parser("schema", help="print the scenario JSON Schema")
     s.set_defaults(func=cmd_schema)
     return p
@@ -376,24 +429,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from .log import LogError
-    from .peaking import StudyError
-    from .robot import RobotModelError
-    from .runner import OutputError
-
     try:
         return args.func(args)
-    except (ScenarioError, OutputError, RobotModelError, StudyError) as exc:
-        print(f"mjchain: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except LogError as exc:  # a log that cannot be written (e.g. the disk is full)
-        print(f"mjchain: error: {exc}", file=sys.stderr)
-        return exc.exit_code
     except KeyboardInterrupt:
         print("mjchain: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:
         return EXIT_OK
+    except Exception as exc:
+        # The package's user-facing errors (ScenarioError, OutputError, RobotModelError,
+        # StudyError, LogError, ResultsError) carry their exit code: one line, no traceback.
+        # Caught by that attribute so that no command imports the modules of another.
+        code = getattr(exc, "exit_code", None)
+        if not (isinstance(code, int) and type(exc).__module__.startswith("mjchain.")):
+            raise
+        print(f"mjchain: error: {exc}", file=sys.stderr)
+        return code
 
 
 if __name__ == "__main__":

@@ -24,6 +24,7 @@ from pydantic import (
     field_validator,
 )
 
+from .assets import DEFAULT_MODEL
 from .baselines import Kanayama, Polar, Switching
 from .controllers import Gains, UniversalController, gain_violations
 from .references import Circle, Line, Point, Reference, Segments
@@ -650,7 +651,6 @@ def _model_timestep(path: Path) -> float:
     return float(option.get("timestep", 0.002)) if option is not None else 0.002
 
 
-DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "models" / "diffdrive.xml"
 _DEFAULT_TIMESTEP: list[float] = []  # cache of the bundled model's timestep
 
 
