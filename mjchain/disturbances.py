@@ -40,7 +40,7 @@ __all__ = [
 ]
 
 PHYSICS_ONLY = frozenset({"push", "slip"})  # applied by the mujoco mode only
-RECOVERY_HOLD = 1.0  # s: recovered once the error stays below analysis.recovered_error this long
+RECOVERY_HOLD = 1.0  # s: recovered once the error stays inside its recovery band this long
 NOT_PHYSICS = "not applied: a physics-only disturbance (mujoco mode only)"
 NOT_REACHED = "not applied: the run ended before it"
 
@@ -160,19 +160,31 @@ class Schedule:
 
 
 def recovery_time(
-    t: np.ndarray, error: np.ndarray, t0: float, threshold: float, hold: float = RECOVERY_HOLD
+    t: np.ndarray,
+    error: np.ndarray,
+    t0: float,
+    band: float,
+    hold: float = RECOVERY_HOLD,
+    t1: float = math.inf,
 ) -> float | None:
-    """Time (s) from ``t0`` until ``error`` is below ``threshold`` and stays so for ``hold`` s
-    (the whole hold inside the series); None if never."""
-    below = np.isfinite(error) & (error < threshold)
-    bad = np.concatenate([[0], np.cumsum(~below)])  # bad[j] = not-below samples before j
-    start = np.flatnonzero((t >= t0 - 1e-12) & below)
-    if start.size == 0 or t[-1] < t0 + hold - 1e-9:
+    """The settling time (s) of ``error`` after a disturbance at ``t0``, within its window
+    ``[t0, t1)``: from ``t0`` to the first sample after the last one at or above ``band`` (a
+    non-finite error counts as above), provided the error then stays below ``band`` for at
+    least ``hold`` s inside the window. ``0.0`` if no sample of the window reaches the band
+    (the error never left it); None if it is still outside at the window's end, or back inside
+    for less than ``hold`` s, or the window is shorter than ``hold`` (not shown to recover
+    before the next disturbance or the end of the run)."""
+    win = (t >= t0 - 1e-12) & (t < t1)
+    tw, ew = t[win], error[win]
+    if tw.size == 0 or tw[-1] - tw[0] < hold - 1e-9:
         return None
-    end = np.searchsorted(t, t[start] + hold - 1e-9, side="right")  # window [j, end)
-    ok = (t[start] + hold <= t[-1] + 1e-9) & (bad[end] - bad[start] == 0)
-    idx = np.flatnonzero(ok)
-    return float(t[start[idx[0]]] - t0) if idx.size else None
+    outside = np.flatnonzero(~(np.isfinite(ew) & (ew < band)))
+    if outside.size == 0:
+        return 0.0
+    j = int(outside[-1]) + 1  # the first sample of the final stretch below the band
+    if j >= tw.size or tw[-1] - tw[j] < hold - 1e-9:
+        return None
+    return float(tw[j] - t0)
 
 
 def _max(values: np.ndarray) -> float | None:
@@ -181,12 +193,26 @@ def _max(values: np.ndarray) -> float | None:
 
 
 def disturbance_summary(scenario: Scenario, result: ModeResult) -> list[dict[str, Any]]:
-    """Per disturbance, in a mode's result: ``applied``, its ``time``, and, from that time to
-    the next applied disturbance (or the end): ``peak_position_error`` (m), ``recovery_time``
-    (s, `recovery_time` below ``analysis.recovered_error``; null if never),
-    ``peaking_onset`` (s, the first tick from it on with the oscillator rate above
-    ``analysis.rate_threshold``; null for a baseline), ``peaking_delay`` (that minus its
-    time), ``max_speed`` |v| (m/s) and ``max_turn_rate`` |ω| (rad/s) of the command."""
+    """Per disturbance, in a mode's result: ``applied``, its ``time``, and, over its window
+    (from that time to the next applied disturbance, or to the end of the run):
+
+    - ``error_before`` (m): the position error at the last tick before it (null at t = 0);
+    - ``peak_position_error`` (m): the largest error in the window;
+    - ``recovery_band`` (m): ``error_before + analysis.recovered_error``: back within
+      ``recovered_error`` (default 0.05 m) of where the error was before the disturbance, so a
+      controller that had not converged yet, or holds a steady offset (``practical``), is judged
+      on what the disturbance did, not on its error before it;
+    - ``recovery_time`` (s): the settling time into that band (`recovery_time`): from the
+      disturbance until the error is below the band for the rest of the window, and for at
+      least `RECOVERY_HOLD` = 1 s. ``0.0`` means the error never left the band (``left_band``
+      false: the disturbance did not move it by ``recovered_error``); null means not
+      recovered within the window (still outside the band at its end, or back for under 1 s);
+    - ``left_band``: whether the error reached the band in the window;
+    - ``peaking_onset`` (s): the first tick in the window with the oscillator rate above
+      ``analysis.rate_threshold`` (null if none, and for a baseline), ``peaking_delay`` that
+      minus its time;
+    - ``max_speed`` |v| (m/s) and ``max_turn_rate`` |ω| (rad/s) of the command in the window.
+    """
     specs = scenario.spec.disturbances
     if not specs:
         return []
@@ -195,20 +221,39 @@ def disturbance_summary(scenario: Scenario, result: ModeResult) -> list[dict[str
     s = result.series
     out = []
     times = sorted(r["time"] for r in records if r["applied"])
+    keys = (
+        "error_before",
+        "peak_position_error",
+        "recovery_band",
+        "recovery_time",
+        "left_band",
+        "peaking_onset",
+        "peaking_delay",
+        "max_speed",
+        "max_turn_rate",
+    )
     for rec in records:
         entry = dict(rec)
-        for key in ("peak_position_error", "recovery_time", "peaking_onset", "peaking_delay"):
-            entry[key] = None
-        entry["max_speed"] = entry["max_turn_rate"] = None
+        entry.update(dict.fromkeys(keys))
         if rec["applied"] and s.n:
             t0 = rec["time"]
             t1 = next((u for u in times if u > t0), math.inf)
             t = s["t"]
             win = (t >= t0 - 1e-12) & (t < t1)
             err = position_error(s)
+            before = np.flatnonzero(t < t0 - 1e-12)
+            e0 = float(err[before[-1]]) if before.size else None
+            if e0 is not None and not math.isfinite(e0):
+                e0 = None
+            band = (e0 or 0.0) + a.recovered_error
+            entry["error_before"] = e0
             entry["peak_position_error"] = _max(err[win])
-            entry["recovery_time"] = recovery_time(t, err, t0, a.recovered_error)
-            after = np.flatnonzero((t >= t0 - 1e-12) & (np.abs(s["rate"]) > a.rate_threshold))
+            entry["recovery_band"] = band
+            rt = recovery_time(t, err, t0, band, t1=t1)
+            entry["recovery_time"] = rt
+            inside = np.isfinite(err[win]) & (err[win] < band)
+            entry["left_band"] = bool(not np.all(inside))
+            after = np.flatnonzero(win & (np.abs(s["rate"]) > a.rate_threshold))
             entry["peaking_onset"] = float(t[after[0]]) if after.size else None
             entry["peaking_delay"] = float(t[after[0]] - t0) if after.size else None
             entry["max_speed"] = _max(np.abs(s["v"][win]))

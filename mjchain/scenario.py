@@ -324,7 +324,9 @@ class AnalysisSpec(_Model):
         "the mode ends 'diverged' at that tick (null: no such check)",
     )
     recovered_error: PositiveReal = Field(
-        0.05, description="m; a disturbance is recovered from once the error stays below it 1 s"
+        0.05,
+        description="m; a disturbance is recovered from once the position error is back within "
+        "this of its value just before the disturbance, for the rest of its window and ≥ 1 s",
     )
 
 

@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mjchain.disturbances import NOT_PHYSICS, first_tick_at, recovery_time
+from mjchain.disturbances import (
+    NOT_PHYSICS,
+    NOT_REACHED,
+    disturbance_summary,
+    first_tick_at,
+    recovery_time,
+)
+from mjchain.result import ModeResult, TimeSeries
 from mjchain.runner import run_scenario
 from mjchain.scenario import Scenario, ScenarioError
 
@@ -100,10 +107,78 @@ def test_recovery_time():
     # below 0.05 m once e^-(t-2) < 1/4, i.e. t − 2 > ln 4 = 1.386: the tick 1.39 s after
     assert recovery_time(t, err, 2.0, 0.05) == pytest.approx(1.39, abs=1e-9)
     blip = err.copy()
-    blip[400] = 0.1  # at 4.0 s, inside the first hold: recovered only after it
+    blip[400] = 0.1  # at 4.0 s, after the first entry: recovered only after the last exit
     assert recovery_time(t, blip, 2.0, 0.05) == pytest.approx(2.01, abs=1e-9)
+    late = err.copy()
+    late[800] = 0.1  # at 8.0 s, long after a first second below: still the last exit counts
+    assert recovery_time(t, late, 2.0, 0.05) == pytest.approx(6.01, abs=1e-9)
     assert recovery_time(t, np.full_like(t, 0.2), 2.0, 0.05) is None
     assert recovery_time(t, err, 9.5, 0.05) is None  # no full second left
+    assert recovery_time(t, err, 2.0, 0.25) == 0.0  # never left the band
+    nan = err.copy()
+    nan[700] = np.nan  # a non-finite error is outside the band
+    assert recovery_time(t, nan, 2.0, 0.05) == pytest.approx(5.01, abs=1e-9)
+    # windowed: the next disturbance at 4.0 s ends the window
+    assert recovery_time(t, err, 2.0, 0.05, t1=4.0) is None  # in the band for 0.61 s only
+    assert recovery_time(t, err, 2.0, 0.05, t1=4.5) == pytest.approx(1.39, abs=1e-9)
+
+
+def _series(t: np.ndarray, err: np.ndarray, rate: np.ndarray) -> TimeSeries:
+    zero = np.zeros_like(t)
+    return TimeSeries(
+        {"t": t, "x": err, "y": zero, "xr": zero, "yr": zero, "rate": rate, "v": err, "omega": rate}
+    )
+
+
+def test_disturbance_summary_is_relative_to_the_error_before_and_windowed():
+    """A controller 0.3 m off before a disturbance is judged on what the disturbance did: its
+    recovery band is error_before + recovered_error. Every figure, the recovery and the
+    peaking onset included, stops at the next applied disturbance."""
+    kidnaps = "  - {kind: kidnap, at: 2.0, dy: 0.2}\n  - {kind: kidnap, at: 6.0, dy: 0.2}\n"
+    text = BASE.replace("duration: 2.0", "duration: 10.0") + "disturbances:\n" + kidnaps
+    sc = Scenario.from_text(text, "d.yaml")
+    t = np.arange(0, 1001) * 0.01
+    err = np.full_like(t, 0.3)  # a steady offset of 0.3 m
+    err[(t >= 2.0) & (t < 3.0)] = 0.6  # the first kidnap moves it for 1 s
+    err[t >= 6.0] = 0.32  # the second does not leave the band (0.3 + 0.05 m)
+    rate = np.zeros_like(t)
+    rate[t >= 7.0] = 10.0  # an oscillator-rate burst after the second disturbance only
+    info = {
+        "disturbances": [
+            {"index": 0, "kind": "kidnap", "applied": True, "time": 2.0},
+            {"index": 1, "kind": "kidnap", "applied": True, "time": 6.0},
+        ]
+    }
+    res = ModeResult("sampled", "ok", 10.0, _series(t, err, rate), info)
+    first, second = disturbance_summary(sc, res)
+    assert first["error_before"] == pytest.approx(0.3)
+    assert first["recovery_band"] == pytest.approx(0.35)
+    assert first["peak_position_error"] == pytest.approx(0.6)
+    assert first["recovery_time"] == pytest.approx(1.0, abs=1e-9) and first["left_band"]
+    assert first["peaking_onset"] is None  # the burst at 7 s belongs to the second window
+    assert second["error_before"] == pytest.approx(0.3)
+    assert second["recovery_time"] == 0.0 and second["left_band"] is False
+    assert second["peak_position_error"] == pytest.approx(0.32)
+    assert second["peaking_onset"] == pytest.approx(7.0) and second["peaking_delay"] == 1.0
+
+
+def test_disturbance_after_the_end_and_at_the_last_tick():
+    """A disturbance after the run is reported not reached; one exactly at the last tick is
+    applied there, in every mode, with a one-tick window: no recovery to show."""
+    kidnaps = "  - {kind: kidnap, at: 2.0, dx: 0.3}\n  - {kind: kidnap, at: 2.5, dy: 0.2}\n"
+    text = BASE + "disturbances:\n" + kidnaps
+    run = run_scenario(Scenario.from_text(text, "d.yaml"), MODES)
+    summary = run.summary()["modes"]
+    for mode in MODES:
+        last, never = summary[mode]["disturbances"]
+        assert summary[mode]["status"] == "ok"
+        assert last["applied"] and last["time"] == pytest.approx(2.0, abs=1e-12)
+        assert last["peak_position_error"] > last["error_before"]
+        assert last["recovery_time"] is None and last["left_band"]
+        assert never["applied"] is False and never["note"] == NOT_REACHED
+        assert never["time"] is None and never["recovery_time"] is None
+        x = run.results[mode].series["x"]
+        assert x[-1] - x[-2] == pytest.approx(0.3, abs=0.01)  # the last tick is the moved pose
 
 
 @pytest.mark.parametrize(
