@@ -2,7 +2,7 @@
 ``scenarios/benchmark/`` (tasks × controllers, one table per mode, one figure per task).
 
 A scenario enters the leaderboard through its ``benchmark: {task, controller}`` block: adding a
-controller or a task takes only new scenario files. ``mjchain benchmark`` runs the folder as a
+controller or a task takes only new scenario files. ``mjchain leaderboard`` runs the folder as a
 suite (`mjchain.suite`) and then `write_leaderboard` reads the run folders' ``summary.json``
 and logs and writes ``leaderboard.md``, ``leaderboard.csv`` and ``task-<task>.png``.
 """
@@ -37,15 +37,20 @@ __all__ = [
 ]
 
 BENCHMARK_DIR = Path("scenarios") / "benchmark"
-# (summary key, heading, unit, best = smallest?) of each leaderboard figure
+# (row key, heading, unit) of each leaderboard figure; `_best` says which value of a row is best
 LEADERBOARD_FIGURES = (
     ("final_position_error", "final error", "m"),
     ("final_heading_error", "final heading error", "rad"),
     ("rms_position_error", "RMS error", "m"),
+    ("error_before", "error before the disturbance", "m"),
+    ("disturbance_peak_error", "peak error after the disturbance", "m"),
     ("recovery_time", "recovery", "s"),
     ("peaking_onset", "onset", "s"),
     ("over_limit_ticks", "saturated ticks", ""),
 )
+# figures of the universal law only: a baseline's is "n/a" and it is not ranked on them
+UNIVERSAL_ONLY = frozenset({"peaking_onset"})
+UNIVERSAL_KINDS = frozenset({"exponential", "k_exponential", "practical"})
 COLUMNS = (
     "task",
     "controller",
@@ -56,7 +61,10 @@ COLUMNS = (
     "final_position_error",
     "final_heading_error",
     "rms_position_error",
+    "error_before",
+    "disturbance_peak_error",
     "recovery_time",
+    "left_band",
     "peaking_onset",
     "control_spike_onset",
     "over_limit_ticks",
@@ -112,13 +120,27 @@ def scenario_extras(scenario: Scenario) -> dict[str, Any]:
 
 
 def _recovery(m: dict[str, Any]) -> float | None:
-    """The largest recovery time of a mode's applied disturbances (None if none applied, or
-    if one never recovered: then ``inf``)."""
+    """The largest recovery time of a mode's applied disturbances (None if none applied;
+    ``inf`` if one did not recover within its window)."""
     recs = [d for d in m.get("disturbances", []) if d["applied"]]
     if not recs:
         return None
     times = [d["recovery_time"] for d in recs]
     return math.inf if any(t is None for t in times) else max(times)
+
+
+def _largest(m: dict[str, Any], key: str) -> float | None:
+    """The largest ``key`` of a mode's applied disturbances (None if none applied or none has
+    it)."""
+    vals = [d.get(key) for d in m.get("disturbances", []) if d["applied"]]
+    vals = [v for v in vals if v is not None]
+    return max(vals) if vals else None
+
+
+def _left_band(m: dict[str, Any]) -> bool | None:
+    """Whether any applied disturbance moved the error out of its recovery band."""
+    recs = [d for d in m.get("disturbances", []) if d["applied"] and "left_band" in d]
+    return any(d["left_band"] for d in recs) if recs else None
 
 
 def leaderboard_rows(run_dirs: list[Path]) -> list[dict[str, Any]]:
@@ -128,12 +150,14 @@ def leaderboard_rows(run_dirs: list[Path]) -> list[dict[str, Any]]:
         s = json.loads((d / "summary.json").read_text())
         if "benchmark" not in s:
             continue
+        universal = s.get("controller", {}).get("kind") in UNIVERSAL_KINDS
         for mode, m in s["modes"].items():
             rec = _recovery(m)
             rows.append(
                 {
                     "task": s["benchmark"]["task"],
                     "controller": s["benchmark"]["controller"],
+                    "universal": universal,
                     "mode": mode,
                     "scenario": s["scenario"]["name"],
                     "status": m["status"],
@@ -141,8 +165,11 @@ def leaderboard_rows(run_dirs: list[Path]) -> list[dict[str, Any]]:
                     "final_position_error": m.get("final_position_error"),
                     "final_heading_error": _abs(m.get("final_heading_error")),
                     "rms_position_error": m.get("rms_position_error"),
+                    "error_before": _largest(m, "error_before"),
+                    "disturbance_peak_error": _largest(m, "peak_position_error"),
                     "recovery_time": rec,
-                    "peaking_onset": m.get("peaking_onset"),
+                    "left_band": _left_band(m),
+                    "peaking_onset": m.get("peaking_onset") if universal else None,
                     "control_spike_onset": m.get("control_spike_onset"),
                     "over_limit_ticks": m.get("over_limit_ticks"),
                     "saturated_ticks": m.get("saturated_ticks"),
@@ -170,15 +197,28 @@ def _fmt(v: Any, unit: str) -> str:
     return f"{v:.3g}"
 
 
+def _cell(r: dict[str, Any], key: str, unit: str) -> str:
+    """A row's value of ``key`` as the table shows it: "n/a" for a baseline on a universal-only
+    figure, "0 (stayed)" for a recovery from an error that never left its band."""
+    if key in UNIVERSAL_ONLY and not r["universal"]:
+        return "n/a"
+    if key == "recovery_time" and r[key] == 0.0 and r.get("left_band") is False:
+        return "0 (stayed)"
+    return _fmt(r[key], unit)
+
+
 def _best(cells: dict[str, Any], key: str) -> set[str]:
-    """Controllers with the best value of ``key`` in a row: smallest error, recovery and
-    saturated ticks; the latest peaking onset, no onset counting best of all (None only
-    ranks for the onset)."""
+    """The controllers with the best value of ``key`` among ``cells`` (controller → value;
+    the caller leaves out what is not ranked: runs that did not end ok, baselines on a
+    universal-only figure). Smallest is best, with ties (within 1e-9 relative) all marked;
+    None ("—": nothing to rank) and ``inf`` ("never") are never best. For the peaking onset
+    the latest is best and None (no peaking) the best of all, but nothing is marked when no
+    controller of the row peaks."""
     if key == "peaking_onset":
         vals = {c: (math.inf if v is None else v) for c, v in cells.items()}
-        top = max(vals.values(), default=None)
-        if top is None or all(v == math.inf for v in vals.values()):
+        if not vals or all(v == math.inf for v in vals.values()):
             return set()  # no controller peaks: nothing to mark
+        top = max(vals.values())
         return {c for c, v in vals.items() if v == top}
     vals = {c: v for c, v in cells.items() if v is not None and not math.isinf(v)}
     if not vals:
@@ -187,22 +227,33 @@ def _best(cells: dict[str, Any], key: str) -> set[str]:
     return {c for c, v in vals.items() if v <= low * (1 + 1e-9) + 1e-15}
 
 
+def _ranked(r: dict[str, Any], key: str) -> bool:
+    """Whether a row takes part in the ranking of ``key``: it ended ok, and the figure
+    applies to its controller."""
+    return r["status"] == "ok" and (key not in UNIVERSAL_ONLY or r["universal"])
+
+
+LEGEND = (
+    "Made by `mjchain leaderboard` from `scenarios/benchmark/` (one scenario per task × "
+    "controller). Per mode, each figure is a table: rows task, columns controller; **bold** "
+    "marks the best of a row among the runs that ended ok (smallest error, |heading error|, "
+    "recovery time and saturated ticks; the latest peaking onset, '—' = none: no peaking). "
+    "Units: m, s; 'saturated ticks' are the control ticks whose command asks a wheel speed "
+    "beyond the limit (the ticks the mujoco mode saturates). 'error before the disturbance' is "
+    "the position error at the tick before it, 'peak error after' the largest in its window "
+    "(until the next disturbance or the end). 'recovery' is a settling time: from the "
+    "disturbance until the position error is back within `analysis.recovered_error` (0.05 m) "
+    "of its error before the disturbance and stays there for the rest of the window (at least "
+    "1 s); the longest over the task's applied disturbances; '0 (stayed)' = the error never "
+    "left that band, 'never' = not back in it within the window, '—' = no disturbance applies "
+    "in that mode. The peaking onset belongs to the universal law (the oscillator rate "
+    "|k3 z / W|): 'n/a' for a baseline, which is not ranked on it. A status other than ok is "
+    "noted beside the value, and such a run is not ranked."
+)
+
+
 def _markdown(rows: list[dict[str, Any]], tasks: list[str], controllers: list[str]) -> str:
-    lines = [
-        "# Benchmark leaderboard",
-        "",
-        "Made by `mjchain leaderboard` from `scenarios/benchmark/` (one scenario per task × "
-        "controller). Per mode, each figure is a table: rows task, columns controller; "
-        "**bold** marks the best of a row (smallest error, |heading error|, recovery time and "
-        "saturated ticks; "
-        "the latest peaking onset, '—' = none: no peaking). Units: m, s; 'saturated ticks' are "
-        "the control ticks whose command asks a wheel speed beyond the limit (the ticks the "
-        "mujoco mode saturates). 'recovery' is the longest recovery time of the task's applied "
-        "disturbances (error below `analysis.recovered_error` for 1 s; 'never' if one never "
-        "recovers, '—' if none applies in that mode). A status other than ok is noted "
-        "beside the value.",
-        "",
-    ]
+    lines = ["# Benchmark leaderboard", "", LEGEND, ""]
     by = {(r["task"], r["controller"], r["mode"]): r for r in rows}
     modes = [m for m in ("ideal", "sampled", "mujoco") if any(r["mode"] == m for r in rows)]
     for mode in modes:
@@ -212,15 +263,15 @@ def _markdown(rows: list[dict[str, Any]], tasks: list[str], controllers: list[st
             lines.append("| task | " + " | ".join(controllers) + " |")
             lines.append("| --- |" + " ---: |" * len(controllers))
             for task in tasks:
-                cells = {c: by[(task, c, mode)][key] for c in controllers if (task, c, mode) in by}
-                best = _best(cells, key)
+                present = {c: by[(task, c, mode)] for c in controllers if (task, c, mode) in by}
+                best = _best({c: r[key] for c, r in present.items() if _ranked(r, key)}, key)
                 out = []
                 for c in controllers:
-                    r = by.get((task, c, mode))
+                    r = present.get(c)
                     if r is None:
                         out.append("")
                         continue
-                    text = _fmt(r[key], unit)
+                    text = _cell(r, key, unit)
                     if c in best:
                         text = f"**{text}**"
                     if r["status"] != "ok":
@@ -266,7 +317,7 @@ def write_leaderboard(out: Path, dpi: int = 72) -> dict[str, Path]:
             row["disturbances"] = json.dumps(r["_disturbances"]) if r["_disturbances"] else ""
             w.writerow(row)
     for task in tasks:
-        names = {r["controller"]: r["scenario"] for r in rows if r["task"] == task and r["mode"]}
+        names = {r["controller"]: r["scenario"] for r in rows if r["task"] == task}
         path = out / f"task-{task}.png"
         _task_figure(out, task, names, controllers, path, dpi)
         written[f"task-{task}"] = path

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import csv
+import math
 
 from mjchain.cli import main
+from mjchain.leaderboard import COLUMNS
 
 CONTROLLERS = {
     "kanayama": "controller: {kind: kanayama}\n",
@@ -85,3 +87,55 @@ def test_compare_recomputes_baseline_and_disturbance_figures(tmp_path, capsys):
     assert main(["compare", str(out)]) == 0
     text = capsys.readouterr().out
     assert "matches the summary stored in the log" in text
+
+
+def test_best_ties_nulls_and_inf():
+    from mjchain.leaderboard import _best
+
+    inf = math.inf
+    assert _best({"a": 0.1, "b": 0.1 * (1 + 1e-12), "c": 0.2}, "final_position_error") == {
+        "a",
+        "b",
+    }  # a tie within 1e-9 relative: both
+    assert _best({"a": None, "b": inf, "c": 0.3}, "recovery_time") == {"c"}
+    assert _best({"a": None, "b": inf}, "recovery_time") == set()  # nothing to rank
+    assert _best({}, "final_position_error") == set()
+    assert _best({"a": 0, "b": 0, "c": 3}, "over_limit_ticks") == {"a", "b"}
+    # onset: the latest is best, no peaking (None) best of all; nothing if none peaks
+    assert _best({"a": 23.1, "b": None, "c": None}, "peaking_onset") == {"b", "c"}
+    assert _best({"a": 23.1, "b": 30.0}, "peaking_onset") == {"b"}
+    assert _best({"a": None, "b": None}, "peaking_onset") == set()
+    assert _best({}, "peaking_onset") == set()
+
+
+def _row(controller, universal, status="ok", **figures):
+    base = {k: None for k in COLUMNS}
+    base.update(task="t", controller=controller, mode="sampled", scenario=controller)
+    base.update(status=status, end_time=3.0, universal=universal)
+    base.update(figures)
+    return base
+
+
+def test_baselines_are_na_for_universal_only_figures_and_only_ok_runs_are_ranked():
+    from mjchain.leaderboard import _markdown
+
+    rows = [
+        _row("k_exponential", True, peaking_onset=23.1, final_position_error=0.2),
+        _row("practical", True, status="diverged", peaking_onset=None, final_position_error=0.01),
+        _row("kanayama", False, peaking_onset=None, final_position_error=0.1),
+        _row("switching", False, peaking_onset=None, recovery_time=0.0, left_band=False),
+    ]
+    md = _markdown(rows, ["t"], ["k_exponential", "practical", "kanayama", "switching"])
+
+    def cells(heading):
+        table = md.split(f"### {heading}")[1].split("###")[0]
+        line = next(x for x in table.splitlines() if x.startswith("| t |"))
+        return [c.strip() for c in line.split("|")[2:6]]
+
+    # the diverged practical run does not peak, but is not ranked: the only ranked onset
+    # (k_exponential's) is best; the baselines say n/a, unmarked
+    assert cells("onset") == ["**23.1**", "— (diverged 3 s)", "n/a", "n/a"]
+    # the diverged run's smaller final error is not marked
+    assert cells("final error") == ["0.2", "0.01 (diverged 3 s)", "**0.1**", "—"]
+    assert cells("recovery")[3] == "**0 (stayed)**"
+    assert "'n/a' for a baseline" in md and "among the runs that ended ok" in md
