@@ -5,9 +5,11 @@
   controller's own state (``x2d``, the unwrapped heading) is untouched.
 - ``push``: a world-frame force ``(x, y)`` N on the chassis (MuJoCo's ``xfrc_applied``, at its
   centre of mass) from the first tick at or after ``at`` to the first tick at or after
-  ``at + duration`` (at least one control period); mujoco only.
+  ``at + duration`` (at least one control period); concurrent pushes add up; mujoco only.
 - ``slip``: the wheels' sliding friction is ``friction`` from the first tick at or after
-  ``start`` to the first at or after ``end``, then restored; mujoco only.
+  ``start`` to the first at or after ``end``; where slips overlap the one started last holds
+  while it lasts, and the wheels' own friction (saved once) is restored when the last ends;
+  mujoco only.
 
 A physics-only disturbance is not applied in a kinematic mode, and its summary says so.
 `Schedule` is what a mode runs (events by tick, and the record of what it applied, which the
@@ -82,7 +84,9 @@ class Schedule:
                 on = first_tick_at(d.start, self.dt)
                 self._add(on, i, "slip_on")
                 self._add(max(on + 1, first_tick_at(d.end, self.dt)), i, "slip_off")
-        self._saved_friction: dict[int, Any] = {}
+        self._pushes: dict[int, tuple[float, float]] = {}  # active pushes: index → force (N)
+        self._slips: dict[int, float] = {}  # active slips, in start order: index → friction
+        self._friction: dict[int, float] = {}  # wheel geom → its friction before any slip
 
     def _add(self, k: int, i: int, action: str) -> None:
         self.events.setdefault(k, []).append((i, action))
@@ -127,22 +131,35 @@ class Schedule:
                     vx, vy = float(data.qvel[dof]), float(data.qvel[dof + 1])
                     data.qvel[dof], data.qvel[dof + 1] = c * vx - s * vy, s * vx + c * vy
                 mujoco.mj_forward(model, data)
-            elif action == "push_on":
-                data.xfrc_applied[chassis, 0:3] = (d.force.x, d.force.y, 0.0)
-            elif action == "push_off":
-                data.xfrc_applied[chassis, 0:3] = 0.0
-                continue
-            elif action == "slip_on":
-                bodies = {int(model.joint(j).bodyid[0]) for j in WHEEL_JOINTS}
-                for g in range(model.ngeom):
-                    if int(model.geom_bodyid[g]) in bodies:
-                        self._saved_friction[g] = float(model.geom_friction[g, 0])
-                        model.geom_friction[g, 0] = d.friction
-            elif action == "slip_off":
-                for g, f in self._saved_friction.items():
-                    model.geom_friction[g, 0] = f
-                self._saved_friction.clear()
-                continue
+            elif action in ("push_on", "push_off"):
+                if action == "push_on":
+                    self._pushes[i] = (d.force.x, d.force.y)
+                else:
+                    self._pushes.pop(i, None)
+                # concurrent pushes add up; the last one off leaves no force
+                fx = sum(f[0] for f in self._pushes.values())
+                fy = sum(f[1] for f in self._pushes.values())
+                data.xfrc_applied[chassis, 0:3] = (fx, fy, 0.0)
+                if action == "push_off":
+                    continue
+            elif action in ("slip_on", "slip_off"):
+                if not self._friction:  # the wheels' own friction, saved once
+                    bodies = {int(model.joint(j).bodyid[0]) for j in WHEEL_JOINTS}
+                    self._friction = {
+                        g: float(model.geom_friction[g, 0])
+                        for g in range(model.ngeom)
+                        if int(model.geom_bodyid[g]) in bodies
+                    }
+                if action == "slip_on":
+                    self._slips[i] = d.friction
+                else:
+                    self._slips.pop(i, None)
+                # overlapping slips: the latest started still active one holds; after the
+                # last one the wheels get their own friction back
+                for g, f in self._friction.items():
+                    model.geom_friction[g, 0] = next(reversed(self._slips.values()), f)
+                if action == "slip_off":
+                    continue
             self.applied[i] = k * self.dt
 
     def info(self) -> list[dict[str, Any]]:

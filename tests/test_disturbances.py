@@ -181,6 +181,51 @@ def test_disturbance_after_the_end_and_at_the_last_tick():
         assert x[-1] - x[-2] == pytest.approx(0.3, abs=0.01)  # the last tick is the moved pose
 
 
+def test_overlapping_slips_restore_the_friction_and_pushes_add_up():
+    """Two overlapping slips leave the wheels their own friction after the last one ends (the
+    friction is saved once, not overwritten by the first slip's); concurrent pushes add up and
+    the force is gone after each one's duration."""
+    from mjchain.disturbances import Schedule
+    from mjchain.robot import WHEEL_JOINTS, DiffDriveRobot
+
+    text = BASE + (
+        "disturbances:\n"
+        "  - {kind: slip, start: 0.5, end: 1.0, friction: 0.2}\n"
+        "  - {kind: slip, start: 0.7, end: 1.2, friction: 0.1}\n"
+        "  - {kind: push, at: 0.3, duration: 0.4, force: {x: 10.0, y: 0.0}}\n"
+        "  - {kind: push, at: 0.5, duration: 0.1, force: {x: 1.0, y: 20.0}}\n"
+    )
+    schedule = Schedule(Scenario.from_text(text, "d.yaml"), "mujoco")
+    robot = DiffDriveRobot()
+    model, data = robot.model, robot.data
+    bodies = {int(model.joint(j).bodyid[0]) for j in WHEEL_JOINTS}
+    wheels = [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in bodies]
+    own = model.geom_friction[wheels, 0].copy()
+    assert np.all(own > 0.2)
+    chassis = int(model.joint("root").bodyid[0])
+    friction, force = {}, {}
+    for k in range(200):
+        schedule.fire_mujoco(k, robot)
+        friction[k] = model.geom_friction[wheels, 0].copy()
+        force[k] = data.xfrc_applied[chassis, 0:3].copy()
+    for k, want in ((49, own), (50, 0.2), (69, 0.2), (70, 0.1), (99, 0.1), (100, 0.1)):
+        assert np.all(friction[k] == want), k
+    for k in (119, 120, 150, 199):  # [0.7, 1.2) is the last to end: then the wheels' own
+        assert np.array_equal(friction[k], own if k >= 120 else np.full_like(own, 0.1)), k
+    for k, want in (
+        (29, (0, 0)),
+        (30, (10, 0)),
+        (50, (11, 20)),
+        (59, (11, 20)),
+        (60, (10, 0)),
+        (69, (10, 0)),
+        (70, (0, 0)),
+        (199, (0, 0)),
+    ):
+        assert np.array_equal(force[k], (*want, 0.0)), k
+    assert sorted(schedule.applied) == [0, 1, 2, 3]
+
+
 @pytest.mark.parametrize(
     ("item", "message"),
     [
