@@ -32,9 +32,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .controllers import ControlOutput, UniversalController
+from .digital import ContinuousHeading, DigitalController
 from .references import ReferenceSample
 from .tracking import TrackingEval, row
-from .transform import chained_inputs, nearest_angle, to_chained, unwrap_step, wrap_angle
+from .transform import chained_inputs, to_chained, wrap_angle
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -174,10 +175,6 @@ class Switching(_NoIntroducedState):
         """``(v, ω)`` at the pose for the reference sample."""
         return switching(ref, x, y, theta, self)
 
-    def law_at(self, ref: ReferenceSample) -> str:
-        """``'kanayama'`` or ``'polar'``: the law in use for this (scalar) reference sample."""
-        return "polar" if stopped(ref.v, ref.omega, self.v_switch) else "kanayama"
-
 
 def switching(ref: ReferenceSample, x, y, theta, c: Switching):
     """The switching law: `kanayama` unless the reference is `stopped`, then `polar`."""
@@ -210,10 +207,11 @@ def evaluate(controller, ref: ReferenceSample, x, y, theta, x2d) -> TrackingEval
     return TrackingEval(x1, x2, x3, x1 - ref.x1, x2 - ref.x2, x3 - ref.x3, law, v, omega)
 
 
-class BaselineDigitalController:
+class BaselineDigitalController(ContinuousHeading):
     """The zero-order-hold digital controller of a baseline (the interface of
     `mjchain.digital.DigitalController` the sampled and mujoco modes use: ``step``,
-    ``initial_heading``, ``unwrap``, ``reference``, ``x2d``).
+    ``reference``, ``x2d``, and ``initial_heading``, ``unwrap`` from the shared
+    `mjchain.digital.ContinuousHeading`).
 
     Args:
         controller: a `Kanayama`, `Polar` or `Switching`.
@@ -226,19 +224,7 @@ class BaselineDigitalController:
         self.reference = reference
         self.dt = dt
         self.x2d = 0.0  # no introduced state (finite, for the modes' divergence checks)
-        self.theta: float | None = None
-
-    def initial_heading(self, theta0: float) -> float:
-        """The representative of ``theta0 mod 2π`` nearest ``θr(0)`` (SPEC §1)."""
-        return nearest_angle(theta0, self.reference.at(0.0).theta)
-
-    def unwrap(self, theta_measured: float) -> float:
-        """Continue the heading from the last tick (rad)."""
-        if self.theta is None:
-            self.theta = self.initial_heading(theta_measured)
-        else:
-            self.theta = unwrap_step(self.theta, theta_measured)
-        return self.theta
+        self.theta: float | None = None  # last continuous heading (rad)
 
     def step(self, k: int, x: float, y: float, theta: float, pose: tuple | None = None) -> tuple:
         """The row of `mjchain.result.CHANNELS` at tick ``k`` (``t = k dt``) for pose
@@ -255,8 +241,6 @@ class BaselineDigitalController:
 def digital_controller(scenario: Scenario):
     """The digital controller of ``scenario``: `mjchain.digital.DigitalController` for a
     universal controller, `BaselineDigitalController` for a baseline."""
-    from .digital import DigitalController
-
     c = scenario.controller
     if isinstance(c, UniversalController):
         return DigitalController(c, scenario.reference, scenario.dt)

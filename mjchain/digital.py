@@ -23,12 +23,33 @@ from .references import Reference
 from .tracking import TrackingEval, evaluate, row
 from .transform import nearest_angle, unwrap_step
 
-__all__ = ["TABLE_TICKS", "DigitalController"]
+__all__ = ["TABLE_TICKS", "ContinuousHeading", "DigitalController"]
 
 TABLE_TICKS = 256  # reference samples computed at a time by `DigitalController.step`
 
 
-class DigitalController:
+class ContinuousHeading:
+    """The continuous heading a digital controller keeps (SPEC §1), shared by every digital
+    controller (`DigitalController`, `mjchain.baselines.BaselineDigitalController`): needs
+    ``reference`` and ``theta`` (the last continuous heading, rad, None before the first
+    tick)."""
+
+    __slots__ = ()
+
+    def initial_heading(self, theta0: float) -> float:
+        """The representative of ``theta0 mod 2π`` nearest ``θr(0)`` (SPEC §1)."""
+        return nearest_angle(theta0, self.reference.at(0.0).theta)
+
+    def unwrap(self, theta_measured: float) -> float:
+        """Continue the heading from the last tick (rad)."""
+        if self.theta is None:
+            self.theta = self.initial_heading(theta_measured)
+        else:
+            self.theta = unwrap_step(self.theta, theta_measured)
+        return self.theta
+
+
+class DigitalController(ContinuousHeading):
     """Stateful zero-order-hold controller.
 
     Args:
@@ -48,18 +69,6 @@ class DigitalController:
         self._gains = controller.gains
         self._k0 = self._k1 = 0  # `step`'s reference table holds ticks k0 ≤ k < k1
         self._refs: list[tuple] = []
-
-    def initial_heading(self, theta0: float) -> float:
-        """The representative of ``theta0 mod 2π`` nearest ``θr(0)`` (SPEC §1)."""
-        return nearest_angle(theta0, self.reference.at(0.0).theta)
-
-    def unwrap(self, theta_measured: float) -> float:
-        """Continue the heading from the last tick (rad)."""
-        if self.theta is None:
-            self.theta = self.initial_heading(theta_measured)
-        else:
-            self.theta = unwrap_step(self.theta, theta_measured)
-        return self.theta
 
     def tick(self, t: float, x: float, y: float, theta: float) -> tuple[TrackingEval, tuple]:
         """One control tick at time ``t`` (s) with pose ``(x, y, theta continuous)``.

@@ -79,6 +79,13 @@ class RobotSpec(_Model):
     start: Pose
 
 
+def _nonzero_radius(r: float) -> float:
+    """A circle's or an arc's radius (m): signed, never 0."""
+    if r == 0.0:
+        raise ValueError("a nonzero radius (m)")
+    return r
+
+
 class LineSpec(_Model):
     kind: Literal["line"]
     start: Pose
@@ -93,10 +100,8 @@ class CircleSpec(_Model):
 
     @field_validator("radius")
     @classmethod
-    def _nonzero(cls, r: float) -> float:
-        if r == 0.0:
-            raise ValueError("a nonzero radius (m)")
-        return r
+    def _check_radius(cls, r: float) -> float:
+        return _nonzero_radius(r)
 
 
 class PointSpec(_Model):
@@ -124,10 +129,8 @@ class ArcSegment(_Model):
 
     @field_validator("radius")
     @classmethod
-    def _nonzero(cls, r: float) -> float:
-        if r == 0.0:
-            raise ValueError("a nonzero radius (m)")
-        return r
+    def _check_radius(cls, r: float) -> float:
+        return _nonzero_radius(r)
 
 
 class TurnSegment(_Model):
