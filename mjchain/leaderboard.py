@@ -325,6 +325,18 @@ def write_leaderboard(out: Path, dpi: int = 72) -> dict[str, Path]:
 
 
 _COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2")
+# a line style per controller, and later ones drawn thinner on top, so that identical curves
+# (switching is Kanayama on the circle, the point and the kidnap) both stay visible
+_STYLES = ("-", "--", "-.", (0, (1, 1.2)), (0, (7, 2, 1, 2, 1, 2)), (0, (4, 1, 1, 1)))
+
+
+def _style(i: int) -> dict[str, Any]:
+    """Colour, line style and width of the ``i``-th controller's curves."""
+    return {
+        "color": _COLORS[i % len(_COLORS)],
+        "ls": _STYLES[i % len(_STYLES)],
+        "lw": max(2.0 - 0.3 * i, 0.8),
+    }
 
 
 def _task_figure(out: Path, task, names: dict[str, str], controllers, path: Path, dpi) -> None:
@@ -350,13 +362,15 @@ def _task_figure(out: Path, task, names: dict[str, str], controllers, path: Path
             if run is None or mode not in run.modes or run.modes[mode].n == 0:
                 continue
             s = run.modes[mode]
-            color = _COLORS[i % len(_COLORS)]
+            style = _style(i)
             if not ref_drawn:
-                top.plot(s["xr"], s["yr"], color="k", ls=":", lw=1.2, label="reference")
+                top.plot(
+                    s["xr"], s["yr"], color="0.6", ls="-", lw=3.0, alpha=0.5, label="reference"
+                )
                 ref_drawn = True
-            top.plot(s["x"], s["y"], color=color, lw=1.0, label=c)
+            top.plot(s["x"], s["y"], label=c, **style)
             err = position_error(s)
-            bottom.semilogy(s["t"], np.maximum(err, 1e-6), color=color, lw=1.0, label=c)
+            bottom.semilogy(s["t"], np.maximum(err, 1e-6), label=c, **style)
         top.set_title(f"{mode}: paths")
         top.set_xlabel("x (m)")
         top.set_ylabel("y (m)")

@@ -139,3 +139,13 @@ def test_baselines_are_na_for_universal_only_figures_and_only_ok_runs_are_ranked
     assert cells("final error") == ["0.2", "0.01 (diverged 3 s)", "**0.1**", "—"]
     assert cells("recovery")[3] == "**0 (stayed)**"
     assert "'n/a' for a baseline" in md and "among the runs that ended ok" in md
+
+
+def test_task_figure_styles_tell_identical_curves_apart():
+    """Switching's curves equal Kanayama's on three tasks: every controller of the benchmark
+    gets its own line style (and colour), not the colour alone."""
+    from mjchain.leaderboard import PREFERRED_CONTROLLERS, _style
+
+    styles = [_style(i) for i in range(len(PREFERRED_CONTROLLERS))]
+    assert len({str(s["ls"]) for s in styles}) == len(styles)
+    assert len({s["color"] for s in styles}) == len(styles)
