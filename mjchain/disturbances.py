@@ -214,6 +214,10 @@ def disturbance_summary(scenario: Scenario, result: ModeResult) -> list[dict[str
     (from that time to the next applied disturbance, or to the end of the run):
 
     - ``error_before`` (m): the position error at the last tick before it (null at t = 0);
+      ``settled_before``: whether that was within ``analysis.recovered_error`` (the run had
+      converged). If not, the band below is relative to an unconverged error: a displacement
+      across a large error can leave its size nearly unchanged, so ``recovery_time`` then
+      says how the error's size came back, not that the trajectory did;
     - ``peak_position_error`` (m): the largest error in the window;
     - ``recovery_band`` (m): ``error_before + analysis.recovered_error``: back within
       ``recovered_error`` (default 0.05 m) of where the error was before the disturbance, so a
@@ -240,6 +244,7 @@ def disturbance_summary(scenario: Scenario, result: ModeResult) -> list[dict[str
     times = sorted(r["time"] for r in records if r["applied"])
     keys = (
         "error_before",
+        "settled_before",
         "peak_position_error",
         "recovery_band",
         "recovery_time",
@@ -264,6 +269,7 @@ def disturbance_summary(scenario: Scenario, result: ModeResult) -> list[dict[str
                 e0 = None
             band = (e0 or 0.0) + a.recovered_error
             entry["error_before"] = e0
+            entry["settled_before"] = e0 is not None and e0 <= a.recovered_error
             entry["peak_position_error"] = _max(err[win])
             entry["recovery_band"] = band
             rt = recovery_time(t, err, t0, band, t1=t1)

@@ -65,6 +65,7 @@ COLUMNS = (
     "disturbance_peak_error",
     "recovery_time",
     "left_band",
+    "settled_before",
     "peaking_onset",
     "control_spike_onset",
     "over_limit_ticks",
@@ -137,6 +138,13 @@ def _largest(m: dict[str, Any], key: str) -> float | None:
     return max(vals) if vals else None
 
 
+def _settled(m: dict[str, Any]) -> bool | None:
+    """Whether the error was within ``analysis.recovered_error`` before every applied
+    disturbance (None if none applied)."""
+    recs = [d for d in m.get("disturbances", []) if d["applied"]]
+    return all(d.get("settled_before") for d in recs) if recs else None
+
+
 def _left_band(m: dict[str, Any]) -> bool | None:
     """Whether any applied disturbance moved the error out of its recovery band."""
     recs = [d for d in m.get("disturbances", []) if d["applied"] and "left_band" in d]
@@ -169,6 +177,7 @@ def leaderboard_rows(run_dirs: list[Path]) -> list[dict[str, Any]]:
                     "disturbance_peak_error": _largest(m, "peak_position_error"),
                     "recovery_time": rec,
                     "left_band": _left_band(m),
+                    "settled_before": _settled(m),
                     "peaking_onset": m.get("peaking_onset") if universal else None,
                     "control_spike_onset": m.get("control_spike_onset"),
                     "over_limit_ticks": m.get("over_limit_ticks"),
@@ -199,12 +208,16 @@ def _fmt(v: Any, unit: str) -> str:
 
 def _cell(r: dict[str, Any], key: str, unit: str) -> str:
     """A row's value of ``key`` as the table shows it: "n/a" for a baseline on a universal-only
-    figure, "0 (stayed)" for a recovery from an error that never left its band."""
+    figure, "0 (stayed)" for a recovery from an error that never left its band, "†" on a
+    recovery from an error that had not settled before the disturbance."""
     if key in UNIVERSAL_ONLY and not r["universal"]:
         return "n/a"
+    text = _fmt(r[key], unit)
     if key == "recovery_time" and r[key] == 0.0 and r.get("left_band") is False:
-        return "0 (stayed)"
-    return _fmt(r[key], unit)
+        text = "0 (stayed)"
+    if key == "recovery_time" and r.get("settled_before") is False:
+        text += " †"
+    return text
 
 
 def _best(cells: dict[str, Any], key: str) -> set[str]:
@@ -228,8 +241,10 @@ def _best(cells: dict[str, Any], key: str) -> set[str]:
 
 
 def _ranked(r: dict[str, Any], key: str) -> bool:
-    """Whether a row takes part in the ranking of ``key``: it ended ok, and the figure
-    applies to its controller."""
+    """Whether a row takes part in the ranking of ``key``: it ended ok, the figure applies to
+    its controller, and, for the recovery, the error had settled before the disturbance."""
+    if key == "recovery_time" and r.get("settled_before") is False:
+        return False
     return r["status"] == "ok" and (key not in UNIVERSAL_ONLY or r["universal"])
 
 
@@ -246,9 +261,12 @@ LEGEND = (
     "of its error before the disturbance and stays there for the rest of the window (at least "
     "1 s); the longest over the task's applied disturbances; '0 (stayed)' = the error never "
     "left that band, 'never' = not back in it within the window, '—' = no disturbance applies "
-    "in that mode. The peaking onset belongs to the universal law (the oscillator rate "
-    "|k3 z / W|): 'n/a' for a baseline, which is not ranked on it. A status other than ok is "
-    "noted beside the value, and such a run is not ranked."
+    "in that mode; '†' = the error had not settled (was above `recovered_error`) before the "
+    "disturbance: the band is then relative to an unconverged error, whose size a "
+    "displacement can leave nearly unchanged, so the figure is shown but not ranked. The "
+    "peaking onset belongs to the universal law (the oscillator rate |k3 z / W|): 'n/a' for a "
+    "baseline, which is not ranked on it. A status other than ok is noted beside the value, "
+    "and such a run is not ranked."
 )
 
 

@@ -151,7 +151,7 @@ def test_disturbance_summary_is_relative_to_the_error_before_and_windowed():
     }
     res = ModeResult("sampled", "ok", 10.0, _series(t, err, rate), info)
     first, second = disturbance_summary(sc, res)
-    assert first["error_before"] == pytest.approx(0.3)
+    assert first["error_before"] == pytest.approx(0.3) and first["settled_before"] is False
     assert first["recovery_band"] == pytest.approx(0.35)
     assert first["peak_position_error"] == pytest.approx(0.6)
     assert first["recovery_time"] == pytest.approx(1.0, abs=1e-9) and first["left_band"]

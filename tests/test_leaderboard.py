@@ -125,6 +125,9 @@ def test_baselines_are_na_for_universal_only_figures_and_only_ok_runs_are_ranked
         _row("kanayama", False, peaking_onset=None, final_position_error=0.1),
         _row("switching", False, peaking_onset=None, recovery_time=0.0, left_band=False),
     ]
+    rows[0].update(recovery_time=5.0, left_band=True, settled_before=True)
+    rows[2].update(recovery_time=1.0, left_band=True, settled_before=True)
+    rows[3].update(settled_before=False)
     md = _markdown(rows, ["t"], ["k_exponential", "practical", "kanayama", "switching"])
 
     def cells(heading):
@@ -137,7 +140,8 @@ def test_baselines_are_na_for_universal_only_figures_and_only_ok_runs_are_ranked
     assert cells("onset") == ["**23.1**", "— (diverged 3 s)", "n/a", "n/a"]
     # the diverged run's smaller final error is not marked
     assert cells("final error") == ["0.2", "0.01 (diverged 3 s)", "**0.1**", "—"]
-    assert cells("recovery")[3] == "**0 (stayed)**"
+    # the switching run had not settled before: shown with †, not ranked against the others
+    assert cells("recovery") == ["5", "— (diverged 3 s)", "**1**", "0 (stayed) †"]
     assert "'n/a' for a baseline" in md and "among the runs that ended ok" in md
 
 
