@@ -21,12 +21,24 @@ from .controllers import UniversalController, control_law
 from .references import Reference
 from .transform import nearest_angle
 
-__all__ = ["TABLE_TICKS", "DigitalController"]
+__all__ = ["TABLE_TICKS", "ContinuousHeading", "DigitalController"]
 
 TABLE_TICKS = 256  # reference samples computed at a time by `DigitalController.tick`
 
 
-class DigitalController:
+class ContinuousHeading:
+    """The initial continuous heading every digital controller starts from (SPEC §1), shared
+    by `DigitalController` and `mjchain.baselines.BaselineDigitalController`: needs
+    ``reference``."""
+
+    __slots__ = ()
+
+    def initial_heading(self, theta0: float) -> float:
+        """The representative of ``theta0 mod 2π`` nearest ``θr(0)`` (SPEC §1)."""
+        return nearest_angle(theta0, self.reference.at(0.0).theta)
+
+
+class DigitalController(ContinuousHeading):
     """Stateful zero-order-hold controller.
 
     Args:
@@ -45,10 +57,6 @@ class DigitalController:
         self._gains = controller.gains
         self._k0 = self._k1 = 0  # the reference table holds ticks k0 ≤ k < k1
         self._refs: list[tuple] = []
-
-    def initial_heading(self, theta0: float) -> float:
-        """The representative of ``theta0 mod 2π`` nearest ``θr(0)`` (SPEC §1)."""
-        return nearest_angle(theta0, self.reference.at(0.0).theta)
 
     def tick(self, k: int, x: float, y: float, theta: float, pose: tuple | None = None) -> tuple:
         """Control tick ``k`` (``t = k dt``) with pose ``(x m, y m, theta rad, continuous)``.

@@ -188,6 +188,7 @@ class DiffDriveRobot:
         m, path = self.model, self.model_path
         obj = mujoco.mjtObj
         chassis = _id(m, path, obj.mjOBJ_BODY, CHASSIS_BODY, "body")
+        self._chassis = chassis
         root = _id(m, path, obj.mjOBJ_JOINT, ROOT_JOINT, "joint")
         if m.jnt_type[root] != mujoco.mjtJoint.mjJNT_FREE or m.jnt_bodyid[root] != chassis:
             raise RobotModelError(
@@ -233,6 +234,7 @@ class DiffDriveRobot:
         self._joints = joints
         self._motors = motors
         self._qadr = int(m.jnt_qposadr[root])
+        self._dadr = int(m.jnt_dofadr[root])
         self._wheel_qadr = tuple(int(m.jnt_qposadr[j]) for j in joints)
         self._wheel_dadr = tuple(int(m.jnt_dofadr[j]) for j in joints)
         self._dl, self._dr = self._wheel_dadr
@@ -411,6 +413,44 @@ class DiffDriveRobot:
     def step(self, nstep: int = 1) -> None:
         """Advance ``nstep`` physics steps (``nstep * timestep`` s); ``nstep <= 0`` does nothing."""
         mujoco.mj_step(self.model, self.data, nstep)
+
+    # ------------------------------------------------------------------ disturbances
+    def displace(self, dx: float, dy: float, dtheta: float = 0.0) -> None:
+        """Move the robot by ``(dx m, dy m)`` in the world frame and turn it by ``dtheta`` rad
+        about the world z axis (a kidnap): its world-frame linear velocity turns with it, the
+        wheels and the rest of the state are untouched; then ``mj_forward``."""
+        m, d = self.model, self.data
+        a, dof = self._qadr, self._dadr
+        q, qd = self._qpos, self._qvel
+        q[a] += dx
+        q[a + 1] += dy
+        if dtheta:
+            h = 0.5 * dtheta  # q ← q_z(dθ) ⊗ q
+            rot = np.array([math.cos(h), 0.0, 0.0, math.sin(h)])
+            quat = np.empty(4)
+            mujoco.mju_mulQuat(quat, rot, q[a + 3 : a + 7].copy())
+            q[a + 3 : a + 7] = quat
+            c, s = math.cos(dtheta), math.sin(dtheta)
+            vx, vy = float(qd[dof]), float(qd[dof + 1])
+            qd[dof], qd[dof + 1] = c * vx - s * vy, s * vx + c * vy
+        mujoco.mj_forward(m, d)
+
+    def push(self, fx: float, fy: float) -> None:
+        """Apply the world-frame force ``(fx N, fy N)`` at the chassis' centre of mass from now
+        on (MuJoCo's ``xfrc_applied``; ``(0, 0)`` removes it; `reset` clears it)."""
+        self.data.xfrc_applied[self._chassis, 0:3] = (fx, fy, 0.0)
+
+    @property
+    def wheel_friction(self) -> tuple[float, float]:
+        """The sliding friction coefficients of the (left, right) wheel-floor contacts."""
+        f = self.model.geom_friction
+        return tuple(float(f[g, 0]) for g in self._wheel_geoms)
+
+    def set_wheel_friction(self, left: float, right: float) -> None:
+        """Set the wheels' sliding friction coefficients (a slip; kept across `reset`)."""
+        f = self.model.geom_friction
+        for g, mu in zip(self._wheel_geoms, (left, right), strict=True):
+            f[g, 0] = mu
 
     def state(self) -> tuple[float, float, float, float, float, float, float, bool]:
         """Everything a control tick reads, from one copy of ``qpos`` and of ``qvel``:

@@ -6,23 +6,75 @@ recomputes it from the log alone (`mjchain.log.LoggedRun.recompute_summary`).
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
-from .metrics import compare_series, mode_metrics
+from .baselines import switch_events
+from .disturbances import disturbance_summary
+from .metrics import compare_series, mode_metrics, motion_metrics
 from .result import ModeResult
 
-__all__ = ["SUMMARY_FORMAT", "build_summary", "controller_summary"]
+__all__ = [
+    "SUMMARY_FORMAT",
+    "build_summary",
+    "controller_summary",
+    "run_figures",
+    "scenario_extras",
+]
 
 # The summary's layout and the definitions of its figures; a resumed suite re-runs runs of
 # another format. 2: peaking onset by the oscillator rate, V's decay rate, final |v − vr|.
-SUMMARY_FORMAT = 2
+# 3 (issue 14): rms error, max speed and turn rate, control effort, over-limit ticks,
+# switches, disturbances.
+SUMMARY_FORMAT = 3
 _SUMMARY_INFO = ("saturated_ticks",)  # mode info promoted to the mode's own figures
 
 
 def controller_summary(scenario) -> dict[str, Any]:
     spec = scenario.spec.controller.model_dump(exclude_none=True)
-    spec["K"] = scenario.controller.gains.K
+    if hasattr(scenario.controller, "gains"):  # issue 14: a baseline has no K
+        spec["K"] = scenario.controller.gains.K
     return spec
+
+
+@functools.lru_cache(maxsize=8)
+def _wheels(model: str | None, wheel_speed_limit: float | None) -> tuple[float, float, float]:
+    """``(r m, b m, limit rad/s)`` of the scenario's MJCF robot (read from the model)."""
+    from .robot import DEFAULT_MODEL, DiffDriveRobot
+
+    geo = DiffDriveRobot(model or DEFAULT_MODEL, wheel_speed_limit=wheel_speed_limit).geometry
+    return geo.wheel_radius, geo.track_width, geo.wheel_speed_limit
+
+
+def run_figures(scenario, result: ModeResult) -> dict[str, Any]:
+    """The figures every run gets beyond `mjchain.metrics.mode_metrics` (issue 14): the
+    `mjchain.metrics.motion_metrics` (``rms_position_error``, ``max_speed``,
+    ``max_turn_rate``, ``control_effort`` in m²/s, ``over_limit_ticks``, with the wheel radius,
+    track width and limit of the scenario's robot), a switching controller's ``switches``
+    (`mjchain.baselines.switch_events`), and ``disturbances``
+    (`mjchain.disturbances.disturbance_summary`) when the scenario has any."""
+    if result.series.n == 0:
+        return {}
+    path = scenario.model_path()
+    r, b, limit = _wheels(
+        str(path) if path is not None else None, scenario.spec.mujoco.wheel_speed_limit
+    )
+    out = motion_metrics(result.series, scenario.spec.analysis.settle_time, r, b, limit)
+    if scenario.spec.controller.kind == "switching":
+        out["switches"] = switch_events(scenario.controller, result.series)
+    if scenario.spec.disturbances:
+        out["disturbances"] = disturbance_summary(scenario, result)
+    return out
+
+
+def scenario_extras(scenario) -> dict[str, Any]:
+    """The summary's top-level ``disturbances`` and ``benchmark`` entries, where present."""
+    out: dict[str, Any] = {}
+    if scenario.spec.disturbances:
+        out["disturbances"] = [d.model_dump() for d in scenario.spec.disturbances]
+    if scenario.spec.benchmark is not None:
+        out["benchmark"] = scenario.spec.benchmark.model_dump()
+    return out
 
 
 def build_summary(scenario, results: dict[str, ModeResult]) -> dict[str, Any]:
@@ -34,6 +86,7 @@ def build_summary(scenario, results: dict[str, ModeResult]) -> dict[str, Any]:
         if r.message:
             entry["message"] = r.message
         entry.update(mode_metrics(r.series, a.settle_time, a.peak_threshold, a.rate_threshold))
+        entry.update(run_figures(scenario, r))  # issue 14: motion, switches, disturbances
         entry.update({k: v for k, v in r.info.items() if k in _SUMMARY_INFO})
         entry["wall_time"] = r.wall_time
         entry["info"] = {k: v for k, v in r.info.items() if k not in _SUMMARY_INFO}
@@ -54,6 +107,7 @@ def build_summary(scenario, results: dict[str, ModeResult]) -> dict[str, Any]:
         "warnings": list(scenario.warnings),
         "modes": modes,
     }
+    out.update(scenario_extras(scenario))  # issue 14: disturbances, benchmark cell
     comparison = {}
     for other in ("sampled", "ideal"):
         if "mujoco" in results and other in results:

@@ -80,3 +80,38 @@ def test_tick_records_the_pose_it_is_given():
         seen = b.tick(k, 0.3, -0.2, 0.1, (1.5, 2.5, 3.5))
         assert seen[:4] == (k * s.dt, 1.5, 2.5, 3.5)
         assert seen[4:] == plain[4:] and seen[9] == 0.1 and a.x2d == b.x2d  # x1 = theta seen
+
+
+def test_tick_on_a_segments_reference_equals_the_plain_controller():
+    """Issue 14's stop-and-go reference read a block at a time (`Segments.at` on an array of
+    tick times, across its joins) gives the plain controller's rows (the scalar `at`) bit for
+    bit over a 40 s sampled closed loop."""
+    from conftest import ROOT
+
+    from mjchain.scenario import load_scenario
+
+    s = load_scenario(ROOT / "scenarios" / "benchmark" / "stop-and-go" / "k_exponential.yaml")
+    ref = PlainController(s.controller, s.reference, s.dt)
+    fast = DigitalController(s.controller, s.reference, s.dt)
+    start = s.spec.robot.start
+    x, y, theta = start.x, start.y, fast.initial_heading(start.theta)
+    for k in range(s.n_ticks + 1):
+        ev, expected = ref.tick(k * s.dt, x, y, theta)
+        got = fast.tick(k, x, y, theta)
+        for c, a, b in zip(CHANNELS, expected, got, strict=True):
+            assert a == b or (math.isnan(a) and math.isnan(b)), (k, c, a, b)
+        x, y, theta = arc_step(x, y, theta, ev.v, ev.omega, s.dt)
+
+
+def test_a_baseline_has_the_same_one_controller_method():
+    """`BaselineDigitalController` is driven exactly like `DigitalController`: one method,
+    ``tick``, with the same signature (no ``step``)."""
+    import inspect
+
+    from mjchain.baselines import BaselineDigitalController
+
+    assert inspect.signature(BaselineDigitalController.tick) == inspect.signature(
+        DigitalController.tick
+    )
+    assert not hasattr(BaselineDigitalController, "step")
+    assert not hasattr(DigitalController, "step")

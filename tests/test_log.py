@@ -158,18 +158,22 @@ def test_foxglove_schemas_are_the_published_ones(run):
     assert tick["required"] == ["t", "robot", "reference", "chained", "controller", "controls"]
 
 
-def test_every_message_follows_its_schema(run):
+def validate_messages(path: Path) -> int:
+    """Check every message of a log against its schema; returns how many there are."""
     jsonschema = pytest.importorskip("jsonschema")
-    _, _, out = run
     validators = {}
     n = 0
-    with open(out / LOG_NAME, "rb") as f:
+    with open(path, "rb") as f:
         for schema, _, message in make_reader(f).iter_messages():
             if schema.id not in validators:
                 validators[schema.id] = jsonschema.Draft202012Validator(json.loads(schema.data))
             validators[schema.id].validate(strict_json(message.data))
             n += 1
-    assert n == 2 * (TICKS + VIEW_TICKS + 7)
+    return n
+
+
+def test_every_message_follows_its_schema(run):
+    assert validate_messages(run[2] / LOG_NAME) == 2 * (TICKS + VIEW_TICKS + 7)
 
 
 def test_ticks_hold_the_series_nested_by_group(run):
@@ -546,6 +550,71 @@ def test_mujoco_mode_is_logged_with_its_wheels(tmp_path):
         assert np.array_equal(logged.modes["mujoco"][c], r.series[c]), c
         assert logged.modes["mujoco"][c].dtype == r.series[c].dtype, c
     assert diff_summaries(summary, logged.recompute_summary()) == []
+
+
+# ------------------------------------------------------------------- baselines, disturbances
+
+BENCHMARK = ROOT / "scenarios" / "benchmark"
+
+
+def _round_trip(scenario: Scenario, out: Path) -> tuple[dict, object]:
+    """Run ``scenario`` in every mode; the log's series equal the live ones bit for bit and
+    the summary recomputed from the log alone equals ``summary.json`` exactly."""
+    result, _ = execute(scenario, ("ideal", "sampled", "mujoco"), out)
+    summary = json.loads((out / "summary.json").read_text())
+    logged = read_run(out / LOG_NAME)
+    for m, r in result.results.items():
+        for c in r.series:
+            back, live = logged.modes[m][c], r.series[c]
+            assert back.dtype == live.dtype, c
+            if live.dtype == np.float64:  # bit for bit, NaN included
+                back, live = back.view(np.int64), live.view(np.int64)
+            assert np.array_equal(back, live), c
+    assert json.loads(json.dumps(logged.recompute_summary())) == summary
+    assert diff_summaries(summary, logged.recompute_summary()) == []
+    assert main(["compare", str(out / LOG_NAME)]) == 0
+    assert validate_messages(out / LOG_NAME) > 0  # NaN channels, disturbances: still the schema
+    return summary, logged
+
+
+def test_a_baseline_run_round_trips_with_its_switches(tmp_path):
+    """A switching baseline on the stop-and-go reference: its NaN universal-only channels, its
+    switch events and motion figures come back from the log alone."""
+    text = (BENCHMARK / "stop-and-go" / "switching.yaml").read_text()
+    text = re.sub(r"^duration: .*$", "duration: 10.0", text, flags=re.M)
+    summary, logged = _round_trip(Scenario.from_text(text, "s.yaml"), tmp_path / "b")
+    for m in ("ideal", "sampled", "mujoco"):
+        entry = summary["modes"][m]
+        assert [e["to"] for e in entry["switches"]] == ["polar"], m  # at 8 s
+        assert entry["switches"][0]["t"] == 8.0
+        assert entry["rms_position_error"] is not None and entry["control_effort"] > 0
+        assert np.all(np.isnan(logged.modes[m]["V"])), m  # no universal-only state
+    assert "K" not in summary["controller"]
+
+
+def test_a_disturbed_run_round_trips_with_its_disturbance_figures(tmp_path):
+    """A kidnap, a push and a slip: what each mode applied (its logged info) and the
+    per-disturbance figures come back from the log alone."""
+    text = (BENCHMARK / "kidnap" / "kanayama.yaml").read_text()
+    text = re.sub(r"^duration: .*$", "duration: 6.0", text, flags=re.M)
+    kidnap = next(x for x in text.splitlines(keepends=True) if "kind: kidnap" in x)
+    text = text.replace(
+        kidnap,
+        kidnap.replace("at: 30.0", "at: 2.0")
+        + "  - {kind: push, at: 3.0, duration: 0.2, force: {x: 0.0, y: 80.0}}\n"
+        + "  - {kind: slip, start: 4.0, end: 5.0, friction: 0.2}\n",
+    )
+    summary, logged = _round_trip(Scenario.from_text(text, "d.yaml"), tmp_path / "d")
+    assert [d["kind"] for d in summary["disturbances"]] == ["kidnap", "push", "slip"]
+    for m, applied in (("ideal", [True, False, False]), ("mujoco", [True, True, True])):
+        recs = summary["modes"][m]["disturbances"]
+        assert [d["applied"] for d in recs] == applied, m
+        assert (
+            logged.mode_info[m]["info"]["disturbances"]
+            == summary["modes"][m]["info"]["disturbances"]
+        )
+        assert recs[0]["time"] == 2.0 and recs[0]["peak_position_error"] > 0.05, m
+    assert summary["modes"]["sampled"]["disturbances"][1]["note"].startswith("not applied")
 
 
 # --------------------------------------------------------------------------- Foxglove layout

@@ -5,7 +5,10 @@ pose, yaw from the quaternion, unwrapped; optional seeded Gaussian noise on what
 sees), evaluate the same `mjchain.digital.DigitalController` as the ``sampled`` mode, map
 ``(v, ω)`` to wheel speeds with curvature-preserving saturation (`mjchain.wheels`), optionally
 delay the command by ``latency_ticks``, and hold it over the physics steps of one control period
-(`mjchain.scenario.steps_per_tick`, `DiffDriveRobot.step`).
+(`mjchain.scenario.steps_per_tick`, `DiffDriveRobot.step`). The controller is the scenario's
+(`mjchain.baselines.digital_controller`: the universal one or a baseline, one ``tick`` method);
+a tick's disturbances (`mjchain.disturbances.Schedule`: kidnap, push, slip) are applied to the
+robot before its state is read.
 
 Recorded per tick, beyond the common channels: commanded (after saturation) and measured wheel
 speeds, the saturation flag, chassis roll and pitch, and the measured pose the controller saw
@@ -26,7 +29,8 @@ from collections import deque
 import mujoco
 import numpy as np
 
-from ..digital import DigitalController
+from ..baselines import digital_controller  # issue 14
+from ..disturbances import Schedule  # issue 14
 from ..result import CHANNELS, MUJOCO_CHANNELS, ModeResult, Recorder, Sink, next_flush
 from ..robot import DEFAULT_MODEL, DiffDriveRobot
 from ..scenario import MSG_FIELD, Scenario, ScenarioError, steps_per_tick
@@ -83,7 +87,8 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
 
     start = scenario.spec.robot.start
     robot.reset(start.x, start.y, start.theta)
-    ctrl = DigitalController(scenario.controller, scenario.reference, dt)
+    ctrl = digital_controller(scenario)  # issue 14: the universal or a baseline controller
+    disturb = Schedule(scenario, "mujoco")  # issue 14
     true_theta = ctrl.initial_heading(start.theta)
     # the measured heading, continued by `unwrap_step` from θr(0) (at the first tick that is
     # `DigitalController.initial_heading` of the measured yaw)
@@ -107,6 +112,8 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     try:
         for k in range(n + 1):
             t = k * dt
+            if k in disturb.events:  # issue 14: kidnap, push, slip, before the state is read
+                disturb.fire_mujoco(k, robot)
             x, y, yaw, roll, pitch, wl_meas, wr_meas, finite = read()
             true_theta = unwrap_step(true_theta, yaw)
             if noisy:
@@ -180,6 +187,7 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
             "pose_noise": {"position": sigma_p, "heading": sigma_h},
             "latency_ticks": cfg.latency_ticks,
             "mujoco_warnings": warnings,
+            **({"disturbances": disturb.info()} if scenario.spec.disturbances else {}),  # 14
         },
         message=message,
         wall_time=time.perf_counter() - wall0,

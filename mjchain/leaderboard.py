@@ -1,0 +1,356 @@
+"""The benchmark (issue 14): the leaderboard of ``scenarios/benchmark/`` (tasks × controllers,
+one table per mode, one figure per task).
+
+A scenario enters the leaderboard through its ``benchmark: {task, controller}`` block: adding a
+controller or a task takes only new scenario files. ``mjchain leaderboard`` runs the folder as a
+suite (`mjchain.suite`) and then `write_leaderboard` reads the run folders' ``summary.json``
+(whose figures every run gets: `mjchain.summary.run_figures`) and logs and writes
+``leaderboard.md``, ``leaderboard.csv`` and ``task-<task>.png``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "BENCHMARK_DIR",
+    "COLUMNS",
+    "LEADERBOARD_FIGURES",
+    "leaderboard_rows",
+    "write_leaderboard",
+]
+
+BENCHMARK_DIR = Path("scenarios") / "benchmark"
+# (row key, heading, unit) of each leaderboard figure; `_best` says which value of a row is best
+LEADERBOARD_FIGURES = (
+    ("final_position_error", "final error", "m"),
+    ("final_heading_error", "final heading error", "rad"),
+    ("rms_position_error", "RMS error", "m"),
+    ("error_before", "error before the disturbance", "m"),
+    ("disturbance_peak_error", "peak error after the disturbance", "m"),
+    ("recovery_time", "recovery", "s"),
+    ("peaking_onset", "onset", "s"),
+    ("over_limit_ticks", "saturated ticks", ""),
+)
+# figures of the universal law only: a baseline's is "n/a" and it is not ranked on them
+UNIVERSAL_ONLY = frozenset({"peaking_onset"})
+UNIVERSAL_KINDS = frozenset({"exponential", "k_exponential", "practical"})
+COLUMNS = (
+    "task",
+    "controller",
+    "mode",
+    "scenario",
+    "status",
+    "end_time",
+    "final_position_error",
+    "final_heading_error",
+    "rms_position_error",
+    "error_before",
+    "disturbance_peak_error",
+    "recovery_time",
+    "left_band",
+    "settled_before",
+    "peaking_onset",
+    "control_spike_onset",
+    "over_limit_ticks",
+    "saturated_ticks",
+    "max_speed",
+    "max_turn_rate",
+    "control_effort",
+    "switches",
+)
+
+
+# --------------------------------------------------------------------------- the table
+
+
+def _recovery(m: dict[str, Any]) -> float | None:
+    """The largest recovery time of a mode's applied disturbances (None if none applied;
+    ``inf`` if one did not recover within its window)."""
+    recs = [d for d in m.get("disturbances", []) if d["applied"]]
+    if not recs:
+        return None
+    times = [d["recovery_time"] for d in recs]
+    return math.inf if any(t is None for t in times) else max(times)
+
+
+def _largest(m: dict[str, Any], key: str) -> float | None:
+    """The largest ``key`` of a mode's applied disturbances (None if none applied or none has
+    it)."""
+    vals = [d.get(key) for d in m.get("disturbances", []) if d["applied"]]
+    vals = [v for v in vals if v is not None]
+    return max(vals) if vals else None
+
+
+def _settled(m: dict[str, Any]) -> bool | None:
+    """Whether the error was within ``analysis.recovered_error`` before every applied
+    disturbance (None if none applied)."""
+    recs = [d for d in m.get("disturbances", []) if d["applied"]]
+    return all(d.get("settled_before") for d in recs) if recs else None
+
+
+def _left_band(m: dict[str, Any]) -> bool | None:
+    """Whether any applied disturbance moved the error out of its recovery band."""
+    recs = [d for d in m.get("disturbances", []) if d["applied"] and "left_band" in d]
+    return any(d["left_band"] for d in recs) if recs else None
+
+
+def leaderboard_rows(run_dirs: list[Path]) -> list[dict[str, Any]]:
+    """One row per benchmark run folder and mode (`COLUMNS`), from its ``summary.json``."""
+    rows = []
+    for d in run_dirs:
+        s = json.loads((d / "summary.json").read_text())
+        if "benchmark" not in s:
+            continue
+        universal = s.get("controller", {}).get("kind") in UNIVERSAL_KINDS
+        for mode, m in s["modes"].items():
+            rec = _recovery(m)
+            rows.append(
+                {
+                    "task": s["benchmark"]["task"],
+                    "controller": s["benchmark"]["controller"],
+                    "universal": universal,
+                    "mode": mode,
+                    "scenario": s["scenario"]["name"],
+                    "status": m["status"],
+                    "end_time": m["end_time"],
+                    "final_position_error": m.get("final_position_error"),
+                    "final_heading_error": _abs(m.get("final_heading_error")),
+                    "rms_position_error": m.get("rms_position_error"),
+                    "error_before": _largest(m, "error_before"),
+                    "disturbance_peak_error": _largest(m, "peak_position_error"),
+                    "recovery_time": rec,
+                    "left_band": _left_band(m),
+                    "settled_before": _settled(m),
+                    "peaking_onset": m.get("peaking_onset") if universal else None,
+                    "control_spike_onset": m.get("control_spike_onset"),
+                    "over_limit_ticks": m.get("over_limit_ticks"),
+                    "saturated_ticks": m.get("saturated_ticks"),
+                    "max_speed": m.get("max_speed"),
+                    "max_turn_rate": m.get("max_turn_rate"),
+                    "control_effort": m.get("control_effort"),
+                    "switches": len(m["switches"]) if "switches" in m else None,
+                    "_disturbances": m.get("disturbances", []),
+                }
+            )
+    return rows
+
+
+def _abs(v: float | None) -> float | None:
+    return None if v is None else abs(v)
+
+
+def _fmt(v: Any, unit: str) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float) and math.isinf(v):
+        return "never"
+    if isinstance(v, int) and not isinstance(v, bool):
+        return str(v)
+    return f"{v:.3g}"
+
+
+def _cell(r: dict[str, Any], key: str, unit: str) -> str:
+    """A row's value of ``key`` as the table shows it: "n/a" for a baseline on a universal-only
+    figure, "0 (stayed)" for a recovery from an error that never left its band, "†" on a
+    recovery from an error that had not settled before the disturbance."""
+    if key in UNIVERSAL_ONLY and not r["universal"]:
+        return "n/a"
+    text = _fmt(r[key], unit)
+    if key == "recovery_time" and r[key] == 0.0 and r.get("left_band") is False:
+        text = "0 (stayed)"
+    if key == "recovery_time" and r.get("settled_before") is False:
+        text += " †"
+    return text
+
+
+def _best(cells: dict[str, Any], key: str) -> set[str]:
+    """The controllers with the best value of ``key`` among ``cells`` (controller → value;
+    the caller leaves out what is not ranked: runs that did not end ok, baselines on a
+    universal-only figure). Smallest is best, with ties (within 1e-9 relative) all marked;
+    None ("—": nothing to rank) and ``inf`` ("never") are never best. For the peaking onset
+    the latest is best and None (no peaking) the best of all, but nothing is marked when no
+    controller of the row peaks."""
+    if key == "peaking_onset":
+        vals = {c: (math.inf if v is None else v) for c, v in cells.items()}
+        if not vals or all(v == math.inf for v in vals.values()):
+            return set()  # no controller peaks: nothing to mark
+        top = max(vals.values())
+        return {c for c, v in vals.items() if v == top}
+    vals = {c: v for c, v in cells.items() if v is not None and not math.isinf(v)}
+    if not vals:
+        return set()
+    low = min(vals.values())
+    return {c for c, v in vals.items() if v <= low * (1 + 1e-9) + 1e-15}
+
+
+def _ranked(r: dict[str, Any], key: str) -> bool:
+    """Whether a row takes part in the ranking of ``key``: it ended ok, the figure applies to
+    its controller, and, for the recovery, the error had settled before the disturbance."""
+    if key == "recovery_time" and r.get("settled_before") is False:
+        return False
+    return r["status"] == "ok" and (key not in UNIVERSAL_ONLY or r["universal"])
+
+
+LEGEND = (
+    "Made by `mjchain leaderboard` from `scenarios/benchmark/` (one scenario per task × "
+    "controller). Per mode, each figure is a table: rows task, columns controller; **bold** "
+    "marks the best of a row among the runs that ended ok (smallest error, |heading error|, "
+    "recovery time and saturated ticks; the latest peaking onset, '—' = none: no peaking). "
+    "Units: m, s; 'saturated ticks' are the control ticks whose command asks a wheel speed "
+    "beyond the limit (the ticks the mujoco mode saturates). 'error before the disturbance' is "
+    "the position error at the tick before it, 'peak error after' the largest in its window "
+    "(until the next disturbance or the end). 'recovery' is a settling time: from the "
+    "disturbance until the position error is back within `analysis.recovered_error` (0.05 m) "
+    "of its error before the disturbance and stays there for the rest of the window (at least "
+    "1 s); the longest over the task's applied disturbances; '0 (stayed)' = the error never "
+    "left that band, 'never' = not back in it within the window, '—' = no disturbance applies "
+    "in that mode; '†' = the error had not settled (was above `recovered_error`) before the "
+    "disturbance: the band is then relative to an unconverged error, whose size a "
+    "displacement can leave nearly unchanged, so the figure is shown but not ranked. The "
+    "peaking onset belongs to the universal law (the oscillator rate |k3 z / W|): 'n/a' for a "
+    "baseline, which is not ranked on it. A status other than ok is noted beside the value, "
+    "and such a run is not ranked."
+)
+
+
+def _markdown(rows: list[dict[str, Any]], tasks: list[str], controllers: list[str]) -> str:
+    lines = ["# Benchmark leaderboard", "", LEGEND, ""]
+    by = {(r["task"], r["controller"], r["mode"]): r for r in rows}
+    modes = [m for m in ("ideal", "sampled", "mujoco") if any(r["mode"] == m for r in rows)]
+    for mode in modes:
+        lines += [f"## {mode}", ""]
+        for key, heading, unit in LEADERBOARD_FIGURES:
+            lines += [f"### {heading}" + (f" ({unit})" if unit else ""), ""]
+            lines.append("| task | " + " | ".join(controllers) + " |")
+            lines.append("| --- |" + " ---: |" * len(controllers))
+            for task in tasks:
+                present = {c: by[(task, c, mode)] for c in controllers if (task, c, mode) in by}
+                best = _best({c: r[key] for c, r in present.items() if _ranked(r, key)}, key)
+                out = []
+                for c in controllers:
+                    r = present.get(c)
+                    if r is None:
+                        out.append("")
+                        continue
+                    text = _cell(r, key, unit)
+                    if c in best:
+                        text = f"**{text}**"
+                    if r["status"] != "ok":
+                        text += f" ({r['status']} {r['end_time']:.4g} s)"
+                    out.append(text)
+                lines.append(f"| {task} | " + " | ".join(out) + " |")
+            lines.append("")
+    return "\n".join(lines)
+
+
+def _order(values: list[str], preferred: tuple[str, ...]) -> list[str]:
+    seen = list(dict.fromkeys(values))
+    return [v for v in preferred if v in seen] + sorted(v for v in seen if v not in preferred)
+
+
+PREFERRED_CONTROLLERS = ("k_exponential", "practical", "kanayama", "polar", "switching")
+PREFERRED_TASKS = ("circle", "point", "stop-and-go", "kidnap", "push", "slip")
+
+
+def write_leaderboard(out: Path, dpi: int = 72) -> dict[str, Path]:
+    """From a benchmark suite folder ``out`` (``out/runs/<name>/``): ``leaderboard.md``,
+    ``leaderboard.csv`` (full precision, every mode, plus each disturbance's figures as
+    ``disturbances`` JSON) and one ``task-<task>.png`` per task (paths and position errors
+    of the controllers overlaid, one column per mode), read from the runs' logs."""
+    out = Path(out)
+    runs = sorted(p for p in (out / "runs").iterdir() if (p / "summary.json").is_file())
+    if (out / "summary.csv").is_file():  # only this suite's runs (not leftovers of another)
+        with open(out / "summary.csv", newline="") as f:
+            names = {r["scenario"] for r in csv.DictReader(f)}
+        runs = [p for p in runs if p.name in names]
+    rows = leaderboard_rows(runs)
+    tasks = _order([r["task"] for r in rows], PREFERRED_TASKS)
+    controllers = _order([r["controller"] for r in rows], PREFERRED_CONTROLLERS)
+    written = {"table": out / "leaderboard.md", "csv": out / "leaderboard.csv"}
+    written["table"].write_text(_markdown(rows, tasks, controllers) + "\n")
+    with open(written["csv"], "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=[*COLUMNS, "disturbances"])
+        w.writeheader()
+        for r in sorted(
+            rows, key=lambda r: (tasks.index(r["task"]), controllers.index(r["controller"]))
+        ):
+            row = {k: r[k] for k in COLUMNS}
+            row["disturbances"] = json.dumps(r["_disturbances"]) if r["_disturbances"] else ""
+            w.writerow(row)
+    for task in tasks:
+        names = {r["controller"]: r["scenario"] for r in rows if r["task"] == task}
+        path = out / f"task-{task}.png"
+        _task_figure(out, task, names, controllers, path, dpi)
+        written[f"task-{task}"] = path
+    return written
+
+
+_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2")
+# a line style per controller, and later ones drawn thinner on top, so that identical curves
+# (switching is Kanayama on the circle, the point and the kidnap) both stay visible
+_STYLES = ("-", "--", "-.", (0, (1, 1.2)), (0, (7, 2, 1, 2, 1, 2)), (0, (4, 1, 1, 1)))
+
+
+def _style(i: int) -> dict[str, Any]:
+    """Colour, line style and width of the ``i``-th controller's curves."""
+    return {
+        "color": _COLORS[i % len(_COLORS)],
+        "ls": _STYLES[i % len(_STYLES)],
+        "lw": max(2.0 - 0.3 * i, 0.8),
+    }
+
+
+def _task_figure(out: Path, task, names: dict[str, str], controllers, path: Path, dpi) -> None:
+    """Paths (top) and position errors (bottom, log scale) of every controller, per mode."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    from .log import LOG_NAME, read_run
+    from .metrics import position_error
+
+    logs = {c: read_run(out / "runs" / names[c] / LOG_NAME) for c in controllers if c in names}
+    modes = [m for m in ("ideal", "sampled", "mujoco") if any(m in r.modes for r in logs.values())]
+    fig = Figure(figsize=(4.2 * len(modes), 7.0))
+    axes = fig.subplots(2, len(modes), squeeze=False)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.08, top=0.9, wspace=0.25, hspace=0.3)
+    for j, mode in enumerate(modes):
+        top, bottom = axes[0, j], axes[1, j]
+        ref_drawn = False
+        for i, c in enumerate(controllers):
+            run = logs.get(c)
+            if run is None or mode not in run.modes or run.modes[mode].n == 0:
+                continue
+            s = run.modes[mode]
+            style = _style(i)
+            if not ref_drawn:
+                top.plot(
+                    s["xr"], s["yr"], color="0.6", ls="-", lw=3.0, alpha=0.5, label="reference"
+                )
+                ref_drawn = True
+            top.plot(s["x"], s["y"], label=c, **style)
+            err = position_error(s)
+            bottom.semilogy(s["t"], np.maximum(err, 1e-6), label=c, **style)
+        top.set_title(f"{mode}: paths")
+        top.set_xlabel("x (m)")
+        top.set_ylabel("y (m)")
+        top.set_aspect("equal", adjustable="datalim")
+        top.grid(True, alpha=0.3)
+        bottom.set_title(f"{mode}: position error")
+        bottom.set_xlabel("t (s)")
+        bottom.set_ylabel("m (floored at 1e-6)")
+        bottom.grid(True, alpha=0.3)
+        if j == 0:
+            top.legend(fontsize=7, loc="best")
+    fig.suptitle(f"benchmark task '{task}': controllers overlaid")
+    tmp = path.with_name(path.name + ".part")
+    fig.savefig(tmp, format="png", dpi=dpi)
+    tmp.replace(path)

@@ -1,0 +1,155 @@
+"""The benchmark's leaderboard (issue 14): tables from scenario files alone, per mode."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+from mjchain.cli import main
+from mjchain.leaderboard import COLUMNS
+
+CONTROLLERS = {
+    "kanayama": "controller: {kind: kanayama}\n",
+    "practical": "controller: {kind: practical, k1: 0.2, k2: 2.0, k3: 1.5, k4: 1.4, delta: 0.1}\n",
+    "polar": "controller: {kind: polar}\n",
+}
+TASKS = {
+    "line": "",
+    "kidnap": "disturbances:\n  - {kind: kidnap, at: 1.5, dx: 0.0, dy: 0.2}\n",
+}
+
+
+def write(folder, task: str, controller: str) -> None:
+    (folder / f"{task}-{controller}.yaml").write_text(
+        f"name: b-{task}-{controller}\nduration: 3.0\ncontrol_rate: 100.0\n"
+        f"benchmark: {{task: {task}, controller: {controller}}}\n"
+        "robot:\n  start: {x: -0.3, y: -0.3, theta: 0.3}\n"
+        "reference: {kind: line, start: {x: 0.0, y: 0.0, theta: 0.0}, speed: 0.5}\n"
+        + CONTROLLERS[controller]
+        + TASKS[task]
+    )
+
+
+def test_leaderboard_from_scenario_files(tmp_path, capsys):
+    scen, out = tmp_path / "bench", tmp_path / "out"
+    scen.mkdir()
+    for task in TASKS:
+        for c in ("kanayama", "practical"):
+            write(scen, task, c)
+    args = ["leaderboard", "--scenarios", str(scen), "--out", str(out), "--mode", "sampled"]
+    assert main([*args, "--jobs", "1"]) == 0
+    md = (out / "leaderboard.md").read_text()
+    assert "## sampled" in md and "## mujoco" not in md
+    assert "| task | practical | kanayama |" in md
+    with open(out / "leaderboard.csv", newline="") as f:
+        rows = {(r["task"], r["controller"]): r for r in csv.DictReader(f)}
+    assert set(rows) == {(t, c) for t in TASKS for c in ("kanayama", "practical")}
+    # the best final error of each row is marked, and only it
+    table = md.split("### final error (m)")[1].split("###")[0]
+    for task in TASKS:
+        errs = {
+            c: float(rows[(task, c)]["final_position_error"]) for c in ("practical", "kanayama")
+        }
+        best = min(errs, key=errs.get)
+        line = next(x for x in table.splitlines() if x.startswith(f"| {task} |"))
+        cells = dict(zip(("practical", "kanayama"), line.split("|")[2:4], strict=True))
+        assert cells[best].strip().startswith("**")
+        assert not cells[next(c for c in errs if c != best)].strip().startswith("**")
+    assert rows[("kidnap", "kanayama")]["disturbances"]  # the per-disturbance figures
+    assert rows[("line", "kanayama")]["recovery_time"] == ""  # no disturbance: no recovery
+    for task in TASKS:
+        assert (out / f"task-{task}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # a new controller: one new scenario file per task, nothing else
+    for task in TASKS:
+        write(scen, task, "polar")
+    assert main([*args, "--resume"]) == 0
+    md = (out / "leaderboard.md").read_text()
+    assert "| task | practical | kanayama | polar |" in md
+    capsys.readouterr()
+
+
+def test_compare_recomputes_baseline_and_disturbance_figures(tmp_path, capsys):
+    """`mjchain compare` rebuilds the new figures (switches, disturbances, effort) from the
+    log alone, equal to the stored summary."""
+    f = tmp_path / "s.yaml"
+    f.write_text(
+        "name: c\nduration: 2.0\ncontrol_rate: 100.0\n"
+        "robot:\n  start: {x: -0.3, y: -0.3, theta: 0.3}\n"
+        "reference:\n  kind: segments\n  start: {x: 0.0, y: 0.0, theta: 0.0}\n"
+        "  segments:\n    - {kind: line, speed: 0.5, duration: 1.0}\n"
+        "    - {kind: stop, duration: 0.5}\n"
+        "controller: {kind: switching}\n"
+        "disturbances:\n  - {kind: kidnap, at: 0.5, dy: 0.1}\n"
+        "  - {kind: push, at: 0.7, duration: 0.1, force: {x: 50.0, y: 0.0}}\n"
+    )
+    out = tmp_path / "run"
+    assert main(["run", str(f), "--out", str(out)]) == 0
+    assert main(["compare", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "matches the summary stored in the log" in text
+
+
+def test_best_ties_nulls_and_inf():
+    from mjchain.leaderboard import _best
+
+    inf = math.inf
+    assert _best({"a": 0.1, "b": 0.1 * (1 + 1e-12), "c": 0.2}, "final_position_error") == {
+        "a",
+        "b",
+    }  # a tie within 1e-9 relative: both
+    assert _best({"a": None, "b": inf, "c": 0.3}, "recovery_time") == {"c"}
+    assert _best({"a": None, "b": inf}, "recovery_time") == set()  # nothing to rank
+    assert _best({}, "final_position_error") == set()
+    assert _best({"a": 0, "b": 0, "c": 3}, "over_limit_ticks") == {"a", "b"}
+    # onset: the latest is best, no peaking (None) best of all; nothing if none peaks
+    assert _best({"a": 23.1, "b": None, "c": None}, "peaking_onset") == {"b", "c"}
+    assert _best({"a": 23.1, "b": 30.0}, "peaking_onset") == {"b"}
+    assert _best({"a": None, "b": None}, "peaking_onset") == set()
+    assert _best({}, "peaking_onset") == set()
+
+
+def _row(controller, universal, status="ok", **figures):
+    base = {k: None for k in COLUMNS}
+    base.update(task="t", controller=controller, mode="sampled", scenario=controller)
+    base.update(status=status, end_time=3.0, universal=universal)
+    base.update(figures)
+    return base
+
+
+def test_baselines_are_na_for_universal_only_figures_and_only_ok_runs_are_ranked():
+    from mjchain.leaderboard import _markdown
+
+    rows = [
+        _row("k_exponential", True, peaking_onset=23.1, final_position_error=0.2),
+        _row("practical", True, status="diverged", peaking_onset=None, final_position_error=0.01),
+        _row("kanayama", False, peaking_onset=None, final_position_error=0.1),
+        _row("switching", False, peaking_onset=None, recovery_time=0.0, left_band=False),
+    ]
+    rows[0].update(recovery_time=5.0, left_band=True, settled_before=True)
+    rows[2].update(recovery_time=1.0, left_band=True, settled_before=True)
+    rows[3].update(settled_before=False)
+    md = _markdown(rows, ["t"], ["k_exponential", "practical", "kanayama", "switching"])
+
+    def cells(heading):
+        table = md.split(f"### {heading}")[1].split("###")[0]
+        line = next(x for x in table.splitlines() if x.startswith("| t |"))
+        return [c.strip() for c in line.split("|")[2:6]]
+
+    # the diverged practical run does not peak, but is not ranked: the only ranked onset
+    # (k_exponential's) is best; the baselines say n/a, unmarked
+    assert cells("onset") == ["**23.1**", "— (diverged 3 s)", "n/a", "n/a"]
+    # the diverged run's smaller final error is not marked
+    assert cells("final error") == ["0.2", "0.01 (diverged 3 s)", "**0.1**", "—"]
+    # the switching run had not settled before: shown with †, not ranked against the others
+    assert cells("recovery") == ["5", "— (diverged 3 s)", "**1**", "0 (stayed) †"]
+    assert "'n/a' for a baseline" in md and "among the runs that ended ok" in md
+
+
+def test_task_figure_styles_tell_identical_curves_apart():
+    """Switching's curves equal Kanayama's on three tasks: every controller of the benchmark
+    gets its own line style (and colour), not the colour alone."""
+    from mjchain.leaderboard import PREFERRED_CONTROLLERS, _style
+
+    styles = [_style(i) for i in range(len(PREFERRED_CONTROLLERS))]
+    assert len({str(s["ls"]) for s in styles}) == len(styles)
+    assert len({s["color"] for s in styles}) == len(styles)
