@@ -252,6 +252,54 @@ def cmd_plot(args) -> int:
     return EXIT_OK
 
 
+def cmd_sweep(args) -> int:
+    from .runner import OutputError
+    from .sweep import load_sweep, run_sweep
+
+    sweep = load_sweep(args.file)
+    out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep.spec.name
+    try:
+        used = out.is_dir() and any(out.iterdir())
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot be read: {exc.strerror}") from None
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out}: expected a folder, got a file")
+    if used and not (args.force or args.resume):
+        raise OutputError(
+            f"{out}: output folder exists; pass --force to replace its rows or "
+            "--resume to run only what is missing"
+        )
+    result = run_sweep(
+        sweep,
+        out,
+        jobs=args.jobs,
+        dask=args.dask,
+        resume=args.resume,
+        backend=args.physics,
+        log_runs=args.log,
+    )
+    info = result.info
+    for mode, counts in info["counts"].items():
+        text = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
+        print(f"{sweep.spec.name}: {mode}: {text}")
+    batch = sum(info["batch_wall_time"].values())
+    print(
+        f"  {info['rows_run']} row(s) run in {info['wall_time']:.1f} s "
+        f"(batches {batch:.1f} s), {info['rows_kept']} kept"
+    )
+    print(
+        f"wrote {out}/runs.csv, {out}/sweep.json"
+        + ("" if result.interrupted else f", {out}/figure.png")
+    )
+    if result.interrupted:
+        print(
+            "mjchain: interrupted: the same command with --resume runs only what is missing",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+    return EXIT_OK
+
+
 def _suite_options(p: argparse.ArgumentParser) -> None:
     """``--jobs`` and ``--force | --resume``, shared by the commands that run a suite."""
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
@@ -342,6 +390,32 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench_arguments(be)
     be.set_defaults(func=cmd_bench)
+
+    sw = sub.add_parser(
+        "sweep", help="run a sweep file (grid × seeds), batched; writes runs.csv, sweep.json"
+    )
+    sw.add_argument("file", type=Path, help="a sweep file (see scenarios/sweeps/)")
+    sw.add_argument("--out", help="sweep folder (default results/sweeps/<name>/)")
+    sw.add_argument(
+        "--dask",
+        metavar="ADDRESS|local",
+        help="send the chunks to a dask.distributed scheduler (local: a LocalCluster)",
+    )
+    sw.add_argument(
+        "--log",
+        type=int,
+        default=0,
+        metavar="N",
+        help="keep full MCAP logs of N runs per mode: the worst by final position error",
+    )
+    sw.add_argument(
+        "--physics",
+        choices=("rollout", "threads"),
+        default="rollout",
+        help="the mujoco batch's physics step (default rollout)",
+    )
+    _suite_options(sw)
+    sw.set_defaults(func=cmd_sweep)
 
     s = sub.add_parser("schema", help="print the scenario JSON Schema")
     s.set_defaults(func=cmd_schema)

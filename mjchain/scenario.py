@@ -276,6 +276,20 @@ class Scenario:
         return cls._build(spec, Path(path) if path is not None else None, text, label, node)
 
     @classmethod
+    def from_data(cls, data: dict[str, Any], path: Path | str | None, label: str) -> Scenario:
+        """Validate a scenario given as a mapping (e.g. a sweep's base with its overrides).
+
+        ``path`` resolves relative model paths as the file's would; errors name ``label`` and
+        the field path (no line: there is no file); ``text`` is the mapping as YAML.
+        """
+        try:
+            spec = ScenarioFile.model_validate(data)
+        except ValidationError as exc:
+            raise ScenarioError(_format_validation(exc, label, None)) from None
+        text = yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
+        return cls._build(spec, Path(path) if path is not None else None, text, label, None)
+
+    @classmethod
     def _build(cls, spec: ScenarioFile, path, text, label, node) -> Scenario:
         def fail(field: str, expected: str, got: Any) -> ScenarioError:
             return ScenarioError(

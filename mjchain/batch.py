@@ -1,0 +1,605 @@
+"""Batched engines: many runs of the ``sampled`` or ``mujoco`` mode advanced together (SPEC §9).
+
+A batch is a list of runs ``(scenario, seed)`` that share the control period, the horizon, the
+reference, the analysis settings and (``mujoco``) the physics model, latency included
+(`batch_key`); they may differ in the controller (kind and gains), the start pose, the pose
+noise and the seed. Each tick the state of every live run is a numpy array over the runs, and
+the one `mjchain.controllers.control_law` is evaluated on those arrays: the same law, the same
+reference table (`Line.table`, `Circle.table`, `Point.table`), the same wheel mapping and
+curvature-preserving saturation, the same noise stream per run
+(``default_rng([seed, NOISE_STREAM])``, three draws per tick) as the single modes.
+
+No series is kept: the summary figures of `mjchain.metrics.mode_metrics` are accumulated while
+the runs advance (maxima, first exceedances, final values), with only ``V`` and ``|v − vr|``
+stored per tick (for the decay-rate fit and the final speed gap), so memory is
+``2 × 8 bytes × ticks × runs``.
+
+The ``mujoco`` batch steps its physics through one interface, `Physics` (`make_physics`):
+``rollout`` (one `mujoco.rollout.Rollout` call per control tick over every run, a persistent
+thread pool, ``mjSTATE_FULLPHYSICS`` states) or ``threads`` (one ``MjData`` per run, threads
+around ``mj_step``, which releases the GIL). A GPU backend (MuJoCo Warp) would be a third
+`Physics`; nothing else changes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+
+from .controllers import Gains, control_law
+from .metrics import DIVERGE_FACTOR, SPEED_GAP_WINDOW
+from .scenario import Scenario
+from .transform import nearest_angle, wrap_angle
+
+__all__ = [
+    "BACKENDS",
+    "FIGURES",
+    "Physics",
+    "arc_step_arrays",
+    "batch_key",
+    "make_physics",
+    "run_batch",
+    "saturate_arrays",
+]
+
+BACKENDS = ("rollout", "threads")
+GAIN_FIELDS = ("k1", "k2", "k3", "K")
+BLOCK = 256  # ticks of reference table and noise prepared at a time
+TWO_PI = 2.0 * math.pi
+
+# The figures a batch reports per run (units: s, m, rad, rad/s; None where the single run's
+# summary has null), beside status, end_time and message.
+FIGURES = (
+    "final_position_error",
+    "final_heading_error",
+    "final_x",
+    "final_y",
+    "final_theta",
+    "lyapunov_initial",
+    "lyapunov_final",
+    "decay_rate",
+    "final_speed_gap",
+    "peaking_onset",
+    "control_spike_onset",
+    "max_control_deviation",
+    "max_oscillator_rate",
+    "saturated_ticks",
+)
+
+Progress = Callable[[int, int], None]  # (ticks done, ticks in total) of the batch
+
+
+def batch_key(scenario: Scenario, mode: str) -> str:
+    """What runs of one batch share: the scenario without its controller, start pose, noise,
+    seed, name and description (JSON text; equal keys batch together)."""
+    d = scenario.spec.model_dump(mode="json")
+    for k in ("name", "description", "seed", "controller", "robot", "modes", "ideal"):
+        d.pop(k, None)
+    d["mujoco"].pop("pose_noise")
+    if mode != "mujoco":
+        d.pop("mujoco")
+    d["_mode"] = mode
+    d["_model"] = str(scenario.model_path()) if mode == "mujoco" else None
+    d["_path"] = str(scenario.path.parent) if scenario.path is not None else None
+    return json.dumps(d, sort_keys=True)
+
+
+# --------------------------------------------------------------------------- array helpers
+
+
+def arc_step_arrays(x, y, theta, v, omega, h: float):
+    """`mjchain.kinematics.arc_step` on arrays (m, m, rad; m/s, rad/s; s): the same closed-form
+    arc and the same series below ``|ω h / 2| = 1e-6``."""
+    half = 0.5 * omega * h
+    chord = np.where(np.abs(half) > 1e-6, h * np.sin(half) / half, h * (1.0 - half * half / 6.0))
+    mid = theta + half
+    return x + v * chord * np.cos(mid), y + v * chord * np.sin(mid), theta + omega * h
+
+
+def saturate_arrays(wl, wr, limit: float):
+    """`mjchain.wheels.saturate` on arrays (rad/s): the pairs above ``limit`` scaled by one
+    factor each (the curvature kept), the larger wheel exactly at the limit. Returns
+    ``(wl, wr, saturated)``."""
+    al, ar = np.abs(wl), np.abs(wr)
+    peak = np.maximum(al, ar)
+    sat = peak > limit
+    if not sat.any():
+        return wl, wr, sat
+    scale = np.where(sat, limit / np.where(sat, peak, 1.0), 1.0)
+    sl, sr = np.where(sat, wl * scale, wl), np.where(sat, wr * scale, wr)
+    sl = np.where(sat & (al == peak), np.copysign(limit, wl), sl)
+    sr = np.where(sat & (ar == peak), np.copysign(limit, wr), sr)
+    return sl, sr, sat
+
+
+def _unwrap(previous, measured):
+    """`mjchain.transform.unwrap_step` on arrays: ``previous + remainder(measured − previous,
+    2π)`` (IEEE remainder by ``fmod``, exact, then the one exact correction into (−π, π])."""
+    w = np.fmod(measured - previous, TWO_PI)
+    w = np.where(w > math.pi, w - TWO_PI, np.where(w <= -math.pi, w + TWO_PI, w))
+    return previous + w
+
+
+# --------------------------------------------------------------------------- physics
+
+
+class Physics:
+    """A batch of robots stepped together: ``qpos`` (runs × nq, m and quaternions), ``qvel``
+    (runs × nv) and ``unstable`` (runs, bool: MuJoCo reset the state) after each
+    ``step(ctrl)`` with ``ctrl`` (runs × nu, rad/s) held over ``nstep`` physics steps."""
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    unstable: np.ndarray
+
+    def step(self, ctrl: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Keep only the runs ``rows`` (indices into the current runs)."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        pass
+
+
+_SPEC = None
+
+
+def _state_spec() -> int:
+    import mujoco
+
+    return int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+
+
+class RolloutPhysics(Physics):
+    """One `mujoco.rollout.Rollout` call per control tick over every run (a persistent pool of
+    ``nthread`` threads), ``mjSTATE_FULLPHYSICS`` states carried from call to call."""
+
+    def __init__(self, model, states: np.ndarray, nstep: int, nthread: int) -> None:
+        import mujoco
+        from mujoco import rollout
+
+        self.model, self.nstep = model, nstep
+        self.pool = rollout.Rollout(nthread=nthread)
+        self.datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
+        self.state = np.ascontiguousarray(states, dtype=float)
+        self.spec = _state_spec()
+        self._resize()
+
+    def _resize(self) -> None:
+        n, ns = self.state.shape
+        m = self.model
+        self.models = [m] * n
+        self.ctrl = np.zeros((n, self.nstep, m.nu))
+        self.out = np.empty((n, self.nstep, ns))
+        self._views()
+
+    def _views(self) -> None:
+        m = self.model
+        self.qpos = self.state[:, 1 : 1 + m.nq]
+        self.qvel = self.state[:, 1 + m.nq : 1 + m.nq + m.nv]
+        self.unstable = np.zeros(len(self.state), bool)
+
+    def step(self, ctrl: np.ndarray) -> None:
+        self.ctrl[:] = ctrl[:, None, :]
+        t_expected = self.state[:, 0] + self.nstep * self.model.opt.timestep
+        self.pool.rollout(
+            self.models,
+            self.datas,
+            self.state,
+            self.ctrl,
+            control_spec=int(__import__("mujoco").mjtState.mjSTATE_CTRL),
+            nstep=self.nstep,
+            skip_checks=True,
+            state=self.out,
+        )
+        self.state[:] = self.out[:, -1, :]
+        # an unstable step makes MuJoCo reset the data (time back to 0): the run diverged
+        self.unstable = np.abs(self.state[:, 0] - t_expected) > 0.5 * self.model.opt.timestep
+
+    def keep(self, rows: np.ndarray) -> None:
+        self.state = np.ascontiguousarray(self.state[rows])
+        self._resize()
+
+    def close(self) -> None:
+        self.pool.close()
+
+
+class ThreadPhysics(Physics):
+    """One ``MjData`` per run; ``nthread`` threads each step a share of them with ``mj_step``
+    (which releases the GIL)."""
+
+    def __init__(self, model, states: np.ndarray, nstep: int, nthread: int) -> None:
+        import mujoco
+
+        self.model, self.nstep, self.nthread = model, nstep, max(1, nthread)
+        spec = _state_spec()
+        self.datas = []
+        for s in states:
+            d = mujoco.MjData(model)
+            mujoco.mj_setState(model, d, s, spec)
+            mujoco.mj_forward(model, d)
+            self.datas.append(d)
+        self.pool = ThreadPoolExecutor(self.nthread) if self.nthread > 1 else None
+        self._read()
+
+    def _read(self) -> None:
+        import mujoco
+
+        self.qpos = np.array([d.qpos for d in self.datas]).reshape(len(self.datas), -1)
+        self.qvel = np.array([d.qvel for d in self.datas]).reshape(len(self.datas), -1)
+        bad = (
+            mujoco.mjtWarning.mjWARN_BADQACC,
+            mujoco.mjtWarning.mjWARN_BADQPOS,
+            mujoco.mjtWarning.mjWARN_BADQVEL,
+        )
+        self.unstable = np.array(
+            [any(d.warning[w].number for w in bad) for d in self.datas], bool
+        ).reshape(-1)
+
+    def _step_share(self, i: int) -> None:
+        import mujoco
+
+        m, n = self.model, self.nstep
+        for d in self.datas[i :: self.nthread]:
+            mujoco.mj_step(m, d, n)
+
+    def step(self, ctrl: np.ndarray) -> None:
+        for d, c in zip(self.datas, ctrl.tolist(), strict=True):
+            d.ctrl[:] = c
+        if self.pool is None:
+            self._step_share(0)
+        else:
+            list(self.pool.map(self._step_share, range(self.nthread)))
+        self._read()
+
+    def keep(self, rows: np.ndarray) -> None:
+        self.datas = [self.datas[i] for i in rows.tolist()]
+        self._read()
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown()
+
+
+def make_physics(
+    model, states: np.ndarray, nstep: int, nthread: int, backend: str = "rollout"
+) -> Physics:
+    """The batch's physics: robots starting from ``states`` (runs × ``mjSTATE_FULLPHYSICS``)."""
+    if backend == "rollout":
+        return RolloutPhysics(model, states, nstep, nthread)
+    if backend == "threads":
+        return ThreadPhysics(model, states, nstep, nthread)
+    raise ValueError(f"unknown physics backend {backend!r}; expected one of {BACKENDS}")
+
+
+# --------------------------------------------------------------------------- the batch loop
+
+
+class _Figures:
+    """The summary's figures, accumulated over the ticks for ``n`` runs (original indices)."""
+
+    def __init__(self, n: int, ticks: int) -> None:
+        self.max_rate = np.full(n, np.nan)
+        self.max_dev = np.full(n, np.nan)
+        self.onset = np.full(n, np.nan)
+        self.spike = np.full(n, np.nan)
+        self.V = np.full((ticks, n), np.nan)  # per tick: the decay-rate fit
+        self.gap = np.full((ticks, n), np.nan)  # per tick: |v − vr|
+        self.sat = np.zeros(n, np.int64)
+        self.last_sat = np.full(n, -1, np.int64)
+        self.end = np.full(n, -1, np.int64)  # the last recorded tick
+        self.status = ["ok"] * n
+        self.message = [""] * n
+        self.final = np.full((n, 6), np.nan)  # x, y, theta, xr, yr, thetar at the last tick
+
+
+def run_batch(
+    mode: str,
+    runs: Sequence[tuple[Scenario, int]],
+    *,
+    nthread: int = 1,
+    backend: str = "rollout",
+    progress: Progress | None = None,
+) -> tuple[list[dict[str, Any]], float]:
+    """Run ``runs`` (``(scenario, seed)`` pairs of one `batch_key`) in ``mode`` together.
+
+    Returns one outcome per run (``status``, ``end_time`` s, ``message`` and the `FIGURES`)
+    and the batch's wall time (s). A KeyboardInterrupt ends the runs still going
+    ``interrupted`` at their last tick. ``nthread`` and ``backend`` are the mujoco physics'.
+    """
+    if mode not in ("sampled", "mujoco"):
+        raise ValueError(f"no batched engine for mode {mode!r}")
+    keys = {batch_key(s, mode) for s, _ in runs}
+    if len(keys) != 1:
+        raise ValueError(f"runs of {len(keys)} different batch keys cannot run as one batch")
+    wall0 = time.perf_counter()
+    with np.errstate(all="ignore"):
+        fig = _loop(mode, runs, nthread, backend, progress)
+    wall = time.perf_counter() - wall0
+    return _outcomes(runs, fig, mode), wall
+
+
+def _loop(mode, runs, nthread, backend, progress) -> _Figures:
+    s0 = runs[0][0]
+    dt, n = s0.dt, s0.n_ticks
+    ref = s0.reference
+    a = s0.spec.analysis
+    settle, rate_thr, peak_thr = a.settle_time, a.rate_threshold, a.peak_threshold
+    N = len(runs)
+    fig = _Figures(N, n + 1)
+    ctrls = [s.controller for s, _ in runs]
+    g = [c.gains for c in ctrls]
+    gains = Gains(*(np.array([getattr(x, f) for x in g]) for f in ("k1", "k2", "k3", "K")))
+    r0 = ref.at(0.0)
+    starts = [s.spec.robot.start for s, _ in runs]
+    theta0 = np.array([nearest_angle(p.theta, r0.theta) for p in starts])
+    live = np.arange(N)  # original indices of the runs still going
+
+    mj = mode == "mujoco"
+    if mj:
+        phys, geo, _nstep, adr = _mujoco_setup(runs, nthread, backend)
+        r_w, b_w, limit = geo.wheel_radius, geo.track_width, geo.wheel_speed_limit
+        a_q = adr
+        true_theta = theta0.copy()
+        theta_m = np.full(N, r0.theta)
+        sp = np.array([s.spec.mujoco.pose_noise.position for s, _ in runs])
+        sh = np.array([s.spec.mujoco.pose_noise.heading for s, _ in runs])
+        from .modes.mujoco_mode import NOISE_STREAM
+
+        noisy = (sp > 0) | (sh > 0)
+        rngs = [
+            np.random.default_rng([seed, NOISE_STREAM]) if noisy[i] else None
+            for i, (_, seed) in enumerate(runs)
+        ]
+        latency = s0.spec.mujoco.latency_ticks
+        pending = [np.zeros((N, 2)) for _ in range(latency)]
+        noise = np.zeros((N, 0, 3))
+    else:
+        x = np.array([p.x for p in starts])
+        y = np.array([p.y for p in starts])
+        theta = theta0.copy()
+    bound = None
+    x2d = None
+    k0 = k1 = 0
+    refs: list = []
+    k = 0
+    try:
+        for k in range(n + 1):
+            t = k * dt
+            if k >= k1:
+                k0, k1 = k, k + BLOCK
+                refs = ref.table(k0, k1, dt)
+                if mj:
+                    noise = np.zeros((len(live), BLOCK, 3))
+                    for j, i in enumerate(live.tolist()):
+                        if rngs[i] is not None:
+                            noise[j] = rngs[i].standard_normal((BLOCK, 3))
+            xr, yr, thetar, vr, _omegar, x1r, x2r, x3r, u1r, u2r = refs[k - k0]
+            if mj:
+                q = phys.qpos
+                x, y = q[:, a_q], q[:, a_q + 1]
+                w, qx, qy, qz = q[:, a_q + 3], q[:, a_q + 4], q[:, a_q + 5], q[:, a_q + 6]
+                yaw = np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+                true_theta = _unwrap(true_theta, yaw)
+                e = noise[:, k - k0]
+                xm = x + sp * e[:, 0]
+                ym = y + sp * e[:, 1]
+                theta_m = _unwrap(theta_m, yaw + sh * e[:, 2])
+                th = true_theta
+            else:
+                xm, ym, theta_m = x, y, theta
+                th = theta
+            c, s = np.cos(theta_m), np.sin(theta_m)
+            x2, x3 = xm * c + ym * s, xm * s - ym * c
+            x1e, x2e, x3e = theta_m - x1r, x2 - x2r, x3 - x3r
+            if x2d is None:
+                x2d = np.array(
+                    [
+                        ctrls[i].initial_x2d(float(x1e[i]), float(x2e[i]), float(x3e[i]))
+                        for i in range(N)
+                    ]
+                )
+            u1, u2, x2d_dot, V, _W, _z, _e2, rate = control_law(
+                x1e, x2e, x3e, x2r, u1r, u2r, x2d, gains
+            )
+            x2d = x2d + x2d_dot * dt
+            v = u2 + u1 * x3
+            omega = u1
+            err = np.hypot(x - xr, y - yr)
+            if bound is None:
+                e0 = np.where(np.isfinite(err), err, 0.0)
+                de = np.array([s.spec.analysis.diverge_error for s, _ in runs], dtype=float)
+                bound = np.where(np.isnan(de), np.inf, np.maximum(DIVERGE_FACTOR * e0, de))
+            fig.V[k, live] = V
+            fig.gap[k, live] = np.abs(v - vr)
+            if mj:
+                wl = (v - 0.5 * omega * b_w) / r_w
+                wr = (v + 0.5 * omega * b_w) / r_w
+                state = q.sum(1) + phys.qvel.sum(1) + (wl + wr + x + y)
+                finite = np.isfinite(state)
+                if not finite.all():
+                    finite = np.isfinite(wl) & np.isfinite(wr) & np.isfinite(x) & np.isfinite(y)
+                    finite &= np.isfinite(q).all(1) & np.isfinite(phys.qvel).all(1)
+                wl, wr, sat = saturate_arrays(wl, wr, limit)
+                if sat.any():
+                    si = live[sat & finite]
+                    fig.sat[si] += 1
+                    fig.last_sat[si] = k
+                bad_control = ~finite | phys.unstable
+            else:
+                s_ = v + omega + x2d
+                bad_control = ~np.isfinite(s_)
+                if bad_control.any():
+                    bad_control = ~(np.isfinite(v) & np.isfinite(omega) & np.isfinite(x2d))
+            if t >= settle:
+                arate = np.abs(rate)
+                dev = np.maximum(np.abs(u1 - u1r), np.abs(u2 - u2r))
+                if bad_control.any():
+                    arate = np.where(np.isfinite(arate), arate, np.nan)
+                    dev = np.where(np.isfinite(dev), dev, np.nan)
+                fig.max_rate[live] = np.fmax(fig.max_rate[live], arate)
+                fig.max_dev[live] = np.fmax(fig.max_dev[live], dev)
+                hit = arate > rate_thr
+                if hit.any():
+                    new = live[hit]
+                    new = new[np.isnan(fig.onset[new])]
+                    fig.onset[new] = t
+                hit = dev > peak_thr
+                if hit.any():
+                    new = live[hit]
+                    new = new[np.isnan(fig.spike[new])]
+                    fig.spike[new] = t
+            runaway = err > bound[live]
+            stop = runaway | bad_control
+            if k == n or stop.any():
+                done = np.flatnonzero(stop) if k < n else np.arange(len(live))
+                for j in done.tolist():
+                    i = int(live[j])
+                    fig.end[i] = k
+                    fig.final[i] = (x[j], y[j], th[j], xr, yr, thetar)
+                    if runaway[j]:
+                        fig.status[i] = "diverged"
+                        fig.message[i] = (
+                            f"runaway: position error {err[j]:.4g} m above "
+                            f"max({DIVERGE_FACTOR:g} × initial error, analysis.diverge_error "
+                            f"{runs[i][0].spec.analysis.diverge_error:g} m) = "
+                            f"{bound[i]:.4g} m at t = {t:.6g} s"
+                        )
+                    elif bad_control[j]:
+                        fig.status[i] = "diverged"
+                        why = (
+                            "MuJoCo instability (the state was reset)"
+                            if mj and phys.unstable[j]
+                            else "non-finite state or command"
+                            if mj
+                            else "non-finite control"
+                        )
+                        fig.message[i] = f"{why} at t = {t:.6g} s"
+                if k == n:
+                    break
+                keep = np.flatnonzero(~stop)
+                if keep.size == 0:
+                    break
+                live = live[keep]
+                x, y, x2d = x[keep], y[keep], x2d[keep]
+                v, omega = v[keep], omega[keep]
+                gains = Gains(*(np.asarray(getattr(gains, f))[keep] for f in GAIN_FIELDS))
+                if mj:
+                    true_theta, theta_m = true_theta[keep], theta_m[keep]
+                    sp, sh, noise = sp[keep], sh[keep], noise[keep]
+                    wl, wr = wl[keep], wr[keep]
+                    pending = [p[keep] for p in pending]
+                    phys.keep(keep)
+                else:
+                    theta = theta[keep]
+            if mj:
+                cmd = np.stack([wl, wr], axis=1)
+                if latency:
+                    pending.append(cmd)
+                    cmd = pending.pop(0)
+                phys.step(cmd)
+            else:
+                x, y, theta = arc_step_arrays(x, y, theta, v, omega, dt)
+            if progress is not None and k % BLOCK == BLOCK - 1:
+                progress(k + 1, n + 1)
+    except KeyboardInterrupt:
+        for i in live.tolist():
+            if fig.end[i] < 0:
+                fig.status[i] = "interrupted"
+                fig.message[i] = f"interrupted at t = {k * dt:.6g} s"
+                fig.end[i] = max(k - 1, 0)
+    finally:
+        if mj:
+            phys.close()
+    if progress is not None:
+        progress(n + 1, n + 1)
+    fig.dt = dt
+    fig.fit_settle = settle
+    return fig
+
+
+def _mujoco_setup(runs, nthread, backend):
+    import mujoco
+
+    from .modes.mujoco_mode import load_robot, steps_per_tick
+    from .robot import BASE_SITE, ROOT_JOINT
+
+    s0 = runs[0][0]
+    robot = load_robot(s0)
+    model = robot.model
+    if np.any(model.site(BASE_SITE).pos):
+        raise ValueError("the batched mujoco mode needs the base site at the chassis origin")
+    nstep = steps_per_tick(s0, robot.timestep)
+    spec = _state_spec()
+    states = np.empty((len(runs), mujoco.mj_stateSize(model, spec)))
+    for i, (s, _) in enumerate(runs):
+        p = s.spec.robot.start
+        robot.reset(p.x, p.y, p.theta)
+        mujoco.mj_getState(model, robot.data, states[i], spec)
+    adr = int(model.joint(ROOT_JOINT).qposadr[0])
+    from .robot import WHEEL_MOTORS
+
+    order = [int(model.actuator(j).id) for j in WHEEL_MOTORS]
+    if order != [0, 1] or model.nu != 2:
+        raise ValueError("the batched mujoco mode needs the two wheel motors as controls 0, 1")
+    return make_physics(model, states, nstep, nthread, backend), robot.geometry, nstep, adr
+
+
+def _none(v) -> float | None:
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
+    dt = fig.dt
+    ticks = fig.V.shape[0]
+    t = np.arange(ticks, dtype=np.int64) * dt
+    out = []
+    V, gap = fig.V, fig.gap
+    for i in range(len(runs)):
+        e = int(fig.end[i])
+        row: dict[str, Any] = {
+            "status": fig.status[i],
+            "end_time": float(t[max(e, 0)]),
+            "message": fig.message[i],
+        }
+        if e < 0:
+            out.append(row)
+            continue
+        xf, yf, thf, xr, yr, thr = fig.final[i].tolist()
+        fit_from = fig.fit_settle
+        if mode == "mujoco" and fig.last_sat[i] >= 0:
+            fit_from = max(fit_from, float(t[fig.last_sat[i]]) + 1.0)
+        tt, vv = t[: e + 1], V[: e + 1, i]
+        sel = (tt >= fit_from) & np.isfinite(vv) & (vv > 0)
+        decay = None
+        if sel.sum() >= 2:
+            decay = _none(-np.polyfit(tt[sel], np.log(vv[sel]), 1)[0])
+        gg = gap[: e + 1, i][tt >= tt[-1] - SPEED_GAP_WINDOW]
+        gg = gg[np.isfinite(gg)]
+        row.update(
+            final_position_error=_none(math.hypot(xf - xr, yf - yr)),
+            final_heading_error=_none(wrap_angle(thf - thr)) if math.isfinite(thf) else None,
+            final_x=_none(xf),
+            final_y=_none(yf),
+            final_theta=_none(wrap_angle(thf)) if math.isfinite(thf) else None,
+            lyapunov_initial=_none(V[0, i]),
+            lyapunov_final=_none(V[e, i]),
+            decay_rate=decay,
+            final_speed_gap=_none(np.mean(gg)) if gg.size else None,
+            peaking_onset=_none(fig.onset[i]),
+            control_spike_onset=_none(fig.spike[i]),
+            max_control_deviation=_none(fig.max_dev[i]),
+            max_oscillator_rate=_none(fig.max_rate[i]),
+            saturated_ticks=int(fig.sat[i]) if mode == "mujoco" else None,
+        )
+        out.append(row)
+    return out

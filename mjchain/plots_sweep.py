@@ -1,0 +1,166 @@
+"""A sweep's figure (``DIR/figure.png``, headless Agg): the shape follows the sweep's axes.
+
+- seeds alone (no grid axis): a histogram of the peaking onset per mode, the runs that never
+  peak counted beside it;
+- one axis: the median onset (5–95 % band over the seeds) and the median final position error
+  against the axis values, one line per mode;
+- two axes (or more: the first two, the rest pooled): heatmaps of the median onset and of the
+  median final error per mode.
+
+Every axes carries a ``gid`` naming its panel (``hist-<mode>``, ``onset``, ``error``,
+``onset-<mode>``, ``error-<mode>``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .plots import MODE_STYLE
+
+__all__ = ["plot_sweep"]
+
+DPI = 110
+
+
+def _num(v: Any) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return math.nan
+    return f
+
+
+def _label(v: Any) -> str:
+    return (
+        json.dumps(v)
+        if isinstance(v, dict | list)
+        else f"{v:g}"
+        if isinstance(v, float)
+        else str(v)
+    )
+
+
+def plot_sweep(sweep, rows: list[dict[str, Any]], out: Path) -> Path:
+    """Draw ``rows`` (`mjchain.sweep.run_sweep`'s) of ``sweep`` into the PNG ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    axes = list(sweep.axes)
+    modes = list(sweep.modes)
+    title = f"{sweep.spec.name}: {sweep.spec.description}".strip(": ")
+    if not axes:
+        fig, ax = plt.subplots(1, len(modes), figsize=(5.0 * len(modes), 3.6), squeeze=False)
+        for a, mode in zip(ax[0], modes, strict=True):
+            on = np.array([_num(r["peaking_onset"]) for r in rows if r["mode"] == mode])
+            never = int(np.sum(np.isnan(on)))
+            fin = on[np.isfinite(on)]
+            a.set_gid(f"hist-{mode}")
+            if fin.size:
+                a.hist(fin, bins=min(30, max(5, fin.size // 5)), color=MODE_STYLE[mode]["color"])
+                q5, q50, q95 = np.percentile(fin, [5, 50, 95])
+                a.axvline(q50, color="k", lw=1)
+                a.axvspan(q5, q95, color="k", alpha=0.08)
+                a.set_title(
+                    f"{mode}: median {q50:.2f} s, 5–95 % {q5:.2f}–{q95:.2f} s\n"
+                    f"{fin.size} peaked, {never} never",
+                    fontsize=9,
+                )
+            else:
+                a.set_title(f"{mode}: no run peaked ({never} runs)", fontsize=9)
+            a.set_xlabel("peaking onset (s)")
+            a.set_ylabel("runs")
+    elif len(axes) == 1:
+        axis = axes[0]
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(10.0, 3.8))
+        a1.set_gid("onset")
+        a2.set_gid("error")
+        values = [p.values[axis] for p in sweep.points]
+        xs = np.array([_num(v) for v in values])
+        categorical = not np.all(np.isfinite(xs))
+        if categorical:
+            xs = np.arange(len(values), dtype=float)
+        for mode in modes:
+            st = MODE_STYLE[mode]
+            med, lo, hi, err = [], [], [], []
+            for p in sweep.points:
+                mine = [r for r in rows if r["mode"] == mode and r["point"] == p.index]
+                on = np.array([_num(r["peaking_onset"]) for r in mine])
+                fe = np.array([_num(r["final_position_error"]) for r in mine])
+                fin = on[np.isfinite(on)]
+                q = np.percentile(fin, [5, 50, 95]) if fin.size else [np.nan] * 3
+                lo.append(q[0])
+                med.append(q[1])
+                hi.append(q[2])
+                fe = fe[np.isfinite(fe)]
+                err.append(np.median(fe) if fe.size else np.nan)
+            a1.plot(xs, med, marker="o", color=st["color"], label=mode)
+            a1.fill_between(xs, lo, hi, color=st["color"], alpha=0.15)
+            a2.plot(xs, err, marker="o", color=st["color"], label=mode)
+        for a, ylab in (
+            (a1, "peaking onset (s), median, 5–95 %"),
+            (a2, "final position error (m)"),
+        ):
+            a.set_xlabel(axis)
+            a.set_ylabel(ylab, fontsize=8)
+            if categorical:
+                a.set_xticks(xs, [_label(v) for v in values], fontsize=7)
+            a.legend(fontsize=8)
+        a2.set_yscale("log")
+    else:
+        ax0, ax1 = axes[0], axes[1]
+        v0 = list(dict.fromkeys(p.values[ax0] for p in sweep.points))
+        v1 = list(dict.fromkeys(p.values[ax1] for p in sweep.points))
+        fig, ax = plt.subplots(len(modes), 2, figsize=(10.0, 3.6 * len(modes)), squeeze=False)
+        for row_ax, mode in zip(ax, modes, strict=True):
+            for a, key, what in (
+                (row_ax[0], "peaking_onset", "onset"),
+                (row_ax[1], "final_position_error", "error"),
+            ):
+                grid = np.full((len(v0), len(v1)), np.nan)
+                for i, a0 in enumerate(v0):
+                    for j, a1 in enumerate(v1):
+                        vals = np.array(
+                            [
+                                _num(r[key])
+                                for r in rows
+                                if r["mode"] == mode and r[ax0] == a0 and r[ax1] == a1
+                            ]
+                        )
+                        vals = vals[np.isfinite(vals)]
+                        if vals.size:
+                            grid[i, j] = np.median(vals)
+                data = np.log10(grid) if what == "error" else grid
+                im = a.imshow(data, origin="lower", aspect="auto", cmap="viridis")
+                a.set_gid(f"{what}-{mode}")
+                a.set_xticks(range(len(v1)), [_label(v) for v in v1], fontsize=7)
+                a.set_yticks(range(len(v0)), [_label(v) for v in v0], fontsize=7)
+                a.set_xlabel(ax1)
+                a.set_ylabel(ax0)
+                a.set_title(
+                    f"{mode}: median "
+                    + (
+                        "peaking onset (s; blank: none)"
+                        if what == "onset"
+                        else "log10 final error (m)"
+                    ),
+                    fontsize=9,
+                )
+                for i in range(len(v0)):
+                    for j in range(len(v1)):
+                        if np.isfinite(grid[i, j]):
+                            txt = f"{grid[i, j]:.1f}" if what == "onset" else f"{grid[i, j]:.1e}"
+                            a.text(j, i, txt, ha="center", va="center", fontsize=6, color="w")
+                fig.colorbar(im, ax=a)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    out = Path(out)
+    fig.savefig(out, dpi=DPI)
+    plt.close(fig)
+    return out

@@ -1,0 +1,817 @@
+"""Sweeps: a base scenario, axes of overrides and seeds, thousands of runs (SPEC §9).
+
+A sweep file (YAML, in ``scenarios/sweeps/``)::
+
+    name: peaking-seeds
+    description: Peaking onset over noise seeds, paper Fig. 2 circle, full setting
+    base: ../peaking/circle-full.yaml       # a scenario file, relative to the sweep file
+    modes: [sampled, mujoco]                # optional; default the base's modes
+    grid:                                   # optional; the cartesian product of these
+      controller.k1: [0.15, 0.2, 0.3]
+      control_rate: [50.0, 100.0, 200.0]
+    seeds: 200                              # optional: seeds 0..199, or a list
+
+is validated as strictly as a scenario before anything runs (`load_sweep`): every axis must be
+a path of the scenario schema, every value must make a valid scenario (the scenario's own
+checks: gains, a control period the physics timestep divides, …); any mistake is a
+`SweepError` naming the sweep file, the axis, the value and the scenario's error.
+
+`run_sweep` runs every grid point × seed in every mode: the ``sampled`` and ``mujoco`` runs
+advance together in batches (`mjchain.batch`), the ``ideal`` runs one per worker process, and
+with ``dask`` the chunks go to a `dask.distributed` scheduler. It writes ``DIR/runs.csv`` (one
+row per run and mode), ``DIR/sweep.json`` (the sweep, versions, counts, wall times) and
+``DIR/figure.png``. SIGINT/SIGTERM stop it as they stop a suite: the runs going end
+``interrupted``, the rest are not started, the tables are written, and ``resume=True`` runs
+only the rows that are missing or interrupted.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import hashlib
+import io
+import itertools
+import json
+import math
+import os
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import Field, ValidationError, field_validator
+
+from .scenario import (
+    MSG_FIELD,
+    MSG_FILE,
+    Scenario,
+    ScenarioError,
+    _compose,
+    _construct,
+    _format_validation,
+    _Model,
+    scenario_json_schema,
+)
+
+__all__ = [
+    "CHUNK_RUNS",
+    "MAX_RUNS",
+    "RUN_COLUMNS",
+    "Sweep",
+    "SweepError",
+    "SweepFile",
+    "SweepResult",
+    "load_sweep",
+    "run_chunk",
+    "run_sweep",
+]
+
+SWEEP_FORMAT = 1
+MAX_RUNS = 1_000_000  # grid points × seeds × modes
+MAX_FILE_BYTES = 1 << 20
+# Runs per batch: enough to amortise the per-tick Python over the array (sampled) or over the
+# physics (mujoco); bounded so that a batch's per-tick V and |v − vr| stay small
+# (2 × 8 bytes × ticks × runs: 96 MB for 2,000 runs of 30 s at 100 Hz).
+CHUNK_RUNS = {"sampled": 2000, "mujoco": 256, "ideal": 1}
+NOT_AXES = ("name", "modes", "description")
+
+MSG_AXIS = (
+    "{file}: grid.{axis}: expected a path of the scenario schema (see `mjchain schema`), "
+    "got '{axis}'{why}"
+)
+MSG_VALUE = "{file}: grid.{axis} = {value}: makes an invalid scenario: {error}"
+
+RUN_COLUMNS = (
+    "run",
+    "point",
+    # the axes' columns go here
+    "seed",
+    "mode",
+    "status",
+    "end_time",
+    "final_position_error",
+    "final_heading_error",
+    "peaking_onset",
+    "control_spike_onset",
+    "max_control_deviation",
+    "max_oscillator_rate",
+    "lyapunov_initial",
+    "lyapunov_final",
+    "decay_rate",
+    "final_speed_gap",
+    "saturated_ticks",
+    "final_x",
+    "final_y",
+    "final_theta",
+    "message",
+)
+
+
+class SweepError(ScenarioError):
+    """A sweep file is unreadable or invalid (exit code 2, no traceback)."""
+
+
+# --------------------------------------------------------------------------- the file
+
+
+class SweepFile(_Model):
+    """The YAML document of a sweep."""
+
+    name: Annotated[str, Field(strict=True, pattern=r"^[a-z0-9_-]+$", max_length=100)]
+    description: Annotated[str, Field(strict=True)] = ""
+    base: Annotated[str, Field(strict=True, min_length=1)] = Field(
+        description="a scenario file, relative to the sweep file"
+    )
+    modes: (
+        Annotated[tuple[Literal["ideal", "sampled", "mujoco"], ...], Field(min_length=1)] | None
+    ) = None
+    grid: dict[str, Annotated[list[Any], Field(min_length=1)]] | None = None
+    seeds: (
+        Annotated[int, Field(strict=True, ge=1, le=MAX_RUNS)]
+        | Annotated[list[Annotated[int, Field(strict=True, ge=0)]], Field(min_length=1)]
+        | None
+    ) = None
+
+    @field_validator("modes")
+    @classmethod
+    def _distinct_modes(cls, modes):
+        if modes is not None and len(set(modes)) != len(modes):
+            raise ValueError(f"each mode at most once, got {list(modes)}")
+        return modes
+
+    @field_validator("seeds")
+    @classmethod
+    def _distinct_seeds(cls, seeds):
+        if isinstance(seeds, list) and len(set(seeds)) != len(seeds):
+            raise ValueError("distinct seeds")
+        return seeds
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One grid point: its axis values and the scenario they make."""
+
+    index: int
+    values: dict[str, Any]
+    scenario: Scenario
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep: its points × seeds, in ``modes``."""
+
+    spec: SweepFile
+    path: Path
+    text: str
+    sha256: str
+    base_path: Path
+    points: tuple[SweepPoint, ...]
+    seeds: tuple[int, ...] | None  # None: each point's own seed
+    modes: tuple[str, ...]
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        return tuple(self.spec.grid or ())
+
+    def runs(self) -> list[tuple[int, SweepPoint, int]]:
+        """``(run index, point, seed)`` in order: points first, then seeds."""
+        out = []
+        for p in self.points:
+            for seed in self.seeds if self.seeds is not None else (p.scenario.spec.seed,):
+                out.append((len(out), p, seed))
+        return out
+
+
+def _schema_has(schema: dict, node: dict, path: list[str]) -> bool:
+    """Whether ``path`` leads somewhere in JSON-schema ``node`` (through refs and unions)."""
+    if "$ref" in node:
+        node = schema["$defs"][node["$ref"].rsplit("/", 1)[-1]]
+    if not path:
+        return True
+    for alt in node.get("anyOf", []) + node.get("oneOf", []):
+        if _schema_has(schema, alt, path):
+            return True
+    props = node.get("properties", {})
+    return path[0] in props and _schema_has(schema, props[path[0]], path[1:])
+
+
+def _set_path(data: dict, path: list[str], value: Any) -> None:
+    node = data
+    for key in path[:-1]:
+        nxt = node.get(key)
+        if not isinstance(nxt, dict):
+            nxt = node[key] = {}
+        node = nxt
+    node[path[-1]] = copy.deepcopy(value)
+
+
+def _show(value: Any) -> str:
+    text = json.dumps(value, ensure_ascii=False) if not isinstance(value, str) else repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def load_sweep(path: Path | str) -> Sweep:
+    """Read and validate a sweep file and every scenario it makes. Raises `SweepError`."""
+    path = Path(path)
+    label = str(path)
+    try:
+        if path.is_dir():
+            raise SweepError(MSG_FILE.format(file=label, problem="is a directory, not a file"))
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise SweepError(
+                MSG_FILE.format(file=label, problem=f"expected at most {MAX_FILE_BYTES} bytes")
+            )
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SweepError(MSG_FILE.format(file=label, problem="no such file")) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SweepError(MSG_FILE.format(file=label, problem=f"cannot be read: {exc}")) from None
+    try:
+        node = _compose(text, label)
+        data = _construct(node, label)
+    except ScenarioError as exc:
+        raise SweepError(str(exc)) from None
+    try:
+        spec = SweepFile.model_validate(data)
+    except ValidationError as exc:
+        raise SweepError(_format_validation(exc, label, node)) from None
+
+    base_path = (path.parent / spec.base).resolve()
+    from .scenario import load_scenario
+
+    try:
+        base = load_scenario(base_path)
+    except ScenarioError as exc:
+        raise SweepError(
+            MSG_FIELD.format(
+                file=label, field="base", where="", expected="a valid scenario file", got=exc
+            )
+        ) from None
+    base_data = _construct(_compose(base.text, str(base_path)), str(base_path))
+    modes = spec.modes if spec.modes is not None else base.modes
+
+    grid = spec.grid or {}
+    schema = scenario_json_schema()
+    for axis in grid:
+        keys = axis.split(".")
+        why = ""
+        if keys[0] in NOT_AXES:
+            why = f" ('{keys[0]}' is the sweep's own)"
+        if why or not all(keys) or not _schema_has(schema, schema, keys):
+            raise SweepError(MSG_AXIS.format(file=label, axis=axis, why=why))
+    if "seed" in grid and spec.seeds is not None:
+        raise SweepError(
+            MSG_FIELD.format(
+                file=label,
+                field="seeds",
+                where="",
+                expected="seeds or a grid axis 'seed', not both",
+                got="both",
+            )
+        )
+    seeds = (
+        tuple(range(spec.seeds))
+        if isinstance(spec.seeds, int)
+        else tuple(spec.seeds)
+        if spec.seeds is not None
+        else None
+    )
+    npoints = math.prod(len(v) for v in grid.values())
+    total = npoints * (len(seeds) if seeds else 1) * len(modes)
+    if total > MAX_RUNS:
+        raise SweepError(
+            MSG_FILE.format(file=label, problem=f"expected at most {MAX_RUNS} runs, got {total}")
+        )
+
+    # each value alone first: the error names the value that is wrong
+    for axis, values in grid.items():
+        for value in values:
+            d = copy.deepcopy(base_data)
+            _set_path(d, axis.split("."), value)
+            _check_point(d, base_path, label, {axis: value}, modes)
+    points = []
+    for i, combo in enumerate(itertools.product(*grid.values())):
+        values = dict(zip(grid, combo, strict=True))
+        d = copy.deepcopy(base_data)
+        for axis, value in values.items():
+            _set_path(d, axis.split("."), value)
+        points.append(SweepPoint(i, values, _check_point(d, base_path, label, values, modes)))
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    return Sweep(spec, path, text, digest, base_path, tuple(points), seeds, tuple(modes))
+
+
+def _check_point(data, base_path: Path, label: str, values: dict, modes) -> Scenario:
+    try:
+        s = Scenario.from_data(data, base_path, str(base_path))
+        s.check_mujoco(tuple(modes))
+        return s
+    except ScenarioError as exc:
+        axis = ", ".join(values) if values else "(base)"
+        value = ", ".join(_show(v) for v in values.values())
+        raise SweepError(MSG_VALUE.format(file=label, axis=axis, value=value, error=exc)) from None
+
+
+# --------------------------------------------------------------------------- running
+
+
+def run_chunk(
+    mode: str, runs: list[tuple[Scenario, int]], nthread: int = 1, backend: str = "rollout"
+) -> tuple[list[dict[str, Any]], float]:
+    """Run one chunk of a sweep (runs of one batch key, or one ideal run): the outcomes and the
+    chunk's own wall time (s). Picklable: what a process or a Dask worker executes."""
+    if mode == "ideal":
+        return _run_ideal(runs)
+    from .batch import run_batch
+
+    return run_batch(mode, runs, nthread=nthread, backend=backend)
+
+
+def _with_seed(scenario: Scenario, seed: int) -> Scenario:
+    if scenario.spec.seed == seed:
+        return scenario
+    data = yaml.safe_load(scenario.text)
+    data["seed"] = seed
+    return Scenario.from_data(data, scenario.path, str(scenario.path))
+
+
+def _run_ideal(runs) -> tuple[list[dict[str, Any]], float]:
+    from .runner import run_scenario
+
+    t0 = time.perf_counter()
+    out = []
+    for scenario, seed in runs:
+        s = _with_seed(scenario, seed)
+        res = run_scenario(s, ("ideal",))
+        m = res.summary()["modes"]["ideal"]
+        lyap = m.get("lyapunov", {})
+        pose = m.get("final_pose", {})
+        out.append(
+            {
+                "status": m["status"],
+                "end_time": m["end_time"],
+                "message": m.get("message", ""),
+                "final_position_error": m.get("final_position_error"),
+                "final_heading_error": m.get("final_heading_error"),
+                "final_x": pose.get("x"),
+                "final_y": pose.get("y"),
+                "final_theta": pose.get("theta"),
+                "lyapunov_initial": lyap.get("initial"),
+                "lyapunov_final": lyap.get("final"),
+                "decay_rate": lyap.get("decay_rate"),
+                "final_speed_gap": m.get("final_speed_gap"),
+                "peaking_onset": m.get("peaking_onset"),
+                "control_spike_onset": m.get("control_spike_onset"),
+                "max_control_deviation": m.get("max_control_deviation"),
+                "max_oscillator_rate": m.get("max_oscillator_rate"),
+                "saturated_ticks": None,
+            }
+        )
+    return out, time.perf_counter() - t0
+
+
+@dataclass
+class Chunk:
+    mode: str
+    items: list[tuple[int, SweepPoint, int]]  # (run, point, seed)
+
+    def payload(self) -> list[tuple[Scenario, int]]:
+        return [(p.scenario, seed) for _, p, seed in self.items]
+
+
+def plan_chunks(
+    sweep: Sweep, todo: set[tuple[int, str]], chunk_runs: dict[str, int] | None = None
+) -> list[Chunk]:
+    """The runs ``todo`` ((run, mode) pairs) grouped into batches of one key, in run order."""
+    from .batch import batch_key
+
+    sizes = chunk_runs or CHUNK_RUNS
+    chunks: list[Chunk] = []
+    for mode in sweep.modes:
+        groups: dict[str, list] = {}
+        for item in sweep.runs():
+            if (item[0], mode) not in todo:
+                continue
+            key = batch_key(item[1].scenario, mode) if mode != "ideal" else str(item[0])
+            groups.setdefault(key, []).append(item)
+        for items in groups.values():
+            size = sizes[mode]
+            for i in range(0, len(items), size):
+                chunks.append(Chunk(mode, items[i : i + size]))
+    return chunks
+
+
+@dataclass
+class SweepResult:
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    interrupted: bool = False
+    wall_time: float = 0.0
+    batch_wall_time: dict[str, float] = field(default_factory=dict)
+    kept: int = 0
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+class _Progress:
+    """A bar with the runs done and an ETA (on stderr; one line per chunk if not a terminal)."""
+
+    def __init__(self, total: int, stream=sys.stderr) -> None:
+        self.total, self.done, self.stream = total, 0.0, stream
+        self.tty = getattr(stream, "isatty", lambda: False)()
+        self.t0 = time.perf_counter()
+        self.last = 0.0
+
+    def show(self, done: float, force: bool = False) -> None:
+        self.done = done
+        now = time.perf_counter()
+        if not force and (not self.tty or now - self.last < 0.2):
+            return
+        self.last = now
+        elapsed = now - self.t0
+        frac = done / max(self.total, 1)
+        eta = elapsed * (1 - frac) / frac if frac > 0 else float("nan")
+        filled = round(24 * frac)
+        bar = "#" * filled + "." * (24 - filled)
+        line = f"[{bar}] {done:.0f}/{self.total} runs  {elapsed:6.1f}s  ETA {eta:6.1f}s"
+        self.stream.write(("\r\x1b[2K" if self.tty else "") + line + ("" if self.tty else "\n"))
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _read_rows(out_dir: Path, sweep: Sweep) -> dict[tuple[int, str], dict[str, Any]]:
+    """The rows of a previous run of the same sweep (same file hash) that finished."""
+    try:
+        info = json.loads((out_dir / "sweep.json").read_text())
+        if info.get("format") != SWEEP_FORMAT or info.get("sha256") != sweep.sha256:
+            return {}
+        if info.get("base_sha256") != _base_sha(sweep):
+            return {}
+        with open(out_dir / "runs.csv", newline="") as f:
+            rows = list(csv.DictReader(f))
+    except (OSError, ValueError, KeyError):
+        return {}
+    runs = {run: (point, seed) for run, point, seed in sweep.runs()}
+    kept = {}
+    for r in rows:
+        try:
+            run, mode = int(r["run"]), r["mode"]
+            point, seed = runs[run]
+            if r["status"] not in ("ok", "diverged", "stalled") or mode not in sweep.modes:
+                continue
+            if int(r["point"]) != point.index or int(r["seed"]) != seed:
+                continue
+            outcome: dict[str, Any] = {
+                "status": r["status"],
+                "end_time": float(r["end_time"]),
+                "message": r.get("message", ""),
+            }
+            for k in RUN_COLUMNS[RUN_COLUMNS.index("final_position_error") : -1]:
+                v = r.get(k, "")
+                outcome[k] = None if v == "" else int(v) if k == "saturated_ticks" else float(v)
+        except (KeyError, ValueError, TypeError):
+            continue
+        kept[(run, mode)] = _row(sweep, run, point, seed, mode, outcome)
+    return kept
+
+
+def _base_sha(sweep: Sweep) -> str:
+    return hashlib.sha256(sweep.base_path.read_bytes()).hexdigest()
+
+
+def _columns(sweep: Sweep) -> list[str]:
+    return [*RUN_COLUMNS[:2], *sweep.axes, *RUN_COLUMNS[2:]]
+
+
+def _cell(v: Any) -> Any:
+    if v is None:
+        return ""
+    if isinstance(v, dict | list):
+        return json.dumps(v)
+    if isinstance(v, bool):
+        return str(v).lower()
+    return v
+
+
+def write_rows(path: Path, columns: list[str], rows: list[dict[str, Any]]) -> None:
+    """``runs.csv``: full precision (repr of floats), sorted by run then mode order."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n", extrasaction="ignore")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: _cell(r.get(k)) for k in columns})
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(buf.getvalue())
+    tmp.replace(path)
+
+
+def _row(sweep: Sweep, run: int, point: SweepPoint, seed: int, mode: str, outcome) -> dict:
+    row: dict[str, Any] = {"run": run, "point": point.index, "seed": seed, "mode": mode}
+    row.update(point.values)
+    row.update(outcome)
+    return row
+
+
+def run_sweep(
+    sweep: Sweep,
+    out_dir: Path | str,
+    *,
+    jobs: int | None = None,
+    dask: str | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    backend: str = "rollout",
+    chunk_runs: dict[str, int] | None = None,
+    log_runs: int = 0,
+) -> SweepResult:
+    """Run ``sweep`` into ``out_dir`` (see the module docstring). ``jobs``: threads of the mujoco
+    physics and processes of the ideal runs (default: cores); ``dask``: a scheduler address or
+    ``"local"`` (a `LocalCluster` of ``jobs`` workers, default 2); ``log_runs``: keep the
+    full logs (``logs/``) of that many runs per mode, the worst by final position error."""
+    from .runner import versions
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if not resume:  # a fresh sweep: nothing of an earlier one stays
+        import shutil
+
+        for old in ("runs.csv", "sweep.json", "figure.png"):
+            (out_dir / old).unlink(missing_ok=True)
+        shutil.rmtree(out_dir / "logs", ignore_errors=True)
+    jobs = jobs or os.cpu_count() or 1
+    columns = _columns(sweep)
+    runs = sweep.runs()
+    kept = _read_rows(out_dir, sweep) if resume else {}
+    todo = {(r, m) for r, _, _ in runs for m in sweep.modes} - set(kept)
+    chunks = plan_chunks(sweep, todo, chunk_runs)
+    if dask is not None:
+        chunks = _split_for_dask(chunks)
+    result = SweepResult(kept=len(kept))
+    done_rows: dict[tuple[int, str], dict[str, Any]] = dict(kept)
+    bar = _Progress(len(todo)) if progress else None
+    if bar and resume:
+        bar.stream.write(f"resuming: {len(kept)} finished row(s) kept, {len(todo)} to run\n")
+    t0 = time.perf_counter()
+    walls: dict[str, float] = {}
+    finished = [0]
+
+    def record(chunk: Chunk, outcomes, wall: float) -> None:
+        walls[chunk.mode] = walls.get(chunk.mode, 0.0) + wall
+        for (run, point, seed), o in zip(chunk.items, outcomes, strict=True):
+            done_rows[(run, chunk.mode)] = _row(sweep, run, point, seed, chunk.mode, o)
+        finished[0] += len(chunk.items)
+        if bar:
+            bar.show(finished[0], force=True)
+        write_rows(out_dir / "runs.csv", columns, _ordered(sweep, done_rows, final=False))
+
+    previous = signal.getsignal(signal.SIGTERM)
+
+    def on_term(signum, frame):
+        raise KeyboardInterrupt("SIGTERM")
+
+    in_main = _main_thread()
+    if in_main:
+        signal.signal(signal.SIGTERM, on_term)
+    try:
+        if dask is not None:
+            result.interrupted = _run_dask(dask, chunks, jobs, record, backend, result)
+        else:
+            result.interrupted = _run_local(chunks, jobs, record, backend, bar, finished)
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)
+        if bar:
+            bar.close()
+    result.wall_time = time.perf_counter() - t0
+    result.batch_wall_time = walls
+    result.rows = _ordered(sweep, done_rows, final=True)
+    result.interrupted = result.interrupted or any(
+        r["status"] == "interrupted" for r in result.rows
+    )
+    write_rows(out_dir / "runs.csv", columns, result.rows)
+    counts: dict[str, dict[str, int]] = {}
+    for r in result.rows:
+        c = counts.setdefault(r["mode"], {})
+        c[r["status"]] = c.get(r["status"], 0) + 1
+    ran = len(todo)
+    batch = sum(walls.values())
+    info = {
+        "format": SWEEP_FORMAT,
+        "name": sweep.spec.name,
+        "file": str(sweep.path),
+        "sha256": sweep.sha256,
+        "base": str(sweep.base_path),
+        "base_sha256": _base_sha(sweep),
+        "sweep": sweep.spec.model_dump(mode="json"),
+        "axes": list(sweep.axes),
+        "modes": list(sweep.modes),
+        "points": len(sweep.points),
+        "runs": len(runs),
+        "rows": len(result.rows),
+        "rows_run": ran,
+        "rows_kept": len(kept),
+        "counts": counts,
+        "interrupted": result.interrupted,
+        "wall_time": result.wall_time,
+        "batch_wall_time": walls,
+        "batch_rows_per_second": ran / batch if batch > 0 else None,
+        "jobs": jobs,
+        "dask": dask,
+        "backend": backend,
+        "chunk_runs": chunk_runs or CHUNK_RUNS,
+        "versions": versions(),
+    }
+    result.info = info
+    (out_dir / "sweep.json").write_text(json.dumps(info, indent=2, allow_nan=False) + "\n")
+    if not result.interrupted and result.rows:
+        from .plots_sweep import plot_sweep
+
+        plot_sweep(sweep, result.rows, out_dir / "figure.png")
+        if log_runs:
+            info["logs"] = write_logs(sweep, result.rows, out_dir, log_runs)
+            (out_dir / "sweep.json").write_text(json.dumps(info, indent=2) + "\n")
+    return result
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def _ordered(sweep: Sweep, rows: dict, final: bool) -> list[dict[str, Any]]:
+    out = []
+    for run, point, seed in sweep.runs():
+        for mode in sweep.modes:
+            r = rows.get((run, mode))
+            if r is None:
+                if not final:
+                    continue
+                r = _row(
+                    sweep,
+                    run,
+                    point,
+                    seed,
+                    mode,
+                    {
+                        "status": "interrupted",
+                        "end_time": 0.0,
+                        "message": "not run: interrupted (rerun with --resume)",
+                    },
+                )
+            out.append(r)
+    return out
+
+
+def _run_local(chunks, jobs, record, backend, bar, finished) -> bool:
+    """Chunks in this process (the mujoco physics on ``jobs`` threads); the ideal runs in a
+    pool of ``jobs`` processes. True if interrupted."""
+    ideal = [c for c in chunks if c.mode == "ideal"]
+    batched = [c for c in chunks if c.mode != "ideal"]
+    for chunk in batched:
+        base, n = finished[0], len(chunk.items)
+
+        def tick(done, total, base=base, n=n):
+            if bar:
+                bar.show(base + n * done / total)
+
+        from .batch import run_batch
+
+        try:
+            outcomes, wall = run_batch(
+                chunk.mode, chunk.payload(), nthread=jobs, backend=backend, progress=tick
+            )
+        except KeyboardInterrupt:
+            return True
+        record(chunk, outcomes, wall)
+        if any(o["status"] == "interrupted" for o in outcomes):
+            return True
+    if ideal:
+        return _run_ideal_pool(ideal, jobs, record)
+    return False
+
+
+def _run_ideal_pool(chunks, jobs, record) -> bool:
+    if jobs == 1:
+        for c in chunks:
+            try:
+                outcomes, wall = run_chunk("ideal", c.payload())
+            except KeyboardInterrupt:
+                return True
+            record(c, outcomes, wall)
+        return False
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    from .log_process import fork_is_safe
+
+    ctx = multiprocessing.get_context("fork" if fork_is_safe() else "spawn")
+    pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_ignore_sigint)
+    futures = {pool.submit(run_chunk, "ideal", c.payload()): c for c in chunks}
+    pending = set(futures)
+    try:
+        while pending:
+            done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            for f in done:
+                outcomes, wall = f.result()
+                record(futures[f], outcomes, wall)
+    except KeyboardInterrupt:
+        for f in pending:
+            f.cancel()
+        pool.shutdown(wait=False, cancel_futures=True)
+        return True
+    pool.shutdown()
+    return False
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _split_for_dask(chunks: list[Chunk], parts: int = 8) -> list[Chunk]:
+    """Batched chunks cut into at least ``parts`` pieces overall (for the workers to share)."""
+    total = sum(len(c.items) for c in chunks if c.mode != "ideal")
+    if total == 0:
+        return chunks
+    size = max(1, math.ceil(total / parts))
+    out = []
+    for c in chunks:
+        if c.mode == "ideal":
+            out.append(c)
+            continue
+        for i in range(0, len(c.items), size):
+            out.append(Chunk(c.mode, c.items[i : i + size]))
+    return out
+
+
+def _run_dask(address: str, chunks, jobs, record, backend, result) -> bool:
+    """Send the chunks to a dask.distributed scheduler (``local``: a LocalCluster)."""
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise SweepError("--dask needs dask.distributed: pip install 'mjchain[dask]'") from None
+    cluster = None
+    if address == "local":
+        cluster = LocalCluster(
+            n_workers=jobs if jobs > 1 else 2,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+        )
+        client = Client(cluster)
+    else:
+        client = Client(address)
+    result.info["dask_workers"] = len(client.scheduler_info()["workers"])
+    futures = []
+    try:
+        futures = [
+            client.submit(run_chunk, c.mode, c.payload(), 1, backend, pure=False) for c in chunks
+        ]
+        index = {f.key: c for f, c in zip(futures, chunks, strict=True)}
+        for f in as_completed(futures):
+            outcomes, wall = f.result()
+            record(index[f.key], outcomes, wall)
+        return False
+    except KeyboardInterrupt:
+        client.cancel(futures)
+        return True
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+# --------------------------------------------------------------------------- logs
+
+
+def write_logs(sweep: Sweep, rows: list[dict], out_dir: Path, n: int) -> list[str]:
+    """Run again, as single runs with their MCAP logs (``logs/<run>-<mode>/``), the ``n`` rows
+    of each mode with the largest final position error (runs without one first)."""
+    from .runner import execute
+
+    written = []
+    points = {p.index: p for p in sweep.points}
+    for mode in sweep.modes:
+        mine = [r for r in rows if r["mode"] == mode]
+
+        def badness(r):
+            e = r.get("final_position_error")
+            return (r["status"] != "diverged", -(e if e not in (None, "") else math.inf))
+
+        for r in sorted(mine, key=badness)[:n]:
+            s = _with_seed(points[int(r["point"])].scenario, int(r["seed"]))
+            run_dir = out_dir / "logs" / f"run{int(r['run']):05d}-{mode}"
+            execute(s, (mode,), run_dir, force=True)
+            written.append(str(run_dir.relative_to(out_dir)))
+    return written
+
+
+def scenario_of(sweep: Sweep, run: int) -> Scenario:
+    """The single-run scenario of sweep run ``run`` (its point's scenario with its seed)."""
+    _, point, seed = sweep.runs()[run]
+    return _with_seed(point.scenario, seed)
