@@ -77,11 +77,13 @@ Progress = Callable[[int, int], None]  # (ticks done, ticks in total) of the bat
 
 def batch_key(scenario: Scenario, mode: str) -> str:
     """What runs of one batch share: the scenario without its controller, start pose, noise,
-    seed, name and description (JSON text; equal keys batch together)."""
+    seed, runaway bound, name and description (JSON text; equal keys batch together)."""
     d = scenario.spec.model_dump(mode="json")
     for k in ("name", "description", "seed", "controller", "robot", "modes", "ideal"):
         d.pop(k, None)
     d["mujoco"].pop("pose_noise")
+    d["analysis"].pop("diverge_error")  # a per-run bound
+    d.pop("allow_unproven_gains")
     if mode != "mujoco":
         d.pop("mujoco")
     d["_mode"] = mode
@@ -97,7 +99,8 @@ def arc_step_arrays(x, y, theta, v, omega, h: float):
     """`mjchain.kinematics.arc_step` on arrays (m, m, rad; m/s, rad/s; s): the same closed-form
     arc and the same series below ``|ω h / 2| = 1e-6``."""
     half = 0.5 * omega * h
-    chord = np.where(np.abs(half) > 1e-6, h * np.sin(half) / half, h * (1.0 - half * half / 6.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        chord = np.where(np.abs(half) > 1e-6, h * np.sin(half) / half, h * (1.0 - half * half / 6.0))
     mid = theta + half
     return x + v * chord * np.cos(mid), y + v * chord * np.sin(mid), theta + omega * h
 
@@ -308,12 +311,15 @@ def run_batch(
     nthread: int = 1,
     backend: str = "rollout",
     progress: Progress | None = None,
+    trace: bool = False,
 ) -> tuple[list[dict[str, Any]], float]:
     """Run ``runs`` (``(scenario, seed)`` pairs of one `batch_key`) in ``mode`` together.
 
     Returns one outcome per run (``status``, ``end_time`` s, ``message`` and the `FIGURES`)
     and the batch's wall time (s). A KeyboardInterrupt ends the runs still going
     ``interrupted`` at their last tick. ``nthread`` and ``backend`` are the mujoco physics'.
+    ``trace``: each outcome also holds ``trace``, its true pose per tick (``t``, ``x``, ``y``,
+    ``theta``: s, m, m, rad, up to its last tick), to compare with a single run.
     """
     if mode not in ("sampled", "mujoco"):
         raise ValueError(f"no batched engine for mode {mode!r}")
@@ -322,12 +328,12 @@ def run_batch(
         raise ValueError(f"runs of {len(keys)} different batch keys cannot run as one batch")
     wall0 = time.perf_counter()
     with np.errstate(all="ignore"):
-        fig = _loop(mode, runs, nthread, backend, progress)
+        fig = _loop(mode, runs, nthread, backend, progress, trace)
     wall = time.perf_counter() - wall0
     return _outcomes(runs, fig, mode), wall
 
 
-def _loop(mode, runs, nthread, backend, progress) -> _Figures:
+def _loop(mode, runs, nthread, backend, progress, trace=False) -> _Figures:
     s0 = runs[0][0]
     dt, n = s0.dt, s0.n_ticks
     ref = s0.reference
@@ -335,6 +341,7 @@ def _loop(mode, runs, nthread, backend, progress) -> _Figures:
     settle, rate_thr, peak_thr = a.settle_time, a.rate_threshold, a.peak_threshold
     N = len(runs)
     fig = _Figures(N, n + 1)
+    fig.trace = np.full((3, n + 1, N), np.nan) if trace else None
     ctrls = [s.controller for s, _ in runs]
     g = [c.gains for c in ctrls]
     gains = Gains(*(np.array([getattr(x, f) for x in g]) for f in ("k1", "k2", "k3", "K")))
@@ -419,6 +426,8 @@ def _loop(mode, runs, nthread, backend, progress) -> _Figures:
                 de = np.array([s.spec.analysis.diverge_error for s, _ in runs], dtype=float)
                 bound = np.where(np.isnan(de), np.inf, np.maximum(DIVERGE_FACTOR * e0, de))
             fig.V[k, live] = V
+            if trace:
+                fig.trace[0, k, live], fig.trace[1, k, live], fig.trace[2, k, live] = x, y, th
             fig.gap[k, live] = np.abs(v - vr)
             if mj:
                 wl = (v - 0.5 * omega * b_w) / r_w
@@ -601,5 +610,9 @@ def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
             max_oscillator_rate=_none(fig.max_rate[i]),
             saturated_ticks=int(fig.sat[i]) if mode == "mujoco" else None,
         )
+        if fig.trace is not None:
+            row["trace"] = {"t": t[: e + 1]}
+            for c, name in enumerate(("x", "y", "theta")):
+                row["trace"][name] = fig.trace[c, : e + 1, i].copy()
         out.append(row)
     return out

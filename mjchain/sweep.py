@@ -287,19 +287,21 @@ def load_sweep(path: Path | str) -> Sweep:
             MSG_FILE.format(file=label, problem=f"expected at most {MAX_RUNS} runs, got {total}")
         )
 
-    # each value alone first: the error names the value that is wrong
-    for axis, values in grid.items():
-        for value in values:
-            d = copy.deepcopy(base_data)
-            _set_path(d, axis.split("."), value)
-            _check_point(d, base_path, label, {axis: value}, modes)
-    points = []
-    for i, combo in enumerate(itertools.product(*grid.values())):
-        values = dict(zip(grid, combo, strict=True))
+    def point(values: dict[str, Any]) -> Scenario:
         d = copy.deepcopy(base_data)
         for axis, value in values.items():
             _set_path(d, axis.split("."), value)
-        points.append(SweepPoint(i, values, _check_point(d, base_path, label, values, modes)))
+        return _check_point(d, base_path, label, values, modes)
+
+    points = []
+    for i, combo in enumerate(itertools.product(*grid.values())):
+        values = dict(zip(grid, combo, strict=True))
+        try:
+            points.append(SweepPoint(i, values, point(values)))
+        except SweepError:
+            for axis, value in values.items():  # name the one value at fault, if it is one
+                point({axis: value})
+            raise
     digest = hashlib.sha256(text.encode()).hexdigest()
     return Sweep(spec, path, text, digest, base_path, tuple(points), seeds, tuple(modes))
 
@@ -622,6 +624,7 @@ def run_sweep(
         "batch_rows_per_second": ran / batch if batch > 0 else None,
         "jobs": jobs,
         "dask": dask,
+        "dask_workers": result.info.get("dask_workers"),
         "backend": backend,
         "chunk_runs": chunk_runs or CHUNK_RUNS,
         "versions": versions(),

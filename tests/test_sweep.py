@@ -1,0 +1,298 @@
+"""Sweeps: the file's validation, the batched engines against single runs, resume, Dask."""
+
+from __future__ import annotations
+
+import csv
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mjchain.batch import arc_step_arrays, batch_key, run_batch, saturate_arrays
+from mjchain.cli import main
+from mjchain.kinematics import arc_step
+from mjchain.runner import run_scenario
+from mjchain.sweep import load_sweep, run_sweep, scenario_of
+from mjchain.transform import unwrap_step
+from mjchain.wheels import saturate
+
+ROOT = Path(__file__).resolve().parent.parent
+CIRCLE_FULL = ROOT / "scenarios" / "peaking" / "circle-full.yaml"
+
+
+def write_sweep(tmp_path: Path, body: str, duration: float = 20.0, name="s") -> Path:
+    """A sweep file in ``tmp_path`` over a copy of the Fig. 2 full setting cut to ``duration``."""
+    base = CIRCLE_FULL.read_text().replace("duration: 90.0", f"duration: {duration}")
+    (tmp_path / "base.yaml").write_text(base)
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(f"name: {name}\nbase: base.yaml\n{body}")
+    return path
+
+
+# --------------------------------------------------------------------------- the file
+
+
+def test_bundled_sweeps_load():
+    for path in sorted((ROOT / "scenarios" / "sweeps").glob("*.yaml")):
+        sweep = load_sweep(path)
+        assert sweep.points and sweep.modes
+
+
+@pytest.mark.parametrize(
+    ("body", "expected"),
+    [
+        ("grid:\n  controller.k9: [1.0]\n", ["grid.controller.k9", "scenario schema"]),
+        ("grid:\n  robot.start.z: [1.0]\n", ["grid.robot.start.z"]),
+        ("grid:\n  name: [a]\n", ["grid.name", "the sweep's own"]),
+        (
+            "grid:\n  controller.k1: [0.2, 1.5]\n",
+            ["grid.controller.k1 = 1.5", "base.yaml", "controller", "k2 > 2 k1"],
+        ),
+        (
+            "grid:\n  control_rate: [100.0, 300.0]\n",
+            ["grid.control_rate = 300.0", "control_rate", "physics timestep"],
+        ),
+        ("grid:\n  controller.k1: ['a']\n", ["grid.controller.k1 = 'a'", "a number"]),
+        ("seeds: 0\n", ["seeds", "greater than or equal to 1"]),
+        ("seeds: [1, 1]\n", ["seeds", "distinct seeds"]),
+        ("modes: [sampled, x]\n", ["modes"]),
+        ("bogus: 1\n", ["bogus", "unknown key"]),
+        ("grid:\n  seed: [1, 2]\nseeds: 3\n", ["seeds", "not both"]),
+    ],
+)
+def test_bad_sweep_files_exit_2_naming_file_axis_value_and_error(tmp_path, capsys, body, expected):
+    path = write_sweep(tmp_path, body)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"mjchain: error: {path}")
+    for text in expected:
+        assert text in err
+    assert "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_bad_base_is_exit_2(tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text("name: s\nbase: missing.yaml\n")
+    assert main(["sweep", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "base" in err and "no such file" in err
+
+
+def test_expansion_is_the_cartesian_product_in_axis_order(tmp_path):
+    path = write_sweep(
+        tmp_path, "grid:\n  controller.k1: [0.2, 0.3]\n  control_rate: [50.0, 100.0]\nseeds: 3\n"
+    )
+    sweep = load_sweep(path)
+    assert [p.values for p in sweep.points] == [
+        {"controller.k1": 0.2, "control_rate": 50.0},
+        {"controller.k1": 0.2, "control_rate": 100.0},
+        {"controller.k1": 0.3, "control_rate": 50.0},
+        {"controller.k1": 0.3, "control_rate": 100.0},
+    ]
+    assert [(r, p.index, s) for r, p, s in sweep.runs()][:4] == [
+        (0, 0, 0),
+        (1, 0, 1),
+        (2, 0, 2),
+        (3, 1, 0),
+    ]
+    s = scenario_of(sweep, 4)
+    assert (s.spec.controller.k1, s.spec.control_rate, s.spec.seed) == (0.2, 100.0, 1)
+
+
+# --------------------------------------------------------------------------- array helpers
+
+
+finite = st.floats(-50, 50, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(finite, finite, finite, finite, st.floats(-1e3, 1e3) | st.sampled_from([0.0, 1e-9]))
+def test_arc_step_arrays_is_arc_step(x, y, th, v, w):
+    got = arc_step_arrays(np.array([x]), np.array([y]), np.array([th]), v, np.array([w]), 0.01)
+    want = arc_step(x, y, th, v, w, 0.01)
+    np.testing.assert_allclose([g[0] for g in got], want, rtol=1e-14, atol=1e-14)
+
+
+@settings(max_examples=300, deadline=None)
+@given(finite, finite)
+def test_saturate_arrays_is_saturate(wl, wr):
+    sl, sr, sat = saturate_arrays(np.array([wl]), np.array([wr]), 20.0)
+    assert (sl[0], sr[0], bool(sat[0])) == saturate(wl, wr, 20.0)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(-100, 100), st.floats(-100, 100))
+def test_unwrap_arrays_is_unwrap_step(prev, meas):
+    from mjchain.batch import _unwrap
+
+    assert _unwrap(np.array([prev]), np.array([meas]))[0] == pytest.approx(
+        unwrap_step(prev, meas), abs=1e-12
+    )
+
+
+# --------------------------------------------------------------------------- single runs
+
+
+def _compare(sweep, outcomes, mode, position_tol, until_onset, horizon, onset_tol):
+    for run, o in enumerate(outcomes):
+        single = run_scenario(scenario_of(sweep, run), (mode,))
+        summary = single.summary()["modes"][mode]
+        series = single.results[mode].series
+        assert o["status"] == summary["status"], run
+        assert o["end_time"] == pytest.approx(summary["end_time"]), run
+        a, b = summary["peaking_onset"], o["peaking_onset"]
+        assert (a is None) == (b is None), (run, a, b)
+        if a is not None:
+            assert abs(a - b) <= onset_tol, (run, a, b)
+        tr = o["trace"]
+        n = min(len(tr["t"]), series.n)
+        end = horizon if not until_onset or a is None else min(a, horizon)
+        sel = np.asarray(series["t"][:n]) <= end + 1e-9
+        assert sel.sum() > 100
+        for c in ("x", "y"):
+            d = np.abs(tr[c][:n][sel] - series[c][:n][sel])
+            assert d.max() <= position_tol, (run, c, d.max())
+        d = np.abs(tr["theta"][:n][sel] - series["theta"][:n][sel])
+        assert d.max() <= position_tol, (run, "theta", d.max())
+        if mode == "mujoco":
+            assert o["saturated_ticks"] == summary["saturated_ticks"] or a is not None
+
+
+def test_sampled_batch_matches_single_runs(tmp_path):
+    """Sampled: series within 1e-9 up to the onset, same status, onsets within 0.01 s; the
+    gains differ across the batch (k1 = 0.4 peaks within the 20 s, 0.2 does not)."""
+    path = write_sweep(tmp_path, "modes: [sampled]\ngrid:\n  controller.k1: [0.2, 0.3, 0.4]\n")
+    sweep = load_sweep(path)
+    runs = [(p.scenario, p.scenario.spec.seed) for p in sweep.points]
+    assert len({batch_key(s, "sampled") for s, _ in runs}) == 1  # one batch
+    outcomes, _ = run_batch("sampled", runs, trace=True)
+    assert any(o["peaking_onset"] is not None for o in outcomes)
+    _compare(sweep, outcomes, "sampled", 1e-9, True, 20.0, 0.01)
+    single = run_scenario(scenario_of(sweep, 0), ("sampled",)).summary()["modes"]["sampled"]
+    for key in ("final_position_error", "max_control_deviation", "max_oscillator_rate"):
+        assert outcomes[0][key] == pytest.approx(single[key], rel=1e-9)
+    assert outcomes[0]["decay_rate"] == pytest.approx(single["lyapunov"]["decay_rate"], rel=1e-6)
+
+
+@pytest.mark.parametrize("backend", ["rollout", "threads"])
+def test_mujoco_batch_matches_single_runs(tmp_path, backend):
+    """MuJoCo (noise, latency, saturation): within 1e-6 m over the first 10 s, same status,
+    onsets within 0.05 s; seeds and gains differ across the batch."""
+    path = write_sweep(
+        tmp_path, "modes: [mujoco]\ngrid:\n  controller.k1: [0.2, 0.4]\nseeds: [1, 2]\n", 14.0
+    )
+    sweep = load_sweep(path)
+    runs = [(p.scenario, seed) for _, p, seed in sweep.runs()]
+    outcomes, _ = run_batch("mujoco", runs, nthread=2, backend=backend, trace=True)
+    _compare(sweep, outcomes, "mujoco", 1e-6, False, 10.0, 0.05)
+
+
+@pytest.mark.parametrize("mode", ["sampled", "mujoco"])
+def test_runs_that_diverge_stop_as_their_single_runs_do(tmp_path, mode):
+    """In one batch: runs that stay and runs that run away (position error bound, or none):
+    each stops at its single run's tick, with its status (and, sampled, its message), while
+    the others go on."""
+    path = write_sweep(
+        tmp_path,
+        f"modes: [{mode}]\ngrid:\n  allow_unproven_gains: [true]\n"
+        "  controller.k1: [0.2, -0.5, -60.0]\n  analysis.diverge_error: [10.0, null]\n",
+        12.0,
+    )
+    sweep = load_sweep(path)
+    outcomes, _ = run_batch(mode, [(p.scenario, 1) for p in sweep.points], nthread=2)
+    statuses = set()
+    for run, o in enumerate(outcomes):
+        single = run_scenario(scenario_of(sweep, run), (mode,)).summary()["modes"][mode]
+        assert (o["status"], o["end_time"]) == (single["status"], single["end_time"]), run
+        if mode == "sampled":
+            assert o["message"] == single.get("message", ""), run
+        statuses.add((o["status"], o["message"].split(":")[0]))
+    assert ("ok", "") in statuses and ("diverged", "runaway") in statuses
+
+
+# --------------------------------------------------------------------------- the command
+
+
+def _rows(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_sweep_command_writes_rows_json_figure_and_resumes(tmp_path, capsys):
+    path = write_sweep(
+        tmp_path, "modes: [sampled, mujoco]\ngrid:\n  controller.k1: [0.2, 0.3]\nseeds: 2\n", 6.0
+    )
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--jobs", "2"]) == 0
+    rows = _rows(out / "runs.csv")
+    assert len(rows) == 8
+    assert [(r["run"], r["mode"]) for r in rows[:2]] == [("0", "sampled"), ("0", "mujoco")]
+    assert {r["controller.k1"] for r in rows} == {"0.2", "0.3"}
+    info = __import__("json").loads((out / "sweep.json").read_text())
+    assert info["rows"] == 8 and info["counts"]["mujoco"] == {"ok": 4}
+    assert info["batch_wall_time"]["sampled"] > 0 and "mujoco" in info["versions"]
+    assert (out / "figure.png").stat().st_size > 10_000
+    # an existing folder needs --force or --resume
+    assert main(["sweep", str(path), "--out", str(out)]) == 2
+    assert "--resume" in capsys.readouterr().err
+    # resume: rows lost or interrupted run again, the others are kept as they were
+    lines = (out / "runs.csv").read_text().splitlines()
+    cut = [lines[0], *lines[1:4], lines[4].replace(",ok,", ",interrupted,")]
+    (out / "runs.csv").write_text("\n".join(cut) + "\n")
+    assert main(["sweep", str(path), "--out", str(out), "--resume"]) == 0
+    info = __import__("json").loads((out / "sweep.json").read_text())
+    assert (info["rows_kept"], info["rows_run"]) == (3, 5)
+    again = _rows(out / "runs.csv")
+    assert [(r["run"], r["mode"], r["status"]) for r in again] == [
+        (r["run"], r["mode"], r["status"]) for r in rows
+    ]
+    for a, b in zip(again, rows, strict=True):
+        assert float(a["final_position_error"]) == pytest.approx(
+            float(b["final_position_error"]), rel=1e-12
+        )
+
+
+def test_sigint_stops_a_sweep_and_resume_finishes_it(tmp_path):
+    path = write_sweep(tmp_path, "modes: [mujoco]\nseeds: 8\n", 60.0)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "mjchain", "sweep", str(path), "--out", str(out), "--jobs", "1"]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)  # start-up (imports) and into the batch, far from its end
+    assert proc.poll() is None
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    rows = _rows(out / "runs.csv")
+    assert len(rows) == 8 and {r["status"] for r in rows} == {"interrupted"}
+    assert "--resume" in err
+    done = subprocess.run([*cmd, "--resume"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert {r["status"] for r in _rows(out / "runs.csv")} == {"ok"}
+
+
+# --------------------------------------------------------------------------- Dask
+
+
+def test_dask_local_cluster_gives_the_rows_of_a_local_run(tmp_path):
+    pytest.importorskip("dask.distributed")
+    path = write_sweep(
+        tmp_path, "modes: [sampled, mujoco]\ngrid:\n  controller.k1: [0.2, 0.3]\nseeds: 2\n", 4.0
+    )
+    sweep = load_sweep(path)
+    local = run_sweep(sweep, tmp_path / "local", jobs=1, progress=False)
+    dask = run_sweep(sweep, tmp_path / "dask", jobs=2, dask="local", progress=False)
+    assert dask.info["dask_workers"] == 2
+    assert len(dask.rows) == len(local.rows) == 8
+    for a, b in zip(local.rows, dask.rows, strict=True):
+        for key in ("run", "mode", "status", "seed", "peaking_onset", "saturated_ticks"):
+            assert a[key] == b[key]
+        for key in ("final_position_error", "max_control_deviation"):
+            assert math.isclose(a[key], b[key], rel_tol=1e-9), key
