@@ -100,7 +100,8 @@ def arc_step_arrays(x, y, theta, v, omega, h: float):
     arc and the same series below ``|ω h / 2| = 1e-6``."""
     half = 0.5 * omega * h
     with np.errstate(divide="ignore", invalid="ignore"):
-        chord = np.where(np.abs(half) > 1e-6, h * np.sin(half) / half, h * (1.0 - half * half / 6.0))
+        series = h * (1.0 - half * half / 6.0)
+        chord = np.where(np.abs(half) > 1e-6, h * np.sin(half) / half, series)
     mid = theta + half
     return x + v * chord * np.cos(mid), y + v * chord * np.sin(mid), theta + omega * h
 

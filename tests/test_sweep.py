@@ -284,7 +284,10 @@ def test_sigint_stops_a_sweep_and_resume_finishes_it(tmp_path):
 def test_dask_local_cluster_gives_the_rows_of_a_local_run(tmp_path):
     pytest.importorskip("dask.distributed")
     path = write_sweep(
-        tmp_path, "modes: [sampled, mujoco]\ngrid:\n  controller.k1: [0.2, 0.3]\nseeds: 2\n", 4.0
+        tmp_path,
+        "modes: [sampled, mujoco]\ngrid:\n  controller.k1: [0.2, 0.3]\n"
+        "  analysis.settle_time: [1.0]\nseeds: 2\n",
+        4.0,
     )
     sweep = load_sweep(path)
     local = run_sweep(sweep, tmp_path / "local", jobs=1, progress=False)
@@ -294,5 +297,5 @@ def test_dask_local_cluster_gives_the_rows_of_a_local_run(tmp_path):
     for a, b in zip(local.rows, dask.rows, strict=True):
         for key in ("run", "mode", "status", "seed", "peaking_onset", "saturated_ticks"):
             assert a[key] == b[key]
-        for key in ("final_position_error", "max_control_deviation"):
-            assert math.isclose(a[key], b[key], rel_tol=1e-9), key
+        for key in ("final_position_error", "lyapunov_final", "max_oscillator_rate"):
+            assert a[key] is not None and math.isclose(a[key], b[key], rel_tol=1e-9), key
