@@ -100,8 +100,11 @@ def arc_step_arrays(x, y, theta, v, omega, h: float):
     arc and the same series below ``|ω h / 2| = 1e-6``."""
     half = 0.5 * omega * h
     with np.errstate(divide="ignore", invalid="ignore"):
-        series = h * (1.0 - half * half / 6.0)
-        chord = np.where(np.abs(half) > 1e-6, h * np.sin(half) / half, series)
+        chord = h * np.sin(half) / half
+    small = np.abs(half) <= 1e-6
+    if small.any():
+        hs = half[small]
+        chord[small] = h * (1.0 - hs * hs / 6.0)
     mid = theta + half
     return x + v * chord * np.cos(mid), y + v * chord * np.sin(mid), theta + omega * h
 
@@ -295,8 +298,9 @@ class _Figures:
         self.max_dev = np.full(n, np.nan)
         self.onset = np.full(n, np.nan)
         self.spike = np.full(n, np.nan)
-        self.V = np.full((ticks, n), np.nan)  # per tick: the decay-rate fit
-        self.gap = np.full((ticks, n), np.nan)  # per tick: |v − vr|
+        # per tick, up to each run's last: V (the decay-rate fit) and |v − vr| (the speed gap)
+        self.V = np.empty((ticks, n))
+        self.gap = np.empty((ticks, n))
         self.sat = np.zeros(n, np.int64)
         self.last_sat = np.full(n, -1, np.int64)
         self.end = np.full(n, -1, np.int64)  # the last recorded tick
@@ -350,6 +354,7 @@ def _loop(mode, runs, nthread, backend, progress, trace=False) -> _Figures:
     starts = [s.spec.robot.start for s, _ in runs]
     theta0 = np.array([nearest_angle(p.theta, r0.theta) for p in starts])
     live = np.arange(N)  # original indices of the runs still going
+    cols: slice | np.ndarray = slice(None)  # the same, as a slice while no run has stopped
 
     mj = mode == "mujoco"
     if mj:
@@ -426,10 +431,10 @@ def _loop(mode, runs, nthread, backend, progress, trace=False) -> _Figures:
                 e0 = np.where(np.isfinite(err), err, 0.0)
                 de = np.array([s.spec.analysis.diverge_error for s, _ in runs], dtype=float)
                 bound = np.where(np.isnan(de), np.inf, np.maximum(DIVERGE_FACTOR * e0, de))
-            fig.V[k, live] = V
+            fig.V[k, cols] = V
             if trace:
-                fig.trace[0, k, live], fig.trace[1, k, live], fig.trace[2, k, live] = x, y, th
-            fig.gap[k, live] = np.abs(v - vr)
+                fig.trace[0, k, cols], fig.trace[1, k, cols], fig.trace[2, k, cols] = x, y, th
+            fig.gap[k, cols] = np.abs(v - vr)
             if mj:
                 wl = (v - 0.5 * omega * b_w) / r_w
                 wr = (v + 0.5 * omega * b_w) / r_w
@@ -455,8 +460,8 @@ def _loop(mode, runs, nthread, backend, progress, trace=False) -> _Figures:
                 if bad_control.any():
                     arate = np.where(np.isfinite(arate), arate, np.nan)
                     dev = np.where(np.isfinite(dev), dev, np.nan)
-                fig.max_rate[live] = np.fmax(fig.max_rate[live], arate)
-                fig.max_dev[live] = np.fmax(fig.max_dev[live], dev)
+                fig.max_rate[cols] = np.fmax(fig.max_rate[cols], arate)
+                fig.max_dev[cols] = np.fmax(fig.max_dev[cols], dev)
                 hit = arate > rate_thr
                 if hit.any():
                     new = live[hit]
@@ -467,7 +472,7 @@ def _loop(mode, runs, nthread, backend, progress, trace=False) -> _Figures:
                     new = live[hit]
                     new = new[np.isnan(fig.spike[new])]
                     fig.spike[new] = t
-            runaway = err > bound[live]
+            runaway = err > bound[cols]
             stop = runaway | bad_control
             if k == n or stop.any():
                 done = np.flatnonzero(stop) if k < n else np.arange(len(live))
@@ -498,7 +503,7 @@ def _loop(mode, runs, nthread, backend, progress, trace=False) -> _Figures:
                 keep = np.flatnonzero(~stop)
                 if keep.size == 0:
                     break
-                live = live[keep]
+                live = cols = live[keep]
                 x, y, x2d = x[keep], y[keep], x2d[keep]
                 v, omega = v[keep], omega[keep]
                 gains = Gains(*(np.asarray(getattr(gains, f))[keep] for f in GAIN_FIELDS))
@@ -563,6 +568,22 @@ def _mujoco_setup(runs, nthread, backend):
     return make_physics(model, states, nstep, nthread, backend), robot.geometry, nstep, adr
 
 
+def _decay_rate(t: np.ndarray, v: np.ndarray, t0: float) -> float | None:
+    """`mjchain.metrics.decay_rate` over ``[t0, t[-1]]`` (the same least-squares line through
+    ``log v``, by its closed form: one run's fit costs no `numpy.polyfit` call)."""
+    i0 = int(np.searchsorted(t, t0, side="left"))
+    tt, vv = t[i0:], v[i0:]
+    sel = np.isfinite(vv) & (vv > 0)
+    if not sel.all():
+        tt, vv = tt[sel], vv[sel]
+    if tt.size < 2:
+        return None
+    y = np.log(vv)
+    tc = tt - tt.mean()
+    den = float(np.dot(tc, tc))
+    return _none(-float(np.dot(tc, y - y.mean())) / den) if den > 0 else None
+
+
 def _none(v) -> float | None:
     v = float(v)
     return v if math.isfinite(v) else None
@@ -588,12 +609,9 @@ def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
         fit_from = fig.fit_settle
         if mode == "mujoco" and fig.last_sat[i] >= 0:
             fit_from = max(fit_from, float(t[fig.last_sat[i]]) + 1.0)
-        tt, vv = t[: e + 1], V[: e + 1, i]
-        sel = (tt >= fit_from) & np.isfinite(vv) & (vv > 0)
-        decay = None
-        if sel.sum() >= 2:
-            decay = _none(-np.polyfit(tt[sel], np.log(vv[sel]), 1)[0])
-        gg = gap[: e + 1, i][tt >= tt[-1] - SPEED_GAP_WINDOW]
+        decay = _decay_rate(t[: e + 1], V[: e + 1, i], fit_from)
+        i0 = int(np.searchsorted(t, t[e] - SPEED_GAP_WINDOW, side="left"))  # t ≥ t_end − 5 s
+        gg = gap[i0 : e + 1, i]
         gg = gg[np.isfinite(gg)]
         row.update(
             final_position_error=_none(math.hypot(xf - xr, yf - yr)),

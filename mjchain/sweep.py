@@ -533,7 +533,7 @@ def run_sweep(
 ) -> SweepResult:
     """Run ``sweep`` into ``out_dir`` (see the module docstring). ``jobs``: threads of the mujoco
     physics and processes of the ideal runs (default: cores); ``dask``: a scheduler address or
-    ``"local"`` (a `LocalCluster` of ``jobs`` workers, default 2); ``log_runs``: keep the
+    ``"local"`` (a `LocalCluster` of ``jobs`` single-threaded workers); ``log_runs``: keep the
     full logs (``logs/``) of that many runs per mode, the worst by final position error."""
     from .runner import versions
 
@@ -625,6 +625,8 @@ def run_sweep(
         "jobs": jobs,
         "dask": dask,
         "dask_workers": result.info.get("dask_workers"),
+        # from the first chunk sent to the last result (the cluster's start-up excluded)
+        "dask_wall_time": result.info.get("dask_wall_time"),
         "backend": backend,
         "chunk_runs": chunk_runs or CHUNK_RUNS,
         "versions": versions(),
@@ -761,7 +763,7 @@ def _run_dask(address: str, chunks, jobs, record, backend, result) -> bool:
     cluster = None
     if address == "local":
         cluster = LocalCluster(
-            n_workers=jobs if jobs > 1 else 2,
+            n_workers=jobs,
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
@@ -771,6 +773,7 @@ def _run_dask(address: str, chunks, jobs, record, backend, result) -> bool:
         client = Client(address)
     result.info["dask_workers"] = len(client.scheduler_info()["workers"])
     futures = []
+    t0 = time.perf_counter()
     try:
         futures = [
             client.submit(run_chunk, c.mode, c.payload(), 1, backend, pure=False) for c in chunks
@@ -779,6 +782,7 @@ def _run_dask(address: str, chunks, jobs, record, backend, result) -> bool:
         for f in as_completed(futures):
             outcomes, wall = f.result()
             record(index[f.key], outcomes, wall)
+        result.info["dask_wall_time"] = time.perf_counter() - t0
         return False
     except KeyboardInterrupt:
         client.cancel(futures)
