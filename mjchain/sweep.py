@@ -556,8 +556,13 @@ def run_sweep(
     result = SweepResult(kept=len(kept))
     done_rows: dict[tuple[int, str], dict[str, Any]] = dict(kept)
     bar = _Progress(len(todo)) if progress else None
-    if bar and resume:
-        bar.stream.write(f"resuming: {len(kept)} finished row(s) kept, {len(todo)} to run\n")
+    if bar:
+        if resume:
+            bar.stream.write(f"resuming: {len(kept)} finished row(s) kept\n")
+        bar.stream.write(
+            f"{sweep.spec.name}: {len(todo)} row(s) to run in {len(chunks)} chunk(s)\n"
+        )
+        bar.stream.flush()
     t0 = time.perf_counter()
     walls: dict[str, float] = {}
     finished = [0]

@@ -265,7 +265,9 @@ def test_sigint_stops_a_sweep_and_resume_finishes_it(tmp_path):
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "mjchain", "sweep", str(path), "--out", str(out), "--jobs", "1"]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)  # start-up (imports) and into the batch, far from its end
+    first = proc.stderr.readline()  # the sweep is planned: its batch starts
+    assert "row(s) to run" in first, first
+    time.sleep(1.0)
     assert proc.poll() is None
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
