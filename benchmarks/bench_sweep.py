@@ -86,12 +86,21 @@ def bench_sampled(tmp: Path, reps: int) -> dict:
     }
 
 
-def open_loop(model, states, nsteps: int, nthread: int) -> float:
-    ctrl = np.full((len(states), nsteps, model.nu), 5.0)
+def open_loop(model, states, nsteps: int, nthread: int, calls: int = 10) -> float:
+    """Constant controls over ``nsteps`` in ``calls`` rollout calls (one call would have to
+    hold every state of every step: 184 MB for 256 robots × 5,000 steps, whose writing costs
+    more than the calls), states carried from call to call."""
+    per = nsteps // calls
+    ctrl = np.full((len(states), per, model.nu), 5.0)
+    out = np.empty((len(states), per, states.shape[1]))
+    state = states.copy()
+    models = [model] * len(states)
     with rollout.Rollout(nthread=nthread) as r:
         datas = [mujoco.MjData(model) for _ in range(nthread)]
         t0 = time.perf_counter()
-        r.rollout([model] * len(states), datas, states, ctrl, nstep=nsteps)
+        for _ in range(calls):
+            r.rollout(models, datas, state, ctrl, nstep=per, state=out)
+            state[:] = out[:, -1, :]
         return time.perf_counter() - t0
 
 

@@ -8,6 +8,7 @@ code 2 with no traceback.
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -34,6 +35,7 @@ __all__ = [
 MODE_NAMES = ("ideal", "sampled", "mujoco")
 MAX_TICKS = 10_000_000  # duration × control_rate: bounds memory (one row per control tick)
 MAX_FILE_BYTES = 1 << 20  # 1 MiB: a scenario is a page of YAML
+SWEEPS_FOLDER = "sweeps"  # sweep files live in scenarios/sweeps/, beside the scenarios
 MAX_YAML_NODES = 100_000  # bound on the alias-expanded document (alias bombs)
 
 # Message templates, reused by the tests.
@@ -280,13 +282,14 @@ class Scenario:
         """Validate a scenario given as a mapping (e.g. a sweep's base with its overrides).
 
         ``path`` resolves relative model paths as the file's would; errors name ``label`` and
-        the field path (no line: there is no file); ``text`` is the mapping as YAML.
+        the field path (no line: there is no file); ``text`` is the mapping as JSON (which is
+        YAML: `from_text` reads it back).
         """
         try:
             spec = ScenarioFile.model_validate(data)
         except ValidationError as exc:
             raise ScenarioError(_format_validation(exc, label, None)) from None
-        text = yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
+        text = json.dumps(data, ensure_ascii=False)
         return cls._build(spec, Path(path) if path is not None else None, text, label, None)
 
     @classmethod
@@ -494,11 +497,16 @@ def load_scenario(path: Path | str) -> Scenario:
 
 
 def find_scenarios(paths: list[Path | str]) -> list[Path]:
-    """Expand files and folders (recursively, ``*.yaml``/``*.yml``) into scenario file paths."""
+    """Expand files and folders (recursively, ``*.yaml``/``*.yml``) into scenario file paths.
+
+    Files under a folder named `SWEEPS_FOLDER` are sweep files (`mjchain.sweep`), not
+    scenarios: a folder's expansion leaves them out.
+    """
     out: list[Path] = []
     for p in map(Path, paths):
         if p.is_dir():
             found = sorted([*p.rglob("*.yaml"), *p.rglob("*.yml")])
+            found = [f for f in found if SWEEPS_FOLDER not in f.relative_to(p).parts[:-1]]
             if not found:
                 raise ScenarioError(
                     MSG_FILE.format(file=p, problem="expected scenario files (*.yaml), found none")

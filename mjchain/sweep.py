@@ -759,6 +759,13 @@ def _split_for_dask(chunks: list[Chunk], parts: int = 8) -> list[Chunk]:
     return out
 
 
+def _warm_up() -> None:
+    import importlib
+
+    for name in ("mjchain.batch", "mjchain.modes.mujoco_mode", "mjchain.runner"):
+        importlib.import_module(name)
+
+
 def _run_dask(address: str, chunks, jobs, record, backend, result) -> bool:
     """Send the chunks to a dask.distributed scheduler (``local``: a LocalCluster)."""
     try:
@@ -777,6 +784,7 @@ def _run_dask(address: str, chunks, jobs, record, backend, result) -> bool:
     else:
         client = Client(address)
     result.info["dask_workers"] = len(client.scheduler_info()["workers"])
+    client.run(_warm_up)  # the workers' imports: start-up, not the sweep's time
     futures = []
     t0 = time.perf_counter()
     try:

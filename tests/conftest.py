@@ -11,7 +11,7 @@ import pytest
 from mjchain.scenario import Scenario, load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENARIOS = sorted((ROOT / "scenarios").rglob("*.yaml"))
+SCENARIOS = sorted(p for p in (ROOT / "scenarios").rglob("*.yaml") if p.parent.name != "sweeps")
 PAPER = {p.stem: p for p in sorted((ROOT / "scenarios" / "paper").glob("*.yaml"))}
 
 
