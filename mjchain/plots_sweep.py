@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -56,7 +57,9 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], out: Path) -> Path:
     modes = list(sweep.modes)
     title = f"{sweep.spec.name}: {sweep.spec.description}".strip(": ")
     if not axes:
-        fig, ax = plt.subplots(1, len(modes), figsize=(5.0 * len(modes), 3.6), squeeze=False)
+        fig, ax = plt.subplots(
+            1, len(modes), figsize=(max(6.5, 5.0 * len(modes)), 3.8), squeeze=False
+        )
         for a, mode in zip(ax[0], modes, strict=True):
             on = np.array([_num(r["peaking_onset"]) for r in rows if r["mode"] == mode])
             never = int(np.sum(np.isnan(on)))
@@ -158,7 +161,8 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], out: Path) -> Path:
                             txt = f"{grid[i, j]:.1f}" if what == "onset" else f"{grid[i, j]:.1e}"
                             a.text(j, i, txt, ha="center", va="center", fontsize=6, color="w")
                 fig.colorbar(im, ax=a)
-    fig.suptitle(title, fontsize=10)
+    width = fig.get_size_inches()[0]
+    fig.suptitle(textwrap.fill(title, int(width * 12)), fontsize=9)
     fig.tight_layout()
     out = Path(out)
     fig.savefig(out, dpi=DPI)

@@ -424,12 +424,18 @@ class _Progress:
         self.tty = getattr(stream, "isatty", lambda: False)()
         self.t0 = time.perf_counter()
         self.last = 0.0
+        self.tenth = 0
 
     def show(self, done: float, force: bool = False) -> None:
         self.done = done
         now = time.perf_counter()
-        if not force and (not self.tty or now - self.last < 0.2):
+        tenth = int(10 * done / max(self.total, 1))
+        if self.tty:
+            if not force and now - self.last < 0.2:
+                return
+        elif not force and tenth <= self.tenth:  # not a terminal: a line every 10 %
             return
+        self.tenth = max(self.tenth, tenth)
         self.last = now
         elapsed = now - self.t0
         frac = done / max(self.total, 1)

@@ -261,7 +261,7 @@ def test_sweep_command_writes_rows_json_figure_and_resumes(tmp_path, capsys):
 
 
 def test_sigint_stops_a_sweep_and_resume_finishes_it(tmp_path):
-    path = write_sweep(tmp_path, "modes: [mujoco]\nseeds: 8\n", 60.0)
+    path = write_sweep(tmp_path, "modes: [mujoco]\nseeds: 8\n", 30.0)
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "mjchain", "sweep", str(path), "--out", str(out), "--jobs", "1"]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
@@ -301,3 +301,18 @@ def test_dask_local_cluster_gives_the_rows_of_a_local_run(tmp_path):
             assert a[key] == b[key]
         for key in ("final_position_error", "lyapunov_final", "max_oscillator_rate"):
             assert a[key] is not None and math.isclose(a[key], b[key], rel_tol=1e-9), key
+
+
+def test_ideal_runs_go_one_per_worker_process_with_their_single_runs_figures(tmp_path):
+    path = write_sweep(
+        tmp_path,
+        "modes: [ideal]\ngrid:\n  controller.k1: [0.2, 0.3]\n  analysis.settle_time: [1.0]\n",
+        3.0,
+    )
+    sweep = load_sweep(path)
+    res = run_sweep(sweep, tmp_path / "out", jobs=2, progress=False)
+    assert [r["status"] for r in res.rows] == ["ok", "ok"]
+    for run, row in enumerate(res.rows):
+        single = run_scenario(scenario_of(sweep, run), ("ideal",)).summary()["modes"]["ideal"]
+        assert row["final_position_error"] == single["final_position_error"]
+        assert row["max_oscillator_rate"] == single["max_oscillator_rate"]
