@@ -178,9 +178,11 @@ def markdown(r: dict) -> str:
     s, m, d, mem = r["sampled"], r["mujoco"], r["dask"], r["memory"]
     ok = lambda v, t: "yes" if v >= t else "**no**"  # noqa: E731
     lines = [
-        f"Measured {r['date']} on {r['cores']} cores (shared), mujoco {mujoco.__version__}; "
-        f"medians of {r['reps']} repetitions, each ratio from one run of "
-        "`python benchmarks/bench_sweep.py`.",
+        f"Measured {r['date']} on {r['cores']} cores (shared), mujoco {mujoco.__version__}, "
+        f"git {r['commit']}; medians of {r['reps']} repetitions, each ratio from one run of "
+        "`python benchmarks/bench_sweep.py`. Load average (1 min) "
+        f"{r['load'][0]:.2f} at the start, {r['load'][1]:.2f} at the end: above "
+        f"{r['cores']}, other jobs competed for the cores, which caps every parallel ratio.",
         "",
         "| target | measured | ratio | target | met |",
         "| --- | --- | --- | --- | --- |",
@@ -222,6 +224,10 @@ def main(argv=None) -> int:
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "cores": os.cpu_count(),
         "reps": args.reps,
+        "load": [os.getloadavg()[0]],
+        "commit": subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT
+        ).stdout.strip(),
     }
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
@@ -237,6 +243,7 @@ def main(argv=None) -> int:
         if "memory" in todo:
             r["memory"] = bench_memory(tmp)
             print("memory", json.dumps(r["memory"]), flush=True)
+    r["load"].append(os.getloadavg()[0])
     if args.json:
         args.json.write_text(json.dumps(r, indent=2) + "\n")
     if all(k in r for k in ("sampled", "mujoco", "dask", "memory")):
