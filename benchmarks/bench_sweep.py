@@ -104,13 +104,17 @@ def open_loop(model, states, nsteps: int, nthread: int, calls: int = 10) -> floa
         return time.perf_counter() - t0
 
 
-def one_robot(model, state, nsteps: int) -> float:
+def one_robot(model, state, nsteps: int, robots: int = 64) -> float:
+    """One robot's ``nsteps`` on one thread (``mj_step``): ``robots`` of them one after the
+    other, per robot, so that it is timed over seconds, as the batches are (on a shared
+    machine a 30 ms measurement gets a whole core more often than a 10 s one)."""
     d = mujoco.MjData(model)
-    mujoco.mj_setState(model, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    d.ctrl[:] = 5.0
     t0 = time.perf_counter()
-    mujoco.mj_step(model, d, nsteps)
-    return time.perf_counter() - t0
+    for _ in range(robots):
+        mujoco.mj_setState(model, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        d.ctrl[:] = 5.0
+        mujoco.mj_step(model, d, nsteps)
+    return (time.perf_counter() - t0) / robots
 
 
 def bench_mujoco(tmp: Path, reps: int, threads: int, n: int = 256) -> dict:

@@ -55,6 +55,9 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], out: Path) -> Path:
 
     axes = list(sweep.axes)
     modes = list(sweep.modes)
+    by_point: dict[tuple[str, int], list[dict[str, Any]]] = {}  # (mode, point) -> rows
+    for r in rows:
+        by_point.setdefault((r["mode"], int(r["point"])), []).append(r)
     title = f"{sweep.spec.name}: {sweep.spec.description}".strip(": ")
     if not axes:
         fig, ax = plt.subplots(
@@ -93,7 +96,7 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], out: Path) -> Path:
             st = MODE_STYLE[mode]
             med, lo, hi, err = [], [], [], []
             for p in sweep.points:
-                mine = [r for r in rows if r["mode"] == mode and r["point"] == p.index]
+                mine = by_point.get((mode, p.index), [])
                 on = np.array([_num(r["peaking_onset"]) for r in mine])
                 fe = np.array([_num(r["final_position_error"]) for r in mine])
                 fin = on[np.isfinite(on)]
@@ -126,24 +129,23 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], out: Path) -> Path:
                 (row_ax[0], "peaking_onset", "onset"),
                 (row_ax[1], "final_position_error", "error"),
             ):
+                cells: dict[tuple[int, int], list[float]] = {}
+                for p in sweep.points:  # further axes, if any, are pooled
+                    ij = (v0.index(p.values[ax0]), v1.index(p.values[ax1]))
+                    cell = cells.setdefault(ij, [])
+                    cell += [_num(r[key]) for r in by_point.get((mode, p.index), [])]
                 grid = np.full((len(v0), len(v1)), np.nan)
-                for i, a0 in enumerate(v0):
-                    for j, a1 in enumerate(v1):
-                        vals = np.array(
-                            [
-                                _num(r[key])
-                                for r in rows
-                                if r["mode"] == mode and r[ax0] == a0 and r[ax1] == a1
-                            ]
-                        )
-                        vals = vals[np.isfinite(vals)]
-                        if vals.size:
-                            grid[i, j] = np.median(vals)
+                for (i, j), vals in cells.items():
+                    vals = np.array(vals)
+                    vals = vals[np.isfinite(vals)]
+                    if vals.size:
+                        grid[i, j] = np.median(vals)
                 data = np.log10(grid) if what == "error" else grid
                 im = a.imshow(data, origin="lower", aspect="auto", cmap="viridis")
                 a.set_gid(f"{what}-{mode}")
-                a.set_xticks(range(len(v1)), [_label(v) for v in v1], fontsize=7)
-                a.set_yticks(range(len(v0)), [_label(v) for v in v0], fontsize=7)
+                step1, step0 = max(1, len(v1) // 12), max(1, len(v0) // 12)
+                a.set_xticks(range(0, len(v1), step1), [_label(v) for v in v1[::step1]], fontsize=7)
+                a.set_yticks(range(0, len(v0), step0), [_label(v) for v in v0[::step0]], fontsize=7)
                 a.set_xlabel(ax1)
                 a.set_ylabel(ax0)
                 a.set_title(
@@ -155,7 +157,7 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], out: Path) -> Path:
                     ),
                     fontsize=9,
                 )
-                for i in range(len(v0)):
+                for i in range(len(v0) if grid.size <= 400 else 0):  # labels if they fit
                     for j in range(len(v1)):
                         if np.isfinite(grid[i, j]):
                             txt = f"{grid[i, j]:.1f}" if what == "onset" else f"{grid[i, j]:.1e}"
