@@ -618,7 +618,7 @@ def run_sweep(
         "name": sweep.spec.name,
         "file": str(sweep.path),
         "sha256": sweep.sha256,
-        "base": str(sweep.base_path),
+        "base": os.path.relpath(sweep.base_path),  # from the current folder
         "base_sha256": _base_sha(sweep),
         "sweep": sweep.spec.model_dump(mode="json"),
         "axes": list(sweep.axes),
