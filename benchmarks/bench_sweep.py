@@ -204,7 +204,10 @@ def markdown(r: dict) -> str:
             f"one robot {m['one_s']:.3f} s | {m[b + '_vs_one_robot']:.2f}× | ≥ 1.6× | "
             f"{ok(m[b + '_vs_one_robot'], 1.6)} |",
         ]
+    limit_vs_one = m["one_s"] * m["runs"] / m["limit_s"]
     lines += [
+        f"| (the bound on the row above: the open-loop limit on {m['threads']} threads vs 256 × "
+        f"one robot on one thread) | | {limit_vs_one:.2f}× | | |",
         f"| Dask LocalCluster, 2 workers vs 1, 8 chunks (128 mujoco runs of 10 s) | "
         f"{d['two_workers_s']:.2f} s vs {d['one_worker_s']:.2f} s | {d['ratio']:.2f}× | ≥ 1.6× "
         f"| {ok(d['ratio'], 1.6)} |",
@@ -222,7 +225,14 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, help="write the Markdown table here too")
     p.add_argument("--json", type=Path, help="write the figures as JSON here")
     p.add_argument("--only", choices=("sampled", "mujoco", "dask", "memory"), action="append")
+    p.add_argument("--render", type=Path, help="only print (and --out) the table of a --json")
     args = p.parse_args(argv)
+    if args.render:
+        text = markdown(json.loads(args.render.read_text()))
+        print(text)
+        if args.out:
+            args.out.write_text(text)
+        return 0
     todo = args.only or ["sampled", "mujoco", "dask", "memory"]
     r: dict = {
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),

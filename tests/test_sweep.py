@@ -293,14 +293,23 @@ def test_dask_local_cluster_gives_the_rows_of_a_local_run(tmp_path):
     )
     sweep = load_sweep(path)
     local = run_sweep(sweep, tmp_path / "local", jobs=1, progress=False)
-    dask = run_sweep(sweep, tmp_path / "dask", jobs=2, dask="local", progress=False)
-    assert dask.info["dask_workers"] == 2
-    assert len(dask.rows) == len(local.rows) == 8
-    for a, b in zip(local.rows, dask.rows, strict=True):
-        for key in ("run", "mode", "status", "seed", "peaking_onset", "saturated_ticks"):
-            assert a[key] == b[key]
-        for key in ("final_position_error", "lyapunov_final", "max_oscillator_rate"):
-            assert a[key] is not None and math.isclose(a[key], b[key], rel_tol=1e-9), key
+    from dask.distributed import LocalCluster
+
+    # --dask ADDRESS: a scheduler that is already running (here a LocalCluster's), then
+    # --dask local: the sweep starts its own cluster of --jobs workers
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster:
+        remote = run_sweep(
+            sweep, tmp_path / "remote", dask=cluster.scheduler_address, progress=False
+        )
+    own = run_sweep(sweep, tmp_path / "dask", jobs=2, dask="local", progress=False)
+    for dask in (remote, own):
+        assert dask.info["dask_workers"] == 2
+        assert len(dask.rows) == len(local.rows) == 8
+        for a, b in zip(local.rows, dask.rows, strict=True):
+            for key in ("run", "mode", "status", "seed", "peaking_onset", "saturated_ticks"):
+                assert a[key] == b[key]
+            for key in ("final_position_error", "lyapunov_final", "max_oscillator_rate"):
+                assert a[key] is not None and math.isclose(a[key], b[key], rel_tol=1e-9), key
 
 
 def test_ideal_runs_go_one_per_worker_process_with_their_single_runs_figures(tmp_path):
