@@ -23,8 +23,10 @@ around ``mj_step``, which releases the GIL). A GPU backend (MuJoCo Warp) would b
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -325,6 +327,11 @@ def run_batch(
     ``interrupted`` at their last tick. ``nthread`` and ``backend`` are the mujoco physics'.
     ``trace``: each outcome also holds ``trace``, its true pose per tick (``t``, ``x``, ``y``,
     ``theta``: s, m, m, rad, up to its last tick), to compare with a single run.
+
+    A mujoco batch on ``nthread > 1`` threads runs as ``nthread`` lanes: each lane a share of
+    the runs in its own thread, stepping its physics on that thread (``mujoco.rollout`` and
+    ``mj_step`` release the GIL), so one lane's control law (numpy, holding the GIL) runs while
+    the others' physics does: no core waits for the Python part of a tick.
     """
     if mode not in ("sampled", "mujoco"):
         raise ValueError(f"no batched engine for mode {mode!r}")
@@ -332,13 +339,38 @@ def run_batch(
     if len(keys) != 1:
         raise ValueError(f"runs of {len(keys)} different batch keys cannot run as one batch")
     wall0 = time.perf_counter()
-    with np.errstate(all="ignore"):
-        fig = _loop(mode, runs, nthread, backend, progress, trace)
-    wall = time.perf_counter() - wall0
-    return _outcomes(runs, fig, mode), wall
+    lanes = nthread if mode == "mujoco" and nthread > 1 and len(runs) >= 2 * nthread else 1
+    if lanes == 1:
+        with np.errstate(all="ignore"):
+            fig = _loop(mode, runs, nthread, backend, progress, trace)
+        outcomes = _outcomes(runs, fig, mode)
+    else:
+        outcomes = _lanes(mode, runs, lanes, backend, progress, trace)
+    return outcomes, time.perf_counter() - wall0
 
 
-def _loop(mode, runs, nthread, backend, progress, trace=False) -> _Figures:
+def _lanes(mode, runs, lanes, backend, progress, trace) -> list[dict[str, Any]]:
+    """`run_batch` over ``lanes`` threads, each with a contiguous share of ``runs``."""
+    bounds = np.linspace(0, len(runs), lanes + 1).round().astype(int).tolist()
+    parts = [list(runs[a:b]) for a, b in itertools.pairwise(bounds)]
+    halt = threading.Event()
+
+    def lane(i: int) -> list[dict[str, Any]]:
+        with np.errstate(all="ignore"):  # numpy's error state is per thread
+            fig = _loop(mode, parts[i], 0, backend, progress if i == 0 else None, trace, halt)
+        return _outcomes(parts[i], fig, mode)
+
+    with ThreadPoolExecutor(lanes, thread_name_prefix="mjchain-lane") as pool:
+        futures = [pool.submit(lane, i) for i in range(lanes)]
+        try:
+            done = [f.result() for f in futures]
+        except KeyboardInterrupt:  # (the main thread's): every lane ends its runs interrupted
+            halt.set()
+            done = [f.result() for f in futures]
+    return [o for part in done for o in part]
+
+
+def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Figures:
     s0 = runs[0][0]
     dt, n = s0.dt, s0.n_ticks
     ref = s0.reference
@@ -386,6 +418,8 @@ def _loop(mode, runs, nthread, backend, progress, trace=False) -> _Figures:
     k = 0
     try:
         for k in range(n + 1):
+            if halt is not None and halt.is_set():
+                raise KeyboardInterrupt("stop requested")
             t = k * dt
             if k >= k1:
                 k0, k1 = k, k + BLOCK
