@@ -18,7 +18,7 @@ from mjchain.tracking import evaluate, row
 from mjchain.transform import nearest_angle, unwrap_step
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENARIOS = sorted((ROOT / "scenarios").rglob("*.yaml"))
+SCENARIOS = sorted(p for p in (ROOT / "scenarios").rglob("*.yaml") if p.parent.name != "sweeps")
 PAPER = {p.stem: p for p in sorted((ROOT / "scenarios" / "paper").glob("*.yaml"))}
 
 
