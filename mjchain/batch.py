@@ -6,8 +6,14 @@ reference, the analysis settings and (``mujoco``) the physics model, latency inc
 noise and the seed. Each tick the state of every live run is a numpy array over the runs, and
 the one `mjchain.controllers.control_law` is evaluated on those arrays: the same law, the same
 reference (`Reference.at` on a block of tick times, as `DigitalController.tick` reads it), the
-same wheel mapping and curvature-preserving saturation, the same noise stream per run
+same wheel mapping and curvature-preserving saturation (`mjchain.wheels.wheel_speeds`,
+`mjchain.wheels.saturate` on arrays), the robot read by `DiffDriveRobot.poses` (the pose of
+`DiffDriveRobot.state` for a batch), the same noise stream per run
 (``default_rng([seed, NOISE_STREAM])``, three draws per tick) as the single modes.
+
+The engines implement the ``sampled`` and ``mujoco`` modes of the universal controllers on the
+closed-form references; `not_batched` says why any other run cannot go through them
+(`run_batch` refuses it; a sweep runs it as a single run in a worker process).
 
 No series is kept: the summary figures of `mjchain.metrics.mode_metrics` are accumulated while
 the runs advance (maxima, first exceedances, final values), with only ``V`` and ``|v − vr|``
@@ -38,19 +44,27 @@ from .controllers import Gains, control_law
 from .metrics import DIVERGE_FACTOR, SPEED_GAP_WINDOW
 from .scenario import Scenario
 from .transform import nearest_angle, wrap_angle
+from .wheels import saturate, wheel_speeds
 
 __all__ = [
     "BACKENDS",
+    "BATCH_CONTROLLERS",
+    "BATCH_MODES",
+    "BATCH_REFERENCES",
     "FIGURES",
     "Physics",
     "arc_step_arrays",
     "batch_key",
     "make_physics",
+    "not_batched",
     "run_batch",
-    "saturate_arrays",
 ]
 
 BACKENDS = ("rollout", "threads")
+# what the batched engines implement; a run of anything else goes as a single run
+BATCH_MODES = ("sampled", "mujoco")
+BATCH_CONTROLLERS = ("exponential", "k_exponential", "practical")
+BATCH_REFERENCES = ("line", "circle", "point")
 GAIN_FIELDS = ("k1", "k2", "k3", "K")
 BLOCK = 256  # ticks of reference table and noise prepared at a time
 TWO_PI = 2.0 * math.pi
@@ -75,6 +89,27 @@ FIGURES = (
 )
 
 Progress = Callable[[int, int], None]  # (ticks done, ticks in total) of the batch
+
+
+def not_batched(scenario: Scenario, mode: str) -> str | None:
+    """Why a run of ``scenario`` in ``mode`` cannot go through a batched engine (it then runs
+    as a single run, `mjchain.runner.run_scenario`, in a worker process), or None if it can.
+
+    The engines implement the ``sampled`` and ``mujoco`` modes of the universal controllers on
+    the closed-form references, without disturbances; anything else (another mode, controller
+    or reference kind, a ``disturbances`` block) is refused here, so a sweep stays correct for
+    any scenario.
+    """
+    spec = scenario.spec
+    if mode not in BATCH_MODES:
+        return f"mode {mode!r}"
+    if spec.controller.kind not in BATCH_CONTROLLERS:
+        return f"controller kind {spec.controller.kind!r}"
+    if spec.reference.kind not in BATCH_REFERENCES:
+        return f"reference kind {spec.reference.kind!r}"
+    if getattr(spec, "disturbances", None):
+        return "disturbances"
+    return None
 
 
 def batch_key(scenario: Scenario, mode: str) -> str:
@@ -109,22 +144,6 @@ def arc_step_arrays(x, y, theta, v, omega, h: float):
         chord[small] = h * (1.0 - hs * hs / 6.0)
     mid = theta + half
     return x + v * chord * np.cos(mid), y + v * chord * np.sin(mid), theta + omega * h
-
-
-def saturate_arrays(wl, wr, limit: float):
-    """`mjchain.wheels.saturate` on arrays (rad/s): the pairs above ``limit`` scaled by one
-    factor each (the curvature kept), the larger wheel exactly at the limit. Returns
-    ``(wl, wr, saturated)``."""
-    al, ar = np.abs(wl), np.abs(wr)
-    peak = np.maximum(al, ar)
-    sat = peak > limit
-    if not sat.any():
-        return wl, wr, sat
-    scale = np.where(sat, limit / np.where(sat, peak, 1.0), 1.0)
-    sl, sr = np.where(sat, wl * scale, wl), np.where(sat, wr * scale, wr)
-    sl = np.where(sat & (al == peak), np.copysign(limit, wl), sl)
-    sr = np.where(sat & (ar == peak), np.copysign(limit, wr), sr)
-    return sl, sr, sat
 
 
 def _unwrap(previous, measured):
@@ -333,8 +352,10 @@ def run_batch(
     ``mj_step`` release the GIL), so one lane's control law (numpy, holding the GIL) runs while
     the others' physics does: no core waits for the Python part of a tick.
     """
-    if mode not in ("sampled", "mujoco"):
-        raise ValueError(f"no batched engine for mode {mode!r}")
+    for s, _ in runs:
+        why = not_batched(s, mode)
+        if why is not None:
+            raise ValueError(f"{s.name}: no batched engine for its {why} (run it as single runs)")
     keys = {batch_key(s, mode) for s, _ in runs}
     if len(keys) != 1:
         raise ValueError(f"runs of {len(keys)} different batch keys cannot run as one batch")
@@ -390,9 +411,9 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
 
     mj = mode == "mujoco"
     if mj:
-        phys, geo, _nstep, adr = _mujoco_setup(runs, nthread, backend)
+        phys, robot = _mujoco_setup(runs, nthread, backend)
+        geo = robot.geometry
         r_w, b_w, limit = geo.wheel_radius, geo.track_width, geo.wheel_speed_limit
-        a_q = adr
         true_theta = theta0.copy()
         theta_m = np.full(N, r0.theta)
         sp = np.array([s.spec.mujoco.pose_noise.position for s, _ in runs])
@@ -433,9 +454,7 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
             xr, yr, thetar, vr, _omegar, x1r, x2r, x3r, u1r, u2r = (a[k - k0] for a in refs)
             if mj:
                 q = phys.qpos
-                x, y = q[:, a_q], q[:, a_q + 1]
-                w, qx, qy, qz = q[:, a_q + 3], q[:, a_q + 4], q[:, a_q + 5], q[:, a_q + 6]
-                yaw = np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+                x, y, yaw = robot.poses(q)
                 true_theta = _unwrap(true_theta, yaw)
                 e = noise[:, k - k0]
                 xm = x + sp * e[:, 0]
@@ -471,14 +490,13 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
                 fig.trace[0, k, cols], fig.trace[1, k, cols], fig.trace[2, k, cols] = x, y, th
             fig.gap[k, cols] = np.abs(v - vr)
             if mj:
-                wl = (v - 0.5 * omega * b_w) / r_w
-                wr = (v + 0.5 * omega * b_w) / r_w
+                wl, wr = wheel_speeds(v, omega, r_w, b_w)
                 state = q.sum(1) + phys.qvel.sum(1) + (wl + wr + x + y)
                 finite = np.isfinite(state)
                 if not finite.all():
                     finite = np.isfinite(wl) & np.isfinite(wr) & np.isfinite(x) & np.isfinite(y)
                     finite &= np.isfinite(q).all(1) & np.isfinite(phys.qvel).all(1)
-                wl, wr, sat = saturate_arrays(wl, wr, limit)
+                wl, wr, sat = saturate(wl, wr, limit)
                 if sat.any():
                     si = live[sat & finite]
                     fig.sat[si] += 1
@@ -580,14 +598,12 @@ def _mujoco_setup(runs, nthread, backend):
     import mujoco
 
     from .modes.mujoco_mode import load_robot
-    from .robot import BASE_SITE, ROOT_JOINT
+    from .robot import WHEEL_MOTORS
     from .scenario import steps_per_tick
 
     s0 = runs[0][0]
     robot = load_robot(s0)
     model = robot.model
-    if np.any(model.site(BASE_SITE).pos):
-        raise ValueError("the batched mujoco mode needs the base site at the chassis origin")
     nstep = steps_per_tick(s0.dt, robot.timestep)
     if nstep is None:  # (a validated scenario's control period is whole physics steps)
         raise ValueError(f"{s0.dt:g} s is not a whole number of {robot.timestep:g} s steps")
@@ -597,13 +613,11 @@ def _mujoco_setup(runs, nthread, backend):
         p = s.spec.robot.start
         robot.reset(p.x, p.y, p.theta)
         mujoco.mj_getState(model, robot.data, states[i], spec)
-    adr = int(model.joint(ROOT_JOINT).qposadr[0])
-    from .robot import WHEEL_MOTORS
-
+    robot.poses(states[:1, 1 : 1 + model.nq])  # (raises for a base site off the chassis origin)
     order = [int(model.actuator(j).id) for j in WHEEL_MOTORS]
     if order != [0, 1] or model.nu != 2:
         raise ValueError("the batched mujoco mode needs the two wheel motors as controls 0, 1")
-    return make_physics(model, states, nstep, nthread, backend), robot.geometry, nstep, adr
+    return make_physics(model, states, nstep, nthread, backend), robot
 
 
 def _decay_rate(t: np.ndarray, v: np.ndarray, t0: float) -> float | None:

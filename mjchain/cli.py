@@ -153,22 +153,29 @@ def cmd_suite(args) -> int:
     return _suite(args, args.paths)
 
 
-def _suite(args, paths: list[Path], after=None) -> int:
-    """Run ``paths`` as a suite into ``args.out`` (the folder rules of ``suite``), then
-    ``after(out)`` if any scenario finished; the exit code."""
+def _check_out(out: Path, args, what: str) -> None:
+    """An output folder that holds something needs ``--force`` (replacing its ``what``) or
+    ``--resume`` (raises `OutputError`)."""
     from .runner import OutputError
-    from .suite import run_suite
 
-    out = Path(args.out)
     try:
         used = out.is_dir() and any(out.iterdir())
     except OSError as exc:
         raise OutputError(f"{out}: cannot be read: {exc.strerror}") from None
     if used and not (args.force or args.resume):
         raise OutputError(
-            f"{out}: output folder exists; pass --force to replace its runs or "
+            f"{out}: output folder exists; pass --force to replace its {what} or "
             "--resume to run only what is missing"
         )
+
+
+def _suite(args, paths: list[Path], after=None) -> int:
+    """Run ``paths`` as a suite into ``args.out`` (the folder rules of ``suite``), then
+    ``after(out)`` if any scenario finished; the exit code."""
+    from .suite import run_suite
+
+    out = Path(args.out)
+    _check_out(out, args, "runs")
     result = run_suite(
         paths,
         out,
@@ -281,17 +288,9 @@ def cmd_sweep(args) -> int:
 
     sweep = load_sweep(args.file)
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep.spec.name
-    try:
-        used = out.is_dir() and any(out.iterdir())
-    except OSError as exc:
-        raise OutputError(f"{out}: cannot be read: {exc.strerror}") from None
+    _check_out(out, args, "rows")
     if out.exists() and not out.is_dir():
         raise OutputError(f"{out}: expected a folder, got a file")
-    if used and not (args.force or args.resume):
-        raise OutputError(
-            f"{out}: output folder exists; pass --force to replace its rows or "
-            "--resume to run only what is missing"
-        )
     result = run_sweep(
         sweep,
         out,

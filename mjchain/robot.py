@@ -433,6 +433,17 @@ class DiffDriveRobot:
         total = sum(qd, sum(q, 0.0))  # finite only if every entry is
         return x, y, yaw, roll, pitch, qd[self._dl], qd[self._dr], total - total == 0.0
 
+    def poses(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The ``(x m, y m, yaw rad)`` of `state` for a batch of states of this robot's model:
+        ``qpos`` is runs × ``nq`` (the batched engines of `mjchain.batch`). Needs the base site
+        at the chassis origin (the bundled model's); raises ValueError otherwise."""
+        if not self._site_offset_zero:
+            raise ValueError("batched poses need the base site at the chassis origin")
+        a = self._qadr
+        x, y = qpos[:, a], qpos[:, a + 1]
+        w, qx, qy, qz = qpos[:, a + 3], qpos[:, a + 4], qpos[:, a + 5], qpos[:, a + 6]
+        return x, y, np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+
     def pose(self) -> tuple[float, float, float]:
         """Current pose ``(x, y, yaw)``: axle midpoint (site ``base``) in m, yaw in rad.
 

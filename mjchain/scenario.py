@@ -190,15 +190,20 @@ ControllerSpec = Annotated[
 ]
 
 
+def distinct_modes(modes):
+    """A ``modes`` list validated: each mode at most once (raises ValueError)."""
+    if modes is not None and len(set(modes)) != len(modes):
+        raise ValueError(f"each mode at most once, got {list(modes)}")
+    return modes
+
+
 class ScenarioFile(_Model):
     """The YAML document of a scenario (angles in rad, lengths in m, times in s)."""
 
     @field_validator("modes")
     @classmethod
     def _distinct_modes(cls, modes):
-        if modes is not None and len(set(modes)) != len(modes):
-            raise ValueError(f"each mode at most once, got {list(modes)}")
-        return modes
+        return distinct_modes(modes)
 
     name: Annotated[str, Field(strict=True, pattern=r"^[a-z0-9_-]+$", max_length=100)]
     description: Annotated[str, Field(strict=True)] = ""

@@ -17,7 +17,8 @@ checks: gains, a control period the physics timestep divides, …); any mistake 
 `SweepError` naming the sweep file, the axis, the value and the scenario's error.
 
 `run_sweep` runs every grid point × seed in every mode: the ``sampled`` and ``mujoco`` runs
-advance together in batches (`mjchain.batch`), the ``ideal`` runs one per worker process, and
+advance together in batches (`mjchain.batch`), the ``ideal`` runs (and any run the batched
+engines do not implement, `mjchain.batch.not_batched`) one per worker process, and
 with ``dask`` the chunks go to a `dask.distributed` scheduler. It writes ``DIR/runs.csv`` (one
 row per run and mode), ``DIR/sweep.json`` (the sweep, versions, counts, wall times) and
 ``DIR/figure.png``. SIGINT/SIGTERM stop it as they stop a suite: the runs going end
@@ -54,6 +55,7 @@ from .scenario import (
     _construct,
     _format_validation,
     _Model,
+    distinct_modes,
     scenario_json_schema,
 )
 
@@ -139,9 +141,7 @@ class SweepFile(_Model):
     @field_validator("modes")
     @classmethod
     def _distinct_modes(cls, modes):
-        if modes is not None and len(set(modes)) != len(modes):
-            raise ValueError(f"each mode at most once, got {list(modes)}")
-        return modes
+        return distinct_modes(modes)
 
     @field_validator("seeds")
     @classmethod
@@ -323,11 +323,12 @@ def _check_point(data, base_path: Path, label: str, values: dict, modes) -> Scen
 def run_chunk(
     mode: str, runs: list[tuple[Scenario, int]], nthread: int = 1, backend: str = "rollout"
 ) -> tuple[list[dict[str, Any]], float]:
-    """Run one chunk of a sweep (runs of one batch key, or one ideal run): the outcomes and the
-    chunk's own wall time (s). Picklable: what a process or a Dask worker executes."""
-    if mode == "ideal":
-        return _run_ideal(runs)
-    from .batch import run_batch
+    """Run one chunk of a sweep (runs of one batch key, or one single run): the outcomes and
+    the chunk's own wall time (s). Picklable: what a process or a Dask worker executes."""
+    from .batch import not_batched, run_batch
+
+    if any(not_batched(s, mode) for s, _ in runs):
+        return _run_single(mode, runs)
 
     return run_batch(mode, runs, nthread=nthread, backend=backend)
 
@@ -340,15 +341,16 @@ def _with_seed(scenario: Scenario, seed: int) -> Scenario:
     return Scenario.from_data(data, scenario.path, str(scenario.path))
 
 
-def _run_ideal(runs) -> tuple[list[dict[str, Any]], float]:
+def _run_single(mode: str, runs) -> tuple[list[dict[str, Any]], float]:
+    """``runs`` one by one as single runs (`run_scenario`) in ``mode``: their rows."""
     from .runner import run_scenario
 
     t0 = time.perf_counter()
     out = []
     for scenario, seed in runs:
         s = _with_seed(scenario, seed)
-        res = run_scenario(s, ("ideal",))
-        m = res.summary()["modes"]["ideal"]
+        res = run_scenario(s, (mode,))
+        m = res.summary()["modes"][mode]
         lyap = m.get("lyapunov", {})
         pose = m.get("final_pose", {})
         out.append(
@@ -369,7 +371,7 @@ def _run_ideal(runs) -> tuple[list[dict[str, Any]], float]:
                 "control_spike_onset": m.get("control_spike_onset"),
                 "max_control_deviation": m.get("max_control_deviation"),
                 "max_oscillator_rate": m.get("max_oscillator_rate"),
-                "saturated_ticks": None,
+                "saturated_ticks": m.get("saturated_ticks"),
             }
         )
     return out, time.perf_counter() - t0
@@ -383,12 +385,19 @@ class Chunk:
     def payload(self) -> list[tuple[Scenario, int]]:
         return [(p.scenario, seed) for _, p, seed in self.items]
 
+    @property
+    def single(self) -> bool:
+        """A chunk of one single run (ideal, or what no batched engine implements)."""
+        from .batch import not_batched
+
+        return not_batched(self.items[0][1].scenario, self.mode) is not None
+
 
 def plan_chunks(
     sweep: Sweep, todo: set[tuple[int, str]], chunk_runs: dict[str, int] | None = None
 ) -> list[Chunk]:
     """The runs ``todo`` ((run, mode) pairs) grouped into batches of one key, in run order."""
-    from .batch import batch_key
+    from .batch import batch_key, not_batched
 
     sizes = chunk_runs or CHUNK_RUNS
     chunks: list[Chunk] = []
@@ -397,10 +406,13 @@ def plan_chunks(
         for item in sweep.runs():
             if (item[0], mode) not in todo:
                 continue
-            key = batch_key(item[1].scenario, mode) if mode != "ideal" else str(item[0])
+            if not_batched(item[1].scenario, mode) is None:
+                key = batch_key(item[1].scenario, mode)
+            else:  # a single run: a chunk of its own
+                key = f"single {item[0]}"
             groups.setdefault(key, []).append(item)
-        for items in groups.values():
-            size = sizes[mode]
+        for key, items in groups.items():
+            size = 1 if key.startswith("single ") else sizes[mode]
             for i in range(0, len(items), size):
                 chunks.append(Chunk(mode, items[i : i + size]))
     return chunks
@@ -538,7 +550,7 @@ def run_sweep(
     log_runs: int = 0,
 ) -> SweepResult:
     """Run ``sweep`` into ``out_dir`` (see the module docstring). ``jobs``: threads of the mujoco
-    physics and processes of the ideal runs (default: cores); ``dask``: a scheduler address or
+    physics and processes of the single runs (default: cores); ``dask``: a scheduler address or
     ``"local"`` (a `LocalCluster` of ``jobs`` single-threaded workers); ``log_runs``: keep the
     full logs (``logs/``) of that many runs per mode, the worst by final position error."""
     from .runner import versions
@@ -685,10 +697,11 @@ def _ordered(sweep: Sweep, rows: dict, final: bool) -> list[dict[str, Any]]:
 
 
 def _run_local(chunks, jobs, record, backend, bar, finished) -> bool:
-    """Chunks in this process (the mujoco physics on ``jobs`` threads); the ideal runs in a
-    pool of ``jobs`` processes. True if interrupted."""
-    ideal = [c for c in chunks if c.mode == "ideal"]
-    batched = [c for c in chunks if c.mode != "ideal"]
+    """Chunks in this process (the mujoco physics on ``jobs`` threads); the single runs (ideal,
+    and what no batched engine implements) in a pool of ``jobs`` processes. True if
+    interrupted."""
+    single = [c for c in chunks if c.single]
+    batched = [c for c in chunks if not c.single]
     for chunk in batched:
         base, n = finished[0], len(chunk.items)
 
@@ -707,16 +720,16 @@ def _run_local(chunks, jobs, record, backend, bar, finished) -> bool:
         record(chunk, outcomes, wall)
         if any(o["status"] == "interrupted" for o in outcomes):
             return True
-    if ideal:
-        return _run_ideal_pool(ideal, jobs, record)
+    if single:
+        return _run_single_pool(single, jobs, record)
     return False
 
 
-def _run_ideal_pool(chunks, jobs, record) -> bool:
+def _run_single_pool(chunks, jobs, record) -> bool:
     if jobs == 1:
         for c in chunks:
             try:
-                outcomes, wall = run_chunk("ideal", c.payload())
+                outcomes, wall = run_chunk(c.mode, c.payload())
             except KeyboardInterrupt:
                 return True
             record(c, outcomes, wall)
@@ -728,7 +741,7 @@ def _run_ideal_pool(chunks, jobs, record) -> bool:
 
     ctx = multiprocessing.get_context("fork" if fork_is_safe() else "spawn")
     pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_ignore_sigint)
-    futures = {pool.submit(run_chunk, "ideal", c.payload()): c for c in chunks}
+    futures = {pool.submit(run_chunk, c.mode, c.payload()): c for c in chunks}
     pending = set(futures)
     try:
         while pending:
@@ -751,13 +764,13 @@ def _ignore_sigint() -> None:
 
 def _split_for_dask(chunks: list[Chunk], parts: int = 8) -> list[Chunk]:
     """Batched chunks cut into at least ``parts`` pieces overall (for the workers to share)."""
-    total = sum(len(c.items) for c in chunks if c.mode != "ideal")
+    total = sum(len(c.items) for c in chunks if not c.single)
     if total == 0:
         return chunks
     size = max(1, math.ceil(total / parts))
     out = []
     for c in chunks:
-        if c.mode == "ideal":
+        if c.single:
             out.append(c)
             continue
         for i in range(0, len(c.items), size):

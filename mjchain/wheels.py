@@ -9,10 +9,13 @@ Conventions (SI units throughout):
 * ``b``      track width (distance between the wheel contact points), m.
 
 The functions use plain arithmetic only, so they take python floats (the fast path used on
-every control tick) and also work element-wise on numpy arrays.
+every control tick) and also work element-wise on numpy arrays (`saturate` by its own array
+path, for the batched engines of `mjchain.batch`).
 """
 
 from __future__ import annotations
+
+import numpy as np
 
 __all__ = ["body_speeds", "saturate", "wheel_speeds"]
 
@@ -61,7 +64,8 @@ def saturate(omega_l, omega_r, limit):
     larger wheel speed then equals the limit exactly. Below the limit the inputs are returned
     unchanged.
 
-    Scalar inputs only (python or numpy scalars); for arrays, apply per sample.
+    On numpy arrays of pairs (the same shape), each pair is saturated on its own, by the same
+    rule and the same doubles; ``saturated`` is then a boolean array.
 
     Args:
         omega_l: left wheel angular velocity, rad/s.
@@ -77,6 +81,8 @@ def saturate(omega_l, omega_r, limit):
     """
     if not limit > 0.0:
         raise ValueError(f"wheel-speed limit must be > 0 rad/s, got {limit!r}")
+    if isinstance(omega_l, np.ndarray):
+        return _saturate_arrays(omega_l, omega_r, limit)
     peak = max(abs(omega_l), abs(omega_r))
     if peak <= limit:
         return omega_l, omega_r, False
@@ -89,3 +95,18 @@ def saturate(omega_l, omega_r, limit):
     if abs(omega_r) == peak:
         sr = limit if omega_r > 0 else -limit
     return sl, sr, True
+
+
+def _saturate_arrays(wl: np.ndarray, wr: np.ndarray, limit: float):
+    """`saturate` on arrays: the pairs above ``limit`` scaled by one factor each (the curvature
+    kept), the larger wheel exactly at the limit."""
+    al, ar = np.abs(wl), np.abs(wr)
+    peak = np.maximum(al, ar)
+    sat = peak > limit
+    if not sat.any():
+        return wl, wr, sat
+    scale = np.where(sat, limit / np.where(sat, peak, 1.0), 1.0)
+    sl, sr = np.where(sat, wl * scale, wl), np.where(sat, wr * scale, wr)
+    sl = np.where(sat & (al == peak), np.copysign(limit, wl), sl)
+    sr = np.where(sat & (ar == peak), np.copysign(limit, wr), sr)
+    return sl, sr, sat

@@ -15,11 +15,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjchain.batch import arc_step_arrays, batch_key, run_batch, saturate_arrays
+from mjchain.batch import arc_step_arrays, batch_key, run_batch
 from mjchain.cli import main
 from mjchain.kinematics import arc_step
 from mjchain.runner import run_scenario
-from mjchain.sweep import load_sweep, run_sweep, scenario_of
+from mjchain.sweep import load_sweep, run_chunk, run_sweep, scenario_of
 from mjchain.transform import unwrap_step
 from mjchain.wheels import saturate
 
@@ -123,9 +123,25 @@ def test_arc_step_arrays_is_arc_step(x, y, th, v, w):
 
 @settings(max_examples=300, deadline=None)
 @given(finite, finite)
-def test_saturate_arrays_is_saturate(wl, wr):
-    sl, sr, sat = saturate_arrays(np.array([wl]), np.array([wr]), 20.0)
+def test_saturate_on_arrays_is_saturate_on_floats(wl, wr):
+    sl, sr, sat = saturate(np.array([wl, 0.0]), np.array([wr, 0.0]), 20.0)
     assert (sl[0], sr[0], bool(sat[0])) == saturate(wl, wr, 20.0)
+    assert (sl[1], sr[1], bool(sat[1])) == (0.0, 0.0, False)
+
+
+def test_batched_poses_are_the_robots_state():
+    from mjchain.robot import DiffDriveRobot
+
+    robot = DiffDriveRobot()
+    qpos = []
+    for x, y, th in ((0.3, -1.2, 2.9), (-4.0, 0.5, -3.1), (0.0, 0.0, 0.0)):
+        robot.reset(x, y, th)
+        robot.set_wheel_speeds(3.0, -2.0)
+        robot.step(7)
+        qpos.append(robot.data.qpos.copy())
+        want = robot.state()[:3]
+        got = [float(a[-1]) for a in robot.poses(np.array(qpos))]
+        assert got == pytest.approx(want, abs=1e-15)
 
 
 @settings(max_examples=300, deadline=None)
@@ -325,3 +341,54 @@ def test_ideal_runs_go_one_per_worker_process_with_their_single_runs_figures(tmp
         single = run_scenario(scenario_of(sweep, run), ("ideal",)).summary()["modes"]["ideal"]
         assert row["final_position_error"] == single["final_position_error"]
         assert row["max_oscillator_rate"] == single["max_oscillator_rate"]
+
+
+def test_what_no_batched_engine_implements_is_refused_and_goes_as_single_runs(
+    tmp_path, monkeypatch
+):
+    import types
+
+    import mjchain.batch as batch
+
+    path = write_sweep(tmp_path, "modes: [sampled, mujoco]\nseeds: [0, 1]\n", 3.0)
+    sweep = load_sweep(path)
+    s = sweep.points[0].scenario
+    assert batch.not_batched(s, "sampled") is None
+    assert batch.not_batched(s, "ideal") == "mode 'ideal'"
+
+    def fake(controller="practical", reference="circle", **extra):
+        spec = types.SimpleNamespace(
+            controller=types.SimpleNamespace(kind=controller),
+            reference=types.SimpleNamespace(kind=reference),
+            **extra,
+        )
+        return types.SimpleNamespace(spec=spec)
+
+    assert batch.not_batched(fake("kanayama"), "sampled") == "controller kind 'kanayama'"
+    assert batch.not_batched(fake(reference="segments"), "mujoco") == "reference kind 'segments'"
+    assert batch.not_batched(fake(disturbances=[{"at": 1.0}]), "mujoco") == "disturbances"
+    assert batch.not_batched(fake(disturbances=None), "mujoco") is None
+
+    batched = run_sweep(sweep, tmp_path / "batched", jobs=1, progress=False).rows
+    # as if circles had no batched engine: refused by run_batch, routed to single runs
+    monkeypatch.setattr(batch, "BATCH_REFERENCES", ("line", "point"))
+    with pytest.raises(ValueError, match="reference kind 'circle'"):
+        run_batch("sampled", [(s, 0)])
+    single = run_sweep(sweep, tmp_path / "single", jobs=2, progress=False).rows
+    assert [(r["run"], r["mode"], r["status"]) for r in single] == [
+        (r["run"], r["mode"], r["status"]) for r in batched
+    ]
+    for a, b in zip(batched, single, strict=True):
+        # in this process, the routed chunk is its single run exactly
+        s_run = scenario_of(sweep, a["run"])
+        m = run_scenario(s_run, (a["mode"],)).summary()["modes"][a["mode"]]
+        (o,), _ = run_chunk(a["mode"], [(sweep.points[0].scenario, a["seed"])])
+        assert o["final_position_error"] == m["final_position_error"]
+        assert o["saturated_ticks"] == m.get("saturated_ticks")
+        # the sweep's rows came from worker processes (as the Dask test: within 1e-9)
+        assert b["saturated_ticks"] == a["saturated_ticks"]
+        for key in ("final_position_error", "lyapunov_final", "peaking_onset"):
+            if a[key] is None:
+                assert b[key] is None
+            else:
+                assert math.isclose(a[key], b[key], rel_tol=1e-9), key
