@@ -17,6 +17,8 @@
    `control.input_output_response`, same DOP853 method) against mjchain's ideal mode at equal
    accuracy (final state within 1e-6 of a tightly integrated reference), target mjchain ≥ 2×
    faster.
+7. The sweeps: not measured here; ``results/sweeps/bench.md``, the report of
+   ``benchmarks/bench_sweep.py``, is copied in as it stands (`sweep_section`).
 
 Parts 1–3 are interleaved repetition by repetition, so that drifts in the machine's load hit
 each alike. A part that raises is reported as an error (exit code 1); a missed target is not
@@ -66,6 +68,8 @@ PAPER_DIR = PROJECT_ROOT / "scenarios" / "paper"
 VALIDATION_DIR = PROJECT_ROOT / "scenarios" / "validation"
 DEFAULT_SCENARIO = PAPER_DIR / "fig2-circle-kexp.yaml"
 DEFAULT_OUT = Path("results") / "bench.md"
+# the sweep benchmark's report (`benchmarks/bench_sweep.py`), included as the last section
+SWEEP_BENCH = Path("results") / "sweeps" / "bench.md"
 FIGURES = ("fig1-line-kexp", "fig2-circle-kexp", "fig3-line-practical", "fig4-circle-practical")
 # Eight scenarios of similar cost in all three modes (0.6–0.9 s each on the reference machine;
 # paper-circle-exp and paper-fig2-circle-kexp are left out: their ideal runs cost 1.5–1.9 s).
@@ -1108,7 +1112,30 @@ def render(
         lines += ["", "## Errors", ""] + [f"- {e}" for e in errors]
     for s in sections:
         lines += ["", f"## {s.title}", "", *s.lines]
+    s = sweep_section()
+    lines += ["", f"## {s.title}", "", *s.lines]
     return "\n".join(lines) + "\n"
+
+
+def sweep_section(root: Path = PROJECT_ROOT) -> Section:
+    """The sweeps' figures: `SWEEP_BENCH` as `benchmarks/bench_sweep.py` last wrote it (this
+    script does not measure sweeps), with where it comes from and where its runs are read."""
+    s = Section("7. Sweeps (issue #15)")
+    s.lines = [
+        "Not measured by this script: `python benchmarks/bench_sweep.py --reps 3 --out "
+        f"{SWEEP_BENCH.as_posix()} --json {SWEEP_BENCH.with_suffix('.json').as_posix()}` "
+        f"writes [`{SWEEP_BENCH.as_posix()}`](sweeps/bench.md), copied here as it was when this "
+        "report was written. Every sweep time is the batch's own wall time from `sweep.json`. "
+        "That script's runs of 2026-12-16 side by side, and what they say about this shared "
+        "machine: [`docs/sweeps.md`](../docs/sweeps.md).",
+        "",
+    ]
+    path = root / SWEEP_BENCH
+    if path.is_file():
+        s.lines += path.read_text().rstrip("\n").splitlines()
+    else:
+        s.lines.append(f"(no `{SWEEP_BENCH.as_posix()}` in this checkout)")
+    return s
 
 
 # --------------------------------------------------------------------------- command line

@@ -43,6 +43,7 @@ def test_quick_physics_and_sampled(tmp_path, capsys):
     assert bench.main(args) == 0
     text = out.read_text()
     assert "Quick smoke run" in text
+    assert "## 7. Sweeps (issue #15)" in text  # whatever the parts, from results/sweeps/bench.md
     for key in (
         "CPU",
         "cores",
@@ -93,3 +94,15 @@ def test_peer_is_the_same_closed_loop(name):
     ours = bench.mjchain_final_state(get_mode("ideal")(scenario))
     theirs = bench.peer_final_state(scenario, rtol=1e-10, atol=1e-12)
     assert np.max(np.abs(ours - theirs)) < 1e-6, (ours, theirs)
+
+
+def test_the_sweep_section_is_results_sweeps_bench_md_as_generated():
+    """Section 7 of results/bench.md is made by bench.py from results/sweeps/bench.md (the report
+    of benchmarks/bench_sweep.py), not edited by hand: regenerating the file keeps it."""
+    s = bench.sweep_section()
+    section = "\n".join([f"## {s.title}", "", *s.lines]) + "\n"
+    sweeps = (ROOT / bench.SWEEP_BENCH).read_text()
+    assert sweeps.rstrip("\n") in section and "docs/sweeps.md" in section
+    committed = (ROOT / "results" / "bench.md").read_text()
+    assert committed.endswith("\n" + section)
+    assert committed.count("## 7. Sweeps") == 1
