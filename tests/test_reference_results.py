@@ -63,7 +63,7 @@ def rerun():
     return rows
 
 
-@pytest.mark.parametrize("folder", ["paper", "peaking"])
+@pytest.mark.parametrize("folder", ["paper", "peaking", "benchmark"])
 def test_committed_results_were_made_with_the_locked_versions(folder):
     made = json.loads((ROOT / "results" / folder / "versions.json").read_text())
     for lib in NUMERICAL:
@@ -138,3 +138,26 @@ def test_the_lock_pins_every_dependency_and_extra():
     names = {re.match(r"[A-Za-z0-9_.-]+", w).group(0).lower().replace("_", "-") for w in wanted}
     missing = sorted(n for n in names if n not in LOCKED)
     assert not missing, f"not in constraints.txt (run bash .ci/lock): {missing}"
+
+
+BENCHMARK = ROOT / "results" / "benchmark"
+# the leaderboard's disturbance rows the README shows: a baseline through a kidnap (all three
+# modes) and a push (mujoco), and the universal law peaking at the kidnap
+BENCH_RUNS = ("kidnap/switching", "push/switching", "kidnap/k_exponential")
+
+
+@exact
+def test_rerun_matches_committed_benchmark(tmp_path):
+    """Three runs of results/benchmark rerun and compared by `mjchain diff` at relative 1e-6."""
+    from mjchain.diff import Tolerances, diff_folders
+
+    for task_controller in BENCH_RUNS:
+        s = load_scenario(ROOT / "scenarios" / "benchmark" / f"{task_controller}.yaml")
+        for side, summary in (
+            ("a", json.loads((BENCHMARK / "runs" / s.name / "summary.json").read_text())),
+            ("b", run_scenario(s).summary()),
+        ):
+            (tmp_path / side / "runs" / s.name).mkdir(parents=True)
+            (tmp_path / side / "runs" / s.name / "summary.json").write_text(json.dumps(summary))
+    d = diff_folders(tmp_path / "a", tmp_path / "b", Tolerances(time=1e-9, rtol=RTOL, atol=ATOL))
+    assert d.compared > 300 and d.agree, d.report()
