@@ -37,13 +37,26 @@ def _num(v: Any) -> float:
 
 
 def _label(v: Any) -> str:
-    return (
-        json.dumps(v)
-        if isinstance(v, dict | list)
-        else f"{v:g}"
-        if isinstance(v, float)
-        else str(v)
-    )
+    if isinstance(v, dict) and isinstance(v.get("kind"), str):
+        return v["kind"]  # a whole block such as `controller`
+    if isinstance(v, dict | list):
+        text = json.dumps(v)
+        return text if len(text) <= 24 else text[:23] + "…"
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def _ticks(values: list[Any], step: int) -> list[str]:
+    """Tick labels of every ``step``-th value; their indices (``#i``) if the labels are long
+    and many (a list of start poses, say), which would overlap."""
+    labels = [_label(v) for v in values[::step]]
+    if len(labels) > 6 and max(len(t) for t in labels) > 10:
+        return [f"#{i}" for i in range(0, len(values), step)]
+    return labels
+
+
+def _key(v: Any) -> Any:
+    """A hashable stand-in for an axis value (whole blocks are mappings)."""
+    return json.dumps(v, sort_keys=True) if isinstance(v, dict | list) else v
 
 
 def plot_sweep(sweep, rows: list[dict[str, Any]], out: Path) -> Path:
@@ -121,8 +134,14 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], out: Path) -> Path:
         a2.set_yscale("log")
     else:
         ax0, ax1 = axes[0], axes[1]
-        v0 = list(dict.fromkeys(p.values[ax0] for p in sweep.points))
-        v1 = list(dict.fromkeys(p.values[ax1] for p in sweep.points))
+        k0 = list(dict.fromkeys(_key(p.values[ax0]) for p in sweep.points))
+        k1 = list(dict.fromkeys(_key(p.values[ax1]) for p in sweep.points))
+        first = {}
+        for p in sweep.points:
+            first.setdefault((0, _key(p.values[ax0])), p.values[ax0])
+            first.setdefault((1, _key(p.values[ax1])), p.values[ax1])
+        v0 = [first[(0, k)] for k in k0]
+        v1 = [first[(1, k)] for k in k1]
         fig, ax = plt.subplots(len(modes), 2, figsize=(10.0, 3.6 * len(modes)), squeeze=False)
         for row_ax, mode in zip(ax, modes, strict=True):
             for a, key, what in (
@@ -131,7 +150,7 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], out: Path) -> Path:
             ):
                 cells: dict[tuple[int, int], list[float]] = {}
                 for p in sweep.points:  # further axes, if any, are pooled
-                    ij = (v0.index(p.values[ax0]), v1.index(p.values[ax1]))
+                    ij = (k0.index(_key(p.values[ax0])), k1.index(_key(p.values[ax1])))
                     cell = cells.setdefault(ij, [])
                     cell += [_num(r[key]) for r in by_point.get((mode, p.index), [])]
                 grid = np.full((len(v0), len(v1)), np.nan)
@@ -144,10 +163,11 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], out: Path) -> Path:
                 im = a.imshow(data, origin="lower", aspect="auto", cmap="viridis")
                 a.set_gid(f"{what}-{mode}")
                 step1, step0 = max(1, len(v1) // 12), max(1, len(v0) // 12)
-                a.set_xticks(range(0, len(v1), step1), [_label(v) for v in v1[::step1]], fontsize=7)
-                a.set_yticks(range(0, len(v0), step0), [_label(v) for v in v0[::step0]], fontsize=7)
-                a.set_xlabel(ax1)
-                a.set_ylabel(ax0)
+                l1, l0 = _ticks(v1, step1), _ticks(v0, step0)
+                a.set_xticks(range(0, len(v1), step1), l1, fontsize=7)
+                a.set_yticks(range(0, len(v0), step0), l0, fontsize=7)
+                a.set_xlabel(ax1 + (" (index)" if l1 and l1[0].startswith("#") else ""))
+                a.set_ylabel(ax0 + (" (index)" if l0 and l0[0].startswith("#") else ""))
                 a.set_title(
                     f"{mode}: median "
                     + (
