@@ -2,6 +2,10 @@
 
 - `seed_statistics`: the peaking onset over a sweep's seeds (median, 5–95 %, share before a
   time) — the paper's "about 27 s" on the Fig. 2 circle is one draw of this distribution;
+- `ring_starts`, `starts_sweep_text`, `start_statistics`, `write_starts_study`: every
+  controller from 100 random starts on a 1.5 m ring around the reference's start pose, on the
+  benchmark's circle and point (``scenarios/sweeps/starts-{circle,point}.yaml``): success
+  rate and the final-error distribution per task, mode and controller;
 - `fit_onset_law`: the onset against ``k1`` and the control rate. With ``V(t) = V(0)
   e^(−2 k1 t)`` (SPEC §3) and peaking when ``V`` falls to a level ``V*`` where the oscillator
   rate ``k3 z / V`` crosses the threshold, ``onset ≈ ln(V(0) / V*) / (2 k1)``. ``ln V*`` is
@@ -12,12 +16,21 @@
 
 reads ``results/sweeps/peaking-seeds/`` and ``results/sweeps/onset-k1-rate/`` (made by
 ``mjchain sweep scenarios/sweeps/peaking-seeds.yaml`` and ``…/onset-k1-rate.yaml``) and writes
-``results/sweeps/summary.md``, ``law.csv`` and ``law.png``.
+``results/sweeps/summary.md``, ``law.csv`` and ``law.png``;
+
+    python -m mjchain.sweep_study make-starts scenarios/sweeps    # the two sweep files
+    python -m mjchain.sweep_study starts results/sweeps           # after the two sweeps
+
+write ``scenarios/sweeps/starts-circle.yaml`` and ``starts-point.yaml`` (the starts from
+`ring_starts` with seed `STARTS_SEED`, the controllers copied from
+``scenarios/benchmark/<task>/``), and, from ``results/sweeps/starts-circle/`` and
+``starts-point/``, ``results/sweeps/starts/summary.md`` and ``starts.png``.
 """
 
 from __future__ import annotations
 
 import csv
+import json
 import math
 import sys
 from pathlib import Path
@@ -25,7 +38,18 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["fit_onset_law", "read_rows", "seed_statistics", "write_study"]
+__all__ = [
+    "CONTROLLERS",
+    "STARTS_SEED",
+    "fit_onset_law",
+    "read_rows",
+    "ring_starts",
+    "seed_statistics",
+    "start_statistics",
+    "starts_sweep_text",
+    "write_starts_study",
+    "write_study",
+]
 
 K1, RATE = "controller.k1", "control_rate"
 
@@ -233,7 +257,325 @@ def write_study(folder: Path) -> dict[str, Path]:
     return written
 
 
-if __name__ == "__main__":
-    folder = Path(sys.argv[1] if len(sys.argv) > 1 else "results/sweeps")
-    for path in write_study(folder).values():
+# --------------------------------------------------------------------------- random starts
+
+STARTS_SEED = 15  # issue 15
+STARTS_COUNT = 100
+STARTS_RADIUS = 1.5  # m
+STARTS_MODES = ("sampled", "mujoco")
+CONTROLLERS = ("k_exponential", "practical", "kanayama", "polar", "switching")
+UNIVERSAL = ("exponential", "k_exponential", "practical")  # those with a peaking onset
+TASKS = ("circle", "point")
+POSITION_TOL = 0.05  # m: success, final position error
+HEADING_TOL = 0.1  # rad: success on the point, |final heading error|
+
+
+def ring_starts(
+    center: dict[str, float] | tuple[float, float],
+    radius: float = STARTS_RADIUS,
+    n: int = STARTS_COUNT,
+    seed: int = STARTS_SEED,
+) -> list[dict[str, float]]:
+    """``n`` start poses ``{x, y, theta}`` on the circle of ``radius`` around ``center`` (a
+    pose's ``x, y``): the angle on the ring and the heading each uniform in [−π, π), drawn by
+    ``numpy.random.default_rng(seed)`` (first the ``n`` angles, then the ``n`` headings)."""
+    if isinstance(center, dict):
+        cx, cy = float(center["x"]), float(center["y"])
+    else:
+        cx, cy = float(center[0]), float(center[1])
+    rng = np.random.default_rng(seed)
+    phi = rng.uniform(-math.pi, math.pi, n)
+    theta = rng.uniform(-math.pi, math.pi, n)
+    return [
+        {"x": cx + radius * math.cos(a), "y": cy + radius * math.sin(a), "theta": float(h)}
+        for a, h in zip(phi, theta, strict=True)
+    ]
+
+
+def _flow(v: Any) -> str:
+    """A YAML flow form of a mapping of numbers, strings and mappings (floats in full)."""
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}: {_flow(x)}" for k, x in v.items()) + "}"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def starts_sweep_text(task: str, folder: Path | str = "scenarios/sweeps") -> str:
+    """The sweep file ``starts-<task>.yaml`` (``folder``: ``scenarios/sweeps``): base the
+    benchmark's ``<task>/k_exponential.yaml``, a ``controller`` axis with the five controllers
+    exactly as in ``scenarios/benchmark/<task>/*.yaml`` and a ``robot.start`` axis of
+    `ring_starts` around the reference's start pose."""
+    import yaml
+
+    bench = Path(folder) / ".." / "benchmark" / task
+    blocks = [yaml.safe_load((bench / f"{c}.yaml").read_text())["controller"] for c in CONTROLLERS]
+    base = yaml.safe_load((bench / "k_exponential.yaml").read_text())
+    ref = base["reference"]["start"]
+    starts = ring_starts(ref)
+    lines = [
+        "# Made by `python -m mjchain.sweep_study make-starts scenarios/sweeps` (do not edit by",
+        f"# hand): {STARTS_COUNT} starts on the ring of {STARTS_RADIUS} m around the "
+        f"reference's start ({ref['x']:g}, {ref['y']:g}),",
+        "# ring angle and heading each uniform in [-pi, pi), drawn by "
+        f"numpy.random.default_rng({STARTS_SEED})",
+        "# (`mjchain.sweep_study.ring_starts`); the controllers as in "
+        f"scenarios/benchmark/{task}/*.yaml.",
+        "# The base's `benchmark:` label stays k_exponential; the controller is the grid's.",
+        f"name: starts-{task}",
+        f"description: Every benchmark controller from {STARTS_COUNT} random starts on a "
+        f"{STARTS_RADIUS} m ring around the reference's start, {task} task, 30 s",
+        f"base: ../benchmark/{task}/k_exponential.yaml",
+        f"modes: [{', '.join(STARTS_MODES)}]",
+        "grid:",
+        "  controller:",
+        *[f"    - {_flow(b)}" for b in blocks],
+        "  robot.start:",
+        *[f"    - {_flow(p)}" for p in starts],
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _kind(v: Any) -> str:
+    if isinstance(v, dict):
+        return v["kind"]
+    return json.loads(v)["kind"]
+
+
+def _abs_or_none(v: Any) -> float | None:
+    if v is None:
+        return None
+    f = abs(float(v))
+    return f if math.isfinite(f) else None
+
+
+def start_statistics(
+    rows: list[dict[str, Any]],
+    heading_tol: float | None = None,
+    position_tol: float = POSITION_TOL,
+) -> list[dict[str, Any]]:
+    """Per mode and controller (``controller`` column's ``kind``), over its rows: ``runs``,
+    ``success`` (share with status ok, final position error ≤ ``position_tol`` and, if
+    ``heading_tol`` is given, |final heading error| ≤ ``heading_tol``), ``success_position``
+    (the same without the heading), ``diverged`` and ``stalled`` (shares of those statuses),
+    ``peaked`` (share with a peaking onset; None for a baseline, which has none),
+    ``median`` and ``p90`` of the final position error and ``heading_median`` of |final heading
+    error| (linear percentiles over the runs with a finite error; ``no_error`` counts the
+    others)."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["mode"], _kind(r["controller"])), []).append(r)
+    order = {c: i for i, c in enumerate(CONTROLLERS)}
+    mode_order = {m: i for i, m in enumerate(("ideal", "sampled", "mujoco"))}
+    out = []
+    for (mode, kind), rs in sorted(
+        groups.items(), key=lambda kv: (mode_order.get(kv[0][0], 9), order.get(kv[0][1], 99))
+    ):
+        n = len(rs)
+        pos = [_abs_or_none(r["final_position_error"]) for r in rs]
+        head = [_abs_or_none(r["final_heading_error"]) for r in rs]
+        ok_pos = [
+            r["status"] == "ok" and p is not None and p <= position_tol
+            for r, p in zip(rs, pos, strict=True)
+        ]
+        ok = [
+            o and (heading_tol is None or (h is not None and h <= heading_tol))
+            for o, h in zip(ok_pos, head, strict=True)
+        ]
+        e = np.array([p for p in pos if p is not None])
+        he = np.array([h for h in head if h is not None])
+        out.append(
+            {
+                "mode": mode,
+                "controller": kind,
+                "runs": n,
+                "success": sum(ok) / n,
+                "success_position": sum(ok_pos) / n,
+                "diverged": sum(r["status"] == "diverged" for r in rs) / n,
+                "stalled": sum(r["status"] == "stalled" for r in rs) / n,
+                "peaked": (
+                    sum(r.get("peaking_onset") is not None for r in rs) / n
+                    if kind in UNIVERSAL
+                    else None
+                ),
+                "median": float(np.median(e)) if e.size else None,
+                "p90": float(np.percentile(e, 90)) if e.size else None,
+                "heading_median": float(np.median(he)) if he.size else None,
+                "no_error": n - int(e.size),
+                "errors": [None if p is None else p for p in pos],
+                "heading_errors": head,
+                "ok": ok,
+            }
+        )
+    return out
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.0f} %"
+
+
+def _g(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:.3g}"
+
+
+def plot_starts(stats: dict[str, list[dict[str, Any]]], out: Path) -> Path:
+    """Per task (position error; the point also |heading error|) and mode: the final errors per
+    controller, log scale, a box over a strip of the runs (successes blue, the rest red), the
+    success threshold dashed and the success rate above each controller."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = []
+    for task, st in stats.items():
+        panels.append((task, "position", st))
+        if task == "point":
+            panels.append((task, "heading", st))
+    modes = [
+        m
+        for m in ("ideal", "sampled", "mujoco")
+        if any(s["mode"] == m for st in stats.values() for s in st)
+    ]
+    fig, ax = plt.subplots(
+        len(panels), len(modes), figsize=(5.4 * len(modes), 3.4 * len(panels)), squeeze=False
+    )
+    rng = np.random.default_rng(0)
+    floor = 1e-16
+    for r, (task, what, st) in enumerate(panels):
+        for c, mode in enumerate(modes):
+            a = ax[r][c]
+            a.set_gid(f"{task}-{what}-{mode}")
+            mine = [s for s in st if s["mode"] == mode]
+            if not mine:
+                a.set_title(f"{task}, {mode}: no runs", fontsize=9)
+                continue
+            data = []
+            for i, s in enumerate(mine):
+                errs = s["errors"] if what == "position" else s["heading_errors"]
+                vals = np.array([np.nan if e is None else max(e, floor) for e in errs])
+                good = np.array(s["ok"])
+                x = i + rng.uniform(-0.18, 0.18, vals.size)
+                a.plot(x[good], vals[good], "o", ms=2.5, color="tab:blue", alpha=0.5)
+                a.plot(x[~good], vals[~good], "o", ms=2.5, color="tab:red", alpha=0.5)
+                data.append(vals[np.isfinite(vals)])
+                a.text(
+                    i,
+                    1.02,
+                    _pct(s["success"]),
+                    transform=a.get_xaxis_transform(),
+                    ha="center",
+                    fontsize=8,
+                )
+            a.boxplot(
+                data,
+                positions=range(len(mine)),
+                widths=0.5,
+                whis=(5, 95),
+                showfliers=False,
+                medianprops={"color": "k"},
+            )
+            a.set_yscale("log")
+            a.axhline(
+                POSITION_TOL if what == "position" else HEADING_TOL, color="k", ls="--", lw=0.8
+            )
+            a.set_xticks(range(len(mine)), [s["controller"] for s in mine], fontsize=8)
+            unit = (
+                "final position error (m)" if what == "position" else "|final heading error| (rad)"
+            )
+            a.set_ylabel(unit, fontsize=8)
+            a.set_title(f"{task}, {mode}", fontsize=9, pad=14)
+    fig.suptitle(
+        f"{STARTS_COUNT} random starts on a {STARTS_RADIUS} m ring; box 25–75 %, whiskers 5–95 %; "
+        "blue: success, red: not; % success above",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
+def write_starts_study(folder: Path) -> dict[str, Path]:
+    """``folder/starts/summary.md`` and ``starts.png`` from ``folder/starts-circle/`` and
+    ``folder/starts-point/`` (the runs of ``scenarios/sweeps/starts-<task>.yaml``)."""
+    folder = Path(folder)
+    out_dir = folder / "starts"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stats: dict[str, list[dict[str, Any]]] = {}
+    lines = [
+        "# Every controller from 100 random starts (circle and point)",
+        "",
+        "`python -m mjchain.sweep_study make-starts scenarios/sweeps` wrote "
+        "`scenarios/sweeps/starts-{circle,point}.yaml`; `mjchain sweep "
+        "scenarios/sweeps/starts-<task>.yaml --out results/sweeps/starts-<task>` ran them; "
+        "`python -m mjchain.sweep_study starts results/sweeps` wrote this page. Starts: "
+        f"{STARTS_COUNT} poses on the {STARTS_RADIUS} m ring around the reference's start "
+        "(0, 0, −π/6), ring angle and heading uniform in [−π, π) "
+        f"(`ring_starts`, `default_rng({STARTS_SEED})`); the same starts for both tasks. "
+        "Controllers as in `scenarios/benchmark/<task>/`; 30 s, 100 Hz.",
+        "",
+    ]
+    for task in TASKS:
+        sweep_dir = folder / f"starts-{task}"
+        if not (sweep_dir / "runs.csv").is_file():
+            continue
+        rows = read_rows(sweep_dir)
+        tol = HEADING_TOL if task == "point" else None
+        st = start_statistics(rows, heading_tol=tol)
+        stats[task] = st
+        crit = f"ok, pos ≤ {POSITION_TOL:g} m" + (f", \\|heading\\| ≤ {tol:g} rad" if tol else "")
+        lines += [
+            f"## {task}",
+            "",
+            f"| mode | controller | runs | success ({crit}) | position only (ok, pos ≤ "
+            f"{POSITION_TOL:g} m) | median final pos. error (m) | 90th pct (m) | "
+            "median \\|final heading error\\| (rad) | diverged | stalled | peaked (onset) |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        ]
+        for s in st:
+            lines.append(
+                f"| {s['mode']} | {s['controller']} | {s['runs']} | {_pct(s['success'])} | "
+                f"{_pct(s['success_position'])} | {_g(s['median'])} | {_g(s['p90'])} | "
+                f"{_g(s['heading_median'])} | {_pct(s['diverged'])} | {_pct(s['stalled'])} | "
+                f"{'n/a' if s['peaked'] is None else _pct(s['peaked'])} |"
+            )
+        for mode in dict.fromkeys(s["mode"] for s in st):
+            mine = [s for s in st if s["mode"] == mode]
+            top = max(s["success"] for s in mine)
+            best = [s["controller"] for s in mine if s["success"] == top]
+            lines.append(f"\n{mode}: most successful {', '.join(best)} ({_pct(top)}).")
+        lines.append("")
+    if stats:
+        written_png = plot_starts(stats, out_dir / "starts.png")
+        lines += ["![final errors per controller](starts.png)", ""]
+    (out_dir / "summary.md").write_text("\n".join(lines) + "\n")
+    written = {"summary": out_dir / "summary.md"}
+    if stats:
+        written["figure"] = written_png
+    return written
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "make-starts":
+        folder = Path(argv[1] if len(argv) > 1 else "scenarios/sweeps")
+        for task in TASKS:
+            path = folder / f"starts-{task}.yaml"
+            path.write_text(starts_sweep_text(task, folder))
+            print(f"wrote {path}")
+        return 0
+    if argv and argv[0] == "starts":
+        written = write_starts_study(Path(argv[1] if len(argv) > 1 else "results/sweeps"))
+    else:
+        written = write_study(Path(argv[0] if argv else "results/sweeps"))
+    for path in written.values():
         print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
