@@ -43,6 +43,7 @@ import numpy as np
 from .controllers import Gains, control_law
 from .metrics import DIVERGE_FACTOR, SPEED_GAP_WINDOW
 from .scenario import Scenario
+from .summary import FLAT_FIGURES, wheel_geometry
 from .transform import nearest_angle, wrap_angle
 from .wheels import saturate, wheel_speeds
 
@@ -69,24 +70,9 @@ GAIN_FIELDS = ("k1", "k2", "k3", "K")
 BLOCK = 256  # ticks of reference table and noise prepared at a time
 TWO_PI = 2.0 * math.pi
 
-# The figures a batch reports per run (units: s, m, rad, rad/s; None where the single run's
-# summary has null), beside status, end_time and message.
-FIGURES = (
-    "final_position_error",
-    "final_heading_error",
-    "final_x",
-    "final_y",
-    "final_theta",
-    "lyapunov_initial",
-    "lyapunov_final",
-    "decay_rate",
-    "final_speed_gap",
-    "peaking_onset",
-    "control_spike_onset",
-    "max_control_deviation",
-    "max_oscillator_rate",
-    "saturated_ticks",
-)
+# The figures a batch reports per run, those of a single run's row (`flat_figures`; None
+# where the single run's summary has null), beside status, end_time and message.
+FIGURES = FLAT_FIGURES
 
 Progress = Callable[[int, int], None]  # (ticks done, ticks in total) of the batch
 
@@ -323,6 +309,15 @@ class _Figures:
         self.V = np.empty((ticks, n))
         self.gap = np.empty((ticks, n))
         self.sat = np.zeros(n, np.int64)
+        # `mjchain.metrics.motion_metrics`, streamed: Σ e² and count of the finite position
+        # errors at t ≥ settle, max |v| and |ω| (finite), Σ (v² + (ω b/2)²) over the held
+        # commands (finite; × dt at the end), ticks asking a wheel speed beyond the limit
+        self.err2 = np.zeros(n)
+        self.nerr = np.zeros(n, np.int64)
+        self.max_v = np.full(n, np.nan)
+        self.max_w = np.full(n, np.nan)
+        self.effort = np.zeros(n)
+        self.over = np.zeros(n, np.int64)
         self.last_sat = np.full(n, -1, np.int64)
         self.end = np.full(n, -1, np.int64)  # the last recorded tick
         self.status = ["ok"] * n
@@ -405,6 +400,7 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
     gains = Gains(*(np.array([getattr(x, f) for x in g]) for f in ("k1", "k2", "k3", "K")))
     r0 = ref.at(0.0)
     starts = [s.spec.robot.start for s, _ in runs]
+    radius, track, wlimit = np.array([wheel_geometry(s) for s, _ in runs]).T  # (m, m, rad/s)
     theta0 = np.array([nearest_angle(p.theta, r0.theta) for p in starts])
     live = np.arange(N)  # original indices of the runs still going
     cols: slice | np.ndarray = slice(None)  # the same, as a slice while no run has stopped
@@ -489,6 +485,15 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
             if trace:
                 fig.trace[0, k, cols], fig.trace[1, k, cols], fig.trace[2, k, cols] = x, y, th
             fig.gap[k, cols] = np.abs(v - vr)
+            if t >= settle:
+                fe = np.isfinite(err)
+                fig.err2[cols] += np.where(fe, err * err, 0.0)
+                fig.nerr[cols] += fe
+            fig.max_v[cols] = np.fmax(fig.max_v[cols], _finite_or_nan(np.abs(v)))
+            fig.max_w[cols] = np.fmax(fig.max_w[cols], _finite_or_nan(np.abs(omega)))
+            half = 0.5 * track[cols] * omega
+            rw, lw = radius[cols], wlimit[cols]
+            fig.over[cols] += (np.abs(v - half) / rw > lw) | (np.abs(v + half) / rw > lw)
             if mj:
                 wl, wr = wheel_speeds(v, omega, r_w, b_w)
                 state = q.sum(1) + phys.qvel.sum(1) + (wl + wr + x + y)
@@ -568,6 +573,9 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
                     phys.keep(keep)
                 else:
                     theta = theta[keep]
+            half = 0.5 * track[cols] * omega  # the command held over the next period
+            rim2 = v**2 + half**2
+            fig.effort[cols] += np.where(np.isfinite(rim2), rim2, 0.0)
             if mj:
                 cmd = np.stack([wl, wr], axis=1)
                 if latency:
@@ -636,6 +644,10 @@ def _decay_rate(t: np.ndarray, v: np.ndarray, t0: float) -> float | None:
     return _none(-float(np.dot(tc, y - y.mean())) / den) if den > 0 else None
 
 
+def _finite_or_nan(a: np.ndarray) -> np.ndarray:
+    return np.where(np.isfinite(a), a, np.nan)
+
+
 def _none(v) -> float | None:
     v = float(v)
     return v if math.isfinite(v) else None
@@ -680,6 +692,11 @@ def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
             max_control_deviation=_none(fig.max_dev[i]),
             max_oscillator_rate=_none(fig.max_rate[i]),
             saturated_ticks=int(fig.sat[i]) if mode == "mujoco" else None,
+            rms_position_error=_none(math.sqrt(fig.err2[i] / fig.nerr[i])) if fig.nerr[i] else None,
+            max_speed=_none(fig.max_v[i]),
+            max_turn_rate=_none(fig.max_w[i]),
+            control_effort=_none(fig.effort[i] * dt),
+            over_limit_ticks=int(fig.over[i]),
         )
         if fig.trace is not None:
             row["trace"] = {"t": t[: e + 1]}

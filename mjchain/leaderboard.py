@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from .summary import flat_figures
+
 __all__ = [
     "BENCHMARK_DIR",
     "COLUMNS",
@@ -111,6 +113,7 @@ def leaderboard_rows(run_dirs: list[Path]) -> list[dict[str, Any]]:
         universal = s.get("controller", {}).get("kind") in UNIVERSAL_KINDS
         for mode, m in s["modes"].items():
             rec = _recovery(m)
+            f = flat_figures(m)
             rows.append(
                 {
                     "task": s["benchmark"]["task"],
@@ -120,21 +123,14 @@ def leaderboard_rows(run_dirs: list[Path]) -> list[dict[str, Any]]:
                     "scenario": s["scenario"]["name"],
                     "status": m["status"],
                     "end_time": m["end_time"],
-                    "final_position_error": m.get("final_position_error"),
-                    "final_heading_error": _abs(m.get("final_heading_error")),
-                    "rms_position_error": m.get("rms_position_error"),
+                    **{k: f[k] for k in COLUMNS if k in f},
+                    "final_heading_error": _abs(f["final_heading_error"]),
                     "error_before": _largest(m, "error_before"),
                     "disturbance_peak_error": _largest(m, "peak_position_error"),
                     "recovery_time": rec,
                     "left_band": _left_band(m),
                     "settled_before": _settled(m),
-                    "peaking_onset": m.get("peaking_onset") if universal else None,
-                    "control_spike_onset": m.get("control_spike_onset"),
-                    "over_limit_ticks": m.get("over_limit_ticks"),
-                    "saturated_ticks": m.get("saturated_ticks"),
-                    "max_speed": m.get("max_speed"),
-                    "max_turn_rate": m.get("max_turn_rate"),
-                    "control_effort": m.get("control_effort"),
+                    "peaking_onset": f["peaking_onset"] if universal else None,
                     "switches": len(m["switches"]) if "switches" in m else None,
                     "_disturbances": m.get("disturbances", []),
                 }

@@ -33,6 +33,7 @@ from typing import Any
 
 from .scenario import MSG_FIELD, Scenario, ScenarioError, find_scenarios, load_scenario
 from .signals import SignalRoute
+from .summary import flat_figures
 
 __all__ = ["SUITE_COLUMNS", "SuiteResult", "is_complete", "plan_suite", "run_suite"]
 
@@ -138,13 +139,7 @@ class SuiteResult:
                     "mode": mode,
                     "status": m["status"],
                     "end_time": m["end_time"],
-                    "final_position_error": m.get("final_position_error"),
-                    "final_heading_error": m.get("final_heading_error"),
-                    "peaking_onset": m.get("peaking_onset"),
-                    "max_control_deviation": m.get("max_control_deviation"),
-                    "max_oscillator_rate": m.get("max_oscillator_rate"),
-                    "saturated_ticks": m.get("saturated_ticks"),
-                    **{k: m.get(k) for k in _MOTION},  # issue 14
+                    **flat_figures(m),  # (the csv keeps `SUITE_COLUMNS` of them)
                     "wall_time": m.get("wall_time"),
                     "run_dir": str(Path(RUNS) / s["scenario"]["name"]) if o.summary else "",
                     "message": m.get("message", ""),
@@ -163,8 +158,6 @@ class SuiteResult:
                 rows.append(row)
         return rows
 
-
-_MOTION = ("rms_position_error", "max_speed", "max_turn_rate", "control_effort")  # issue 14
 
 # --------------------------------------------------------------------------- workers
 

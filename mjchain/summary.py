@@ -15,11 +15,14 @@ from .metrics import compare_series, mode_metrics, motion_metrics
 from .result import ModeResult
 
 __all__ = [
+    "FLAT_FIGURES",
     "SUMMARY_FORMAT",
     "build_summary",
     "controller_summary",
+    "flat_figures",
     "run_figures",
     "scenario_extras",
+    "wheel_geometry",
 ]
 
 # The summary's layout and the definitions of its figures; a resumed suite re-runs runs of
@@ -46,6 +49,14 @@ def _wheels(model: str | None, wheel_speed_limit: float | None) -> tuple[float, 
     return geo.wheel_radius, geo.track_width, geo.wheel_speed_limit
 
 
+def wheel_geometry(scenario) -> tuple[float, float, float]:
+    """``(wheel radius m, track width m, wheel-speed limit rad/s)`` of the scenario's robot:
+    the geometry of `mjchain.metrics.motion_metrics` (and of the batched engines' copy of
+    its figures)."""
+    path = scenario.model_path()
+    return _wheels(str(path) if path is not None else None, scenario.spec.mujoco.wheel_speed_limit)
+
+
 def run_figures(scenario, result: ModeResult) -> dict[str, Any]:
     """The figures every run gets beyond `mjchain.metrics.mode_metrics` (issue 14): the
     `mjchain.metrics.motion_metrics` (``rms_position_error``, ``max_speed``,
@@ -55,15 +66,54 @@ def run_figures(scenario, result: ModeResult) -> dict[str, Any]:
     (`mjchain.disturbances.disturbance_summary`) when the scenario has any."""
     if result.series.n == 0:
         return {}
-    path = scenario.model_path()
-    r, b, limit = _wheels(
-        str(path) if path is not None else None, scenario.spec.mujoco.wheel_speed_limit
-    )
+    r, b, limit = wheel_geometry(scenario)
     out = motion_metrics(result.series, scenario.spec.analysis.settle_time, r, b, limit)
     if scenario.spec.controller.kind == "switching":
         out["switches"] = switch_events(scenario.controller, result.series)
     if scenario.spec.disturbances:
         out["disturbances"] = disturbance_summary(scenario, result)
+    return out
+
+
+# A mode's figures as flat columns (units: s, m, rad, rad/s, m²/s): what `flat_figures` returns,
+# the rows of a sweep (`mjchain.sweep.RUN_COLUMNS`), a suite and the leaderboard read.
+FLAT_FIGURES = (
+    "final_position_error",
+    "final_heading_error",
+    "final_x",
+    "final_y",
+    "final_theta",
+    "lyapunov_initial",
+    "lyapunov_final",
+    "decay_rate",
+    "final_speed_gap",
+    "peaking_onset",
+    "control_spike_onset",
+    "max_control_deviation",
+    "max_oscillator_rate",
+    "saturated_ticks",
+    "rms_position_error",
+    "max_speed",
+    "max_turn_rate",
+    "control_effort",
+    "over_limit_ticks",
+)
+
+
+def flat_figures(mode_summary: dict[str, Any]) -> dict[str, Any]:
+    """One mode's entry of ``summary.json`` (``modes.<mode>``) as the flat `FLAT_FIGURES`
+    (None where the summary has none: a mode that never ticked, a figure a mode lacks)."""
+    m = mode_summary
+    lyap, pose = m.get("lyapunov") or {}, m.get("final_pose") or {}
+    out = {k: m.get(k) for k in FLAT_FIGURES}
+    out.update(
+        final_x=pose.get("x"),
+        final_y=pose.get("y"),
+        final_theta=pose.get("theta"),
+        lyapunov_initial=lyap.get("initial"),
+        lyapunov_final=lyap.get("final"),
+        decay_rate=lyap.get("decay_rate"),
+    )
     return out
 
 

@@ -58,6 +58,7 @@ from .scenario import (
     distinct_modes,
     scenario_json_schema,
 )
+from .summary import flat_figures
 
 __all__ = [
     "CHUNK_RUNS",
@@ -109,8 +110,16 @@ RUN_COLUMNS = (
     "final_x",
     "final_y",
     "final_theta",
+    "rms_position_error",  # issue 14: the figures every run gets (`mjchain.metrics.motion_metrics`)
+    "max_speed",
+    "max_turn_rate",
+    "control_effort",
+    "over_limit_ticks",
     "message",
 )
+
+
+_INT_COLUMNS = ("saturated_ticks", "over_limit_ticks")
 
 
 class SweepError(ScenarioError):
@@ -351,27 +360,12 @@ def _run_single(mode: str, runs) -> tuple[list[dict[str, Any]], float]:
         s = _with_seed(scenario, seed)
         res = run_scenario(s, (mode,))
         m = res.summary()["modes"][mode]
-        lyap = m.get("lyapunov", {})
-        pose = m.get("final_pose", {})
         out.append(
             {
                 "status": m["status"],
                 "end_time": m["end_time"],
                 "message": m.get("message", ""),
-                "final_position_error": m.get("final_position_error"),
-                "final_heading_error": m.get("final_heading_error"),
-                "final_x": pose.get("x"),
-                "final_y": pose.get("y"),
-                "final_theta": pose.get("theta"),
-                "lyapunov_initial": lyap.get("initial"),
-                "lyapunov_final": lyap.get("final"),
-                "decay_rate": lyap.get("decay_rate"),
-                "final_speed_gap": m.get("final_speed_gap"),
-                "peaking_onset": m.get("peaking_onset"),
-                "control_spike_onset": m.get("control_spike_onset"),
-                "max_control_deviation": m.get("max_control_deviation"),
-                "max_oscillator_rate": m.get("max_oscillator_rate"),
-                "saturated_ticks": m.get("saturated_ticks"),
+                **flat_figures(m),
             }
         )
     return out, time.perf_counter() - t0
@@ -492,8 +486,8 @@ def _read_rows(out_dir: Path, sweep: Sweep) -> dict[tuple[int, str], dict[str, A
                 "message": r.get("message", ""),
             }
             for k in RUN_COLUMNS[RUN_COLUMNS.index("final_position_error") : -1]:
-                v = r.get(k, "")
-                outcome[k] = None if v == "" else int(v) if k == "saturated_ticks" else float(v)
+                v = r[k]  # (a row of an older runs.csv without the column runs again)
+                outcome[k] = None if v == "" else int(v) if k in _INT_COLUMNS else float(v)
         except (KeyError, ValueError, TypeError):
             continue
         kept[(run, mode)] = _row(sweep, run, point, seed, mode, outcome)

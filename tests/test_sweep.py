@@ -19,6 +19,7 @@ from mjchain.batch import arc_step_arrays, batch_key, run_batch
 from mjchain.cli import main
 from mjchain.kinematics import arc_step
 from mjchain.runner import run_scenario
+from mjchain.summary import FLAT_FIGURES, flat_figures
 from mjchain.sweep import load_sweep, run_chunk, run_sweep, scenario_of
 from mjchain.transform import unwrap_step
 from mjchain.wheels import saturate
@@ -182,6 +183,19 @@ def _compare(sweep, outcomes, mode, position_tol, until_onset, horizon, onset_to
             assert o["saturated_ticks"] == summary["saturated_ticks"] or a is not None
 
 
+MOTION = ("rms_position_error", "max_speed", "max_turn_rate", "control_effort")
+
+
+def _same_row(outcome, mode_summary, rel, keys=FLAT_FIGURES):
+    """A batched run's figures are its single run's row (`flat_figures`) to ``rel``."""
+    want = flat_figures(mode_summary)
+    for key in keys:
+        a, b = outcome[key], want[key]
+        assert (a is None) == (b is None), (key, a, b)
+        if a is not None:
+            assert a == pytest.approx(b, rel=rel, abs=1e-300), (key, a, b)
+
+
 def test_sampled_batch_matches_single_runs(tmp_path):
     """Sampled: series within 1e-9 up to the onset, same status, onsets within 0.01 s; the
     gains differ across the batch (k1 = 0.4 peaks within the 20 s, 0.2 does not)."""
@@ -192,10 +206,13 @@ def test_sampled_batch_matches_single_runs(tmp_path):
     outcomes, _ = run_batch("sampled", runs, trace=True)
     assert any(o["peaking_onset"] is not None for o in outcomes)
     _compare(sweep, outcomes, "sampled", 1e-9, True, 20.0, 0.01)
-    single = run_scenario(scenario_of(sweep, 0), ("sampled",)).summary()["modes"]["sampled"]
-    for key in ("final_position_error", "max_control_deviation", "max_oscillator_rate"):
-        assert outcomes[0][key] == pytest.approx(single[key], rel=1e-9)
-    assert outcomes[0]["decay_rate"] == pytest.approx(single["lyapunov"]["decay_rate"], rel=1e-6)
+    for run, o in enumerate(outcomes):  # every figure of the row, the motion ones included
+        single = run_scenario(scenario_of(sweep, run), ("sampled",)).summary()["modes"]["sampled"]
+        if o["peaking_onset"] is None:
+            _same_row(o, single, 1e-9, [k for k in FLAT_FIGURES if k != "decay_rate"])
+            _same_row(o, single, 1e-6, ["decay_rate"])
+        else:  # (after the onset the two paths part: chaotic)
+            _same_row(o, single, 1e-9, ["lyapunov_initial", "peaking_onset", "over_limit_ticks"])
 
 
 @pytest.mark.parametrize("backend", ["rollout", "threads"])
@@ -209,6 +226,23 @@ def test_mujoco_batch_matches_single_runs(tmp_path, backend):
     runs = [(p.scenario, seed) for _, p, seed in sweep.runs()]
     outcomes, _ = run_batch("mujoco", runs, nthread=2, backend=backend, trace=True)
     _compare(sweep, outcomes, "mujoco", 1e-6, False, 10.0, 0.05)
+
+
+def test_mujoco_batch_rows_are_single_rows_over_10_s(tmp_path):
+    """Over a 10 s run (where batch and single run agree within 1e-6 m) every figure of a
+    mujoco row, the motion figures included, is the single run's: counts exactly, the rest
+    within 1e-5 relative."""
+    path = write_sweep(
+        tmp_path, "modes: [mujoco]\ngrid:\n  controller.k1: [0.2, 0.4]\nseeds: [1, 2]\n", 10.0
+    )
+    sweep = load_sweep(path)
+    runs = [(p.scenario, seed) for _, p, seed in sweep.runs()]
+    outcomes, _ = run_batch("mujoco", runs)
+    for run, o in enumerate(outcomes):
+        single = run_scenario(scenario_of(sweep, run), ("mujoco",)).summary()["modes"]["mujoco"]
+        _same_row(o, single, 1e-5, [k for k in FLAT_FIGURES if k != "decay_rate"])
+        assert o["over_limit_ticks"] == single["over_limit_ticks"], run
+        assert o["saturated_ticks"] == single["saturated_ticks"], run
 
 
 @pytest.mark.parametrize("mode", ["sampled", "mujoco"])
