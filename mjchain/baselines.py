@@ -35,7 +35,7 @@ from .controllers import ControlOutput, UniversalController
 from .digital import ContinuousHeading, DigitalController
 from .references import ReferenceSample
 from .tracking import TrackingEval, row
-from .transform import chained_inputs, to_chained, wrap_angle
+from .transform import chained_inputs, cos_sin, to_chained, wrap_angle
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -70,18 +70,14 @@ def _atan2(y, x):
     return math.atan2(y, x) if isinstance(y, float) and isinstance(x, float) else np.arctan2(y, x)
 
 
-def _trig(a):
-    return (math.cos(a), math.sin(a)) if isinstance(a, float) else (np.cos(a), np.sin(a))
-
-
 def kanayama(x, y, theta, xr, yr, thetar, vr, omegar, kx, ky, ktheta):
     """Kanayama's tracking law: ``(v m/s, ω rad/s)`` at pose ``(x, y, θ)`` for reference pose
     ``(xr, yr, θr)`` moving at ``(vr, ωr)``; gains ``kx`` 1/s, ``ky`` 1/m², ``kθ`` 1/m."""
-    c, s = _trig(theta)
+    c, s = cos_sin(theta)
     dx, dy = xr - x, yr - y
     xe = c * dx + s * dy
     ye = -s * dx + c * dy
-    cos_the, sin_the = _trig(wrap_angle(thetar - theta))
+    cos_the, sin_the = cos_sin(wrap_angle(thetar - theta))
     return vr * cos_the + kx * xe, omegar + vr * (ky * ye + ktheta * sin_the)
 
 

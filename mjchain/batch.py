@@ -41,10 +41,11 @@ from typing import Any
 import numpy as np
 
 from .controllers import Gains, control_law
-from .metrics import DIVERGE_FACTOR, SPEED_GAP_WINDOW
+from .kinematics import arc_step
+from .metrics import DIVERGE_FACTOR, SPEED_GAP_WINDOW, divergence_bound
 from .scenario import Scenario
 from .summary import FLAT_FIGURES, wheel_geometry
-from .transform import nearest_angle, wrap_angle
+from .transform import nearest_angle, to_chained, unicycle_inputs, unwrap_step, wrap_angle
 from .wheels import saturate, wheel_speeds
 
 __all__ = [
@@ -54,7 +55,6 @@ __all__ = [
     "BATCH_REFERENCES",
     "FIGURES",
     "Physics",
-    "arc_step_arrays",
     "batch_key",
     "make_physics",
     "not_batched",
@@ -68,7 +68,7 @@ BATCH_CONTROLLERS = ("exponential", "k_exponential", "practical")
 BATCH_REFERENCES = ("line", "circle", "point")
 GAIN_FIELDS = ("k1", "k2", "k3", "K")
 BLOCK = 256  # ticks of reference table and noise prepared at a time
-TWO_PI = 2.0 * math.pi
+
 
 # The figures a batch reports per run, those of a single run's row (`flat_figures`; None
 # where the single run's summary has null), beside status, end_time and message.
@@ -113,31 +113,6 @@ def batch_key(scenario: Scenario, mode: str) -> str:
     d["_model"] = str(scenario.model_path()) if mode == "mujoco" else None
     d["_path"] = str(scenario.path.parent) if scenario.path is not None else None
     return json.dumps(d, sort_keys=True)
-
-
-# --------------------------------------------------------------------------- array helpers
-
-
-def arc_step_arrays(x, y, theta, v, omega, h: float):
-    """`mjchain.kinematics.arc_step` on arrays (m, m, rad; m/s, rad/s; s): the same closed-form
-    arc and the same series below ``|ω h / 2| = 1e-6``."""
-    half = 0.5 * omega * h
-    with np.errstate(divide="ignore", invalid="ignore"):
-        chord = h * np.sin(half) / half
-    small = np.abs(half) <= 1e-6
-    if small.any():
-        hs = half[small]
-        chord[small] = h * (1.0 - hs * hs / 6.0)
-    mid = theta + half
-    return x + v * chord * np.cos(mid), y + v * chord * np.sin(mid), theta + omega * h
-
-
-def _unwrap(previous, measured):
-    """`mjchain.transform.unwrap_step` on arrays: ``previous + remainder(measured − previous,
-    2π)`` (IEEE remainder by ``fmod``, exact, then the one exact correction into (−π, π])."""
-    w = np.fmod(measured - previous, TWO_PI)
-    w = np.where(w > math.pi, w - TWO_PI, np.where(w <= -math.pi, w + TWO_PI, w))
-    return previous + w
 
 
 # --------------------------------------------------------------------------- physics
@@ -451,18 +426,17 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
             if mj:
                 q = phys.qpos
                 x, y, yaw = robot.poses(q)
-                true_theta = _unwrap(true_theta, yaw)
+                true_theta = unwrap_step(true_theta, yaw)
                 e = noise[:, k - k0]
                 xm = x + sp * e[:, 0]
                 ym = y + sp * e[:, 1]
-                theta_m = _unwrap(theta_m, yaw + sh * e[:, 2])
+                theta_m = unwrap_step(theta_m, yaw + sh * e[:, 2])
                 th = true_theta
             else:
                 xm, ym, theta_m = x, y, theta
                 th = theta
-            c, s = np.cos(theta_m), np.sin(theta_m)
-            x2, x3 = xm * c + ym * s, xm * s - ym * c
-            x1e, x2e, x3e = theta_m - x1r, x2 - x2r, x3 - x3r
+            x1, x2, x3 = to_chained(xm, ym, theta_m)
+            x1e, x2e, x3e = x1 - x1r, x2 - x2r, x3 - x3r
             if x2d is None:
                 x2d = np.array(
                     [
@@ -474,13 +448,12 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
                 x1e, x2e, x3e, x2r, u1r, u2r, x2d, gains
             )
             x2d = x2d + x2d_dot * dt
-            v = u2 + u1 * x3
-            omega = u1
+            v, omega = unicycle_inputs(u1, u2, x3)
             err = np.hypot(x - xr, y - yr)
             if bound is None:
                 e0 = np.where(np.isfinite(err), err, 0.0)
                 de = np.array([s.spec.analysis.diverge_error for s, _ in runs], dtype=float)
-                bound = np.where(np.isnan(de), np.inf, np.maximum(DIVERGE_FACTOR * e0, de))
+                bound = np.where(np.isnan(de), np.inf, divergence_bound(e0, de))
             fig.V[k, cols] = V
             if trace:
                 fig.trace[0, k, cols], fig.trace[1, k, cols], fig.trace[2, k, cols] = x, y, th
@@ -583,7 +556,7 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
                     cmd = pending.pop(0)
                 phys.step(cmd)
             else:
-                x, y, theta = arc_step_arrays(x, y, theta, v, omega, dt)
+                x, y, theta = arc_step(x, y, theta, v, omega, dt)
             if progress is not None and k % BLOCK == BLOCK - 1:
                 progress(k + 1, n + 1)
     except KeyboardInterrupt:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 __all__ = ["arc_step", "unicycle_rhs"]
 
 
@@ -12,14 +14,17 @@ def unicycle_rhs(theta: float, v: float, omega: float) -> tuple[float, float, fl
     return v * math.cos(theta), v * math.sin(theta), omega
 
 
-def arc_step(
-    x: float, y: float, theta: float, v: float, omega: float, h: float
-) -> tuple[float, float, float]:
+def arc_step(x, y, theta, v, omega, h: float):
     """Exact unicycle motion over ``h`` s under constant ``(v m/s, ω rad/s)``: a closed-form arc.
 
     Written through the chord ``2 sin(ωh/2)/ω = h sinc(ωh/2)`` so that it stays exact and
     well-conditioned as ``ω → 0`` (a straight segment).
+
+    On numpy arrays (``omega`` an array; the others arrays of its shape or floats), each run
+    is stepped on its own by the same arc and the same series below ``|ω h / 2| = 1e-6``.
     """
+    if isinstance(omega, np.ndarray):
+        return _arc_step_arrays(x, y, theta, v, omega, h)
     half = 0.5 * omega * h
     if abs(half) > 1e-6:
         chord = h * math.sin(half) / half
@@ -27,3 +32,15 @@ def arc_step(
         chord = h * (1.0 - half * half / 6.0)
     mid = theta + half
     return x + v * chord * math.cos(mid), y + v * chord * math.sin(mid), theta + omega * h
+
+
+def _arc_step_arrays(x, y, theta, v, omega: np.ndarray, h: float):
+    half = 0.5 * omega * h
+    with np.errstate(divide="ignore", invalid="ignore"):
+        chord = h * np.sin(half) / half
+    small = np.abs(half) <= 1e-6
+    if small.any():
+        hs = half[small]
+        chord[small] = h * (1.0 - hs * hs / 6.0)
+    mid = theta + half
+    return x + v * chord * np.cos(mid), y + v * chord * np.sin(mid), theta + omega * h

@@ -52,8 +52,11 @@ def position_error(series) -> np.ndarray:
     return np.hypot(series["x"] - series["xr"], series["y"] - series["yr"])
 
 
-def divergence_bound(initial_error: float, diverge_error: float) -> float:
-    """The runaway bound (m): ``max(DIVERGE_FACTOR × initial_error, diverge_error)``."""
+def divergence_bound(initial_error, diverge_error):
+    """The runaway bound (m): ``max(DIVERGE_FACTOR × initial_error, diverge_error)``; on
+    numpy arrays (of runs), elementwise (NaN where ``diverge_error`` is NaN)."""
+    if isinstance(initial_error, np.ndarray) or isinstance(diverge_error, np.ndarray):
+        return np.maximum(DIVERGE_FACTOR * initial_error, diverge_error)
     return max(DIVERGE_FACTOR * initial_error, diverge_error)
 
 

@@ -25,6 +25,7 @@ import numpy as np
 
 __all__ = [
     "chained_inputs",
+    "cos_sin",
     "nearest_angle",
     "to_chained",
     "to_unicycle",
@@ -36,7 +37,8 @@ __all__ = [
 _TWO_PI = 2.0 * math.pi
 
 
-def _trig(theta):
+def cos_sin(theta):
+    """``(cos θ, sin θ)``: by `math` for a float (the per-tick case), by numpy for arrays."""
     if type(theta) is float or isinstance(theta, float | int):  # the per-tick case first
         return math.cos(theta), math.sin(theta)
     return np.cos(theta), np.sin(theta)
@@ -44,13 +46,13 @@ def _trig(theta):
 
 def to_chained(x, y, theta):
     """Unicycle pose ``(x m, y m, θ rad)`` → chained state ``(x1 rad, x2 m, x3 m)``."""
-    c, s = _trig(theta)
+    c, s = cos_sin(theta)
     return theta, x * c + y * s, x * s - y * c
 
 
 def to_unicycle(x1, x2, x3):
     """Chained state ``(x1, x2, x3)`` → unicycle pose ``(x, y, θ)``; inverse of `to_chained`."""
-    c, s = _trig(x1)
+    c, s = cos_sin(x1)
     return x2 * c + x3 * s, x2 * s - x3 * c, x1
 
 
@@ -82,10 +84,15 @@ def nearest_angle(a: float, target: float) -> float:
     return target + wrap_angle(a - target)
 
 
-def unwrap_step(previous: float, measured: float) -> float:
+def unwrap_step(previous, measured):
     """Continue a continuous angle: the value ``≡ measured (mod 2π)`` nearest ``previous`` (rad).
 
-    ``nearest_angle(measured, previous)``, written out for floats (it runs twice per tick).
+    ``nearest_angle(measured, previous)``, written out for floats (it runs twice per tick). On
+    numpy arrays (``measured`` an array), each element on its own, to the same doubles: the
+    IEEE remainder by ``fmod`` (exact) and the one exact correction into (−π, π].
     """
+    if isinstance(measured, np.ndarray):
+        w = np.fmod(measured - previous, _TWO_PI)
+        return previous + np.where(w > np.pi, w - _TWO_PI, np.where(w <= -np.pi, w + _TWO_PI, w))
     w = math.remainder(measured - previous, _TWO_PI)
     return previous + (math.pi if w == -math.pi else w)

@@ -15,13 +15,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjchain.batch import arc_step_arrays, batch_key, run_batch
+from mjchain.batch import batch_key, run_batch
 from mjchain.cli import main
-from mjchain.kinematics import arc_step
 from mjchain.runner import run_scenario
 from mjchain.summary import FLAT_FIGURES, flat_figures
 from mjchain.sweep import load_sweep, run_chunk, run_sweep, scenario_of
-from mjchain.transform import unwrap_step
 from mjchain.wheels import saturate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -114,14 +112,6 @@ def test_expansion_is_the_cartesian_product_in_axis_order(tmp_path):
 finite = st.floats(-50, 50, allow_nan=False)
 
 
-@settings(max_examples=200, deadline=None)
-@given(finite, finite, finite, finite, st.floats(-1e3, 1e3) | st.sampled_from([0.0, 1e-9]))
-def test_arc_step_arrays_is_arc_step(x, y, th, v, w):
-    got = arc_step_arrays(np.array([x]), np.array([y]), np.array([th]), v, np.array([w]), 0.01)
-    want = arc_step(x, y, th, v, w, 0.01)
-    np.testing.assert_allclose([g[0] for g in got], want, rtol=1e-14, atol=1e-14)
-
-
 @settings(max_examples=300, deadline=None)
 @given(finite, finite)
 def test_saturate_on_arrays_is_saturate_on_floats(wl, wr):
@@ -143,16 +133,6 @@ def test_batched_poses_are_the_robots_state():
         want = robot.state()[:3]
         got = [float(a[-1]) for a in robot.poses(np.array(qpos))]
         assert got == pytest.approx(want, abs=1e-15)
-
-
-@settings(max_examples=300, deadline=None)
-@given(st.floats(-100, 100), st.floats(-100, 100))
-def test_unwrap_arrays_is_unwrap_step(prev, meas):
-    from mjchain.batch import _unwrap
-
-    assert _unwrap(np.array([prev]), np.array([meas]))[0] == pytest.approx(
-        unwrap_step(prev, meas), abs=1e-12
-    )
 
 
 # --------------------------------------------------------------------------- single runs

@@ -3,7 +3,7 @@
 import math
 
 import numpy as np
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mjchain.kinematics import arc_step
@@ -138,3 +138,10 @@ def test_arc_step_straight_limit_is_continuous():
     b = arc_step(0.0, 0.0, 0.3, 1.0, 1e-7, 0.1)
     np.testing.assert_allclose(a[:2], b[:2], atol=1e-9)
     assert math.isclose(a[0], 0.1 * math.cos(0.3), rel_tol=1e-15)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(-100, 100), st.floats(-100, 100))
+def test_unwrap_step_on_arrays_gives_the_doubles_it_gives_on_floats(prev, meas):
+    got = unwrap_step(np.array([prev, 0.0]), np.array([meas, 0.0]))
+    assert got[0] == unwrap_step(prev, meas) and got[1] == 0.0
