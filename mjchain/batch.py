@@ -15,10 +15,13 @@ The engines implement the ``sampled`` and ``mujoco`` modes of the universal cont
 closed-form references; `not_batched` says why any other run cannot go through them
 (`run_batch` refuses it; a sweep runs it as a single run in a worker process).
 
-No series is kept: the summary figures of `mjchain.metrics.mode_metrics` are accumulated while
-the runs advance (maxima, first exceedances, final values), with only ``V`` and ``|v − vr|``
-stored per tick (for the decay-rate fit and the final speed gap), so memory is
-``2 × 8 bytes × ticks × runs``.
+No full series is kept: four per-tick quantities are stored (``V``, ``|v − vr|``, the
+oscillator rate and the control deviation), from which the functions of `mjchain.metrics`
+that a single run's summary calls give the figures (`decay_rate`, `mean_speed_gap`,
+`onset_after`, `max_after`), so memory is ``4 × 8 bytes × ticks × runs``; the figures of
+`mjchain.metrics.motion_metrics` are streamed with its definitions (Σ e² after the settle
+time, maxima of ``|v|`` and ``|ω|``, the effort sum, over-limit ticks), and the final pose
+is kept.
 
 The ``mujoco`` batch steps its physics through one interface, `Physics` (`make_physics`):
 ``rollout`` (one `mujoco.rollout.Rollout` call per control tick over every run, a persistent
@@ -42,7 +45,14 @@ import numpy as np
 
 from .controllers import Gains, control_law
 from .kinematics import arc_step
-from .metrics import DIVERGE_FACTOR, SPEED_GAP_WINDOW, divergence_bound
+from .metrics import (
+    DIVERGE_FACTOR,
+    control_deviation,
+    divergence_bound,
+    max_after,
+    mean_speed_gap,
+    onset_after,
+)
 from .scenario import Scenario
 from .summary import FLAT_FIGURES, wheel_geometry
 from .transform import nearest_angle, to_chained, unicycle_inputs, unwrap_step, wrap_angle
@@ -276,13 +286,13 @@ class _Figures:
     """The summary's figures, accumulated over the ticks for ``n`` runs (original indices)."""
 
     def __init__(self, n: int, ticks: int) -> None:
-        self.max_rate = np.full(n, np.nan)
-        self.max_dev = np.full(n, np.nan)
-        self.onset = np.full(n, np.nan)
-        self.spike = np.full(n, np.nan)
-        # per tick, up to each run's last: V (the decay-rate fit) and |v − vr| (the speed gap)
+        # per tick, up to each run's last: V (the decay-rate fit), |v − vr| (the speed gap),
+        # the oscillator rate |k3 z / W| and the control deviation max(|u1 − u1r|, |u2 − u2r|)
+        # (the onsets and maxima), NaN where not finite on a tick that stops the run
         self.V = np.empty((ticks, n))
         self.gap = np.empty((ticks, n))
+        self.rate = np.empty((ticks, n))
+        self.dev = np.empty((ticks, n))
         self.sat = np.zeros(n, np.int64)
         # `mjchain.metrics.motion_metrics`, streamed: Σ e² and count of the finite position
         # errors at t ≥ settle, max |v| and |ω| (finite), Σ (v² + (ω b/2)²) over the held
@@ -485,24 +495,12 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
                 bad_control = ~np.isfinite(s_)
                 if bad_control.any():
                     bad_control = ~(np.isfinite(v) & np.isfinite(omega) & np.isfinite(x2d))
-            if t >= settle:
-                arate = np.abs(rate)
-                dev = np.maximum(np.abs(u1 - u1r), np.abs(u2 - u2r))
-                if bad_control.any():
-                    arate = np.where(np.isfinite(arate), arate, np.nan)
-                    dev = np.where(np.isfinite(dev), dev, np.nan)
-                fig.max_rate[cols] = np.fmax(fig.max_rate[cols], arate)
-                fig.max_dev[cols] = np.fmax(fig.max_dev[cols], dev)
-                hit = arate > rate_thr
-                if hit.any():
-                    new = live[hit]
-                    new = new[np.isnan(fig.onset[new])]
-                    fig.onset[new] = t
-                hit = dev > peak_thr
-                if hit.any():
-                    new = live[hit]
-                    new = new[np.isnan(fig.spike[new])]
-                    fig.spike[new] = t
+            arate = np.abs(rate)
+            dev = control_deviation({"u1": u1, "u1r": u1r, "u2": u2, "u2r": u2r})
+            if bad_control.any():
+                arate, dev = _finite_or_nan(arate), _finite_or_nan(dev)
+            fig.rate[k, cols] = arate
+            fig.dev[k, cols] = dev
             runaway = err > bound[cols]
             stop = runaway | bad_control
             if k == n or stop.any():
@@ -572,6 +570,7 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
         progress(n + 1, n + 1)
     fig.dt = dt
     fig.fit_settle = settle
+    fig.thresholds = rate_thr, peak_thr
     return fig
 
 
@@ -632,6 +631,7 @@ def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
     t = np.arange(ticks, dtype=np.int64) * dt
     out = []
     V, gap = fig.V, fig.gap
+    settle, (rate_thr, peak_thr) = fig.fit_settle, fig.thresholds
     for i in range(len(runs)):
         e = int(fig.end[i])
         row: dict[str, Any] = {
@@ -647,9 +647,7 @@ def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
         if mode == "mujoco" and fig.last_sat[i] >= 0:
             fit_from = max(fit_from, float(t[fig.last_sat[i]]) + 1.0)
         decay = _decay_rate(t[: e + 1], V[: e + 1, i], fit_from)
-        i0 = int(np.searchsorted(t, t[e] - SPEED_GAP_WINDOW, side="left"))  # t ≥ t_end − 5 s
-        gg = gap[i0 : e + 1, i]
-        gg = gg[np.isfinite(gg)]
+        tt, rate, dev = t[: e + 1], fig.rate[: e + 1, i], fig.dev[: e + 1, i]
         row.update(
             final_position_error=_none(math.hypot(xf - xr, yf - yr)),
             final_heading_error=_none(wrap_angle(thf - thr)) if math.isfinite(thf) else None,
@@ -659,11 +657,11 @@ def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
             lyapunov_initial=_none(V[0, i]),
             lyapunov_final=_none(V[e, i]),
             decay_rate=decay,
-            final_speed_gap=_none(np.mean(gg)) if gg.size else None,
-            peaking_onset=_none(fig.onset[i]),
-            control_spike_onset=_none(fig.spike[i]),
-            max_control_deviation=_none(fig.max_dev[i]),
-            max_oscillator_rate=_none(fig.max_rate[i]),
+            final_speed_gap=mean_speed_gap(tt, gap[: e + 1, i]),
+            peaking_onset=onset_after(tt, rate, settle, rate_thr),
+            control_spike_onset=onset_after(tt, dev, settle, peak_thr),
+            max_control_deviation=max_after(tt, dev, settle),
+            max_oscillator_rate=max_after(tt, rate, settle),
             saturated_ticks=int(fig.sat[i]) if mode == "mujoco" else None,
             rms_position_error=_none(math.sqrt(fig.err2[i] / fig.nerr[i])) if fig.nerr[i] else None,
             max_speed=_none(fig.max_v[i]),

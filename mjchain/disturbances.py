@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .metrics import position_error
+from .metrics import first_exceedance, position_error
 
 if TYPE_CHECKING:
     from .result import ModeResult
@@ -253,9 +253,9 @@ def disturbance_summary(scenario: Scenario, result: ModeResult) -> list[dict[str
             entry["recovery_time"] = rt
             inside = np.isfinite(err[win]) & (err[win] < band)
             entry["left_band"] = bool(not np.all(inside))
-            after = np.flatnonzero(win & (np.abs(s["rate"]) > a.rate_threshold))
-            entry["peaking_onset"] = float(t[after[0]]) if after.size else None
-            entry["peaking_delay"] = float(t[after[0]] - t0) if after.size else None
+            onset = first_exceedance(t[win], np.abs(s["rate"][win]), a.rate_threshold)
+            entry["peaking_onset"] = onset
+            entry["peaking_delay"] = onset - t0 if onset is not None else None
             entry["max_speed"] = _max(np.abs(s["v"][win]))
             entry["max_turn_rate"] = _max(np.abs(s["omega"][win]))
         out.append(entry)

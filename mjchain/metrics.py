@@ -30,7 +30,10 @@ __all__ = [
     "first_exceedance",
     "fit_start",
     "initial_error",
+    "max_after",
+    "mean_speed_gap",
     "mode_metrics",
+    "onset_after",
     "peaking_onset",
     "position_error",
     "runaway",
@@ -92,6 +95,14 @@ def first_exceedance(t: np.ndarray, values: np.ndarray, threshold: float) -> flo
     return float(t[idx[0]]) if idx.size else None
 
 
+def onset_after(
+    t: np.ndarray, values: np.ndarray, settle_time: float, threshold: float
+) -> float | None:
+    """The first ``t ≥ settle_time`` at which ``values > threshold`` (s); None if never."""
+    after = t >= settle_time
+    return first_exceedance(t[after], values[after], threshold)
+
+
 def control_deviation(series) -> np.ndarray:
     """``max(|u1 − u1r|, |u2 − u2r|)`` per tick."""
     return np.maximum(np.abs(series["u1"] - series["u1r"]), np.abs(series["u2"] - series["u2r"]))
@@ -109,16 +120,12 @@ def peaking_onset(
     whatever the size of the control spike that follows (which `control_spike_onset` reports)
     and is not fooled by a slow, large transient such as a saturated start.
     """
-    t = series["t"]
-    after = t >= settle_time
-    return first_exceedance(t[after], np.abs(series["rate"][after]), rate_threshold)
+    return onset_after(series["t"], np.abs(series["rate"]), settle_time, rate_threshold)
 
 
 def control_spike_onset(series, settle_time: float, threshold: float) -> float | None:
     """First tick ``t ≥ settle_time`` with ``max(|u1 − u1r|, |u2 − u2r|) > threshold`` (s)."""
-    t = series["t"]
-    after = t >= settle_time
-    return first_exceedance(t[after], control_deviation(series)[after], threshold)
+    return onset_after(series["t"], control_deviation(series), settle_time, threshold)
 
 
 def decay_rate(t: np.ndarray, v: np.ndarray, t0: float, t1: float) -> float | None:
@@ -145,14 +152,19 @@ SPEED_GAP_WINDOW = 5.0  # s: final_speed_gap is the mean |v − vr| over the run
 
 def final_speed_gap(series) -> float | None:
     """Mean ``|v − vr|`` over the last `SPEED_GAP_WINDOW` seconds (m/s, finite samples)."""
-    t = series["t"]
-    gap = np.abs(series["v"] - series["vr"])[t >= t[-1] - SPEED_GAP_WINDOW]
+    return mean_speed_gap(series["t"], np.abs(series["v"] - series["vr"]))
+
+
+def mean_speed_gap(t: np.ndarray, gap: np.ndarray) -> float | None:
+    """Mean of ``gap`` (``|v − vr|`` per tick ``t``, m/s) over the finite samples of the last
+    `SPEED_GAP_WINDOW` seconds: `final_speed_gap` of a stored ``|v − vr|``."""
+    gap = gap[t >= t[-1] - SPEED_GAP_WINDOW]
     gap = gap[np.isfinite(gap)]
     with np.errstate(over="ignore"):
         return _finite(np.mean(gap)) if gap.size else None  # the mean may overflow
 
 
-def _max_after(t: np.ndarray, values: np.ndarray, settle_time: float) -> float | None:
+def max_after(t: np.ndarray, values: np.ndarray, settle_time: float) -> float | None:
     """Maximum over the finite samples at ``t ≥ settle_time``; None if there is none."""
     sel = values[t >= settle_time]
     sel = sel[np.isfinite(sel)]
@@ -193,8 +205,8 @@ def mode_metrics(
         "final_speed_gap": final_speed_gap(series),
         "peaking_onset": peaking_onset(series, settle_time, rate_threshold),
         "control_spike_onset": control_spike_onset(series, settle_time, peak_threshold),
-        "max_control_deviation": _max_after(t, control_deviation(series), settle_time),
-        "max_oscillator_rate": _max_after(t, np.abs(series["rate"]), settle_time),
+        "max_control_deviation": max_after(t, control_deviation(series), settle_time),
+        "max_oscillator_rate": max_after(t, np.abs(series["rate"]), settle_time),
     }
 
 
@@ -254,8 +266,8 @@ def motion_metrics(
         wl, wr = np.abs(v - half) / wheel_radius, np.abs(v + half) / wheel_radius
         return {
             "rms_position_error": _finite(np.sqrt(np.mean(err**2))) if err.size else None,
-            "max_speed": _max_after(t, np.abs(v), -np.inf),
-            "max_turn_rate": _max_after(t, np.abs(w), -np.inf),
+            "max_speed": max_after(t, np.abs(v), -np.inf),
+            "max_turn_rate": max_after(t, np.abs(w), -np.inf),
             "control_effort": _finite(np.sum(rim2) * dt),
             "control_effort_units": EFFORT_UNITS,
             "over_limit_ticks": int(np.sum((wl > wheel_speed_limit) | (wr > wheel_speed_limit))),

@@ -77,8 +77,8 @@ SWEEP_FORMAT = 1
 MAX_RUNS = 1_000_000  # grid points × seeds × modes
 MAX_FILE_BYTES = 1 << 20
 # Runs per batch: enough to amortise the per-tick Python over the array (sampled) or over the
-# physics (mujoco); bounded so that a batch's per-tick V and |v − vr| stay small
-# (2 × 8 bytes × ticks × runs: 96 MB for 2,000 runs of 30 s at 100 Hz).
+# physics (mujoco); bounded so that a batch's four per-tick quantities stay small
+# (4 × 8 bytes × ticks × runs: 192 MB for 2,000 runs of 30 s at 100 Hz).
 CHUNK_RUNS = {"sampled": 2000, "mujoco": 256, "ideal": 1}
 NOT_AXES = ("name", "modes", "description")
 
