@@ -48,6 +48,7 @@ from .kinematics import arc_step
 from .metrics import (
     DIVERGE_FACTOR,
     control_deviation,
+    decay_rate,
     divergence_bound,
     max_after,
     mean_speed_gap,
@@ -600,22 +601,6 @@ def _mujoco_setup(runs, nthread, backend):
     return make_physics(model, states, nstep, nthread, backend), robot
 
 
-def _decay_rate(t: np.ndarray, v: np.ndarray, t0: float) -> float | None:
-    """`mjchain.metrics.decay_rate` over ``[t0, t[-1]]`` (the same least-squares line through
-    ``log v``, by its closed form: one run's fit costs no `numpy.polyfit` call)."""
-    i0 = int(np.searchsorted(t, t0, side="left"))
-    tt, vv = t[i0:], v[i0:]
-    sel = np.isfinite(vv) & (vv > 0)
-    if not sel.all():
-        tt, vv = tt[sel], vv[sel]
-    if tt.size < 2:
-        return None
-    y = np.log(vv)
-    tc = tt - tt.mean()
-    den = float(np.dot(tc, tc))
-    return _none(-float(np.dot(tc, y - y.mean())) / den) if den > 0 else None
-
-
 def _finite_or_nan(a: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(a), a, np.nan)
 
@@ -646,7 +631,7 @@ def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
         fit_from = fig.fit_settle
         if mode == "mujoco" and fig.last_sat[i] >= 0:
             fit_from = max(fit_from, float(t[fig.last_sat[i]]) + 1.0)
-        decay = _decay_rate(t[: e + 1], V[: e + 1, i], fit_from)
+        decay = decay_rate(t[: e + 1], V[: e + 1, i], fit_from, float(t[e]))
         tt, rate, dev = t[: e + 1], fig.rate[: e + 1, i], fig.dev[: e + 1, i]
         row.update(
             final_position_error=_none(math.hypot(xf - xr, yf - yr)),

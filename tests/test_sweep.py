@@ -178,7 +178,9 @@ def _same_row(outcome, mode_summary, rel, keys=FLAT_FIGURES):
 
 def test_sampled_batch_matches_single_runs(tmp_path):
     """Sampled: series within 1e-9 up to the onset, same status, onsets within 0.01 s; the
-    gains differ across the batch (k1 = 0.4 peaks within the 20 s, 0.2 does not)."""
+    gains differ across the batch (k1 = 0.4 peaks within the 20 s, 0.2 does not). A run that
+    does not peak has its single run's row (every `flat_figures` column) to 1e-9 relative
+    (measured: equal but for the two sums, rms_position_error and control_effort, 6e-16)."""
     path = write_sweep(tmp_path, "modes: [sampled]\ngrid:\n  controller.k1: [0.2, 0.3, 0.4]\n")
     sweep = load_sweep(path)
     runs = [(p.scenario, p.scenario.spec.seed) for p in sweep.points]
@@ -189,10 +191,9 @@ def test_sampled_batch_matches_single_runs(tmp_path):
     for run, o in enumerate(outcomes):  # every figure of the row, the motion ones included
         single = run_scenario(scenario_of(sweep, run), ("sampled",)).summary()["modes"]["sampled"]
         if o["peaking_onset"] is None:
-            _same_row(o, single, 1e-9, [k for k in FLAT_FIGURES if k != "decay_rate"])
-            _same_row(o, single, 1e-6, ["decay_rate"])
+            _same_row(o, single, 1e-9)
         else:  # (after the onset the two paths part: chaotic)
-            _same_row(o, single, 1e-9, ["lyapunov_initial", "peaking_onset", "over_limit_ticks"])
+            _same_row(o, single, 1e-9, ["lyapunov_initial", "peaking_onset"])
 
 
 @pytest.mark.parametrize("backend", ["rollout", "threads"])
@@ -211,7 +212,7 @@ def test_mujoco_batch_matches_single_runs(tmp_path, backend):
 def test_mujoco_batch_rows_are_single_rows_over_10_s(tmp_path):
     """Over a 10 s run (where batch and single run agree within 1e-6 m) every figure of a
     mujoco row, the motion figures included, is the single run's: counts exactly, the rest
-    within 1e-5 relative."""
+    within 1e-8 relative (measured: 2e-10)."""
     path = write_sweep(
         tmp_path, "modes: [mujoco]\ngrid:\n  controller.k1: [0.2, 0.4]\nseeds: [1, 2]\n", 10.0
     )
@@ -220,7 +221,7 @@ def test_mujoco_batch_rows_are_single_rows_over_10_s(tmp_path):
     outcomes, _ = run_batch("mujoco", runs)
     for run, o in enumerate(outcomes):
         single = run_scenario(scenario_of(sweep, run), ("mujoco",)).summary()["modes"]["mujoco"]
-        _same_row(o, single, 1e-5, [k for k in FLAT_FIGURES if k != "decay_rate"])
+        _same_row(o, single, 1e-8)
         assert o["over_limit_ticks"] == single["over_limit_ticks"], run
         assert o["saturated_ticks"] == single["saturated_ticks"], run
 
