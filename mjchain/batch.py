@@ -299,7 +299,7 @@ class _Figures:
         # errors at t ≥ settle, max |v| and |ω| (finite), Σ (v² + (ω b/2)²) over the held
         # commands (finite; × dt at the end), ticks asking a wheel speed beyond the limit
         self.err2 = np.zeros(n)
-        self.nerr = np.zeros(n, np.int64)
+        self.nerr_bad = np.zeros(n, np.int64)  # non-finite errors at t ≥ settle (not counted)
         self.max_v = np.full(n, np.nan)
         self.max_w = np.full(n, np.nan)
         self.effort = np.zeros(n)
@@ -387,6 +387,10 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
     r0 = ref.at(0.0)
     starts = [s.spec.robot.start for s, _ in runs]
     radius, track, wlimit = np.array([wheel_geometry(s) for s, _ in runs]).T  # (m, m, rad/s)
+    one_robot = bool((radius == radius[0]).all() and (track == track[0]).all())
+    one_robot &= bool((wlimit == wlimit[0]).all())
+    if one_robot:  # (the same doubles, without indexing them each tick)
+        radius, track, wlimit = float(radius[0]), float(track[0]), float(wlimit[0])
     theta0 = np.array([nearest_angle(p.theta, r0.theta) for p in starts])
     live = np.arange(N)  # original indices of the runs still going
     cols: slice | np.ndarray = slice(None)  # the same, as a slice while no run has stopped
@@ -469,15 +473,6 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
             if trace:
                 fig.trace[0, k, cols], fig.trace[1, k, cols], fig.trace[2, k, cols] = x, y, th
             fig.gap[k, cols] = np.abs(v - vr)
-            if t >= settle:
-                fe = np.isfinite(err)
-                fig.err2[cols] += np.where(fe, err * err, 0.0)
-                fig.nerr[cols] += fe
-            fig.max_v[cols] = np.fmax(fig.max_v[cols], _finite_or_nan(np.abs(v)))
-            fig.max_w[cols] = np.fmax(fig.max_w[cols], _finite_or_nan(np.abs(omega)))
-            half = 0.5 * track[cols] * omega
-            rw, lw = radius[cols], wlimit[cols]
-            fig.over[cols] += (np.abs(v - half) / rw > lw) | (np.abs(v + half) / rw > lw)
             if mj:
                 wl, wr = wheel_speeds(v, omega, r_w, b_w)
                 state = q.sum(1) + phys.qvel.sum(1) + (wl + wr + x + y)
@@ -502,6 +497,24 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
                 arate, dev = _finite_or_nan(arate), _finite_or_nan(dev)
             fig.rate[k, cols] = arate
             fig.dev[k, cols] = dev
+            # `motion_metrics`, streamed: its sums and maxima over the finite samples
+            av, aw = np.abs(v), np.abs(omega)
+            half = 0.5 * (track if one_robot else track[cols]) * omega
+            rim2 = v**2 + half**2  # (the effort of the command held over the next period)
+            e2 = err**2
+            if bad_control.any() or not np.isfinite(e2.sum() + rim2.sum()):
+                av, aw = _finite_or_nan(av), _finite_or_nan(aw)
+                fe = np.isfinite(err)
+                e2 = np.where(fe, e2, 0.0)
+                rim2 = np.where(np.isfinite(rim2), rim2, 0.0)
+                if t >= settle:
+                    fig.nerr_bad[cols] += ~fe
+            if t >= settle:
+                fig.err2[cols] += e2
+            fig.max_v[cols] = np.fmax(fig.max_v[cols], av)
+            fig.max_w[cols] = np.fmax(fig.max_w[cols], aw)
+            rw, lw = (radius, wlimit) if one_robot else (radius[cols], wlimit[cols])
+            fig.over[cols] += (np.abs(v - half) / rw > lw) | (np.abs(v + half) / rw > lw)
             runaway = err > bound[cols]
             stop = runaway | bad_control
             if k == n or stop.any():
@@ -535,7 +548,7 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
                     break
                 live = cols = live[keep]
                 x, y, x2d = x[keep], y[keep], x2d[keep]
-                v, omega = v[keep], omega[keep]
+                v, omega, rim2 = v[keep], omega[keep], rim2[keep]
                 gains = Gains(*(np.asarray(getattr(gains, f))[keep] for f in GAIN_FIELDS))
                 if mj:
                     true_theta, theta_m = true_theta[keep], theta_m[keep]
@@ -545,9 +558,7 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
                     phys.keep(keep)
                 else:
                     theta = theta[keep]
-            half = 0.5 * track[cols] * omega  # the command held over the next period
-            rim2 = v**2 + half**2
-            fig.effort[cols] += np.where(np.isfinite(rim2), rim2, 0.0)
+            fig.effort[cols] += rim2
             if mj:
                 cmd = np.stack([wl, wr], axis=1)
                 if latency:
@@ -601,6 +612,10 @@ def _mujoco_setup(runs, nthread, backend):
     return make_physics(model, states, nstep, nthread, backend), robot
 
 
+def _rms(sum_sq: float, count: int) -> float | None:
+    return _none(math.sqrt(sum_sq / count)) if count > 0 else None
+
+
 def _finite_or_nan(a: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(a), a, np.nan)
 
@@ -648,7 +663,7 @@ def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
             max_control_deviation=max_after(tt, dev, settle),
             max_oscillator_rate=max_after(tt, rate, settle),
             saturated_ticks=int(fig.sat[i]) if mode == "mujoco" else None,
-            rms_position_error=_none(math.sqrt(fig.err2[i] / fig.nerr[i])) if fig.nerr[i] else None,
+            rms_position_error=_rms(fig.err2[i], int(np.sum(tt >= settle)) - int(fig.nerr_bad[i])),
             max_speed=_none(fig.max_v[i]),
             max_turn_rate=_none(fig.max_w[i]),
             control_effort=_none(fig.effort[i] * dt),
