@@ -15,10 +15,13 @@ The engines implement the ``sampled`` and ``mujoco`` modes of the universal cont
 closed-form references; `not_batched` says why any other run cannot go through them
 (`run_batch` refuses it; a sweep runs it as a single run in a worker process).
 
-No series is kept: the summary figures of `mjchain.metrics.mode_metrics` are accumulated while
-the runs advance (maxima, first exceedances, final values), with only ``V`` and ``|v − vr|``
-stored per tick (for the decay-rate fit and the final speed gap), so memory is
-``2 × 8 bytes × ticks × runs``.
+No full series is kept: four per-tick quantities are stored (``V``, ``|v − vr|``, the
+oscillator rate and the control deviation), from which the functions of `mjchain.metrics`
+that a single run's summary calls give the figures (`decay_rate`, `mean_speed_gap`,
+`onset_after`, `max_after`), so memory is ``4 × 8 bytes × ticks × runs``; the figures of
+`mjchain.metrics.motion_metrics` are streamed with its definitions (Σ e² after the settle
+time, maxima of ``|v|`` and ``|ω|``, the effort sum, over-limit ticks), and the final pose
+is kept.
 
 The ``mujoco`` batch steps its physics through one interface, `Physics` (`make_physics`):
 ``rollout`` (one `mujoco.rollout.Rollout` call per control tick over every run, a persistent
@@ -41,9 +44,19 @@ from typing import Any
 import numpy as np
 
 from .controllers import Gains, control_law
-from .metrics import DIVERGE_FACTOR, SPEED_GAP_WINDOW
+from .kinematics import arc_step
+from .metrics import (
+    DIVERGE_FACTOR,
+    control_deviation,
+    decay_rate,
+    divergence_bound,
+    max_after,
+    mean_speed_gap,
+    onset_after,
+)
 from .scenario import Scenario
-from .transform import nearest_angle, wrap_angle
+from .summary import FLAT_FIGURES, wheel_geometry
+from .transform import nearest_angle, to_chained, unicycle_inputs, unwrap_step, wrap_angle
 from .wheels import saturate, wheel_speeds
 
 __all__ = [
@@ -53,7 +66,6 @@ __all__ = [
     "BATCH_REFERENCES",
     "FIGURES",
     "Physics",
-    "arc_step_arrays",
     "batch_key",
     "make_physics",
     "not_batched",
@@ -67,26 +79,11 @@ BATCH_CONTROLLERS = ("exponential", "k_exponential", "practical")
 BATCH_REFERENCES = ("line", "circle", "point")
 GAIN_FIELDS = ("k1", "k2", "k3", "K")
 BLOCK = 256  # ticks of reference table and noise prepared at a time
-TWO_PI = 2.0 * math.pi
 
-# The figures a batch reports per run (units: s, m, rad, rad/s; None where the single run's
-# summary has null), beside status, end_time and message.
-FIGURES = (
-    "final_position_error",
-    "final_heading_error",
-    "final_x",
-    "final_y",
-    "final_theta",
-    "lyapunov_initial",
-    "lyapunov_final",
-    "decay_rate",
-    "final_speed_gap",
-    "peaking_onset",
-    "control_spike_onset",
-    "max_control_deviation",
-    "max_oscillator_rate",
-    "saturated_ticks",
-)
+
+# The figures a batch reports per run, those of a single run's row (`flat_figures`; None
+# where the single run's summary has null), beside status, end_time and message.
+FIGURES = FLAT_FIGURES
 
 Progress = Callable[[int, int], None]  # (ticks done, ticks in total) of the batch
 
@@ -127,31 +124,6 @@ def batch_key(scenario: Scenario, mode: str) -> str:
     d["_model"] = str(scenario.model_path()) if mode == "mujoco" else None
     d["_path"] = str(scenario.path.parent) if scenario.path is not None else None
     return json.dumps(d, sort_keys=True)
-
-
-# --------------------------------------------------------------------------- array helpers
-
-
-def arc_step_arrays(x, y, theta, v, omega, h: float):
-    """`mjchain.kinematics.arc_step` on arrays (m, m, rad; m/s, rad/s; s): the same closed-form
-    arc and the same series below ``|ω h / 2| = 1e-6``."""
-    half = 0.5 * omega * h
-    with np.errstate(divide="ignore", invalid="ignore"):
-        chord = h * np.sin(half) / half
-    small = np.abs(half) <= 1e-6
-    if small.any():
-        hs = half[small]
-        chord[small] = h * (1.0 - hs * hs / 6.0)
-    mid = theta + half
-    return x + v * chord * np.cos(mid), y + v * chord * np.sin(mid), theta + omega * h
-
-
-def _unwrap(previous, measured):
-    """`mjchain.transform.unwrap_step` on arrays: ``previous + remainder(measured − previous,
-    2π)`` (IEEE remainder by ``fmod``, exact, then the one exact correction into (−π, π])."""
-    w = np.fmod(measured - previous, TWO_PI)
-    w = np.where(w > math.pi, w - TWO_PI, np.where(w <= -math.pi, w + TWO_PI, w))
-    return previous + w
 
 
 # --------------------------------------------------------------------------- physics
@@ -315,14 +287,23 @@ class _Figures:
     """The summary's figures, accumulated over the ticks for ``n`` runs (original indices)."""
 
     def __init__(self, n: int, ticks: int) -> None:
-        self.max_rate = np.full(n, np.nan)
-        self.max_dev = np.full(n, np.nan)
-        self.onset = np.full(n, np.nan)
-        self.spike = np.full(n, np.nan)
-        # per tick, up to each run's last: V (the decay-rate fit) and |v − vr| (the speed gap)
+        # per tick, up to each run's last: V (the decay-rate fit), |v − vr| (the speed gap),
+        # the oscillator rate |k3 z / W| and the control deviation max(|u1 − u1r|, |u2 − u2r|)
+        # (the onsets and maxima), NaN where not finite on a tick that stops the run
         self.V = np.empty((ticks, n))
         self.gap = np.empty((ticks, n))
+        self.rate = np.empty((ticks, n))
+        self.dev = np.empty((ticks, n))
         self.sat = np.zeros(n, np.int64)
+        # `mjchain.metrics.motion_metrics`, streamed: Σ e² and count of the finite position
+        # errors at t ≥ settle, max |v| and |ω| (finite), Σ (v² + (ω b/2)²) over the held
+        # commands (finite; × dt at the end), ticks asking a wheel speed beyond the limit
+        self.err2 = np.zeros(n)
+        self.nerr_bad = np.zeros(n, np.int64)  # non-finite errors at t ≥ settle (not counted)
+        self.max_v = np.full(n, np.nan)
+        self.max_w = np.full(n, np.nan)
+        self.effort = np.zeros(n)
+        self.over = np.zeros(n, np.int64)
         self.last_sat = np.full(n, -1, np.int64)
         self.end = np.full(n, -1, np.int64)  # the last recorded tick
         self.status = ["ok"] * n
@@ -405,6 +386,11 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
     gains = Gains(*(np.array([getattr(x, f) for x in g]) for f in ("k1", "k2", "k3", "K")))
     r0 = ref.at(0.0)
     starts = [s.spec.robot.start for s, _ in runs]
+    radius, track, wlimit = np.array([wheel_geometry(s) for s, _ in runs]).T  # (m, m, rad/s)
+    one_robot = bool((radius == radius[0]).all() and (track == track[0]).all())
+    one_robot &= bool((wlimit == wlimit[0]).all())
+    if one_robot:  # (the same doubles, without indexing them each tick)
+        radius, track, wlimit = float(radius[0]), float(track[0]), float(wlimit[0])
     theta0 = np.array([nearest_angle(p.theta, r0.theta) for p in starts])
     live = np.arange(N)  # original indices of the runs still going
     cols: slice | np.ndarray = slice(None)  # the same, as a slice while no run has stopped
@@ -455,18 +441,17 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
             if mj:
                 q = phys.qpos
                 x, y, yaw = robot.poses(q)
-                true_theta = _unwrap(true_theta, yaw)
+                true_theta = unwrap_step(true_theta, yaw)
                 e = noise[:, k - k0]
                 xm = x + sp * e[:, 0]
                 ym = y + sp * e[:, 1]
-                theta_m = _unwrap(theta_m, yaw + sh * e[:, 2])
+                theta_m = unwrap_step(theta_m, yaw + sh * e[:, 2])
                 th = true_theta
             else:
                 xm, ym, theta_m = x, y, theta
                 th = theta
-            c, s = np.cos(theta_m), np.sin(theta_m)
-            x2, x3 = xm * c + ym * s, xm * s - ym * c
-            x1e, x2e, x3e = theta_m - x1r, x2 - x2r, x3 - x3r
+            x1, x2, x3 = to_chained(xm, ym, theta_m)
+            x1e, x2e, x3e = x1 - x1r, x2 - x2r, x3 - x3r
             if x2d is None:
                 x2d = np.array(
                     [
@@ -478,13 +463,12 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
                 x1e, x2e, x3e, x2r, u1r, u2r, x2d, gains
             )
             x2d = x2d + x2d_dot * dt
-            v = u2 + u1 * x3
-            omega = u1
+            v, omega = unicycle_inputs(u1, u2, x3)
             err = np.hypot(x - xr, y - yr)
             if bound is None:
                 e0 = np.where(np.isfinite(err), err, 0.0)
                 de = np.array([s.spec.analysis.diverge_error for s, _ in runs], dtype=float)
-                bound = np.where(np.isnan(de), np.inf, np.maximum(DIVERGE_FACTOR * e0, de))
+                bound = np.where(np.isnan(de), np.inf, divergence_bound(e0, de))
             fig.V[k, cols] = V
             if trace:
                 fig.trace[0, k, cols], fig.trace[1, k, cols], fig.trace[2, k, cols] = x, y, th
@@ -507,24 +491,30 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
                 bad_control = ~np.isfinite(s_)
                 if bad_control.any():
                     bad_control = ~(np.isfinite(v) & np.isfinite(omega) & np.isfinite(x2d))
+            arate = np.abs(rate)
+            dev = control_deviation({"u1": u1, "u1r": u1r, "u2": u2, "u2r": u2r})
+            if bad_control.any():
+                arate, dev = _finite_or_nan(arate), _finite_or_nan(dev)
+            fig.rate[k, cols] = arate
+            fig.dev[k, cols] = dev
+            # `motion_metrics`, streamed: its sums and maxima over the finite samples
+            av, aw = np.abs(v), np.abs(omega)
+            half = 0.5 * (track if one_robot else track[cols]) * omega
+            rim2 = v**2 + half**2  # (the effort of the command held over the next period)
+            e2 = err**2
+            if bad_control.any() or not np.isfinite(e2.sum() + rim2.sum()):
+                av, aw = _finite_or_nan(av), _finite_or_nan(aw)
+                fe = np.isfinite(err)
+                e2 = np.where(fe, e2, 0.0)
+                rim2 = np.where(np.isfinite(rim2), rim2, 0.0)
+                if t >= settle:
+                    fig.nerr_bad[cols] += ~fe
             if t >= settle:
-                arate = np.abs(rate)
-                dev = np.maximum(np.abs(u1 - u1r), np.abs(u2 - u2r))
-                if bad_control.any():
-                    arate = np.where(np.isfinite(arate), arate, np.nan)
-                    dev = np.where(np.isfinite(dev), dev, np.nan)
-                fig.max_rate[cols] = np.fmax(fig.max_rate[cols], arate)
-                fig.max_dev[cols] = np.fmax(fig.max_dev[cols], dev)
-                hit = arate > rate_thr
-                if hit.any():
-                    new = live[hit]
-                    new = new[np.isnan(fig.onset[new])]
-                    fig.onset[new] = t
-                hit = dev > peak_thr
-                if hit.any():
-                    new = live[hit]
-                    new = new[np.isnan(fig.spike[new])]
-                    fig.spike[new] = t
+                fig.err2[cols] += e2
+            fig.max_v[cols] = np.fmax(fig.max_v[cols], av)
+            fig.max_w[cols] = np.fmax(fig.max_w[cols], aw)
+            rw, lw = (radius, wlimit) if one_robot else (radius[cols], wlimit[cols])
+            fig.over[cols] += (np.abs(v - half) / rw > lw) | (np.abs(v + half) / rw > lw)
             runaway = err > bound[cols]
             stop = runaway | bad_control
             if k == n or stop.any():
@@ -558,7 +548,7 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
                     break
                 live = cols = live[keep]
                 x, y, x2d = x[keep], y[keep], x2d[keep]
-                v, omega = v[keep], omega[keep]
+                v, omega, rim2 = v[keep], omega[keep], rim2[keep]
                 gains = Gains(*(np.asarray(getattr(gains, f))[keep] for f in GAIN_FIELDS))
                 if mj:
                     true_theta, theta_m = true_theta[keep], theta_m[keep]
@@ -568,6 +558,7 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
                     phys.keep(keep)
                 else:
                     theta = theta[keep]
+            fig.effort[cols] += rim2
             if mj:
                 cmd = np.stack([wl, wr], axis=1)
                 if latency:
@@ -575,7 +566,7 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
                     cmd = pending.pop(0)
                 phys.step(cmd)
             else:
-                x, y, theta = arc_step_arrays(x, y, theta, v, omega, dt)
+                x, y, theta = arc_step(x, y, theta, v, omega, dt)
             if progress is not None and k % BLOCK == BLOCK - 1:
                 progress(k + 1, n + 1)
     except KeyboardInterrupt:
@@ -591,6 +582,7 @@ def _loop(mode, runs, nthread, backend, progress, trace=False, halt=None) -> _Fi
         progress(n + 1, n + 1)
     fig.dt = dt
     fig.fit_settle = settle
+    fig.thresholds = rate_thr, peak_thr
     return fig
 
 
@@ -620,20 +612,12 @@ def _mujoco_setup(runs, nthread, backend):
     return make_physics(model, states, nstep, nthread, backend), robot
 
 
-def _decay_rate(t: np.ndarray, v: np.ndarray, t0: float) -> float | None:
-    """`mjchain.metrics.decay_rate` over ``[t0, t[-1]]`` (the same least-squares line through
-    ``log v``, by its closed form: one run's fit costs no `numpy.polyfit` call)."""
-    i0 = int(np.searchsorted(t, t0, side="left"))
-    tt, vv = t[i0:], v[i0:]
-    sel = np.isfinite(vv) & (vv > 0)
-    if not sel.all():
-        tt, vv = tt[sel], vv[sel]
-    if tt.size < 2:
-        return None
-    y = np.log(vv)
-    tc = tt - tt.mean()
-    den = float(np.dot(tc, tc))
-    return _none(-float(np.dot(tc, y - y.mean())) / den) if den > 0 else None
+def _rms(sum_sq: float, count: int) -> float | None:
+    return _none(math.sqrt(sum_sq / count)) if count > 0 else None
+
+
+def _finite_or_nan(a: np.ndarray) -> np.ndarray:
+    return np.where(np.isfinite(a), a, np.nan)
 
 
 def _none(v) -> float | None:
@@ -647,6 +631,7 @@ def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
     t = np.arange(ticks, dtype=np.int64) * dt
     out = []
     V, gap = fig.V, fig.gap
+    settle, (rate_thr, peak_thr) = fig.fit_settle, fig.thresholds
     for i in range(len(runs)):
         e = int(fig.end[i])
         row: dict[str, Any] = {
@@ -661,10 +646,8 @@ def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
         fit_from = fig.fit_settle
         if mode == "mujoco" and fig.last_sat[i] >= 0:
             fit_from = max(fit_from, float(t[fig.last_sat[i]]) + 1.0)
-        decay = _decay_rate(t[: e + 1], V[: e + 1, i], fit_from)
-        i0 = int(np.searchsorted(t, t[e] - SPEED_GAP_WINDOW, side="left"))  # t ≥ t_end − 5 s
-        gg = gap[i0 : e + 1, i]
-        gg = gg[np.isfinite(gg)]
+        decay = decay_rate(t[: e + 1], V[: e + 1, i], fit_from, float(t[e]))
+        tt, rate, dev = t[: e + 1], fig.rate[: e + 1, i], fig.dev[: e + 1, i]
         row.update(
             final_position_error=_none(math.hypot(xf - xr, yf - yr)),
             final_heading_error=_none(wrap_angle(thf - thr)) if math.isfinite(thf) else None,
@@ -674,12 +657,17 @@ def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
             lyapunov_initial=_none(V[0, i]),
             lyapunov_final=_none(V[e, i]),
             decay_rate=decay,
-            final_speed_gap=_none(np.mean(gg)) if gg.size else None,
-            peaking_onset=_none(fig.onset[i]),
-            control_spike_onset=_none(fig.spike[i]),
-            max_control_deviation=_none(fig.max_dev[i]),
-            max_oscillator_rate=_none(fig.max_rate[i]),
+            final_speed_gap=mean_speed_gap(tt, gap[: e + 1, i]),
+            peaking_onset=onset_after(tt, rate, settle, rate_thr),
+            control_spike_onset=onset_after(tt, dev, settle, peak_thr),
+            max_control_deviation=max_after(tt, dev, settle),
+            max_oscillator_rate=max_after(tt, rate, settle),
             saturated_ticks=int(fig.sat[i]) if mode == "mujoco" else None,
+            rms_position_error=_rms(fig.err2[i], int(np.sum(tt >= settle)) - int(fig.nerr_bad[i])),
+            max_speed=_none(fig.max_v[i]),
+            max_turn_rate=_none(fig.max_w[i]),
+            control_effort=_none(fig.effort[i] * dt),
+            over_limit_ticks=int(fig.over[i]),
         )
         if fig.trace is not None:
             row["trace"] = {"t": t[: e + 1]}

@@ -15,12 +15,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjchain.batch import arc_step_arrays, batch_key, run_batch
+from mjchain.batch import batch_key, run_batch
 from mjchain.cli import main
-from mjchain.kinematics import arc_step
 from mjchain.runner import run_scenario
+from mjchain.summary import FLAT_FIGURES, flat_figures
 from mjchain.sweep import load_sweep, run_chunk, run_sweep, scenario_of
-from mjchain.transform import unwrap_step
 from mjchain.wheels import saturate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -113,14 +112,6 @@ def test_expansion_is_the_cartesian_product_in_axis_order(tmp_path):
 finite = st.floats(-50, 50, allow_nan=False)
 
 
-@settings(max_examples=200, deadline=None)
-@given(finite, finite, finite, finite, st.floats(-1e3, 1e3) | st.sampled_from([0.0, 1e-9]))
-def test_arc_step_arrays_is_arc_step(x, y, th, v, w):
-    got = arc_step_arrays(np.array([x]), np.array([y]), np.array([th]), v, np.array([w]), 0.01)
-    want = arc_step(x, y, th, v, w, 0.01)
-    np.testing.assert_allclose([g[0] for g in got], want, rtol=1e-14, atol=1e-14)
-
-
 @settings(max_examples=300, deadline=None)
 @given(finite, finite)
 def test_saturate_on_arrays_is_saturate_on_floats(wl, wr):
@@ -142,16 +133,6 @@ def test_batched_poses_are_the_robots_state():
         want = robot.state()[:3]
         got = [float(a[-1]) for a in robot.poses(np.array(qpos))]
         assert got == pytest.approx(want, abs=1e-15)
-
-
-@settings(max_examples=300, deadline=None)
-@given(st.floats(-100, 100), st.floats(-100, 100))
-def test_unwrap_arrays_is_unwrap_step(prev, meas):
-    from mjchain.batch import _unwrap
-
-    assert _unwrap(np.array([prev]), np.array([meas]))[0] == pytest.approx(
-        unwrap_step(prev, meas), abs=1e-12
-    )
 
 
 # --------------------------------------------------------------------------- single runs
@@ -182,9 +163,24 @@ def _compare(sweep, outcomes, mode, position_tol, until_onset, horizon, onset_to
             assert o["saturated_ticks"] == summary["saturated_ticks"] or a is not None
 
 
+MOTION = ("rms_position_error", "max_speed", "max_turn_rate", "control_effort")
+
+
+def _same_row(outcome, mode_summary, rel, keys=FLAT_FIGURES):
+    """A batched run's figures are its single run's row (`flat_figures`) to ``rel``."""
+    want = flat_figures(mode_summary)
+    for key in keys:
+        a, b = outcome[key], want[key]
+        assert (a is None) == (b is None), (key, a, b)
+        if a is not None:
+            assert a == pytest.approx(b, rel=rel, abs=1e-300), (key, a, b)
+
+
 def test_sampled_batch_matches_single_runs(tmp_path):
     """Sampled: series within 1e-9 up to the onset, same status, onsets within 0.01 s; the
-    gains differ across the batch (k1 = 0.4 peaks within the 20 s, 0.2 does not)."""
+    gains differ across the batch (k1 = 0.4 peaks within the 20 s, 0.2 does not). A run that
+    does not peak has its single run's row (every `flat_figures` column) to 1e-9 relative
+    (measured: equal but for the two sums, rms_position_error and control_effort, 6e-16)."""
     path = write_sweep(tmp_path, "modes: [sampled]\ngrid:\n  controller.k1: [0.2, 0.3, 0.4]\n")
     sweep = load_sweep(path)
     runs = [(p.scenario, p.scenario.spec.seed) for p in sweep.points]
@@ -192,10 +188,12 @@ def test_sampled_batch_matches_single_runs(tmp_path):
     outcomes, _ = run_batch("sampled", runs, trace=True)
     assert any(o["peaking_onset"] is not None for o in outcomes)
     _compare(sweep, outcomes, "sampled", 1e-9, True, 20.0, 0.01)
-    single = run_scenario(scenario_of(sweep, 0), ("sampled",)).summary()["modes"]["sampled"]
-    for key in ("final_position_error", "max_control_deviation", "max_oscillator_rate"):
-        assert outcomes[0][key] == pytest.approx(single[key], rel=1e-9)
-    assert outcomes[0]["decay_rate"] == pytest.approx(single["lyapunov"]["decay_rate"], rel=1e-6)
+    for run, o in enumerate(outcomes):  # every figure of the row, the motion ones included
+        single = run_scenario(scenario_of(sweep, run), ("sampled",)).summary()["modes"]["sampled"]
+        if o["peaking_onset"] is None:
+            _same_row(o, single, 1e-9)
+        else:  # (after the onset the two paths part: chaotic)
+            _same_row(o, single, 1e-9, ["lyapunov_initial", "peaking_onset"])
 
 
 @pytest.mark.parametrize("backend", ["rollout", "threads"])
@@ -209,6 +207,23 @@ def test_mujoco_batch_matches_single_runs(tmp_path, backend):
     runs = [(p.scenario, seed) for _, p, seed in sweep.runs()]
     outcomes, _ = run_batch("mujoco", runs, nthread=2, backend=backend, trace=True)
     _compare(sweep, outcomes, "mujoco", 1e-6, False, 10.0, 0.05)
+
+
+def test_mujoco_batch_rows_are_single_rows_over_10_s(tmp_path):
+    """Over a 10 s run (where batch and single run agree within 1e-6 m) every figure of a
+    mujoco row, the motion figures included, is the single run's: counts exactly, the rest
+    within 1e-8 relative (measured: 2e-10)."""
+    path = write_sweep(
+        tmp_path, "modes: [mujoco]\ngrid:\n  controller.k1: [0.2, 0.4]\nseeds: [1, 2]\n", 10.0
+    )
+    sweep = load_sweep(path)
+    runs = [(p.scenario, seed) for _, p, seed in sweep.runs()]
+    outcomes, _ = run_batch("mujoco", runs)
+    for run, o in enumerate(outcomes):
+        single = run_scenario(scenario_of(sweep, run), ("mujoco",)).summary()["modes"]["mujoco"]
+        _same_row(o, single, 1e-8)
+        assert o["over_limit_ticks"] == single["over_limit_ticks"], run
+        assert o["saturated_ticks"] == single["saturated_ticks"], run
 
 
 @pytest.mark.parametrize("mode", ["sampled", "mujoco"])
