@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from math import cos, sin
 from typing import Annotated, Literal, NamedTuple
 
 from pydantic import Field, computed_field, field_validator
@@ -36,7 +35,6 @@ from pydantic import Field, computed_field, field_validator
 from .params import NonNegReal, ParamsModel, PositiveReal, Real
 from .plugin import INTERNALS, Pose, ReferenceSample, Robot
 from .tracking import evaluate
-from .transform import to_chained
 
 __all__ = [
     "ControlOutput",
@@ -237,14 +235,16 @@ class PracticalParams(_GainsParams):
 
 
 class _Universal:
-    """A universal controller as a plugin (the contract of ``docs/controllers.md``): the
-    shared law (`control_law`) with its ``x2d(0)`` rule, its introduced state ``x2d``
-    advanced by forward Euler over the control period between ticks (``command``) or
-    integrated with the robot by the ideal mode (``continuous_state``,
-    ``continuous_command``). Vectorized: gains may be arrays over a batch's runs."""
+    """A universal controller as a plugin (plugin API 2 on the chained form, the contract of
+    ``docs/controllers.md``): the shared law (`control_law`) with its ``x2d(0)`` rule, its
+    introduced state ``x2d`` advanced by forward Euler over the control period between ticks
+    (``chained_command``) or integrated with the robot by the ideal mode
+    (``continuous_state``, ``continuous_command``). Vectorized: gains may be arrays over a
+    batch's runs."""
 
-    __slots__ = ("_gains", "_last", "dt", "law", "params", "x2d")
+    __slots__ = ("_gains", "dt", "law", "params", "x2d")
     kind: ControllerKind
+    plugin_api = 2
     vectorized = True
     records = INTERNALS  # x2d, V, W, z, e2, rate and the law's own chained inputs u1, u2
     conditions = "the theorems' conditions"
@@ -260,7 +260,6 @@ class _Universal:
         )
         self._gains = self.law.gains
         self.x2d = None
-        self._last: tuple = ()
 
     @staticmethod
     def violations(params) -> list[str]:
@@ -290,17 +289,13 @@ class _Universal:
             ]
         )
 
-    def command(self, t: float, pose: Pose, ref: ReferenceSample):
-        """``(v m/s, ω rad/s)`` at tick time ``t``; ``x2d`` is initialised at the first call
-        and advanced by ``ẋ2d dt`` after every call (the zero-order-hold controller)."""
-        x, y, theta = pose
-        _, _, _, _, _, x1r, x2r, x3r, u1r, u2r = ref
-        if type(theta) is float:  # to_chained(x, y, theta), written out (the per-tick case)
-            c, s = cos(theta), sin(theta)
-            x2, x3 = x * c + y * s, x * s - y * c
-        else:
-            _, x2, x3 = to_chained(x, y, theta)
-        x1e, x2e, x3e = theta - x1r, x2 - x2r, x3 - x3r
+    def chained_command(self, t: float, x1e, x2e, x3e, x1r, x2r, x3r, u1r, u2r):
+        """``(u1, u2, internals)`` at tick time ``t``: the law at the chained errors ``xie =
+        xi − xir`` of the pose against the reference (its chained state ``xir``, inputs
+        ``u1r, u2r``); ``x2d`` is initialised at the first call and advanced by ``ẋ2d dt``
+        after every call (the zero-order-hold controller). ``internals``:
+        `mjchain.plugin.INTERNALS`, the ``x2d`` the call used, the law's ``V, W, z, e2, rate``
+        and chained inputs."""
         x2d = self.x2d
         if x2d is None:
             x2d = self._initial_x2d(x1e, x2e, x3e)
@@ -308,13 +303,7 @@ class _Universal:
             x1e, x2e, x3e, x2r, u1r, u2r, x2d, self._gains
         )
         self.x2d = x2d + x2d_dot * self.dt
-        self._last = (x2d, V, W, z, e2, rate, u1, u2)
-        return u2 + u1 * x3, u1  # unicycle_inputs(u1, u2, x3), written out
-
-    def internals(self) -> tuple:
-        """`mjchain.plugin.INTERNALS` of the last call: the ``x2d`` it used, the law's
-        ``V, W, z, e2, rate`` and chained inputs."""
-        return self._last
+        return u1, u2, (x2d, V, W, z, e2, rate, u1, u2)
 
     # the ideal mode: x2d is a state of the continuous closed loop
     def continuous_state(self, t: float, pose: Pose, ref: ReferenceSample) -> tuple:
@@ -323,11 +312,12 @@ class _Universal:
         return (self.law.initial_x2d(ev.x1e, ev.x2e, ev.x3e),)
 
     def continuous_command(self, t, pose: Pose, ref: ReferenceSample, state):
-        """``(v, ω, (ẋ2d,))`` at ``x2d = state[0]`` (floats, or arrays over the ticks)."""
+        """``(v, ω, (ẋ2d,), internals)`` at ``x2d = state[0]`` (floats, or arrays over the
+        ticks)."""
         ev = evaluate(self.law, ref, pose.x, pose.y, pose.theta, state[0])
         law = ev.law
-        self._last = (state[0], law.V, law.W, law.z, law.e2, law.rate, law.u1, law.u2)
-        return ev.v, ev.omega, (law.x2d_dot,)
+        inner = (state[0], law.V, law.W, law.z, law.e2, law.rate, law.u1, law.u2)
+        return ev.v, ev.omega, (law.x2d_dot,), inner
 
 
 class Exponential(_Universal):

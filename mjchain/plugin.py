@@ -15,6 +15,15 @@ A controller is a class with::
 `Pose` (m, m, rad; θ continuous), ``ref`` the reference sample at ``t``. Optional hooks
 (``violations``, ``records``/``internals``, ``continuous_state``/``continuous_command``,
 ``figures``) are described in ``docs/controllers.md``; the built-in laws use them.
+
+API 2 (``plugin_api = 2`` on the class) adds, without changing what an API-1 class gets: every
+call that returns a command returns the values its ``records`` name with it (``command`` →
+``(v, ω, internals)``, ``continuous_command`` → ``(v, ω, state_dot, internals)``; no
+``internals()``), and a controller on the chained form may define ``chained_command(t, x1e,
+x2e, x3e, x1r, x2r, x3r, u1r, u2r) -> (u1, u2, internals)`` instead of ``command``: mjchain
+hands it the chained errors ``xie = xi − xir`` of the pose (`mjchain.transform.to_chained`)
+and the reference's chained state and inputs, and maps its chained inputs back to ``(v, ω)``
+(`mjchain.transform.unicycle_inputs`).
 """
 
 from __future__ import annotations
@@ -24,8 +33,10 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from .references import ReferenceSample
+from .transform import to_chained, unicycle_inputs
 
 __all__ = [
+    "APIS",
     "INTERNALS",
     "PLUGIN_API",
     "Controller",
@@ -35,7 +46,8 @@ __all__ = [
     "Robot",
 ]
 
-PLUGIN_API = 1
+PLUGIN_API = 2  # the newest version; a class says which it is written to by ``plugin_api``
+APIS = (1, 2)  # the versions the adapter calls (a class without ``plugin_api``: 1)
 # the channels a controller may report through ``internals()`` (naming them in ``records``):
 # the log's ``controller`` group and the chained inputs (without them: NaN, and the chained
 # inputs of the command, ``u1 = ω``, ``u2 = v − ω x3``)
@@ -72,8 +84,9 @@ class Robot:
 
 
 class ControllerFailure(Exception):
-    """A controller raised, or returned something that is not a pair of finite numbers; the
-    mode ends with status ``error`` and this message (``str(err)``)."""
+    """A controller raised, or returned something that is not a pair of finite numbers (with
+    its internals, for API 2); the mode ends with status ``error`` and this message
+    (``str(err)``)."""
 
 
 def _name(obj: Any) -> str:
@@ -85,25 +98,47 @@ class Controller:
     """One controller instance as the modes call it: ``command`` returns floats (or arrays for
     a vectorized one), ``internals`` the `INTERNALS` of the last command (NaN where the
     controller does not record one; ``u1``, ``u2`` None: the modes then take the command's
-    chained inputs). Anything the controller raises, or a result that is not a pair of numbers,
-    becomes a `ControllerFailure` naming the controller, the call and the time."""
+    chained inputs). Anything the controller raises, or a result that is not a pair of numbers
+    (with as many internals as its ``records`` name, for API 2), becomes a `ControllerFailure`
+    naming the controller, the call and the time.
 
-    __slots__ = ("_command", "_internals", "_slots", "continuous", "instance", "name")
-    __slots__ += ("vectorized",)
+    ``api`` is the version the class is written to (``plugin_api``, default 1); ``chained``
+    whether it is called through ``chained_command`` (API 2), whose ``(u1, u2)`` the adapter
+    maps to ``(v, ω)``: ``u1, u2`` are then the internals' chained inputs unless it records
+    them itself."""
+
+    __slots__ = ("_call", "_inner", "_internals", "_slots", "_u", "api", "chained", "continuous")
+    __slots__ += ("instance", "name", "records", "vectorized")
 
     def __init__(self, instance: Any) -> None:
         self.instance = instance
         self.name = _name(instance)
         self.vectorized = bool(getattr(instance, "vectorized", False))
-        self._command = instance.command
+        api = getattr(instance, "plugin_api", 1)
+        if type(api) is not int or api not in APIS:
+            raise ControllerFailure(
+                f"{self.name}: plugin_api: expected one of {', '.join(map(str, APIS))}, got {api!r}"
+            )
+        self.api = api
+        chained = getattr(instance, "chained_command", None) if api >= 2 else None
+        command = getattr(instance, "command", None)
+        if callable(chained) and callable(command):
+            raise ControllerFailure(
+                f"{self.name}: expected one of command, chained_command, got both"
+            )
+        self.chained = callable(chained)
+        self._call = chained if self.chained else command
         records = tuple(getattr(instance, "records", ()) or ())
         unknown = [r for r in records if r not in INTERNALS]
         if unknown:
             raise ControllerFailure(
                 f"{self.name}: records: expected names among {', '.join(INTERNALS)}, got {unknown}"
             )
-        self._internals = getattr(instance, "internals", None) if records else None
+        self.records = records
+        self._internals = getattr(instance, "internals", None) if records and api == 1 else None
         self._slots = tuple(INTERNALS.index(r) for r in records)
+        self._inner: tuple = ()  # API 2: the internals of the last command, as returned
+        self._u = None  # chained: the last command's (u1, u2)
         self.continuous = callable(getattr(instance, "continuous_command", None)) and callable(
             getattr(instance, "continuous_state", None)
         )
@@ -111,16 +146,37 @@ class Controller:
     def command(self, t, pose: Pose, ref: ReferenceSample):
         """``(v, ω)`` of the controller at ``t`` (s): floats (a scalar call) or whatever arrays
         a vectorized controller returns."""
+        if self.chained:
+            return self._chained(t, pose, ref)
         try:
-            out = self._command(t, pose, ref)
-            v, omega = out
+            out = self._call(t, pose, ref)
+            if self.api == 1:
+                v, omega = out
+            else:
+                v, omega, self._inner = out
         except Exception as exc:
             raise ControllerFailure(self._why("command", t, exc)) from exc
         if type(v) is float and type(omega) is float:
             return v, omega
         return self._numbers(v, omega, t, pose)
 
-    def _numbers(self, v, omega, t, pose):
+    def _chained(self, t, pose: Pose, ref: ReferenceSample):
+        """``command`` of a chained controller: its ``(u1, u2)`` at the pose's chained state,
+        as ``(v, ω)``."""
+        x1, x2, x3 = to_chained(pose.x, pose.y, pose.theta)
+        x1r, x2r, x3r = ref.x1, ref.x2, ref.x3
+        try:
+            u1, u2, self._inner = self._call(
+                t, x1 - x1r, x2 - x2r, x3 - x3r, x1r, x2r, x3r, ref.u1, ref.u2
+            )
+        except Exception as exc:
+            raise ControllerFailure(self._why("chained_command", t, exc)) from exc
+        if type(u1) is not float or type(u2) is not float:
+            u1, u2 = self._numbers(u1, u2, t, pose, "u1, u2")
+        self._u = (u1, u2)
+        return unicycle_inputs(u1, u2, x3)
+
+    def _numbers(self, v, omega, t, pose, what: str = "v, omega"):
         import numpy as np
 
         shape = np.shape(pose.x)
@@ -138,35 +194,59 @@ class Controller:
                 return np.broadcast_to(v, shape), np.broadcast_to(omega, shape)
             return float(v), float(omega)
         except (TypeError, ValueError) as exc:
+            call = "chained_command" if self.chained else "command"
             raise ControllerFailure(
-                f"{self.name}.command at t = {_t(t)} s: expected (v, omega) numbers, got "
+                f"{self.name}.{call} at t = {_t(t)} s: expected ({what}) numbers, got "
                 f"({_short(v)}, {_short(omega)}): {exc}"
             ) from None
 
     @property
     def records_all(self) -> bool:
         """Whether the controller records every one of `INTERNALS` (in their order)."""
-        return self._internals is not None and self._slots == _ALL
+        return self._slots == _ALL and (self.api >= 2 or self._internals is not None)
 
     def internals(self) -> tuple:
         """The `INTERNALS` of the last command, in order (NaN where not recorded; ``u1``,
-        ``u2``: None where not recorded)."""
-        if self._internals is None:
-            return _NOTHING
+        ``u2``: None where not recorded, or a chained controller's own command)."""
+        if self.api == 1:
+            if self._internals is None:
+                return _NOTHING
+            try:
+                return self._expand(self._internals())
+            except Exception as exc:
+                raise ControllerFailure(self._why("internals", None, exc)) from exc
+        out = self.internals_of(self._inner)
+        if self.chained and out[6] is None and self._u is not None:
+            out = (*out[:6], *self._u)
+        return out
+
+    def internals_of(self, values) -> tuple:
+        """The internals an API-2 call returned (one value per name of ``records``, in that
+        order) as the `INTERNALS` (NaN where not recorded; ``u1``, ``u2`` None); a
+        `ControllerFailure` for another count."""
         try:
-            values = self._internals()
-            if self._slots == _ALL:
-                if type(values) is tuple and len(values) == 8:
-                    return values
-                values = tuple(values)
-                if len(values) == len(_ALL):
-                    return values
-                raise ValueError(f"{len(values)} values for the {len(_ALL)} names of records")
-            out = list(_NOTHING)
-            for i, v in zip(self._slots, values, strict=True):
-                out[i] = v
+            return self._expand(values)
         except Exception as exc:
-            raise ControllerFailure(self._why("internals", None, exc)) from exc
+            call = "chained_command" if self.chained else "command"
+            raise ControllerFailure(
+                f"{self.name}.{call} returned internals that are not the values of records "
+                f"({', '.join(self.records) or 'none'}): {exc}"
+            ) from None
+
+    def _expand(self, values) -> tuple:
+        if self._slots == _ALL:
+            if type(values) is tuple and len(values) == 8:
+                return values
+            values = tuple(values)
+            if len(values) == len(_ALL):
+                return values
+            raise ValueError(f"{len(values)} values for the {len(_ALL)} names of records")
+        values = tuple(values)
+        if len(values) != len(self._slots):
+            raise ValueError(f"{len(values)} values for the {len(self._slots)} names of records")
+        out = list(_NOTHING)
+        for i, v in zip(self._slots, values, strict=True):
+            out[i] = v
         return tuple(out)
 
     def continuous_state(self, t, pose: Pose, ref: ReferenceSample) -> tuple:
@@ -186,7 +266,13 @@ class Controller:
             v, omega = self.command(t, pose, ref)
             return v, omega, ()
         try:
-            v, omega, dstate = self.instance.continuous_command(t, pose, ref, state)
+            if self.api == 1:
+                v, omega, dstate = self.instance.continuous_command(t, pose, ref, state)
+            else:
+                v, omega, dstate, self._inner = self.instance.continuous_command(
+                    t, pose, ref, state
+                )
+                self._u = None
         except Exception as exc:
             raise ControllerFailure(self._why("continuous_command", t, exc)) from exc
         if type(v) is not float or type(omega) is not float:

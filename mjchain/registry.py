@@ -95,7 +95,8 @@ def _origin(ep) -> str:
 def _check_class(kind: str, cls: Any) -> type:
     if not isinstance(cls, type):
         raise RegistryError(f"'{kind}' is {type(cls).__name__} {cls!r}, not a class")
-    if not callable(getattr(cls, "command", None)):
+    chained = getattr(cls, "plugin_api", 1) == 2 and callable(getattr(cls, "chained_command", None))
+    if not (chained or callable(getattr(cls, "command", None))):
         raise RegistryError(f"'{kind}': {cls.__qualname__} has no method command(t, pose, ref)")
     p = getattr(cls, "Params", None)
     if p is not None and not (_is_pydantic(p) or dataclasses.is_dataclass(p)):

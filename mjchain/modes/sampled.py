@@ -34,19 +34,18 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     x, y = start.x, start.y
     theta = ctrl.initial_heading(start.theta)
     rec = Recorder(CHANNELS, sink)
-    status, message, t = "ok", "", 0.0
+    status, message, k, events = "ok", "", 0, kidnaps.events
     isfinite, append, tick, flush_at = math.isfinite, rec.append, ctrl.tick, next_flush(-1, n)
     try:
-        for k in range(n + 1):
-            t = k * dt
-            if k in kidnaps.events:  # before the controller reads the pose
+        for k in range(n + 1):  # (t = k dt, computed where the loop ends)
+            if k in events:  # before the controller reads the pose
                 x, y, theta = kidnaps.kidnap(k, x, y, theta)
             r = tick(k, x, y, theta)
             append(r)
             v, omega = r[-2], r[-1]
             s = v + omega + ctrl.x2d  # finite only if all three are (s - s is then 0)
             if s - s != 0.0 and not (isfinite(v) and isfinite(omega) and isfinite(ctrl.x2d)):
-                status, message = "diverged", f"non-finite control at t = {t:.6g} s"
+                status, message = "diverged", f"non-finite control at t = {k * dt:.6g} s"
                 break
             if k == flush_at:
                 flush_at = next_flush(k, n)
@@ -55,11 +54,13 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
             if k == n:
                 break
             x, y, theta = arc_step(x, y, theta, v, omega, dt)
+        t = k * dt
     except KeyboardInterrupt:
+        t = k * dt
         status, message = "interrupted", f"interrupted at t = {t:.6g} s"
     except ControllerFailure as exc:  # the series ends at the last tick before it
         status, message = "error", str(exc)
-        t = max(t - dt, 0.0)
+        t = max(k * dt - dt, 0.0)
     series = rec.series()
     if rec.stopped:  # the sink ended the run at a tick of its last block
         t = float(series["t"][-1])
