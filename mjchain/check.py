@@ -9,8 +9,14 @@ It checks that:
 
 - ``kind`` resolves and its ``Params`` (if any) builds from defaults, which meet its own
   ``violations``;
-- ``command`` returns two finite numbers at every tick;
-- a second instance given the same inputs returns the same doubles (determinism);
+- it keeps a plugin API version (``plugin_api``, 1 or 2) and the form of that version it
+  uses: ``command`` (API 1: ``(v, omega)``, ``internals()``; API 2: ``(v, omega, internals)``)
+  or API 2's ``chained_command`` (``(u1, u2, internals)``);
+- ``command`` (or ``chained_command``) returns two finite numbers at every tick, with API 2
+  the values of its ``records`` with them;
+- what ``records`` names is a number at every tick;
+- a second instance given the same inputs returns the same doubles, its internals included
+  (determinism);
 - the inputs are not mutated (the pose and the reference sample, arrays included);
 - for a ``vectorized`` controller, one instance given arrays of `LANES` poses returns arrays of
   that shape equal (to `AGREE_RTOL`) to `LANES` instances given floats;
@@ -23,6 +29,7 @@ Each check is a `Finding`; nothing the controller raises escapes as a traceback.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -94,19 +101,41 @@ def check_controller(kind: str, benchmark: Path | str | None = None) -> list[Fin
         tasks = _tasks(benchmark, kind)
     except Exception as exc:
         return [*found, Finding("builds on the benchmark's tasks", False, _why(exc))]
+    api = _check_api(tasks[0][1]) if tasks else None
+    if api is not None:
+        found.append(api)
+        if not api.passed:
+            return found
     vectorized = bool(getattr(entry.cls, "vectorized", False))
     for task, s in tasks:
         found += _check_task(task, s, vectorized)
     return found
 
 
+def _check_api(s) -> Finding:
+    """The plugin API version the class keeps and its form (the adapter refuses another)."""
+    try:
+        c = s.make_controller()
+    except Exception as exc:
+        return Finding("keeps a plugin API version", False, _why(exc))
+    if c.chained:
+        form = "chained_command -> (u1, u2, internals)"
+    elif c.api >= 2:
+        form = "command -> (v, omega, internals)"
+    else:
+        form = "command -> (v, omega)" + (", internals()" if c.records else "")
+    records = ", ".join(c.records) if c.records else "nothing beyond the command"
+    return Finding(f"plugin API {c.api}: {form}; records {records}", True)
+
+
 def _why(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
-def _closed_loop(s) -> list[tuple[float, tuple, Any]]:
+def _closed_loop(s) -> list[tuple[float, tuple, Any, tuple]]:
     """The first `TICKS` ticks of ``s``'s sampled closed loop under its controller: ``(t,
-    pose, ref)`` per tick (raises `mjchain.plugin.ControllerFailure`)."""
+    pose, ref, row)`` per tick, ``row`` the tick's of `mjchain.result.CHANNELS` (raises
+    `mjchain.plugin.ControllerFailure`)."""
     from .digital import digital_controller
     from .kinematics import arc_step
 
@@ -116,8 +145,9 @@ def _closed_loop(s) -> list[tuple[float, tuple, Any]]:
     out = []
     for k in range(min(TICKS, s.n_ticks + 1)):
         t = k * s.dt
-        out.append((t, (x, y, theta), s.reference.at(t)))
+        ref = s.reference.at(t)
         row = ctrl.tick(k, x, y, theta)
+        out.append((t, (x, y, theta), ref, row))
         v, omega = row[-2], row[-1]
         if not (math.isfinite(v) and math.isfinite(omega)):
             raise ValueError(f"returned non-finite (v, omega) = ({v}, {omega}) at t = {t:g} s")
@@ -134,10 +164,13 @@ def _check_task(task: str, s, vectorized: bool) -> list[Finding]:
     except Exception as exc:
         return [Finding(name + "ticks with finite (v, omega)", False, _why(exc))]
     out = [Finding(name + f"ticks with finite (v, omega) over {len(ticks)} ticks", True)]
+    records = s.make_controller().records
+    if records:
+        out.append(_check_records(name, records, ticks))
     # determinism and no mutation: two new instances on the recorded inputs
     try:
         a, b = s.make_controller(), s.make_controller()
-        for t, pose, ref in ticks:
+        for t, pose, ref, _ in ticks:
             pa, ra = Pose(*pose), ref
             va = a.command(t, pa, ra)
             vb = b.command(t, Pose(*pose), ref)
@@ -145,6 +178,9 @@ def _check_task(task: str, s, vectorized: bool) -> list[Finding]:
                 raise AssertionError(f"the pose changed during command at t = {t:g} s")
             if va != vb:
                 raise AssertionError(f"two instances gave {va} and {vb} at t = {t:g} s")
+            ia, ib = a.internals(), b.internals()
+            if list(map(_same, ia, ib)) != [True] * len(ia):
+                raise AssertionError(f"two instances recorded {ia} and {ib} at t = {t:g} s")
         out.append(Finding(name + "deterministic", True))
     except Exception as exc:
         out.append(Finding(name + "deterministic", False, _why(exc)))
@@ -155,10 +191,29 @@ def _check_task(task: str, s, vectorized: bool) -> list[Finding]:
     return out
 
 
+def _same(a, b) -> bool:
+    """The same recorded value (NaN as NaN; None as None)."""
+    return a == b or (a != a and b != b)
+
+
+def _check_records(name: str, records: tuple[str, ...], ticks) -> Finding:
+    """Every value ``records`` names is a real number in every tick's row (the log's float
+    channels take nothing else)."""
+    from .result import CHANNELS
+
+    what = name + f"records {', '.join(records)}: numbers at every tick"
+    for t, _, _, row in ticks:
+        for r in records:
+            v = row[CHANNELS.index(r)]
+            if isinstance(v, bool) or not isinstance(v, numbers.Real):
+                return Finding(what, False, f"{r} = {v!r} at t = {t:g} s, not a number")
+    return Finding(what, True)
+
+
 def _check_continuous(name: str, s, tick) -> Finding:
     from .plugin import Pose
 
-    t, pose, ref = tick
+    t, pose, ref, _ = tick
     try:
         c = s.make_controller()
         state = c.continuous_state(t, Pose(*pose), ref)
@@ -180,7 +235,7 @@ def _check_arrays(name: str, s, ticks) -> Finding:
         vec = s.make_controller()
         singles = [s.make_controller() for _ in range(LANES)]
         shift = np.linspace(0.0, 0.03, LANES)
-        for t, (x, y, theta), ref in ticks:
+        for t, (x, y, theta), ref, _ in ticks:
             xs, ys, ths = x + shift, y - shift, theta + 2 * shift
             keep = (xs.copy(), ys.copy(), ths.copy())
             v, w = vec.command(t, Pose(xs, ys, ths), ref)

@@ -101,9 +101,13 @@ class DigitalController(ContinuousHeading):
         x1e, x2e, x3e = theta - x1r, x2 - x2r, x3 - x3r
         if self._chained:  # API 2 on the chained form
             try:
-                u1, u2, inner = self._call(t, x1e, x2e, x3e, x1r, x2r, x3r, u1r, u2r)
+                out = self._call(t, x1e, x2e, x3e, x1r, x2r, x3r, u1r, u2r)
             except Exception as exc:
                 raise ControllerFailure(self.controller._why("chained_command", t, exc)) from exc
+            try:
+                u1, u2, inner = out
+            except Exception:  # not three values: as the adapter says
+                u1, u2, inner = self.controller.triple(out, "chained_command", t)
             if type(u1) is not float or type(u2) is not float:
                 u1, u2 = self.controller._numbers(u1, u2, t, _new(Pose, (x, y, theta)), "u1, u2")
             v, omega = u2 + u1 * x3, u1  # unicycle_inputs(u1, u2, x3), written out
@@ -112,10 +116,10 @@ class DigitalController(ContinuousHeading):
                 out = self._call(t, _new(Pose, (x, y, theta)), self._refs[k - self._k0])
                 if self._api == 1:
                     v, omega = out
-                else:
-                    v, omega, inner = out
             except Exception as exc:
                 raise ControllerFailure(self.controller._why("command", t, exc)) from exc
+            if self._api != 1:
+                v, omega, inner = self.controller.triple(out, "command", t)
             if type(v) is not float or type(omega) is not float:
                 v, omega = self.controller._numbers(v, omega, t, _new(Pose, (x, y, theta)))
             if self._api == 1:

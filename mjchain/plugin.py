@@ -152,10 +152,10 @@ class Controller:
             out = self._call(t, pose, ref)
             if self.api == 1:
                 v, omega = out
-            else:
-                v, omega, self._inner = out
         except Exception as exc:
             raise ControllerFailure(self._why("command", t, exc)) from exc
+        if self.api != 1:
+            v, omega, self._inner = self.triple(out, "command", t)
         if type(v) is float and type(omega) is float:
             return v, omega
         return self._numbers(v, omega, t, pose)
@@ -166,15 +166,29 @@ class Controller:
         x1, x2, x3 = to_chained(pose.x, pose.y, pose.theta)
         x1r, x2r, x3r = ref.x1, ref.x2, ref.x3
         try:
-            u1, u2, self._inner = self._call(
-                t, x1 - x1r, x2 - x2r, x3 - x3r, x1r, x2r, x3r, ref.u1, ref.u2
-            )
+            out = self._call(t, x1 - x1r, x2 - x2r, x3 - x3r, x1r, x2r, x3r, ref.u1, ref.u2)
         except Exception as exc:
             raise ControllerFailure(self._why("chained_command", t, exc)) from exc
+        u1, u2, self._inner = self.triple(out, "chained_command", t)
         if type(u1) is not float or type(u2) is not float:
             u1, u2 = self._numbers(u1, u2, t, pose, "u1, u2")
         self._u = (u1, u2)
         return unicycle_inputs(u1, u2, x3)
+
+    def triple(self, out, call: str, t) -> tuple:
+        """An API-2 call's result ``out`` as its three values (the command's two and the
+        internals), or a `ControllerFailure` saying what was expected."""
+        if type(out) is tuple and len(out) == 3:
+            return out
+        try:
+            a, b, inner = out
+            return a, b, inner
+        except Exception:
+            what = "u1, u2" if call == "chained_command" else "v, omega"
+            raise ControllerFailure(
+                f"{self.name}.{call} at t = {_t(t)} s: expected ({what}, internals) (plugin API "
+                f"2; internals: the values of records, () for none), got {_short(out)}"
+            ) from None
 
     def _numbers(self, v, omega, t, pose, what: str = "v, omega"):
         import numpy as np
@@ -269,12 +283,18 @@ class Controller:
             if self.api == 1:
                 v, omega, dstate = self.instance.continuous_command(t, pose, ref, state)
             else:
-                v, omega, dstate, self._inner = self.instance.continuous_command(
-                    t, pose, ref, state
-                )
-                self._u = None
+                out = self.instance.continuous_command(t, pose, ref, state)
         except Exception as exc:
             raise ControllerFailure(self._why("continuous_command", t, exc)) from exc
+        if self.api != 1:
+            try:
+                v, omega, dstate, self._inner = out
+            except Exception:
+                raise ControllerFailure(
+                    f"{self.name}.continuous_command at t = {_t(t)} s: expected (v, omega, "
+                    f"state_dot, internals) (plugin API 2), got {_short(out)}"
+                ) from None
+            self._u = None
         if type(v) is not float or type(omega) is not float:
             v, omega = self._numbers(v, omega, t, pose)
         return v, omega, dstate

@@ -173,6 +173,8 @@ def _series(scenario: Scenario, controller: Controller, t: np.ndarray, table) ->
                 if i == 0:
                     raise
                 break
+        if not rows:  # (no tick to evaluate, and the controller fails even on no poses)
+            return empty_series()
         t, table = t[: len(rows)], table[: len(rows)]
         x, y, th, c = table[:, 0], table[:, 1], table[:, 2], table[:, 3:]
         ref = scenario.reference.at(t)
