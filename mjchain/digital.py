@@ -70,15 +70,14 @@ class DigitalController(ContinuousHeading):
         self.dt = dt
         self.x2d = 0.0
         self._api, self._chained = controller.api, controller.chained
-        self._call = controller.instance.chained_command if self._chained else None
-        self._call = self._call or controller.instance.command
+        self._call = controller.method  # the instance's command or chained_command
         full = controller.records_all
         # API 1: a controller that records every one of `INTERNALS`: its own internals(), the
         # adapter's otherwise (NaN for what it does not record); API 2: the internals the call
-        # returned, as they are when they name every one of `INTERNALS`
-        self._internals = controller.instance.internals if self._api == 1 and full else None
-        self._internals = self._internals or controller.internals
-        self._unpack = self._api == 1 or full  # 8 values to unpack (else: expanded first)
+        # returned, as they are when they name every one of `INTERNALS` (expanded otherwise)
+        if self._api == 1:
+            self._internals = controller.instance.internals if full else controller.internals
+        self._unpack = self._api == 1 or full
         self._k0 = self._k1 = 0  # the reference tables hold ticks k0 ≤ k < k1
         self._rows: list[tuple] = []  # the reference's values per tick, plain tuples
         self._refs: list[ReferenceSample] = []  # the same as ReferenceSamples (for command)

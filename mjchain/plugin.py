@@ -105,10 +105,11 @@ class Controller:
     ``api`` is the version the class is written to (``plugin_api``, default 1); ``chained``
     whether it is called through ``chained_command`` (API 2), whose ``(u1, u2)`` the adapter
     maps to ``(v, ω)``: ``u1, u2`` are then the internals' chained inputs unless it records
-    them itself."""
+    them itself; ``method`` the instance's ``command`` or ``chained_command`` (what
+    `mjchain.digital.DigitalController.tick` calls, with these checks written out)."""
 
-    __slots__ = ("_call", "_inner", "_internals", "_slots", "_u", "api", "chained", "continuous")
-    __slots__ += ("instance", "name", "records", "vectorized")
+    __slots__ = ("_inner", "_internals", "_slots", "_u", "api", "chained", "continuous")
+    __slots__ += ("instance", "method", "name", "records", "vectorized")
 
     def __init__(self, instance: Any) -> None:
         self.instance = instance
@@ -127,7 +128,7 @@ class Controller:
                 f"{self.name}: expected one of command, chained_command, got both"
             )
         self.chained = callable(chained)
-        self._call = chained if self.chained else command
+        self.method = chained if self.chained else command  # what a tick calls
         records = tuple(getattr(instance, "records", ()) or ())
         unknown = [r for r in records if r not in INTERNALS]
         if unknown:
@@ -149,7 +150,7 @@ class Controller:
         if self.chained:
             return self._chained(t, pose, ref)
         try:
-            out = self._call(t, pose, ref)
+            out = self.method(t, pose, ref)
             if self.api == 1:
                 v, omega = out
         except Exception as exc:
@@ -166,7 +167,7 @@ class Controller:
         x1, x2, x3 = to_chained(pose.x, pose.y, pose.theta)
         x1r, x2r, x3r = ref.x1, ref.x2, ref.x3
         try:
-            out = self._call(t, x1 - x1r, x2 - x2r, x3 - x3r, x1r, x2r, x3r, ref.u1, ref.u2)
+            out = self.method(t, x1 - x1r, x2 - x2r, x3 - x3r, x1r, x2r, x3r, ref.u1, ref.u2)
         except Exception as exc:
             raise ControllerFailure(self._why("chained_command", t, exc)) from exc
         u1, u2, self._inner = self.triple(out, "chained_command", t)
