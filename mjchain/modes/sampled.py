@@ -19,6 +19,8 @@ from ..scenario import Scenario
 
 __all__ = ["run"]
 
+V_COLUMN, OMEGA_COLUMN = CHANNELS.index("v"), CHANNELS.index("omega")  # the row's command
+
 
 def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     """Run ``scenario`` in sampled mode; ``sink`` takes the recorded blocks as they fill
@@ -36,13 +38,14 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     rec = Recorder(CHANNELS, sink)
     status, message, k, events = "ok", "", 0, kidnaps.events
     isfinite, append, tick, flush_at = math.isfinite, rec.append, ctrl.tick, next_flush(-1, n)
+    iv, iw = V_COLUMN, OMEGA_COLUMN
     try:
         for k in range(n + 1):  # (t = k dt, computed where the loop ends)
             if k in events:  # before the controller reads the pose
                 x, y, theta = kidnaps.kidnap(k, x, y, theta)
             r = tick(k, x, y, theta)
             append(r)
-            v, omega = r[-2], r[-1]
+            v, omega = r[iv], r[iw]
             s = v + omega + ctrl.x2d  # finite only if all three are (s - s is then 0)
             if s - s != 0.0 and not (isfinite(v) and isfinite(omega) and isfinite(ctrl.x2d)):
                 status, message = "diverged", f"non-finite control at t = {k * dt:.6g} s"
