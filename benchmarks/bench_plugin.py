@@ -5,7 +5,7 @@
 
 The plugin is the example package's regulated pure pursuit (``pip install
 ./examples/regulated-pure-pursuit``; without it, its class is named ``mjchain_rpp:
-RegulatedPurePursuit`` from the example's source folder). The sweep: the benchmark's circle
+RegulatedPurePursuit`` from the example's source folder). The sweep: the leaderboard's circle
 task (30 s, 100 Hz) from a 40 × 25 grid of start poses, sampled mode, one vectorized instance
 over the batch (`mjchain.batch`); the single run: the same scenario's sampled mode (median
 `ModeResult.wall_time` of 10 singles, measured between the sweep's repetitions). The sweep time
@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-BENCH = ROOT / "scenarios" / "benchmark" / "benchmark.yaml"
+LEADERBOARD = ROOT / "scenarios" / "leaderboard" / "leaderboard.yaml"
 TARGET = 8.0
 
 
@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     from mjchain.modes import get_mode
     from mjchain.registry import RegistryError, resolve
     from mjchain.scenario import Scenario
-    from mjchain.studies.leaderboard import load_benchmark
+    from mjchain.studies.leaderboard import load_leaderboard
     from mjchain.sweep import load_sweep, run_sweep
 
     kind = args.kind
@@ -46,8 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     except RegistryError:
         sys.path.insert(0, str(ROOT / "examples" / "regulated-pure-pursuit" / "src"))
         kind = "mjchain_rpp:RegulatedPurePursuit"
-    bench = load_benchmark(BENCH).with_controllers([kind])
-    data = bench.scenario_data("circle", list(bench.controllers)[-1])  # the added column
+    board = load_leaderboard(LEADERBOARD).with_controllers([kind])
+    data = board.scenario_data("circle", list(board.controllers)[-1])  # the added column
     data["modes"] = ["sampled"]
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

@@ -30,7 +30,7 @@ def bundled_robots() -> dict[str, Path]:
 
 
 def bundled_scenarios(folder: str) -> Path:
-    """A folder of the bundled scenarios (``peaking``, ``paper``, ``benchmark``, …), wherever
+    """A folder of the bundled scenarios (``peaking``, ``paper``, ``leaderboard``, …), wherever
     mjchain is installed: the studies' default inputs."""
     return Path(str(files("mjchain.scenarios").joinpath(folder)))
 

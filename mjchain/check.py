@@ -3,9 +3,9 @@
 (``docs/controllers.md``) before it spends an hour on a leaderboard.
 
 `check_controller` builds the controller with its default parameters, once per task of the
-benchmark (`mjchain.studies.leaderboard.load_benchmark`: each task's reference, robot and control
-period), and ticks it over the task's first `TICKS` control ticks of the sampled closed loop.
-It checks that:
+leaderboard file (`mjchain.studies.leaderboard.load_leaderboard`: each task's reference, robot
+and control period), and ticks it over the task's first `TICKS` control ticks of the sampled
+closed loop. It checks that:
 
 - ``kind`` resolves and its ``Params`` (if any) builds from defaults, which meet its own
   ``violations``;
@@ -45,28 +45,28 @@ class Finding:
     detail: str = ""
 
 
-def _tasks(benchmark: Path | str | None, kind: str) -> list[tuple[str, Any]]:
+def _tasks(leaderboard: Path | str | None, kind: str) -> list[tuple[str, Any]]:
     from .scenario import Scenario
-    from .studies.leaderboard import BENCHMARK_FILE, load_benchmark
+    from .studies.leaderboard import LEADERBOARD_FILE, load_leaderboard
 
-    bench = load_benchmark(benchmark if benchmark is not None else BENCHMARK_FILE)
-    bench = bench.with_controllers([kind]) if kind not in bench.controllers else bench
+    board = load_leaderboard(leaderboard if leaderboard is not None else LEADERBOARD_FILE)
+    board = board.with_controllers([kind]) if kind not in board.controllers else board
     from .registry import label
 
-    column = kind if kind in bench.controllers else label(kind)
+    column = kind if kind in board.controllers else label(kind)
     out = []
-    for task in bench.tasks:
-        data = bench.scenario_data(task, column)
+    for task in board.tasks:
+        data = board.scenario_data(task, column)
         data["controller"] = {"kind": kind}  # its defaults
         data["allow_unproven_gains"] = True  # (the defaults' conditions: their own finding)
-        out.append((task, Scenario.from_data(data, bench.path, f"{bench.path}#{task}")))
+        out.append((task, Scenario.from_data(data, board.path, f"{board.path}#{task}")))
     return out
 
 
-def check_controller(kind: str, benchmark: Path | str | None = None) -> list[Finding]:
+def check_controller(kind: str, leaderboard: Path | str | None = None) -> list[Finding]:
     """The findings of every check on controller ``kind`` (see the module docstring);
-    ``benchmark``: the benchmark file whose tasks it is ticked on (default
-    `mjchain.studies.leaderboard.BENCHMARK_FILE`)."""
+    ``leaderboard``: the leaderboard file whose tasks it is ticked on (default
+    `mjchain.studies.leaderboard.LEADERBOARD_FILE`)."""
     from .registry import ParamsError, RegistryError, resolve, validate_params
 
     found: list[Finding] = []
@@ -91,9 +91,9 @@ def check_controller(kind: str, benchmark: Path | str | None = None) -> list[Fin
         Finding("defaults meet its conditions", not problems, "; ".join(map(str, problems)))
     )
     try:
-        tasks = _tasks(benchmark, kind)
+        tasks = _tasks(leaderboard, kind)
     except Exception as exc:
-        return [*found, Finding("builds on the benchmark's tasks", False, _why(exc))]
+        return [*found, Finding("builds on the leaderboard's tasks", False, _why(exc))]
     vectorized = bool(getattr(entry.cls, "vectorized", False))
     for task, s in tasks:
         found += _check_task(task, s, vectorized)

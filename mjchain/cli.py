@@ -5,7 +5,7 @@ print) and its block of `build_parser`; a separate parser module would make ever
 an edit of two files, and no other module imports either half.
 
 Exit codes: 0 done; 1 internal error (``suite``: a scenario that raised while running, or a
-figure that failed; ``compare``: the log's recomputed figures differ); 2 bad input (an option,
+figure that failed; ``verify``: the log's recomputed figures differ); 2 bad input (an option,
 a scenario file, an MJCF model, an output that cannot be written or is in use), before anything
 runs: every `mjchain.errors.MjchainError`, mapped in `main`, one line; 130 interrupted
 (SIGINT/SIGTERM: ``run`` and ``suite`` still complete what they hold; ``suite --resume``
@@ -78,7 +78,14 @@ def cmd_validate(args) -> int:
             continue
         warn = f" ({len(s.warnings)} warning(s))" if s.warnings else ""
         print(f"{path}: ok: {s.name}, {s.spec.controller.kind} on {s.reference.kind}{warn}")
+        _note_deprecations(path, s)
     return EXIT_USAGE if failed else EXIT_OK
+
+
+def _note_deprecations(path, scenario) -> None:
+    """One line on stderr per deprecated name the scenario file uses."""
+    for note in scenario.deprecations:
+        print(f"mjchain: {path}: note: {note}", file=sys.stderr)
 
 
 def cmd_diff(args) -> int:
@@ -131,7 +138,7 @@ def cmd_check_controller(args) -> int:
     """The conformance check of a controller (`mjchain.check.check_controller`)."""
     from .check import check_controller
 
-    findings = check_controller(args.kind, args.benchmark)
+    findings = check_controller(args.kind, args.leaderboard)
     failed = [f for f in findings if not f.passed]
     for f in findings:
         mark = "ok  " if f.passed else "FAIL"
@@ -155,6 +162,7 @@ def cmd_run(args) -> int:
     from .scenario import load_scenario
 
     scenario = load_scenario(args.file)
+    _note_deprecations(args.file, scenario)
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else scenario.modes
     scenario.check_mujoco(modes)
     out = Path(args.out) if args.out else default_out_dir(scenario)
@@ -172,7 +180,7 @@ def log_path(arg: Path | str) -> Path:
     return path / LOG_NAME if path.is_dir() else path
 
 
-def cmd_compare(args) -> int:
+def cmd_verify(args) -> int:
     """Recompute a run's summary from its MCAP log alone and check it against the stored one."""
     from .log import LogError, diff_summaries, read_run
 
@@ -196,9 +204,9 @@ def cmd_compare(args) -> int:
     elif run.summary is not None:
         expected, against = run.summary, "the summary stored in the log"
     else:
-        print(f"  {path}: no stored summary to compare with (the run did not finish)")
+        print(f"  {path}: no stored summary to verify against (the run did not finish)")
         return EXIT_ERROR
-    # compare as JSON (tuples become lists), wall times aside
+    # checked as JSON (tuples become lists), wall times aside
     diff = diff_summaries(expected, json.loads(json.dumps(recomputed)))
     if diff:
         print(f"  differs from {against} ({len(diff)} field(s); stored != recomputed):")
@@ -288,14 +296,14 @@ def cmd_peaking(args) -> int:
 
 
 def cmd_leaderboard(args) -> int:
-    """The benchmark (scenarios/benchmark/benchmark.yaml: tasks × the roster, and the
-    controllers ``--controller`` adds) as a suite, then its leaderboard."""
+    """The leaderboard (scenarios/leaderboard/leaderboard.yaml: tasks × the roster, and the
+    controllers ``--controller`` adds) as a suite, then its tables."""
     from .outputs import output_lock
     from .studies.leaderboard import (
-        BENCHMARK_FILE,
-        BenchmarkError,
+        LEADERBOARD_FILE,
+        LeaderboardError,
         check_entries,
-        load_benchmark,
+        load_leaderboard,
         robot_scales,
         write_leaderboard,
         write_scenarios,
@@ -309,20 +317,30 @@ def cmd_leaderboard(args) -> int:
         print(f"wrote {', '.join(str(p) for p in written.values())}")
 
     args.no_plots = True  # the per-task figures stand for the per-run ones
-    if args.scenarios:  # a folder of complete scenario files with benchmark: blocks
+    if args.scenarios:  # a folder of complete scenario files with leaderboard: blocks
         for flag, given in (("--controller", args.controller), ("--robot", args.robot)):
             if given:
-                raise BenchmarkError(f"{flag} scales or adds to a benchmark file, not --scenarios")
+                raise LeaderboardError(
+                    f"{flag} scales or adds to a leaderboard file, not --scenarios"
+                )
         paths = [Path(args.scenarios)]
-        robots.update(check_entries(paths))
+        found, deprecated = check_entries(paths)
+        robots.update(found)
+        if deprecated:
+            print(
+                f"mjchain: note: {len(deprecated)} scenario file(s) name their block "
+                "benchmark:, the deprecated name of leaderboard: (read as leaderboard:; "
+                f"rename it), e.g. {deprecated[0]}",
+                file=sys.stderr,
+            )
         return _suite(args, paths, report)
-    bench = load_benchmark(Path(args.benchmark) if args.benchmark else BENCHMARK_FILE)
-    bench = bench.with_controllers(list(dict.fromkeys(args.controller or [])))
+    board = load_leaderboard(Path(args.leaderboard) if args.leaderboard else LEADERBOARD_FILE)
+    board = board.with_controllers(list(dict.fromkeys(args.controller or [])))
     scales = robot_scales(args.robot)
     out = Path(args.out)
     with output_lock(out):  # from the expanded scenarios to the tables
         _check_out(out, args, "runs")
-        files = write_scenarios(bench, out / "scenarios", scales)
+        files = write_scenarios(board, out / "scenarios", scales)
         return _suite(args, files, report, checked=True)
 
 
@@ -470,7 +488,7 @@ def cmd_robots_study(args) -> int:
         seeds=args.seeds,
         jobs=args.jobs,
         resume=args.resume,
-        benchmark=Path(args.benchmark) if args.benchmark else None,
+        leaderboard=Path(args.leaderboard) if args.leaderboard else None,
     )
     print(written["table"].read_text(), end="")
     print(f"wrote {', '.join(str(p) for p in written.values())}")
@@ -591,12 +609,48 @@ def _suite_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+class _Deprecated(argparse.Action):
+    """A deprecated option name, hidden from ``--help``: it still works (its value goes where
+    the option ``new`` puts its own), with a one-line note on stderr."""
+
+    def __init__(self, option_strings, dest, new: str, **kwargs) -> None:
+        self.new = new
+        super().__init__(option_strings, dest, help=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print(f"mjchain: note: {option_string} is deprecated; use {self.new}", file=sys.stderr)
+        setattr(namespace, self.dest, values)
+
+
+def _leaderboard_file(p: argparse.ArgumentParser, name: str, what: str) -> None:
+    """The option ``name`` naming a leaderboard file (``dest`` ``leaderboard``) and its
+    deprecated name ``--benchmark``."""
+    p.add_argument(name, dest="leaderboard", metavar="FILE", help=what)
+    p.add_argument("--benchmark", dest="leaderboard", action=_Deprecated, new=name)
+
+
+def _verify_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("log", type=Path, help="RUN.mcap, or a run folder holding run.mcap")
+    p.add_argument(
+        "--summary",
+        type=Path,
+        help="verify against this summary.json instead of the one stored in the log",
+    )
+
+
+def cmd_compare(args) -> int:
+    """``mjchain compare``, the deprecated name of ``mjchain verify``."""
+    print("mjchain: note: `mjchain compare` is deprecated; use `mjchain verify`", file=sys.stderr)
+    return cmd_verify(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="mjchain",
         description="Universal controllers for chained nonholonomic systems, checked in MuJoCo.",
     )
     sub = p.add_subparsers(dest="command", required=True)
+    hidden = {"compare"}  # deprecated names: they work, --help does not list them
 
     v = sub.add_parser("validate", help="check scenario files (or folders of them)")
     v.add_argument("files", nargs="+", type=Path)
@@ -614,17 +668,16 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="replace an existing run folder")
     r.set_defaults(func=cmd_run)
 
-    c = sub.add_parser(
-        "compare",
-        help="recompute a run's summary from its MCAP log alone; exit 1 if it differs",
+    ve = sub.add_parser(
+        "verify",
+        help="recompute a run's summary from its MCAP log alone and check it against the "
+        "stored one; exit 1 if it differs",
     )
-    c.add_argument("log", type=Path, help="RUN.mcap, or a run folder holding run.mcap")
-    c.add_argument(
-        "--summary",
-        type=Path,
-        help="compare with this summary.json instead of the one stored in the log",
-    )
-    c.set_defaults(func=cmd_compare)
+    _verify_options(ve)
+    ve.set_defaults(func=cmd_verify)
+    old = sub.add_parser("compare", description="Deprecated name of `mjchain verify`.")
+    _verify_options(old)
+    old.set_defaults(func=cmd_compare)
 
     su = sub.add_parser("suite", help="run scenario files or folders in parallel")
     su.add_argument("paths", nargs="+", type=Path)
@@ -656,8 +709,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     lb = sub.add_parser(
         "leaderboard",
-        help="run the benchmark (scenarios/benchmark/benchmark.yaml: tasks × controllers) as a "
-        "suite, then write its leaderboard per mode and one figure per task",
+        help="run the leaderboard (scenarios/leaderboard/leaderboard.yaml: tasks × controllers) "
+        "as a suite, then write its tables per mode and one figure per task",
     )
     lb.add_argument(
         "--controller",
@@ -666,8 +719,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="add a column: controller KIND (a registered name or package.module:ClassName) "
         "with its default parameters, on every task (repeatable)",
     )
-    lb.add_argument(
-        "--benchmark", help="benchmark file (default scenarios/benchmark/benchmark.yaml)"
+    _leaderboard_file(
+        lb,
+        "--file",
+        "leaderboard file (default: the bundled scenarios/leaderboard/leaderboard.yaml)",
     )
     lb.add_argument(
         "--robot",
@@ -676,9 +731,9 @@ def build_parser() -> argparse.ArgumentParser:
         "default robot, the tasks as written; all: every bundled robot, `mjchain robots`)",
     )
     lb.add_argument(
-        "--scenarios", help="instead: a folder of scenario files with benchmark: blocks"
+        "--scenarios", help="instead: a folder of scenario files with leaderboard: blocks"
     )
-    lb.add_argument("--out", default="results/benchmark", help="default results/benchmark")
+    lb.add_argument("--out", default="results/leaderboard", help="default results/leaderboard")
     lb.add_argument(
         "--mode", action="append", choices=MODE_NAMES, help="mode to run (default: all three)"
     )
@@ -716,8 +771,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     rp = sub.add_parser(
         "reproduce",
-        help="rerun the scenarios of a committed results folder into a fresh one and compare "
-        "(exit 0 reproduced, 1 not)",
+        help="rerun the scenarios of a committed results folder into a fresh one and diff "
+        "the two (exit 0 reproduced, 1 not)",
     )
     rp.add_argument("--against", default="results/paper", help="committed results folder")
     rp.add_argument("--out", default="reproduced/paper", help="the rerun (replaced each time)")
@@ -790,9 +845,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="default all: every bundled robot",
     )
     rs.add_argument("--seeds", type=_count(1), default=20, help="noise seeds per robot (20)")
-    rs.add_argument(
-        "--benchmark",
-        help="benchmark file (default: the bundled benchmark.yaml); its circle and point",
+    _leaderboard_file(
+        rs,
+        "--leaderboard",
+        "leaderboard file (default: the bundled leaderboard.yaml); its circle and point",
     )
     rs.add_argument("--out", default="results/robots", help="default results/robots")
     _suite_options(rs)
@@ -815,17 +871,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     cc = sub.add_parser(
         "check-controller",
-        help="check a controller against the plugin API on the benchmark's tasks' first ticks "
-        "(exit 0: it conforms, 1: what is wrong is listed)",
+        help="check a controller against the plugin API on the leaderboard's tasks' first "
+        "ticks (exit 0: it conforms, 1: what is wrong is listed)",
     )
     cc.add_argument("kind", help="a registered name or package.module:ClassName")
-    cc.add_argument(
-        "--benchmark", help="benchmark file (default scenarios/benchmark/benchmark.yaml)"
+    _leaderboard_file(
+        cc,
+        "--leaderboard",
+        "leaderboard file (default: the bundled scenarios/leaderboard/leaderboard.yaml)",
     )
     cc.set_defaults(func=cmd_check_controller)
 
     s = sub.add_parser("schema", help="print the scenario JSON Schema")
     s.set_defaults(func=cmd_schema)
+    sub.metavar = "{" + ",".join(c for c in sub.choices if c not in hidden) + "}"
     return p
 
 

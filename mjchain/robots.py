@@ -31,7 +31,7 @@ from .wheels import wheel_speeds
 
 __all__ = ["Check", "Spin", "describe", "resolve", "spin", "validate"]
 
-TICK = 0.01  # s, the command period of the open-loop drives (100 Hz, as the benchmark's)
+TICK = 0.01  # s, the command period of the open-loop drives (100 Hz, as the leaderboard's tasks')
 SPEED_TOL = 0.02  # relative: measured against commanded forward speed
 YAW_TOL = 0.05  # relative: measured against commanded spin rate (a differential drive)
 DRIFT_TOL = 0.01  # m: lateral drift of a straight drive, per metre driven

@@ -35,6 +35,7 @@ from .schema import (
     Pose,
     ScenarioFile,
     SegmentsSpec,
+    deprecated_keys,
     format_validation,
 )
 from .yamlsafe import MSG_FIELD, MSG_FILE, ScenarioError, compose, construct, read_text, where
@@ -51,9 +52,9 @@ __all__ = [
 MODE_NAMES = ("ideal", "sampled", "mujoco")
 MAX_TICKS = 10_000_000  # duration × control_rate: bounds memory (one row per control tick)
 SWEEPS_FOLDER = "sweeps"  # sweep files live in scenarios/sweeps/, beside the scenarios
-# the benchmark's definition (tasks and roster, `mjchain.studies.leaderboard`) lives in
-# scenarios/benchmark/: not scenarios either
-NOT_SCENARIO_FOLDERS = (SWEEPS_FOLDER, "benchmark")
+# the leaderboard's definition (tasks and roster, `mjchain.studies.leaderboard`) lives in
+# scenarios/leaderboard/: not scenarios either
+NOT_SCENARIO_FOLDERS = (SWEEPS_FOLDER, "leaderboard")
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,9 @@ class Scenario:
         entry: the controller ``controller.kind`` names (`mjchain.registry.Entry`: its class
             and origin); ``params`` its validated parameters (its ``Params``, or a dict).
         warnings: messages the summary records (e.g. unproven gains allowed).
+        deprecations: the deprecated names the file uses, what to write instead
+            (`mjchain.schema.deprecated_keys`); the CLI prints them, the summary does not
+            record them (the run is the one the new names make).
     """
 
     spec: ScenarioFile
@@ -78,6 +82,7 @@ class Scenario:
     entry: registry.Entry
     params: Any
     warnings: tuple[str, ...]
+    deprecations: tuple[str, ...] = ()
 
     def robot(self):
         """The `mjchain.plugin.Robot` a controller of this scenario drives (the geometry of
@@ -135,7 +140,8 @@ class Scenario:
             spec = ScenarioFile.model_validate(data)
         except ValidationError as exc:
             raise ScenarioError(format_validation(exc, label, node)) from None
-        return cls._build(spec, Path(path) if path is not None else None, text, label, node)
+        path = Path(path) if path is not None else None
+        return cls._build(spec, path, text, label, node, deprecated_keys(data))
 
     @classmethod
     def from_data(cls, data: dict[str, Any], path: Path | str | None, label: str) -> Scenario:
@@ -150,10 +156,11 @@ class Scenario:
         except ValidationError as exc:
             raise ScenarioError(format_validation(exc, label, None)) from None
         text = json.dumps(data, ensure_ascii=False)
-        return cls._build(spec, Path(path) if path is not None else None, text, label, None)
+        path = Path(path) if path is not None else None
+        return cls._build(spec, path, text, label, None, deprecated_keys(data))
 
     @classmethod
-    def _build(cls, spec: ScenarioFile, path, text, label, node) -> Scenario:
+    def _build(cls, spec: ScenarioFile, path, text, label, node, deprecations) -> Scenario:
         def fail(field: str, expected: str, got: Any) -> ScenarioError:
             return ScenarioError(
                 MSG_FIELD.format(
@@ -199,7 +206,9 @@ class Scenario:
             case SegmentsSpec(segments=pieces):
                 ref = _segments(s, pieces, fail)
         digest = hashlib.sha256(text.encode()).hexdigest()
-        return cls(spec, path, text, digest, ref, entry, params, tuple(warnings))
+        return cls(
+            spec, path, text, digest, ref, entry, params, tuple(warnings), tuple(deprecations)
+        )
 
     def check_mujoco(self, modes: tuple[str, ...] | None = None) -> None:
         """Check what the ``mujoco`` mode needs before anything runs (if it is in ``modes``).
@@ -412,7 +421,7 @@ def find_scenarios(paths: list[Path | str]) -> list[Path]:
     """Expand files and folders (recursively, ``*.yaml``/``*.yml``) into scenario file paths.
 
     Files under a folder named `SWEEPS_FOLDER` are sweep files (`mjchain.sweep`), those under
-    one named ``benchmark`` the benchmark's definition (`mjchain.studies.leaderboard`), not
+    one named ``leaderboard`` the leaderboard's definition (`mjchain.studies.leaderboard`), not
     scenarios: a folder's expansion leaves them out.
     """
     out: list[Path] = []

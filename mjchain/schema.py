@@ -17,6 +17,7 @@ from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import (
+    AliasChoices,
     BaseModel,
     ConfigDict,
     Field,
@@ -30,12 +31,18 @@ from .params import NonNegReal, PositiveReal, Real
 from .yamlsafe import MSG_FIELD, where
 
 __all__ = [
+    "DEPRECATED_KEYS",
     "ScenarioFile",
     "StrictModel",
+    "deprecated_keys",
     "distinct_modes",
     "format_validation",
     "scenario_json_schema",
 ]
+
+# the blocks of a scenario file read under an old name too: name → its deprecated name (a file
+# that uses the old name runs as if it used the new one; docs/scenarios.md, "Deprecated names")
+DEPRECATED_KEYS = {"leaderboard": "benchmark"}
 
 
 class StrictModel(BaseModel):
@@ -198,8 +205,9 @@ class SlipSpec(StrictModel):
 DisturbanceSpec = Annotated[KidnapSpec | PushSpec | SlipSpec, Field(discriminator="kind")]
 
 
-class BenchmarkSpec(StrictModel):
-    """Where a scenario sits in the benchmark's leaderboard (``mjchain benchmark``)."""
+class LeaderboardSpec(StrictModel):
+    """Where a scenario sits in a leaderboard (``mjchain leaderboard``): its task and its
+    controller's column."""
 
     task: Annotated[str, Field(strict=True, pattern=r"^[a-z0-9_-]+$", max_length=60)]
     controller: Annotated[str, Field(strict=True, pattern=r"^[a-z0-9_-]+$", max_length=60)]
@@ -302,7 +310,12 @@ class ScenarioFile(StrictModel):
     ideal: IdealSpec = IdealSpec()
     mujoco: MujocoSpec = MujocoSpec()
     disturbances: tuple[DisturbanceSpec, ...] = ()
-    benchmark: BenchmarkSpec | None = None
+    leaderboard: LeaderboardSpec | None = Field(
+        None,
+        # `benchmark:` is the block's deprecated name (docs/scenarios.md, "Deprecated names")
+        validation_alias=AliasChoices("leaderboard", DEPRECATED_KEYS["leaderboard"]),
+        description="the scenario's cell in a leaderboard (`mjchain leaderboard --scenarios`)",
+    )
 
 
 def scenario_json_schema() -> dict[str, Any]:
@@ -442,6 +455,21 @@ def _describe(value: Any) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
+_OLD_NAMES = {old: new for new, old in DEPRECATED_KEYS.items()}
+
+
+def deprecated_keys(data: Any) -> list[str]:
+    """One note per deprecated block name the scenario mapping ``data`` uses
+    (`DEPRECATED_KEYS`): what to write instead. Not recorded in the summary."""
+    if not isinstance(data, dict):
+        return []
+    return [
+        f"{old}: is the deprecated name of {new}: (read as {new}:; rename it)"
+        for new, old in DEPRECATED_KEYS.items()
+        if old in data
+    ]
+
+
 def format_validation(
     exc: ValidationError, label: str, root: yaml.Node | None, prefix: tuple[str, ...] = ()
 ) -> str:
@@ -449,6 +477,7 @@ def format_validation(
     ``root`` (its `mjchain.yamlsafe.compose` tree, or None) gives each field's line and column,
     ``prefix`` the path of the validated part (e.g. ``("controller",)``)."""
     lines = []
+    top = not prefix  # the document itself, where a block's deprecated name can be
     for field, err, got in _user_errors(exc, prefix):
         kind = err["type"]
         if kind == "missing":
@@ -464,6 +493,18 @@ def format_validation(
                     where=where(root, [*field.split("."), "kind"]),
                     expected=kind_expected,
                     got=got_text,
+                )
+            )
+            continue
+        elif kind == "extra_forbidden" and top and field in _OLD_NAMES:
+            new = _OLD_NAMES[field]
+            lines.append(
+                MSG_FIELD.format(
+                    file=label,
+                    field=field,
+                    where=where(root, [field]),
+                    expected=f"{new}: or its deprecated name {field}:, not both",
+                    got="both",
                 )
             )
             continue

@@ -138,8 +138,8 @@ def scenario_extras(scenario) -> dict[str, Any]:
     out: dict[str, Any] = {}
     if scenario.spec.disturbances:
         out["disturbances"] = [d.model_dump() for d in scenario.spec.disturbances]
-    if scenario.spec.benchmark is not None:
-        out["benchmark"] = scenario.spec.benchmark.model_dump()
+    if scenario.spec.leaderboard is not None:
+        out["benchmark"] = scenario.spec.leaderboard.model_dump()
     return out
 
 

@@ -210,12 +210,12 @@ def load_sweep(path: Path | str) -> Sweep:
     base_path = (path.parent / base_file).resolve()
     try:
         if cell:  # a benchmark's task with one of its controllers
-            from .studies.leaderboard import BenchmarkError, benchmark_scenario
+            from .studies.leaderboard import LeaderboardError, leaderboard_scenario
 
             task, _, controller = cell.partition("/")
             try:
-                base = benchmark_scenario(task, controller, base_path)
-            except (BenchmarkError, KeyError) as exc:
+                base = leaderboard_scenario(task, controller, base_path)
+            except (LeaderboardError, KeyError) as exc:
                 raise ScenarioError(f"{spec.base}: {exc}") from None
         else:
             base = load_scenario(base_path)

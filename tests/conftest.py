@@ -18,8 +18,9 @@ from mjchain.tracking import evaluate, row
 from mjchain.transform import nearest_angle, unwrap_step
 
 ROOT = Path(__file__).resolve().parent.parent
+NOT_SCENARIOS = ("sweeps", "leaderboard")  # sweep files, the leaderboard's definition
 SCENARIOS = sorted(
-    p for p in (ROOT / "scenarios").rglob("*.yaml") if p.parent.name not in ("sweeps", "benchmark")
+    p for p in (ROOT / "scenarios").rglob("*.yaml") if p.parent.name not in NOT_SCENARIOS
 )
 PAPER = {p.stem: p for p in sorted((ROOT / "scenarios" / "paper").glob("*.yaml"))}
 
@@ -35,21 +36,22 @@ def variant(name: str, **changes) -> Scenario:
     return Scenario.from_text(text, path)
 
 
-def bench_data(task: str, controller: str) -> dict:
-    """The benchmark's scenario of ``task`` with ``controller`` as a mapping
-    (``scenarios/benchmark/benchmark.yaml``, `mjchain.studies.leaderboard.load_benchmark`)."""
-    from mjchain.studies.leaderboard import load_benchmark
-
-    return load_benchmark(ROOT / "scenarios" / "benchmark" / "benchmark.yaml").scenario_data(
-        task, controller
-    )
+LEADERBOARD = ROOT / "scenarios" / "leaderboard" / "leaderboard.yaml"
 
 
-def bench_scenario(task: str, controller: str) -> Scenario:
-    """The benchmark's `Scenario` of ``task`` with ``controller``."""
-    from mjchain.studies.leaderboard import benchmark_scenario
+def leaderboard_data(task: str, controller: str) -> dict:
+    """The leaderboard's scenario of ``task`` with ``controller`` as a mapping
+    (``scenarios/leaderboard/leaderboard.yaml``, `mjchain.studies.leaderboard.load_leaderboard`)."""
+    from mjchain.studies.leaderboard import load_leaderboard
 
-    return benchmark_scenario(task, controller, ROOT / "scenarios" / "benchmark" / "benchmark.yaml")
+    return load_leaderboard(LEADERBOARD).scenario_data(task, controller)
+
+
+def leaderboard_scenario(task: str, controller: str) -> Scenario:
+    """The leaderboard's `Scenario` of ``task`` with ``controller``."""
+    from mjchain.studies.leaderboard import leaderboard_scenario
+
+    return leaderboard_scenario(task, controller, LEADERBOARD)
 
 
 def law(scenario):

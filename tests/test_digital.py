@@ -87,9 +87,9 @@ def test_tick_on_a_segments_reference_equals_the_plain_controller():
     """the stop-and-go reference read a block at a time (`Segments.at` on an array of
     tick times, across its joins) gives the plain controller's rows (the scalar `at`) bit for
     bit over a 40 s sampled closed loop."""
-    from conftest import bench_scenario
+    from conftest import leaderboard_scenario
 
-    s = bench_scenario("stop-and-go", "k_exponential")
+    s = leaderboard_scenario("stop-and-go", "k_exponential")
     ref = PlainController(law(s), s.reference, s.dt)
     fast = DigitalController(s.make_controller(), s.reference, s.dt)
     start = s.spec.robot.start

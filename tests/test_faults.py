@@ -34,7 +34,7 @@ from mjchain.outputs import LOCK_NAME
 from mjchain.render import MAX_FRAMES
 
 DIVERGING = ROOT / "scenarios" / "diverging"
-BENCHMARK = ROOT / "scenarios" / "benchmark"
+LEADERBOARD = ROOT / "scenarios" / "leaderboard"
 ROOT_USER = os.geteuid() == 0
 TIMEOUT = 120  # s, any one command
 RNG = random.Random(23)  # the kill points: random, and the same on every run
@@ -58,7 +58,7 @@ FAMILIES = (
     "bad sweep and scenario files",
     "sweep faults",
     "render",
-    "diff / compare / load_run / plot",
+    "diff / verify / load_run / plot",
     "Python API",
     "leaderboard and suites",
     "outputs unwritable",
@@ -434,9 +434,9 @@ def test_logs_cut_garbage_and_folders(work, logged):
     assert ok, r.stderr
     garbage = work / "g.mcap"
     garbage.write_bytes(b"\x89MCAP0\r\n" + os.urandom(2000))
-    cli(fam, "compare garbage", "compare", garbage)
+    cli(fam, "verify garbage", "verify", garbage)
     cli(fam, "plot garbage", "plot", garbage, "-o", work / "g.png")
-    cli(fam, "compare a folder without a log", "compare", work)
+    cli(fam, "verify a folder without a log", "verify", work)
     cli(fam, "diff not results", "diff", work / "nothing", logged)
 
 
@@ -567,16 +567,16 @@ def test_sweep_killed_at_random_points_resumes_to_the_uninterrupted_rows(work):
 
 
 def _small_leaderboard(folder: Path) -> Path:
-    """Two tasks × two controllers of the benchmark, 3 s each, as scenario files."""
+    """Two tasks × two controllers of the leaderboard, 3 s each, as scenario files."""
     import yaml
 
-    from mjchain.studies.leaderboard import load_benchmark
+    from mjchain.studies.leaderboard import load_leaderboard
 
-    bench = load_benchmark(BENCHMARK / "benchmark.yaml")
+    board = load_leaderboard(LEADERBOARD / "leaderboard.yaml")
     for task in ("circle", "point"):
         (folder / task).mkdir(parents=True)
         for c in ("k_exponential", "kanayama"):
-            data = {**bench.scenario_data(task, c), "duration": 3.0}
+            data = {**board.scenario_data(task, c), "duration": 3.0}
             (folder / task / f"{c}.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
     return folder
 
@@ -611,23 +611,23 @@ def test_leaderboard_killed_leaves_no_orphan_and_resumes(work):
         same = _csv(out / name) == _csv(ref / name)
         RECORD.append(Case(fam, f"resumed {name}", same, False, False, int(not same)))
         assert same, name
-    # a scenario without its benchmark: line is an error, not a dropped row
+    # a scenario without its leaderboard: line is an error, not a dropped row
     lost = work / "board-missing"
     _small_leaderboard(lost)
     f = lost / "point" / "kanayama.yaml"
-    text = re.sub(r"^benchmark:\n(?:  .*\n)+", "", f.read_text(), flags=re.M)
-    assert "benchmark" not in text
+    text = re.sub(r"^leaderboard:\n(?:  .*\n)+", "", f.read_text(), flags=re.M)
+    assert "leaderboard" not in text
     f.write_text(text)
     r = cli(
         fam,
-        "leaderboard without benchmark:",
+        "leaderboard without leaderboard:",
         "leaderboard",
         "--scenarios",
         lost,
         "--out",
         work / "board-missing-out",
     )
-    assert str(f) in r.err and "benchmark" in r.err
+    assert str(f) in r.err and "leaderboard: expected a leaderboard: {task, controller}" in r.err
     assert not (work / "board-missing-out").exists()
 
 

@@ -1,4 +1,4 @@
-"""The benchmark's leaderboard: tables from scenario files alone, per mode."""
+"""The leaderboard: tables from scenario files alone, per mode."""
 
 from __future__ import annotations
 
@@ -23,10 +23,12 @@ TASKS = {
 }
 
 
-def write(folder, task: str, controller: str) -> None:
+def write(folder, task: str, controller: str, block: str = "leaderboard") -> None:
+    """A scenario file of ``task`` with ``controller``, its cell in a ``block:`` block (the
+    deprecated name ``benchmark`` reads the same)."""
     (folder / f"{task}-{controller}.yaml").write_text(
         f"name: b-{task}-{controller}\nduration: 3.0\ncontrol_rate: 100.0\n"
-        f"benchmark: {{task: {task}, controller: {controller}}}\n"
+        f"{block}: {{task: {task}, controller: {controller}}}\n"
         "robot:\n  start: {x: -0.3, y: -0.3, theta: 0.3}\n"
         "reference: {kind: line, start: {x: 0.0, y: 0.0, theta: 0.0}, speed: 0.5}\n"
         + CONTROLLERS[controller]
@@ -35,13 +37,25 @@ def write(folder, task: str, controller: str) -> None:
 
 
 def test_leaderboard_from_scenario_files(tmp_path, capsys):
-    scen, out = tmp_path / "bench", tmp_path / "out"
+    scen, out = tmp_path / "cells", tmp_path / "out"
     scen.mkdir()
     for task in TASKS:
         for c in ("kanayama", "practical"):
-            write(scen, task, c)
+            # one file names its block by the deprecated name: the same cell, and a note
+            write(
+                scen,
+                task,
+                c,
+                "benchmark" if (task, c) == ("kidnap", "practical") else "leaderboard",
+            )
     args = ["leaderboard", "--scenarios", str(scen), "--out", str(out), "--mode", "sampled"]
+    capsys.readouterr()
     assert main([*args, "--jobs", "1"]) == 0
+    notes = [x for x in capsys.readouterr().err.splitlines() if "note:" in x]
+    assert notes == [
+        "mjchain: note: 1 scenario file(s) name their block benchmark:, the deprecated name of "
+        f"leaderboard: (read as leaderboard:; rename it), e.g. {scen / 'kidnap-practical.yaml'}"
+    ]
     md = (out / "leaderboard.md").read_text()
     assert "## sampled" in md and "## mujoco" not in md
     assert "| task | kanayama | practical |" in md  # (a folder of files: names in order)
@@ -72,8 +86,8 @@ def test_leaderboard_from_scenario_files(tmp_path, capsys):
     capsys.readouterr()
 
 
-def test_compare_recomputes_baseline_and_disturbance_figures(tmp_path, capsys):
-    """`mjchain compare` rebuilds the new figures (switches, disturbances, effort) from the
+def test_verify_recomputes_baseline_and_disturbance_figures(tmp_path, capsys):
+    """`mjchain verify` rebuilds the new figures (switches, disturbances, effort) from the
     log alone, equal to the stored summary."""
     f = tmp_path / "s.yaml"
     f.write_text(
@@ -88,7 +102,8 @@ def test_compare_recomputes_baseline_and_disturbance_figures(tmp_path, capsys):
     )
     out = tmp_path / "run"
     assert main(["run", str(f), "--out", str(out)]) == 0
-    assert main(["compare", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["verify", str(out)]) == 0
     text = capsys.readouterr().out
     assert "matches the summary stored in the log" in text
 
@@ -150,11 +165,11 @@ def test_baselines_are_na_for_universal_only_figures_and_only_ok_runs_are_ranked
 
 
 def test_task_figure_styles_tell_identical_curves_apart():
-    """Switching's curves equal Kanayama's on three tasks: every controller of the benchmark
+    """Switching's curves equal Kanayama's on three tasks: every controller of the leaderboard
     gets its own line style (and colour), not the colour alone."""
-    from mjchain.studies.leaderboard import BENCHMARK_FILE, _style, load_benchmark
+    from mjchain.studies.leaderboard import LEADERBOARD_FILE, _style, load_leaderboard
 
-    roster = load_benchmark(Path(__file__).resolve().parent.parent / BENCHMARK_FILE).controllers
+    roster = load_leaderboard(Path(__file__).resolve().parent.parent / LEADERBOARD_FILE).controllers
     styles = [_style(i) for i in range(len(roster))]
     assert len({str(s["ls"]) for s in styles}) == len(styles)
     assert len({s["color"] for s in styles}) == len(styles)
@@ -179,18 +194,18 @@ def test_tasks_scaled_to_every_robot_ask_the_same_fraction_of_its_limits():
     """Each bundled robot follows every task within its limits: the reference asks the same
     fraction of the wheel-speed limit as of the default robot's (within 1e-12 relative), and
     the default robot's scenarios are the tasks exactly as written."""
-    from mjchain.studies.leaderboard import benchmark_scenario, load_benchmark, robot_scales
+    from mjchain.studies.leaderboard import leaderboard_scenario, load_leaderboard, robot_scales
 
-    bench = load_benchmark()
+    board = load_leaderboard()
     default, *others = robot_scales("all")
     assert default.model is None and [o.name for o in others] == ["burger", "husky"]
-    for task in bench.tasks:
-        as_written = bench.scenario_data(task, "kanayama")
-        assert bench.scenario_data(task, "kanayama", default) == as_written
-        demand = _rim_demand(benchmark_scenario(task, "kanayama"))
+    for task in board.tasks:
+        as_written = board.scenario_data(task, "kanayama")
+        assert board.scenario_data(task, "kanayama", default) == as_written
+        demand = _rim_demand(leaderboard_scenario(task, "kanayama"))
         assert 0.0 <= demand < 1.0
         for o in others:
-            scaled = benchmark_scenario(task, "kanayama", robot=o.name)
+            scaled = leaderboard_scenario(task, "kanayama", robot=o.name)
             assert scaled.spec.mujoco.model == o.name
             assert scaled.name == f"bench-{task}-kanayama-{o.name}"
             assert math.isclose(_rim_demand(scaled), demand, rel_tol=1e-12, abs_tol=1e-15), task
@@ -200,7 +215,7 @@ def test_robot_scale_figures():
     """The scale factors come from the models: top speeds 1.755 / 0.22 / 1.0 m/s, tracks
     0.33 / 0.16 / 0.555 m, wheel grip 70.0 / 6.18 / 343.3 N (friction × the wheels' load at
     rest: the Pioneer and Burger classes rest partly on a caster)."""
-    from mjchain.studies.leaderboard import load_benchmark, robot_scale
+    from mjchain.studies.leaderboard import load_leaderboard, robot_scale
 
     burger, husky = robot_scale("burger"), robot_scale("husky")
     assert math.isclose(burger.speed, 0.22 / 1.755, rel_tol=1e-8)
@@ -211,20 +226,20 @@ def test_robot_scale_figures():
     assert math.isclose(robot_scale("diffdrive").grip, 69.98, rel_tol=1e-3)
     assert math.isclose(burger.grip, 6.176, rel_tol=1e-3)
     assert math.isclose(husky.grip, 0.7 * 50 * 9.81, rel_tol=1e-6)  # no caster: all its weight
-    bench = load_benchmark()
-    push = bench.scenario_data("push", "kanayama", husky)
+    board = load_leaderboard()
+    push = board.scenario_data("push", "kanayama", husky)
     assert math.isclose(push["disturbances"][0]["force"]["y"], 80.0 * husky.force)
-    kidnap = bench.scenario_data("kidnap", "kanayama", burger)["disturbances"][0]
+    kidnap = board.scenario_data("kidnap", "kanayama", burger)["disturbances"][0]
     assert math.isclose(math.hypot(kidnap["dx"], kidnap["dy"]), 0.2 * burger.length)
-    slip = bench.scenario_data("slip", "kanayama", husky)["disturbances"][0]
+    slip = board.scenario_data("slip", "kanayama", husky)["disturbances"][0]
     assert math.isclose(slip["friction"], 0.2 * 0.7)
-    assert bench.scenario_data("circle", "kanayama", burger)["analysis"]["recovered_error"] == (
+    assert board.scenario_data("circle", "kanayama", burger)["analysis"]["recovered_error"] == (
         0.05 * burger.length
     )
 
 
 def test_scaling_refuses_a_task_with_its_own_robot(tmp_path):
-    from mjchain.studies.leaderboard import BenchmarkError, load_benchmark, robot_scale
+    from mjchain.studies.leaderboard import LeaderboardError, load_leaderboard, robot_scale
 
     f = tmp_path / "b.yaml"
     f.write_text(
@@ -233,10 +248,10 @@ def test_scaling_refuses_a_task_with_its_own_robot(tmp_path):
         "    mujoco: {model: husky}\n"
         "controllers:\n  k: {controller: {kind: kanayama}}\n"
     )
-    bench = load_benchmark(f)
+    board = load_leaderboard(f)
     try:
-        bench.scenario_data("t", "k", robot_scale("burger"))
-    except BenchmarkError as exc:
+        board.scenario_data("t", "k", robot_scale("burger"))
+    except LeaderboardError as exc:
         assert str(exc) == (
             f"{f}#tasks.t: mujoco.model: expected a task without a robot of its own (to scale "
             "it to robot burger), got 'husky'"
@@ -248,8 +263,8 @@ def test_scaling_refuses_a_task_with_its_own_robot(tmp_path):
 def test_leaderboard_robot_all(tmp_path, capsys):
     """``--robot all``: every bundled robot's rows, the robot column and the robots named in
     the table; the default robot's runs keep their names and figures."""
-    bench = tmp_path / "bench.yaml"
-    bench.write_text(
+    board = tmp_path / "board.yaml"
+    board.write_text(
         "tasks:\n  circle:\n    duration: 3.0\n    control_rate: 100.0\n"
         "    robot: {start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}}\n"
         "    reference: {kind: circle, start: {x: 0.0, y: 0.0, theta: -0.5235987755982988}, "
@@ -258,7 +273,7 @@ def test_leaderboard_robot_all(tmp_path, capsys):
         "  polar: {controller: {kind: polar}}\n"
     )
     out = tmp_path / "lb"
-    args = ["leaderboard", "--benchmark", str(bench), "--out", str(out), "--robot", "all"]
+    args = ["leaderboard", "--file", str(board), "--out", str(out), "--robot", "all"]
     assert main([*args, "--mode", "sampled", "--jobs", "1"]) == 0
     capsys.readouterr()
     with open(out / "leaderboard.csv", newline="") as f:
@@ -284,3 +299,95 @@ def test_leaderboard_robot_all(tmp_path, capsys):
     # the saturated ticks differ (each robot's own limit), the kinematic tracking is similar
     sat = {r["robot"]: int(r["over_limit_ticks"]) for r in rows if r["controller"] == "kanayama"}
     assert sat["diffdrive"] < sat["burger"] and sat["diffdrive"] < sat["husky"]
+
+
+# --------------------------------------------------------------------------- deprecated names
+
+CELL = """name: cell
+duration: 1.0
+control_rate: 100.0
+robot: {start: {x: -0.3, y: -0.3, theta: 0.3}}
+reference: {kind: line, start: {x: 0.0, y: 0.0, theta: 0.0}, speed: 0.5}
+controller: {kind: kanayama}
+"""
+
+
+def test_the_deprecated_benchmark_block_reads_as_the_leaderboard_block(tmp_path, capsys):
+    """A scenario's ``benchmark:`` block is its ``leaderboard:`` block under the deprecated
+    name: the same cell, the same summary entry, a note (not a summary warning); both at once
+    are refused, naming the line."""
+    import pytest
+
+    from mjchain.scenario import Scenario
+    from mjchain.schema import LeaderboardSpec
+    from mjchain.summary import scenario_extras
+    from mjchain.yamlsafe import ScenarioError
+
+    new = Scenario.from_text(CELL + "leaderboard: {task: line, controller: kanayama}\n", "n.yaml")
+    old = Scenario.from_text(CELL + "benchmark: {task: line, controller: kanayama}\n", "o.yaml")
+    cell = LeaderboardSpec(task="line", controller="kanayama")
+    assert new.spec.leaderboard == cell and old.spec.leaderboard == cell
+    assert new.spec == old.spec and old.warnings == new.warnings == ()
+    assert new.deprecations == ()
+    assert old.deprecations == (
+        "benchmark: is the deprecated name of leaderboard: (read as leaderboard:; rename it)",
+    )
+    assert scenario_extras(old) == scenario_extras(new) == {"benchmark": cell.model_dump()}
+    with pytest.raises(ScenarioError) as both:
+        Scenario.from_text(
+            CELL
+            + "leaderboard: {task: line, controller: kanayama}\n"
+            + "benchmark: {task: line, controller: kanayama}\n",
+            "b.yaml",
+        )
+    assert str(both.value) == (
+        "b.yaml: benchmark (line 8, column 12): expected leaderboard: or its deprecated name "
+        "benchmark:, not both, got both"
+    )
+    with pytest.raises(ScenarioError) as bad:  # an error inside it names the name written
+        Scenario.from_text(CELL + "benchmark: {task: Line!, controller: kanayama}\n", "o.yaml")
+    assert str(bad.value) == (
+        "o.yaml: benchmark.task (line 7, column 19): expected match pattern '^[a-z0-9_-]+$', "
+        "got 'Line!'"
+    )
+    f = tmp_path / "old.yaml"
+    f.write_text(CELL + "benchmark: {task: line, controller: kanayama}\n")
+    capsys.readouterr()
+    assert main(["validate", str(f)]) == 0
+    captured = capsys.readouterr()
+    assert captured.out == f"{f}: ok: cell, kanayama on line\n"
+    assert captured.err == (
+        f"mjchain: {f}: note: benchmark: is the deprecated name of leaderboard: (read as "
+        "leaderboard:; rename it)\n"
+    )
+
+
+def test_the_deprecated_benchmark_option_still_names_the_leaderboard_file(capsys):
+    """``--benchmark FILE`` of leaderboard, check-controller and robots-study: hidden from
+    --help, the same as the new option, with a one-line note on stderr."""
+    from mjchain.cli import build_parser
+    from mjchain.studies.leaderboard import LEADERBOARD_FILE
+
+    parser = build_parser()
+    for command, new in (
+        (["leaderboard"], "--file"),
+        (["check-controller", "kanayama"], "--leaderboard"),
+        (["robots-study"], "--leaderboard"),
+    ):
+        capsys.readouterr()
+        assert parser.parse_args([*command, new, "f.yaml"]).leaderboard == "f.yaml"
+        assert capsys.readouterr().err == ""
+        assert parser.parse_args([*command, "--benchmark", "f.yaml"]).leaderboard == "f.yaml"
+        assert capsys.readouterr().err == f"mjchain: note: --benchmark is deprecated; use {new}\n"
+        assert (
+            "--benchmark"
+            not in parser._subparsers._group_actions[0].choices[command[0]].format_help()
+        )
+    # and it runs: the conformance check on the bundled leaderboard's tasks
+    capsys.readouterr()
+    assert main(["check-controller", "kanayama", "--benchmark", str(LEADERBOARD_FILE)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == "mjchain: note: --benchmark is deprecated; use --leaderboard\n"
+    assert captured.out.splitlines()[-1].startswith(
+        "kanayama: conforms to the controller plugin API ("
+    )

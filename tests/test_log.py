@@ -1,4 +1,4 @@
-"""MCAP run logs: content, exact round trip, compare, truncation, interruption."""
+"""MCAP run logs: content, exact round trip, verify, truncation, interruption."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PAPER, ROOT, bench_data, signal_when
+from conftest import PAPER, ROOT, leaderboard_data, signal_when
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from mcap.reader import make_reader
@@ -252,27 +252,37 @@ def test_logged_series_equal_the_live_series_exactly(run):
         assert logged.mode_info[m]["end_time"] == r.end_time
 
 
-def test_compare_recomputes_the_summary_from_the_log_alone(run, capsys):
+def test_verify_recomputes_the_summary_from_the_log_alone(run, capsys):
     _, _, out = run
     on_disk = json.loads((out / "summary.json").read_text())
     recomputed = read_run(out / LOG_NAME).recompute_summary()
     assert json.loads(json.dumps(recomputed)) == on_disk  # exactly, wall times included
     assert diff_summaries(on_disk, recomputed) == []
+    capsys.readouterr()
+    assert main(["verify", str(out / LOG_NAME)]) == 0
+    verified = capsys.readouterr()
+    assert "matches the summary stored in the log" in verified.out and verified.err == ""
+    assert main(["verify", str(out), "--summary", str(out / "summary.json")]) == 0
+    # `mjchain compare`, the deprecated name: the same command, and a note on stderr
+    capsys.readouterr()
     assert main(["compare", str(out / LOG_NAME)]) == 0
-    assert "matches the summary stored in the log" in capsys.readouterr().out
-    assert main(["compare", str(out), "--summary", str(out / "summary.json")]) == 0
+    compared = capsys.readouterr()
+    assert compared.out == verified.out
+    assert compared.err == "mjchain: note: `mjchain compare` is deprecated; use `mjchain verify`\n"
+    assert main(["--help"]) == 0
+    assert "compare" not in capsys.readouterr().out  # not listed
 
 
-def test_compare_reports_a_difference(run, tmp_path, capsys):
+def test_verify_reports_a_difference(run, tmp_path, capsys):
     result, summary, _ = run
     bad = json.loads(json.dumps(summary))
     bad["modes"]["sampled"]["final_position_error"] *= 1 + 1e-15
     bad["modes"]["ideal"]["wall_time"] += 1.0  # ignored
     path = write_log(tmp_path / LOG_NAME, result.scenario, result.results, bad)
-    assert main(["compare", str(path)]) == 1
+    assert main(["verify", str(path)]) == 1
     text = capsys.readouterr().out
     assert "modes.sampled.final_position_error" in text and "wall_time" not in text
-    assert main(["compare", str(tmp_path / "missing.mcap")]) == 2
+    assert main(["verify", str(tmp_path / "missing.mcap")]) == 2
 
 
 SPECIAL = [np.nan, np.inf, -np.inf, -0.0, 0.0, 5e-324, 1.7976931348623157e308, 1e-300, -123.456]
@@ -516,7 +526,7 @@ def test_not_a_log(tmp_path, capsys):
         w.finish()
     with pytest.raises(LogError, match=r"log format 'mjchain-log/1', expected 'mjchain-log/2'"):
         read_run(tmp_path / "old.mcap")
-    assert main(["compare", str(tmp_path / "old.mcap")]) == 2
+    assert main(["verify", str(tmp_path / "old.mcap")]) == 2
     err = capsys.readouterr().err
     assert "old.mcap: log format" in err and "Traceback" not in err
 
@@ -570,7 +580,7 @@ def _round_trip(scenario: Scenario, out: Path) -> tuple[dict, object]:
             assert np.array_equal(back, live), c
     assert json.loads(json.dumps(logged.recompute_summary())) == summary
     assert diff_summaries(summary, logged.recompute_summary()) == []
-    assert main(["compare", str(out / LOG_NAME)]) == 0
+    assert main(["verify", str(out / LOG_NAME)]) == 0
     assert validate_messages(out / LOG_NAME) > 0  # NaN channels, disturbances: still the schema
     return summary, logged
 
@@ -578,7 +588,7 @@ def _round_trip(scenario: Scenario, out: Path) -> tuple[dict, object]:
 def test_a_baseline_run_round_trips_with_its_switches(tmp_path):
     """A switching baseline on the stop-and-go reference: its NaN universal-only channels, its
     switch events and motion figures come back from the log alone."""
-    data = {**bench_data("stop-and-go", "switching"), "duration": 10.0}
+    data = {**leaderboard_data("stop-and-go", "switching"), "duration": 10.0}
     summary, logged = _round_trip(Scenario.from_data(data, None, "s.yaml"), tmp_path / "b")
     for m in ("ideal", "sampled", "mujoco"):
         entry = summary["modes"][m]
@@ -592,7 +602,7 @@ def test_a_baseline_run_round_trips_with_its_switches(tmp_path):
 def test_a_disturbed_run_round_trips_with_its_disturbance_figures(tmp_path):
     """A kidnap, a push and a slip: what each mode applied (its logged info) and the
     per-disturbance figures come back from the log alone."""
-    data = {**bench_data("kidnap", "kanayama"), "duration": 6.0}
+    data = {**leaderboard_data("kidnap", "kanayama"), "duration": 6.0}
     data["disturbances"] = [
         {**data["disturbances"][0], "at": 2.0},
         {"kind": "push", "at": 3.0, "duration": 0.2, "force": {"x": 0.0, "y": 80.0}},

@@ -137,15 +137,15 @@ def test_the_wheel_ships_the_robot_and_runs_it_from_any_folder(tmp_path):
     assert proc.returncode == 0, proc.stderr
     info = json.loads((work / "t" / "summary.json").read_text())["modes"]["mujoco"]["info"]
     assert (info["wheel_radius"], info["track_width"]) == (0.033, 0.16)
-    # the studies from the wheel: a cut-down leaderboard (a one-task benchmark file given
+    # the studies from the wheel: a cut-down leaderboard (a one-task leaderboard file given
     # explicitly) on another robot, its tasks scaled from the wheel's models
-    (work / "bench.yaml").write_text(
+    (work / "board.yaml").write_text(
         "tasks:\n  circle:\n    duration: 1.0\n    control_rate: 100.0\n"
         "    robot: {start: {x: -1.0, y: -1.0, theta: 0.0}}\n"
         "    reference: {kind: circle, start: {x: 0.0, y: 0.0, theta: 0.0}, speed: 1.0, "
         "radius: 1.0}\ncontrollers:\n  kanayama: {controller: {kind: kanayama}}\n"
     )
-    args = ["leaderboard", "--benchmark", "bench.yaml", "--robot", "husky", "--mode", "sampled"]
+    args = ["leaderboard", "--file", "board.yaml", "--robot", "husky", "--mode", "sampled"]
     proc = subprocess.run(
         [sys.executable, "-S", "-c", code, *args, "--out", "lb", "--jobs", "1"],
         cwd=work,

@@ -149,7 +149,7 @@ def test_by_entry_point_and_by_module_class_in_every_mode(installed, tmp_path):
     assert p.returncode == 0, p.stderr
     n, v5, kind = p.stdout.split()
     assert int(n) == 1001 and math.isfinite(float(v5)) and kind == ENTRY
-    assert _run("compare", str(tmp_path / "entry")).returncode == 0
+    assert _run("verify", str(tmp_path / "entry")).returncode == 0
 
 
 @pytest.mark.parametrize(
@@ -272,10 +272,10 @@ def test_a_sweep_equals_its_single_runs(installed, broken, tmp_path, kind, grid,
 
 
 def test_leaderboard_controller_ranks_it_on_every_task(installed, tmp_path):
-    """``--controller`` adds a column to every task of a benchmark file (two short tasks,
-    two roster controllers here; CI ranks it on the real benchmark)."""
-    bench = tmp_path / "bench.yaml"
-    bench.write_text(
+    """``--controller`` adds a column to every task of a leaderboard file (two short tasks,
+    two roster controllers here; CI ranks it on the real leaderboard)."""
+    board = tmp_path / "board.yaml"
+    board.write_text(
         textwrap.dedent(
             """\
             tasks:
@@ -298,7 +298,7 @@ def test_leaderboard_controller_ranks_it_on_every_task(installed, tmp_path):
             """
         )
     )
-    args = ["leaderboard", "--benchmark", str(bench), "--out", str(tmp_path / "lb")]
+    args = ["leaderboard", "--file", str(board), "--out", str(tmp_path / "lb")]
     args += ["--mode", "sampled", "--jobs", "1", "--controller", ENTRY]
     _run(*args, check=True)
     md = (tmp_path / "lb" / "leaderboard.md").read_text()

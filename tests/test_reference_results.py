@@ -1,6 +1,6 @@
 """The committed reference results (results/) are what the code computes today, on any CPU.
 
-Parts of the paper suite, the peaking study and the benchmark are rerun and compared with their
+Parts of the paper suite, the peaking study and the leaderboard are rerun and diffed with their
 committed ``summary.json`` by `mjchain.diff.diff_folders` under the `Reproduction` tolerances
 (docs/reproducibility.md: sampled and mujoco bit-exact but for least-squares fits, the ideal
 mode within 1e5 × its solver tolerances, an ideal run stopped by its work bound by status,
@@ -21,7 +21,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import LOCKED, NUMERICAL, PAPER, ROOT, bench_scenario, exact
+from conftest import LOCKED, NUMERICAL, PAPER, ROOT, exact, leaderboard_scenario
 
 from mjchain.diff import Reproduction, diff_folders
 from mjchain.runner import run_scenario
@@ -29,7 +29,7 @@ from mjchain.scenario import load_scenario
 
 RESULTS = ROOT / "results" / "paper"
 PEAKING = ROOT / "results" / "peaking"
-BENCHMARK = ROOT / "results" / "benchmark"
+LEADERBOARD = ROOT / "results" / "leaderboard"
 SUBSET = ("fig1-line-kexp", "fig4-circle-practical", "point-practical")
 # two of the peaking study's 90 s runs (the sampled loop's and the noisy MuJoCo one's onsets
 # are the README's headline figures)
@@ -37,7 +37,7 @@ PEAKING_RUNS = (("circle-dynamics", "sampled"), ("circle-full", "mujoco"))
 # the leaderboard's disturbance rows the README shows: a baseline through a kidnap (all three
 # modes) and a push (mujoco), and the universal law peaking at the kidnap (its ideal run ends
 # at the solver's work bound)
-BENCH_RUNS = ("kidnap/switching", "push/switching", "kidnap/k_exponential")
+LEADERBOARD_RUNS = ("kidnap/switching", "push/switching", "kidnap/k_exponential")
 
 
 def _restrict(summary: dict, modes) -> dict:
@@ -50,7 +50,7 @@ def _restrict(summary: dict, modes) -> dict:
     return s
 
 
-def _compare(tmp_path, pairs) -> None:
+def _diff(tmp_path, pairs) -> None:
     """``pairs`` of (committed summary.json, rerun summary) diffed as two results folders."""
     for committed, rerun in pairs:
         name = rerun["scenario"]["name"]
@@ -63,7 +63,7 @@ def _compare(tmp_path, pairs) -> None:
     return d
 
 
-@pytest.mark.parametrize("folder", ["paper", "peaking", "benchmark"])
+@pytest.mark.parametrize("folder", ["paper", "peaking", "leaderboard"])
 def test_committed_results_were_made_with_the_locked_versions(folder):
     made = json.loads((ROOT / "results" / folder / "versions.json").read_text())
     for lib in NUMERICAL:
@@ -83,7 +83,7 @@ def test_rerun_matches_committed_summary(tmp_path):
         )
         for stem in SUBSET
     ]
-    d = _compare(tmp_path, pairs)
+    d = _diff(tmp_path, pairs)
     assert d.compared > 250
 
 
@@ -92,18 +92,18 @@ def test_rerun_matches_committed_summary(tmp_path):
 def test_rerun_matches_committed_peaking_study(tmp_path, name, mode):
     s = load_scenario(ROOT / "scenarios" / "peaking" / f"{name}.yaml")
     committed = PEAKING / "runs" / s.name / "summary.json"
-    _compare(tmp_path, [(committed, run_scenario(s, [mode]).summary())])
+    _diff(tmp_path, [(committed, run_scenario(s, [mode]).summary())])
 
 
 @exact
-def test_rerun_matches_committed_benchmark(tmp_path):
-    """Three runs of results/benchmark, every figure; the kidnapped K-exponential run's ideal
+def test_rerun_matches_committed_leaderboard(tmp_path):
+    """Three runs of results/leaderboard, every figure; the kidnapped K-exponential run's ideal
     mode ends ``stalled``, so only its status, onsets and end time are compared."""
     pairs = []
-    for task_controller in BENCH_RUNS:
-        s = bench_scenario(*task_controller.split("/"))
-        pairs.append((BENCHMARK / "runs" / s.name / "summary.json", run_scenario(s).summary()))
-    d = _compare(tmp_path, pairs)
+    for task_controller in LEADERBOARD_RUNS:
+        s = leaderboard_scenario(*task_controller.split("/"))
+        pairs.append((LEADERBOARD / "runs" / s.name / "summary.json", run_scenario(s).summary()))
+    d = _diff(tmp_path, pairs)
     assert d.compared > 300 and d.not_compared > 0
 
 

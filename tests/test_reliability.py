@@ -251,7 +251,7 @@ def test_the_diverging_scenario_diverges_in_every_mode(tmp_path, capsys):
         err = np.hypot(ts.x - ts.xr, ts.y - ts.yr)
         assert err[-1] > DIVERGE_FACTOR * err[0] >= np.max(err[:-1])
     assert finalized_messages(out / LOG_NAME)
-    assert main(["compare", str(out)]) == 0
+    assert main(["verify", str(out)]) == 0
     assert "matches" in capsys.readouterr().out
 
 

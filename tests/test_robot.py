@@ -18,7 +18,7 @@ import pytest
 from mjchain.robot import DEFAULT_MODEL, DiffDriveRobot, RobotGeometry, RobotModelError
 from mjchain.wheels import body_speeds, saturate, wheel_speeds
 
-TICK = 0.01  # s, control period used by the benchmark (100 Hz)
+TICK = 0.01  # s, control period of the leaderboard's tasks (100 Hz)
 G = 9.81  # m/s^2
 
 

@@ -1,4 +1,4 @@
-"""The robots study (mjchain.studies.robots) cut down: the circle (30 s, as the benchmark's)
+"""The robots study (mjchain.studies.robots) cut down: the circle (30 s, as the leaderboard's)
 and the point (4 s), one controller, two seeds of a 12 s full setting, every bundled robot."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import yaml
 
 from mjchain.studies.robots import FULL_SETTING, run_study
 
-BENCH = """\
+BOARD = """\
 tasks:
   circle:
     duration: 30.0
@@ -32,7 +32,7 @@ controllers:
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     folder = tmp_path_factory.mktemp("robots-study")
-    (folder / "bench.yaml").write_text(BENCH)
+    (folder / "board.yaml").write_text(BOARD)
     full = yaml.safe_load(FULL_SETTING.read_text())
     full["duration"] = 12.0
     (folder / "full.yaml").write_text(yaml.safe_dump(full))
@@ -41,7 +41,7 @@ def study(tmp_path_factory):
         out,
         seeds=2,
         jobs=1,
-        benchmark=folder / "bench.yaml",
+        leaderboard=folder / "board.yaml",
         full_setting=folder / "full.yaml",
         progress=False,
     )

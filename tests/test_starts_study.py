@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import bench_data
+from conftest import leaderboard_data
 
 from mjchain.plots_sweep import plot_sweep
-from mjchain.studies.leaderboard import load_benchmark
+from mjchain.studies.leaderboard import load_leaderboard
 from mjchain.studies.sweeps import (
     STARTS_SEED,
     read_rows,
@@ -47,14 +47,14 @@ def test_ring_starts_are_on_the_ring_with_headings_in_range_and_reproducible():
 
 
 @pytest.mark.parametrize("task", ["circle", "point"])
-def test_committed_sweep_files_are_the_generators_and_the_benchmarks_controllers(task):
+def test_committed_sweep_files_are_the_generators_and_the_leaderboards_controllers(task):
     path = SWEEPS / f"starts-{task}.yaml"
     assert path.read_text() == starts_sweep_text(task, SWEEPS)
     spec = yaml.safe_load(path.read_text())
     assert spec["modes"] == ["sampled", "mujoco"]
-    bench = load_benchmark(ROOT / "scenarios" / "benchmark" / "benchmark.yaml")
-    assert spec["grid"]["controller"] == [c["controller"] for c in bench.controllers.values()]
-    ref = bench.tasks[task]["reference"]["start"]
+    board = load_leaderboard(ROOT / "scenarios" / "leaderboard" / "leaderboard.yaml")
+    assert spec["grid"]["controller"] == [c["controller"] for c in board.controllers.values()]
+    ref = board.tasks[task]["reference"]["start"]
     assert spec["grid"]["robot.start"] == ring_starts(ref)
 
 
@@ -126,7 +126,7 @@ def test_start_statistics_on_a_synthetic_runs_csv(tmp_path):
 
 def test_the_sweep_figure_takes_whole_block_axes(tmp_path):
     """A sweep over `controller` × `robot.start` (mappings as values) draws its heatmaps."""
-    (tmp_path / "base.yaml").write_text(json.dumps(bench_data("point", "k_exponential")))
+    (tmp_path / "base.yaml").write_text(json.dumps(leaderboard_data("point", "k_exponential")))
     path = tmp_path / "s.yaml"
     path.write_text(
         "name: s\nbase: base.yaml\nmodes: [sampled]\ngrid:\n"
@@ -145,9 +145,9 @@ def test_the_sweep_figure_takes_whole_block_axes(tmp_path):
 
 def test_sweep_study_make_starts_writes_into_any_folder(tmp_path, capsys):
     """``mjchain sweep-study make-starts FOLDER``: the committed files' grid, with the base
-    named relative to FOLDER (the bundled benchmark, wherever mjchain is installed)."""
+    named relative to FOLDER (the bundled leaderboard, wherever mjchain is installed)."""
     from mjchain.cli import main
-    from mjchain.studies.leaderboard import BENCHMARK_FILE
+    from mjchain.studies.leaderboard import LEADERBOARD_FILE
 
     folder = tmp_path / "elsewhere" / "sweeps"
     folder.mkdir(parents=True)
@@ -158,6 +158,6 @@ def test_sweep_study_make_starts_writes_into_any_folder(tmp_path, capsys):
         committed = yaml.safe_load((SWEEPS / f"starts-{task}.yaml").read_text())
         assert made["grid"] == committed["grid"]
         base, cell = made["base"].split("#")
-        assert (folder / base).resolve() == BENCHMARK_FILE.resolve()
+        assert (folder / base).resolve() == LEADERBOARD_FILE.resolve()
         assert cell == f"{task}/k_exponential"
     assert main(["sweep-study", "make-starts"]) == 2  # the folder is required

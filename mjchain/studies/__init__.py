@@ -2,7 +2,7 @@
 (package data, `mjchain.assets.bundled_scenarios`) or from files given explicitly, in any
 folder (nothing is found relative to a checkout or the working folder).
 
-* `mjchain.studies.leaderboard`: the benchmark (tasks once, the roster), its expansion per
+* `mjchain.studies.leaderboard`: the leaderboard (tasks once, the roster), its expansion per
   robot and its leaderboard (``mjchain leaderboard``);
 * `mjchain.studies.peaking`: the peaking ablation and k1 sweep (``mjchain peaking``);
 * `mjchain.studies.claims`: the paper's claims checked from a paper suite's logs

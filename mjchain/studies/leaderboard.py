@@ -1,16 +1,16 @@
-"""The benchmark: the leaderboard of tasks × controllers (one table per mode, one
-figure per task).
+"""The leaderboard: tasks × controllers (one table per mode, one figure per task).
 
-The benchmark is one file, ``scenarios/benchmark/benchmark.yaml`` (`BENCHMARK_FILE`): each task
-once (a scenario without its controller) and the controllers in one roster with their
-parameters (`load_benchmark`). ``mjchain leaderboard`` expands it (and the controllers
+The leaderboard is one file, ``scenarios/leaderboard/leaderboard.yaml`` (`LEADERBOARD_FILE`):
+each task once (a scenario without its controller) and the controllers in one roster with their
+parameters (`load_leaderboard`). ``mjchain leaderboard`` expands it (and the controllers
 ``--controller KIND`` adds, with their defaults) into one scenario per task × controller,
-``bench-<task>-<controller>`` with a ``benchmark: {task, controller}`` block
+``bench-<task>-<controller>`` with a ``leaderboard: {task, controller}`` block
 (`write_scenarios`, into ``OUT/scenarios/``), runs them as a suite (`mjchain.suite`), and then
 `write_leaderboard` reads the run folders' ``summary.json`` (whose figures every run gets:
 `mjchain.summary.run_figures`) and logs and writes ``leaderboard.md``, ``leaderboard.csv``
-and ``task-<task>.png``. A folder of complete scenario files with ``benchmark:`` blocks
-(``--scenarios DIR``) is a benchmark too.
+and ``task-<task>.png``. A folder of complete scenario files with ``leaderboard:`` blocks
+(``--scenarios DIR``) is a leaderboard too. (The run names keep their ``bench-`` prefix and a
+run's ``summary.json`` its ``benchmark`` entry: they name the runs and the summary format.)
 """
 
 from __future__ import annotations
@@ -32,15 +32,17 @@ from ..summary import flat_figures
 
 __all__ = [
     "ALL_ROBOTS",
-    "BENCHMARK_FILE",
     "COLUMNS",
     "LEADERBOARD_FIGURES",
-    "Benchmark",
+    "LEADERBOARD_FILE",
+    "ORDER_FILE",
+    "Leaderboard",
+    "LeaderboardError",
     "RobotScale",
-    "benchmark_scenario",
     "check_entries",
     "leaderboard_rows",
-    "load_benchmark",
+    "leaderboard_scenario",
+    "load_leaderboard",
     "records_rate",
     "robot_scale",
     "robot_scales",
@@ -49,8 +51,10 @@ __all__ = [
     "write_scenarios",
 ]
 
-BENCHMARK_FILE = bundled_scenarios("benchmark") / "benchmark.yaml"  # wherever mjchain is installed
-ORDER_FILE = "benchmark.json"  # the tasks and controllers of an expanded benchmark, in order
+LEADERBOARD_FILE = (
+    bundled_scenarios("leaderboard") / "leaderboard.yaml"
+)  # wherever mjchain is installed
+ORDER_FILE = "leaderboard.json"  # the tasks and controllers of an expanded leaderboard, in order
 # (row key, heading, unit) of each leaderboard figure; `_best` says which value of a row is best
 LEADERBOARD_FIGURES = (
     ("final_position_error", "final error", "m"),
@@ -139,7 +143,7 @@ def _left_band(m: dict[str, Any]) -> bool | None:
     return any(d["left_band"] for d in recs) if recs else None
 
 
-MSG_NO_ENTRY = "a benchmark: {task, controller} block (every scenario of a leaderboard has one)"
+MSG_NO_ENTRY = "a leaderboard: {task, controller} block (every scenario of a leaderboard has one)"
 
 
 def scenario_robot(scenario) -> str:
@@ -151,27 +155,30 @@ def scenario_robot(scenario) -> str:
     return m if m in bundled_robots() else Path(m).stem
 
 
-def check_entries(paths: list[Path]) -> dict[str, str]:
-    """Every scenario under ``paths`` has its ``benchmark:`` block, and no two the same
+def check_entries(paths: list[Path]) -> tuple[dict[str, str], list[Path]]:
+    """Every scenario under ``paths`` has its ``leaderboard:`` block, and no two the same
     robot, task and controller: else `ScenarioError` (every such file, one per line), before
     anything runs. (A scenario without one would leave a blank cell.) Returns each
-    scenario's robot by scenario name (`scenario_robot`)."""
+    scenario's robot by scenario name (`scenario_robot`), and the files that name the block
+    by its deprecated name ``benchmark:``."""
     from ..scenario import find_scenarios, load_scenario
     from ..yamlsafe import MSG_FIELD, ScenarioError
 
-    problems, seen, robots = [], {}, {}
+    problems, seen, robots, deprecated = [], {}, {}, []
     for f in find_scenarios(list(paths)):
         try:
             scenario = load_scenario(f)
         except ScenarioError as exc:
             problems.append(str(exc))
             continue
-        b = scenario.spec.benchmark
+        b = scenario.spec.leaderboard
         robot = robots[scenario.name] = scenario_robot(scenario)
+        if scenario.deprecations:
+            deprecated.append(f)
         if b is None:
             problems.append(
                 MSG_FIELD.format(
-                    file=f, field="benchmark", where="", expected=MSG_NO_ENTRY, got="nothing"
+                    file=f, field="leaderboard", where="", expected=MSG_NO_ENTRY, got="nothing"
                 )
             )
         elif (robot, b.task, b.controller) in seen:
@@ -179,7 +186,7 @@ def check_entries(paths: list[Path]) -> dict[str, str]:
             problems.append(
                 MSG_FIELD.format(
                     file=f,
-                    field="benchmark",
+                    field="leaderboard",
                     where="",
                     expected="a robot, task and controller no other scenario of the "
                     "leaderboard has",
@@ -191,7 +198,7 @@ def check_entries(paths: list[Path]) -> dict[str, str]:
             seen[robot, b.task, b.controller] = f
     if problems:
         raise ScenarioError("\n".join(problems))
-    return robots
+    return robots, deprecated
 
 
 def _run_robot(s: dict[str, Any], robots: dict[str, str]) -> str:
@@ -209,10 +216,11 @@ def _run_robot(s: dict[str, Any], robots: dict[str, str]) -> str:
 def leaderboard_rows(
     run_dirs: list[Path], robots: dict[str, str] | None = None
 ) -> list[dict[str, Any]]:
-    """One row per benchmark run folder and mode (`COLUMNS`), from its ``summary.json``;
+    """One row per leaderboard run folder and mode (`COLUMNS`), from its ``summary.json``;
     ``robots`` maps scenario names to robots (`check_entries`, `write_scenarios`).
 
-    A run without a ``benchmark`` entry is a `ResultsError` (not a row silently left out)."""
+    A run without a ``benchmark`` entry (the summary's record of the scenario's
+    ``leaderboard:`` block) is a `ResultsError` (not a row silently left out)."""
     from ..diff import ResultsError
 
     rows = []
@@ -307,7 +315,7 @@ def _ranked(r: dict[str, Any], key: str) -> bool:
 
 
 LEGEND = (
-    "Made by `mjchain leaderboard` from `scenarios/benchmark/benchmark.yaml` (each task "
+    "Made by `mjchain leaderboard` from `scenarios/leaderboard/leaderboard.yaml` (each task "
     "once, the controllers in one roster; one run per task × controller). Per mode, each "
     "figure is a table: rows task, columns controller; **bold** "
     "marks the best of a row among the runs that ended ok (smallest error, |heading error|, "
@@ -352,7 +360,7 @@ def _robots_text(names: list[str], scales: dict[str, dict[str, Any]]) -> str:
     what = "Robot" if len(names) == 1 else "Robots"
     return (
         f"{what}: {', '.join(parts)}. A robot other than the default runs the tasks scaled to "
-        'its top speed and track (docs/benchmark.md, "Tasks that fit every robot").'
+        'its top speed and track (docs/leaderboard.md, "Tasks that fit every robot").'
     )
 
 
@@ -366,7 +374,7 @@ def _markdown(
     controller); ``robots`` is each robot's `RobotScale` as a mapping (by name, in order)."""
     robots = robots or {}
     names = _order([_robot(r) for r in rows], list(robots))
-    lines = ["# Benchmark leaderboard", "", LEGEND, "", _robots_text(names, robots), ""]
+    lines = ["# Leaderboard", "", LEGEND, "", _robots_text(names, robots), ""]
     by = {(_robot(r), r["task"], r["controller"], r["mode"]): r for r in rows}
     modes = [m for m in ("ideal", "sampled", "mujoco") if any(r["mode"] == m for r in rows)]
     for robot in names:
@@ -413,12 +421,12 @@ def _order(values: list[str], preferred: list[str]) -> list[str]:
 def write_leaderboard(
     out: Path, dpi: int = 72, robots: dict[str, str] | None = None
 ) -> dict[str, Path]:
-    """From a benchmark suite folder ``out`` (``out/runs/<name>/``): ``leaderboard.md``,
+    """From a leaderboard suite folder ``out`` (``out/runs/<name>/``): ``leaderboard.md``,
     ``leaderboard.csv`` (full precision, every robot and mode, plus each disturbance's
     figures as ``disturbances`` JSON) and one ``task-<task>.png`` per task (paths and
     position errors of the controllers overlaid, one column per mode; another robot's
     ``task-<task>-<robot>.png``), read from the runs' logs. Each run's robot comes from
-    ``robots`` (scenario name → robot, `check_entries`) or ``benchmark.json``
+    ``robots`` (scenario name → robot, `check_entries`) or ``leaderboard.json``
     (`write_scenarios`), else `leaderboard_rows` finds it."""
     out = Path(out)
     runs = sorted(p for p in (out / "runs").iterdir() if (p / "summary.json").is_file())
@@ -522,7 +530,7 @@ def _task_figure(out: Path, task, names: dict[str, str], controllers, path: Path
         bottom.grid(True, alpha=0.3)
         if j == 0:
             top.legend(fontsize=7, loc="best")
-    fig.suptitle(f"benchmark task '{task}': controllers overlaid")
+    fig.suptitle(f"leaderboard task '{task}': controllers overlaid")
     tmp = path.with_name(path.name + ".part")
     fig.savefig(tmp, format="png", dpi=dpi)
     tmp.replace(path)
@@ -531,22 +539,22 @@ def _task_figure(out: Path, task, names: dict[str, str], controllers, path: Path
 # --------------------------------------------------------------------------- the definition
 
 
-class BenchmarkError(MjchainError):
-    """The benchmark file or a ``--controller`` cannot be used (``str(err)`` says where)."""
+class LeaderboardError(MjchainError):
+    """The leaderboard file or a ``--controller`` cannot be used (``str(err)`` says where)."""
 
 
 @dataclass(frozen=True)
-class Benchmark:
-    """The benchmark file: ``tasks`` (name → a scenario mapping without ``name``,
-    ``controller`` and ``benchmark``; its ``description`` says what the task is) and
+class Leaderboard:
+    """The leaderboard file: ``tasks`` (name → a scenario mapping without ``name``,
+    ``controller`` and ``leaderboard``; its ``description`` says what the task is) and
     ``controllers`` (column name → ``{description, controller}``), in the file's order."""
 
     path: Path
     tasks: dict[str, dict[str, Any]]
     controllers: dict[str, dict[str, Any]]
 
-    def with_controllers(self, kinds: list[str]) -> Benchmark:
-        """The benchmark with a roster column per kind (its default parameters), named by
+    def with_controllers(self, kinds: list[str]) -> Leaderboard:
+        """The leaderboard with a roster column per kind (its default parameters), named by
         `mjchain.registry.label`."""
         from ..registry import RegistryError, label, resolve
 
@@ -555,15 +563,15 @@ class Benchmark:
             try:
                 resolve(kind)
             except RegistryError as exc:
-                raise BenchmarkError(f"--controller {kind}: {exc}") from None
+                raise LeaderboardError(f"--controller {kind}: {exc}") from None
             name = label(kind)
             if name in roster:
-                raise BenchmarkError(
+                raise LeaderboardError(
                     f"--controller {kind}: expected a controller not in the roster of "
                     f"{self.path}, got '{name}' (already a column)"
                 )
             roster[name] = {"description": f"{kind} (its defaults)", "controller": {"kind": kind}}
-        return Benchmark(self.path, self.tasks, roster)
+        return Leaderboard(self.path, self.tasks, roster)
 
     def scenario_data(
         self, task: str, controller: str, robot: RobotScale | None = None
@@ -579,7 +587,7 @@ class Benchmark:
         c = self.controllers[controller]
         what = t.pop("description", task)
         name = f"bench-{task}-{controller.replace('_', '-')}"
-        description = f"Benchmark, {what}, with {c.get('description', controller)}"
+        description = f"Leaderboard, {what}, with {c.get('description', controller)}"
         if on:
             name += f"-{robot.name}"
             description += (
@@ -589,7 +597,7 @@ class Benchmark:
             "name": name,
             "description": description,
             **t,
-            "benchmark": {"task": task, "controller": controller},
+            "leaderboard": {"task": task, "controller": controller},
             "controller": c["controller"],
         }
 
@@ -597,8 +605,8 @@ class Benchmark:
 _NAME = re.compile(r"^[a-z0-9_-]{1,60}$")
 
 
-def load_benchmark(path: Path | str = BENCHMARK_FILE) -> Benchmark:
-    """Read a benchmark file (raises `BenchmarkError` naming the file and the field; each
+def load_leaderboard(path: Path | str = LEADERBOARD_FILE) -> Leaderboard:
+    """Read a leaderboard file (raises `LeaderboardError` naming the file and the field; each
     scenario it makes is validated when it runs)."""
     import yaml
 
@@ -606,10 +614,10 @@ def load_benchmark(path: Path | str = BENCHMARK_FILE) -> Benchmark:
     try:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise BenchmarkError(f"{path}: cannot be read: {exc}") from None
+        raise LeaderboardError(f"{path}: cannot be read: {exc}") from None
 
-    def fail(field: str, expected: str, got: Any) -> BenchmarkError:
-        return BenchmarkError(f"{path}: {field}: expected {expected}, got {got!r}")
+    def fail(field: str, expected: str, got: Any) -> LeaderboardError:
+        return LeaderboardError(f"{path}: {field}: expected {expected}, got {got!r}")
 
     if not isinstance(data, dict) or set(data) != {"tasks", "controllers"}:
         got = sorted(data) if isinstance(data, dict) else type(data).__name__
@@ -623,23 +631,23 @@ def load_benchmark(path: Path | str = BENCHMARK_FILE) -> Benchmark:
             if not isinstance(value, dict):
                 raise fail(f"{key}.{name}", "a mapping", value)
     for name, task in data["tasks"].items():
-        bad = sorted({"name", "controller", "benchmark"} & set(task))
+        bad = sorted({"name", "controller", "leaderboard", "benchmark"} & set(task))
         if bad:
-            raise fail(f"tasks.{name}", "a scenario without name, controller, benchmark", bad)
+            raise fail(f"tasks.{name}", "a scenario without name, controller, leaderboard", bad)
     for name, c in data["controllers"].items():
         if not isinstance(c.get("controller"), dict) or "kind" not in c["controller"]:
             raise fail(f"controllers.{name}.controller", "a controller block with kind", c)
         if set(c) - {"description", "controller"}:
             raise fail(f"controllers.{name}", "description and controller", sorted(c))
-    return Benchmark(path, data["tasks"], data["controllers"])
+    return Leaderboard(path, data["tasks"], data["controllers"])
 
 
 def write_scenarios(
-    bench: Benchmark, folder: Path, robots: list[RobotScale] | None = None
+    board: Leaderboard, folder: Path, robots: list[RobotScale] | None = None
 ) -> list[Path]:
     """Write one scenario file per robot × task × controller (floats written exactly, as
     ``repr``): ``folder/<task>/<controller>.yaml`` for the default robot,
-    ``folder/<robot>/<task>/<controller>.yaml`` for another; and ``folder/../benchmark.json``
+    ``folder/<robot>/<task>/<controller>.yaml`` for another; and ``folder/../leaderboard.json``
     (the order of the robots, tasks and controllers, each robot's `RobotScale` and each
     scenario's robot, for `write_leaderboard`). ``robots`` defaults to the default robot.
     Returns the files."""
@@ -650,19 +658,19 @@ def write_scenarios(
     files, runs = [], {}
     for robot in robots:
         base = folder if robot.model is None else folder / robot.name
-        for task in bench.tasks:
+        for task in board.tasks:
             (base / task).mkdir(parents=True, exist_ok=True)
-            for c in bench.controllers:
+            for c in board.controllers:
                 f = base / task / f"{c}.yaml"
-                data = bench.scenario_data(task, c, robot)
+                data = board.scenario_data(task, c, robot)
                 text = yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
                 if not f.is_file() or f.read_text(encoding="utf-8") != text:
                     f.write_text(text, encoding="utf-8")
                 files.append(f)
                 runs[data["name"]] = robot.name
     order = {
-        "tasks": list(bench.tasks),
-        "controllers": list(bench.controllers),
+        "tasks": list(board.tasks),
+        "controllers": list(board.controllers),
         "robots": {r.name: asdict(r) for r in robots},
         "runs": runs,
     }
@@ -670,18 +678,18 @@ def write_scenarios(
     return files
 
 
-def benchmark_scenario(
-    task: str, controller: str, path: Path | str = BENCHMARK_FILE, robot: str | None = None
+def leaderboard_scenario(
+    task: str, controller: str, path: Path | str = LEADERBOARD_FILE, robot: str | None = None
 ):
-    """The `mjchain.scenario.Scenario` of ``task`` with ``controller`` of the benchmark file
+    """The `mjchain.scenario.Scenario` of ``task`` with ``controller`` of the leaderboard file
     ``path`` on ``robot`` (a bundled name or an MJCF file; default the default robot; in
     memory; errors name ``path#task/controller``)."""
     from ..scenario import Scenario
 
-    bench = load_benchmark(path)
-    label = f"{bench.path}#{task}/{controller}"
+    board = load_leaderboard(path)
+    label = f"{board.path}#{task}/{controller}"
     scale = robot_scale(robot) if robot is not None else None
-    return Scenario.from_data(bench.scenario_data(task, controller, scale), bench.path, label)
+    return Scenario.from_data(board.scenario_data(task, controller, scale), board.path, label)
 
 
 # --------------------------------------------------------------------------- robots
@@ -691,8 +699,8 @@ ALL_ROBOTS = "all"  # `--robot all`: every bundled robot
 
 @dataclass(frozen=True)
 class RobotScale:
-    """How the benchmark's tasks, written for the default robot, are scaled to one robot
-    (docs/benchmark.md, "Tasks that fit every robot").
+    """How the leaderboard's tasks, written for the default robot, are scaled to one robot
+    (docs/leaderboard.md, "Tasks that fit every robot").
 
     Speeds are multiplied by ``speed`` (the robot's top speed over the default robot's),
     lengths (start positions, radii, a kidnap's displacement, pose noise, the analysis'
@@ -787,9 +795,9 @@ def _scaled_pose(p: dict[str, Any], k: float) -> dict[str, Any]:
 
 
 def scale_task(task: dict[str, Any], s: RobotScale, where: str) -> dict[str, Any]:
-    """Task mapping ``task`` (a scenario mapping of the benchmark file) scaled to robot ``s``
+    """Task mapping ``task`` (a scenario mapping of the leaderboard file) scaled to robot ``s``
     (`RobotScale` says how); the default robot's is ``task`` itself. ``where`` names the task
-    in errors: a `BenchmarkError` for a task that names its own robot or has a reference or
+    in errors: a `LeaderboardError` for a task that names its own robot or has a reference or
     disturbance this scaling does not know (it would not fit the robot)."""
     if s.model is None:
         return task
@@ -797,8 +805,8 @@ def scale_task(task: dict[str, Any], s: RobotScale, where: str) -> dict[str, Any
 
     t = copy.deepcopy(task)
 
-    def fail(field: str, expected: str, got: Any) -> BenchmarkError:
-        return BenchmarkError(
+    def fail(field: str, expected: str, got: Any) -> LeaderboardError:
+        return LeaderboardError(
             f"{where}: {field}: expected {expected} (to scale it to robot {s.name}), got {got!r}"
         )
 

@@ -2,9 +2,9 @@
 (``mjchain robots-study``; the findings in ``results/robots/README.md``).
 
 For every robot (`mjchain.studies.leaderboard.robot_scales`: the bundled ones by default), on the
-benchmark's tasks scaled to it (docs/benchmark.md, "Tasks that fit every robot"):
+leaderboard's tasks scaled to it (docs/leaderboard.md, "Tasks that fit every robot"):
 
-* **the gap**: the circle and the point with every controller of the benchmark's roster, in the
+* **the gap**: the circle and the point with every controller of the leaderboard's roster, in the
   sampled and the mujoco modes (a suite, `mjchain.suite.run_suite`): the position and heading
   difference between the two modes' paths (the summary's ``comparison.mujoco_vs_sampled``), the
   final errors and the saturated ticks of each;
@@ -34,10 +34,11 @@ import numpy as np
 from ..assets import bundled_scenarios
 from ..errors import MjchainError
 from .leaderboard import (
-    BENCHMARK_FILE,
-    Benchmark,
+    LEADERBOARD_FILE,
+    ORDER_FILE,
+    Leaderboard,
     RobotScale,
-    load_benchmark,
+    load_leaderboard,
     robot_scales,
     scale_task,
     write_scenarios,
@@ -45,7 +46,7 @@ from .leaderboard import (
 
 __all__ = ["FULL_SETTING", "GAP_TASKS", "StudyError", "run_study", "write_study"]
 
-GAP_TASKS = ("circle", "point")  # the benchmark tasks of the gap
+GAP_TASKS = ("circle", "point")  # the leaderboard tasks of the gap
 GAP_MODES = ("sampled", "mujoco")
 FULL_SETTING = bundled_scenarios("peaking") / "circle-full.yaml"  # the peaking study's full circle
 WORK = "work"  # OUT/work/: the expanded inputs and the runs (not committed)
@@ -55,11 +56,11 @@ class StudyError(MjchainError):
     """The study cannot run as asked (``str(err)`` says why; exit 2)."""
 
 
-def _gap_benchmark(bench: Benchmark) -> Benchmark:
-    missing = [t for t in GAP_TASKS if t not in bench.tasks]
+def _gap_leaderboard(board: Leaderboard) -> Leaderboard:
+    missing = [t for t in GAP_TASKS if t not in board.tasks]
     if missing:
-        raise StudyError(f"{bench.path}: tasks: expected {', '.join(GAP_TASKS)}, got no {missing}")
-    return Benchmark(bench.path, {t: bench.tasks[t] for t in GAP_TASKS}, bench.controllers)
+        raise StudyError(f"{board.path}: tasks: expected {', '.join(GAP_TASKS)}, got no {missing}")
+    return Leaderboard(board.path, {t: board.tasks[t] for t in GAP_TASKS}, board.controllers)
 
 
 def _full_setting(robot: RobotScale, path: Path) -> dict[str, Any]:
@@ -77,7 +78,7 @@ def write_inputs(
     work: Path,
     robots: list[RobotScale],
     seeds: int,
-    benchmark: Path = BENCHMARK_FILE,
+    leaderboard: Path = LEADERBOARD_FILE,
     full_setting: Path = FULL_SETTING,
 ) -> tuple[list[Path], dict[str, Path]]:
     """The gap's scenario files (``work/gap/scenarios/``) and one sweep file per robot
@@ -85,7 +86,7 @@ def write_inputs(
     import yaml
 
     gap = write_scenarios(
-        _gap_benchmark(load_benchmark(benchmark)), work / "gap" / "scenarios", robots
+        _gap_leaderboard(load_leaderboard(leaderboard)), work / "gap" / "scenarios", robots
     )
     sweeps = {}
     folder = work / "peaking"
@@ -114,7 +115,7 @@ def run_study(
     seeds: int = 20,
     jobs: int | None = None,
     resume: bool = False,
-    benchmark: Path | None = None,
+    leaderboard: Path | None = None,
     full_setting: Path | None = None,
     progress: bool = True,
 ) -> dict[str, Path]:
@@ -138,7 +139,7 @@ def run_study(
             work,
             robots,
             seeds,
-            Path(benchmark or BENCHMARK_FILE),
+            Path(leaderboard or LEADERBOARD_FILE),
             Path(full_setting or FULL_SETTING),
         )
         result = run_suite(
@@ -199,7 +200,7 @@ PEAKING_COLUMNS = (
 
 def gap_rows(work: Path) -> list[dict[str, Any]]:
     """One row per robot × task × controller of the gap's suite (`GAP_COLUMNS`; m, rad)."""
-    order = json.loads((work / "gap" / "benchmark.json").read_text())
+    order = json.loads((work / "gap" / ORDER_FILE).read_text())
     rows = []
     for name, robot in order["runs"].items():
         s = json.loads((work / "gap" / "runs" / name / "summary.json").read_text())
@@ -276,7 +277,7 @@ def _markdown(
         "# The robots study: kinematics against dynamics per robot",
         "",
         "Made by `mjchain robots-study` (mjchain.studies.robots). Every robot runs the "
-        "benchmark's tasks scaled to its top speed and track (docs/benchmark.md).",
+        "leaderboard's tasks scaled to its top speed and track (docs/leaderboard.md).",
         "",
         "| robot | speeds × | lengths × | geometric track | effective track (spin) |",
         "| --- | ---: | ---: | ---: | ---: |",

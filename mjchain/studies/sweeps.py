@@ -4,7 +4,7 @@
   time) — the paper's "about 27 s" on the Fig. 2 circle is one draw of this distribution;
 - `ring_starts`, `starts_sweep_text`, `start_statistics`, `write_starts_study`: every
   controller from 100 random starts on a 1.5 m ring around the reference's start pose, on the
-  benchmark's circle and point (``scenarios/sweeps/starts-{circle,point}.yaml``): success
+  leaderboard's circle and point (``scenarios/sweeps/starts-{circle,point}.yaml``): success
   rate and the final-error distribution per task, mode and controller;
 - `fit_onset_law`: the onset against ``k1`` and the control rate. With ``V(t) = V(0)
   e^(−2 k1 t)`` (design §3) and peaking when ``V`` falls to a level ``V*`` where the oscillator
@@ -22,8 +22,8 @@ reads ``results/sweeps/peaking-seeds/`` and ``results/sweeps/onset-k1-rate/`` (m
     mjchain sweep-study starts results/sweeps           # after the two sweeps
 
 write ``scenarios/sweeps/starts-circle.yaml`` and ``starts-point.yaml`` (the starts from
-`ring_starts` with seed `STARTS_SEED`, the controllers copied from the bundled benchmark,
-`mjchain.studies.leaderboard.BENCHMARK_FILE`, which their ``base:`` names relative to the
+`ring_starts` with seed `STARTS_SEED`, the controllers copied from the bundled leaderboard,
+`mjchain.studies.leaderboard.LEADERBOARD_FILE`, which their ``base:`` names relative to the
 folder), and, from ``results/sweeps/starts-circle/`` and ``starts-point/``,
 ``results/sweeps/starts/summary.md`` and ``starts.png``. Every folder is given (or the
 command's default, relative to the working folder); nothing is found relative to a checkout.
@@ -270,10 +270,10 @@ STARTS_MODES = ("sampled", "mujoco")
 
 
 def _roster() -> tuple[str, ...]:
-    """The benchmark's roster (`mjchain.studies.leaderboard.BENCHMARK_FILE`), in its order."""
-    from .leaderboard import BENCHMARK_FILE, load_benchmark
+    """The leaderboard's roster (`mjchain.studies.leaderboard.LEADERBOARD_FILE`), in its order."""
+    from .leaderboard import LEADERBOARD_FILE, load_leaderboard
 
-    return tuple(load_benchmark(BENCHMARK_FILE).controllers)
+    return tuple(load_leaderboard(LEADERBOARD_FILE).controllers)
 
 
 TASKS = ("circle", "point")
@@ -316,16 +316,16 @@ def _flow(v: Any) -> str:
 
 def starts_sweep_text(task: str, folder: Path | str) -> str:
     """The sweep file ``starts-<task>.yaml`` to be written into ``folder`` (e.g. the
-    checkout's ``scenarios/sweeps``): base the bundled benchmark's ``<task>`` with
+    checkout's ``scenarios/sweeps``): base the bundled leaderboard's ``<task>`` with
     ``k_exponential`` (its path relative to ``folder``), a ``controller`` axis with the
-    roster's controllers exactly as in the benchmark file and a ``robot.start`` axis of
+    roster's controllers exactly as in the leaderboard file and a ``robot.start`` axis of
     `ring_starts` around the reference's start pose."""
-    from .leaderboard import BENCHMARK_FILE, load_benchmark
+    from .leaderboard import LEADERBOARD_FILE, load_leaderboard
 
-    bench = load_benchmark(BENCHMARK_FILE)
-    base = Path(os.path.relpath(BENCHMARK_FILE.resolve(), Path(folder).resolve())).as_posix()
-    blocks = [c["controller"] for c in bench.controllers.values()]
-    ref = bench.tasks[task]["reference"]["start"]
+    board = load_leaderboard(LEADERBOARD_FILE)
+    base = Path(os.path.relpath(LEADERBOARD_FILE.resolve(), Path(folder).resolve())).as_posix()
+    blocks = [c["controller"] for c in board.controllers.values()]
+    ref = board.tasks[task]["reference"]["start"]
     starts = ring_starts(ref)
     lines = [
         "# Made by `mjchain sweep-study make-starts scenarios/sweeps` (do not edit by",
@@ -334,10 +334,10 @@ def starts_sweep_text(task: str, folder: Path | str) -> str:
         "# ring angle and heading each uniform in [-pi, pi), drawn by "
         f"numpy.random.default_rng({STARTS_SEED})",
         "# (`mjchain.studies.sweeps.ring_starts`); the controllers as in "
-        "scenarios/benchmark/benchmark.yaml's roster.",
-        "# The base's `benchmark:` label stays k_exponential; the controller is the grid's.",
+        "scenarios/leaderboard/leaderboard.yaml's roster.",
+        "# The base's `leaderboard:` label stays k_exponential; the controller is the grid's.",
         f"name: starts-{task}",
-        f"description: Every benchmark controller from {STARTS_COUNT} random starts on a "
+        f"description: Every leaderboard controller from {STARTS_COUNT} random starts on a "
         f"{STARTS_RADIUS} m ring around the reference's start, {task} task, 30 s",
         f"base: {base}#{task}/k_exponential",
         f"modes: [{', '.join(STARTS_MODES)}]",
@@ -528,7 +528,7 @@ def write_starts_study(folder: Path) -> dict[str, Path]:
         f"{STARTS_COUNT} poses on the {STARTS_RADIUS} m ring around the reference's start "
         "(0, 0, −π/6), ring angle and heading uniform in [−π, π) "
         f"(`ring_starts`, `default_rng({STARTS_SEED})`); the same starts for both tasks. "
-        "Controllers as in the roster of `scenarios/benchmark/benchmark.yaml`; 30 s, 100 Hz.",
+        "Controllers as in the roster of `scenarios/leaderboard/leaderboard.yaml`; 30 s, 100 Hz.",
         "",
     ]
     for task in TASKS:

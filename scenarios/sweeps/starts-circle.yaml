@@ -1,11 +1,11 @@
 # Made by `mjchain sweep-study make-starts scenarios/sweeps` (do not edit by
 # hand): 100 starts on the ring of 1.5 m around the reference's start (0, 0),
 # ring angle and heading each uniform in [-pi, pi), drawn by numpy.random.default_rng(15)
-# (`mjchain.studies.sweeps.ring_starts`); the controllers as in scenarios/benchmark/benchmark.yaml's roster.
-# The base's `benchmark:` label stays k_exponential; the controller is the grid's.
+# (`mjchain.studies.sweeps.ring_starts`); the controllers as in scenarios/leaderboard/leaderboard.yaml's roster.
+# The base's `leaderboard:` label stays k_exponential; the controller is the grid's.
 name: starts-circle
-description: Every benchmark controller from 100 random starts on a 1.5 m ring around the reference's start, circle task, 30 s
-base: ../benchmark/benchmark.yaml#circle/k_exponential
+description: Every leaderboard controller from 100 random starts on a 1.5 m ring around the reference's start, circle task, 30 s
+base: ../leaderboard/leaderboard.yaml#circle/k_exponential
 modes: [sampled, mujoco]
 grid:
   controller:

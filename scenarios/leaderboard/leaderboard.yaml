@@ -1,8 +1,8 @@
-# The benchmark of `mjchain leaderboard`: each task once (its reference, start, disturbances,
+# The leaderboard of `mjchain leaderboard`: each task once (its reference, start, disturbances,
 # duration), the controllers in one roster with their parameters. Every task runs with every
 # controller of the roster (and those `mjchain leaderboard --controller KIND` adds): the
-# scenario `bench-<task>-<controller>` is the task's mapping with `benchmark: {task,
-# controller}` and the roster entry's `controller:` block (docs/benchmark.md).
+# scenario `bench-<task>-<controller>` is the task's mapping with `leaderboard: {task,
+# controller}` and the roster entry's `controller:` block (docs/leaderboard.md).
 tasks:
   circle:
     description: the paper's circle (vr = 1 m/s, R = 1 m)
