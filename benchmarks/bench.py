@@ -379,7 +379,7 @@ def _mode_run(
 
     def once() -> float:
         t0 = time.perf_counter()
-        run, _ = execute(scenario, (mode,), out, force=True, log=True)
+        run = execute(scenario, (mode,), out, force=True, log=True)
         wall = time.perf_counter() - t0
         r = run.results[mode]
         if r.status != "ok":
@@ -530,7 +530,7 @@ def bench_ideal(cfg: Config, workdir: Path) -> Section:
             walls, loops = [], []
             result = None
             for _ in range(cfg.reps):
-                wall, (run, _) = _timed(
+                wall, run = _timed(
                     lambda sc=scenario: execute(
                         sc, ("ideal",), workdir / "ideal", force=True, log=True
                     )

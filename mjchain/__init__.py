@@ -28,6 +28,7 @@ from .references import Point as Point
 from .references import Segments as Segments
 from .result import ModeResult as ModeResult
 from .result import TimeSeries as TimeSeries
+from .run_result import RunResult as RunResult
 from .scenario import Scenario as Scenario
 from .scenario import load_scenario as load_scenario
 from .yamlsafe import ScenarioError as ScenarioError
@@ -46,6 +47,7 @@ __all__ = [
     "Pose",
     "Robot",
     "RunData",
+    "RunResult",
     "Scenario",
     "ScenarioError",
     "Segments",

@@ -11,6 +11,7 @@ For notebooks::
 
     logged = mjchain.load_run("results/runs/paper-fig2-circle-kexp")  # folder or run.mcap
 
+Both return a `mjchain.RunResult` (`mjchain.run_result`), the type the runner returns too.
 `run` writes nothing unless ``log_dir`` is given; then it writes the run folder ``mjchain run
 --out`` writes (``summary.json`` and ``run.mcap``). mujoco and mcap are imported by the calls,
 not by ``import mjchain``.
@@ -19,41 +20,17 @@ not by ``import mjchain``.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from .errors import MSG_ARGUMENT, ArgumentError, check_path
-from .result import TimeSeries
+from .run_result import RunResult
 from .scenario import MODE_NAMES, Scenario, load_scenario
 
-__all__ = ["RunData", "load_run", "run"]
+__all__ = ["RunData", "RunResult", "load_run", "run"]
 
-
-@dataclass(frozen=True)
-class RunData:
-    """A run's results, per mode.
-
-    Attributes:
-        scenario: the `Scenario` that ran.
-        modes: mode name → `TimeSeries`: one numpy array per channel (``t`` in s, ``x``, ``y``
-            in m, ``theta`` in rad, ``rate`` in rad/s, …; units in
-            `mjchain.result.CHANNEL_UNITS`), one row per control tick. ``run["mujoco"]`` is
-            ``run.modes["mujoco"]``.
-        summary: the run's summary (the content of ``summary.json``: per mode its status, end
-            time, final errors, peaking onset, …). For a loaded log that was cut off before its
-            summary was written: None.
-        path: the run folder written (`run` with ``log_dir``) or the log read (`load_run`);
-            None when nothing was written.
-    """
-
-    scenario: Scenario
-    modes: Mapping[str, TimeSeries]
-    summary: dict[str, Any] | None
-    path: Path | None = None
-
-    def __getitem__(self, mode: str) -> TimeSeries:
-        return self.modes[mode]
+# the notebook API's type in 0.2.0 (then of its own: scenario, modes, summary, path), kept as a
+# name of the one type
+RunData = RunResult
 
 
 def _modes(modes: Iterable[str] | str | None, scenario: Scenario) -> tuple[str, ...]:
@@ -80,8 +57,9 @@ def run(
     log_dir: Path | str | None = None,
     *,
     force: bool = False,
-) -> RunData:
-    """Run a scenario in its modes and return the arrays and the summary.
+) -> RunResult:
+    """Run a scenario in its modes and return its `RunResult`: the arrays (``run["mujoco"]``),
+    the modes' results and the summary.
 
     Args:
         scenario_or_path: a `Scenario`, or the path of a scenario YAML file.
@@ -117,18 +95,15 @@ def run(
     from .runner import execute, run_scenario
 
     if log_dir is None:
-        result = run_scenario(scenario, names)
-        summary, path = result.summary(), None
-    else:
-        path = Path(log_dir)
-        result, summary = execute(scenario, names, path, force=force)
-    return RunData(scenario, {m: r.series for m, r in result.results.items()}, summary, path)
+        return run_scenario(scenario, names)
+    return execute(scenario, names, Path(log_dir), force=force)
 
 
-def load_run(path: Path | str) -> RunData:
-    """A logged run: a run folder (its ``run.mcap``) or an MCAP log file.
+def load_run(path: Path | str) -> RunResult:
+    """A logged run, as its `RunResult`: a run folder (its ``run.mcap``) or an MCAP log file.
 
-    A log cut off mid-write is read up to the cut; its ``summary`` is then None.
+    A log cut off mid-write is read up to the cut; its ``summary`` is then None, and a mode
+    cut off before its record reads as ``interrupted``.
 
     Raises:
         LogError: the file is missing, or not an mjchain run log.
@@ -139,4 +114,4 @@ def load_run(path: Path | str) -> RunData:
     path = check_path("path", path)
     logged = read_run(path / LOG_NAME if path.is_dir() else path)
     scenario = Scenario.from_text(logged.scenario_text)
-    return RunData(scenario, dict(logged.modes), logged.summary, logged.path)
+    return RunResult(scenario, logged.results(), logged.summary, logged.path)

@@ -166,8 +166,8 @@ def cmd_run(args) -> int:
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else scenario.modes
     scenario.check_mujoco(modes)
     out = Path(args.out) if args.out else default_out_dir(scenario)
-    run, summary = execute(scenario, modes, out, force=args.force)
-    print_summary(summary)
+    run = execute(scenario, modes, out, force=args.force)
+    print_summary(run.summary)
     print(f"  wrote {out}/")
     return EXIT_INTERRUPTED if run.interrupted else EXIT_OK
 

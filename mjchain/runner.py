@@ -4,20 +4,20 @@
 its recorded ticks, its result is bounded (`bound_runaway`) and handed to the log (if any) as
 soon as it ends. `execute` wraps it in a run folder ``DIR/`` holding ``summary.json`` and
 ``run.mcap``: built under a temporary name and renamed into place when complete, so a folder
-that exists is a finished one; an existing folder is replaced only with ``force``.
+that exists is a finished one; an existing folder is replaced only with ``force``. Both return
+the run as a `mjchain.run_result.RunResult` (its modes' results, its summary, its folder).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 import sys
 import time
 from collections.abc import Callable, Iterable
 from contextlib import nullcontext
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from . import __version__
 from .log import LOG_NAME, RunLog
@@ -25,6 +25,7 @@ from .metrics import initial_error, runaway, runaway_message
 from .modes import STREAMING_MODES, get_mode
 from .outputs import OutputError, write_json
 from .result import ModeResult, TimeSeries, empty_series, series_of
+from .run_result import RunResult
 from .scenario import Scenario
 from .signals import InterruptGate
 from .summary import SUMMARY_FORMAT, build_summary
@@ -57,22 +58,6 @@ def versions() -> dict[str, str]:
         except PackageNotFoundError:  # pragma: no cover - all are hard dependencies
             out[lib] = "not installed"
     return out
-
-
-@dataclass
-class RunResult:
-    """A scenario's results, one `ModeResult` per mode that ran."""
-
-    scenario: Scenario
-    results: dict[str, ModeResult] = field(default_factory=dict)
-
-    def summary(self) -> dict[str, Any]:
-        """The content of ``summary.json``."""
-        return build_summary(self.scenario, self.results)
-
-    @property
-    def interrupted(self) -> bool:
-        return any(r.status == "interrupted" for r in self.results.values())
 
 
 def bound_runaway(scenario: Scenario, result: ModeResult) -> ModeResult:
@@ -142,9 +127,10 @@ def run_scenario(
     Each mode's result passes `bound_runaway` and goes to ``log`` as soon as the mode ends. A
     `KeyboardInterrupt` (inside ``gate.interruptible()`` when a gate is given: a signal) ends the
     mode ``interrupted`` and the run after it; so does ``should_stop()``, checked before each
-    mode.
+    mode. The `RunResult` holds the modes' results and the summary (`build_summary`; nothing
+    is written: its ``path`` is None).
     """
-    run = RunResult(scenario)
+    results: dict[str, ModeResult] = {}
     for name in modes if modes is not None else scenario.modes:
         check = RunawayCheck(scenario)
         try:
@@ -156,12 +142,12 @@ def run_scenario(
         except KeyboardInterrupt:
             result = ModeResult(name, "interrupted", 0.0, check.series(), message="interrupted")
         result = bound_runaway(scenario, result)
-        run.results[name] = result
+        results[name] = result
         if log is not None:
             log.add_mode(result)
         if result.status == "interrupted":
             break
-    return run
+    return RunResult(scenario, results, build_summary(scenario, results))
 
 
 def default_out_dir(scenario: Scenario) -> Path:
@@ -203,8 +189,9 @@ def execute(
     force: bool = False,
     log: bool = True,
     should_stop: Callable[[], bool] | None = None,
-) -> tuple[RunResult, dict[str, Any]]:
-    """Run ``scenario`` (`run_scenario`) and write its run folder ``out_dir`` atomically.
+) -> RunResult:
+    """Run ``scenario`` (`run_scenario`) and write its run folder ``out_dir`` atomically; the
+    `RunResult` has the summary written (with ``versions``) and ``path`` ``out_dir``.
 
     The folder (``summary.json`` and, with ``log``, the MCAP log ``run.mcap``) is built in a
     temporary sibling and renamed into place when complete. It is checked before anything runs
@@ -228,8 +215,7 @@ def execute(
             if log:
                 writer = RunLog(tmp / LOG_NAME, scenario, vers, modes)
             run = run_scenario(scenario, modes, log=writer, gate=gate, should_stop=should_stop)
-            summary = run.summary()
-            summary["versions"] = vers
+            summary = {**run.summary, "versions": vers}
             write_json(tmp / "summary.json", summary)
             if writer is not None:
                 writer.finish(summary)
@@ -242,4 +228,4 @@ def execute(
                 pass
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return run, summary
+    return dataclasses.replace(run, summary=summary, path=out_dir)

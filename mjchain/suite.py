@@ -178,20 +178,21 @@ def _run_one(
     if _stop_requested():
         return None
     scenario = load_scenario(file)
-    run, summary = execute(
+    run = execute(
         scenario,
         modes or scenario.modes,
         Path(out_dir),
         force=True,
         should_stop=_stop_requested,
     )
+    summary = run.summary
     if plot and not run.interrupted:
         from .plots import plot_run, save_run_figure, title_for
 
         a = scenario.spec.analysis
         try:
             fig = plot_run(
-                {m: r.series for m, r in run.results.items()},
+                run.modes,
                 title=title_for(summary),
                 settle_time=a.settle_time,
                 peak_threshold=a.peak_threshold,

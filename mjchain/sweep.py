@@ -331,7 +331,7 @@ def _run_single(mode: str, runs) -> tuple[list[dict[str, Any]], float]:
             stop = lambda: gate.received is not None or stop_requested()  # noqa: E731
             results.append(run_scenario(s, (mode,), gate=gate, should_stop=stop))
     for res in results:
-        m = res.summary()["modes"][mode]
+        m = res.summary["modes"][mode]
         out.append(
             {
                 "status": m["status"],

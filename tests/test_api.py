@@ -35,6 +35,17 @@ def test_run_writes_nothing_without_log_dir(tmp_path, monkeypatch):
     assert run.summary["modes"]["mujoco"]["status"] == "ok"
     assert run.summary["modes"]["sampled"]["end_time"] == pytest.approx(2.0)
     assert "mujoco_vs_sampled" in run.summary["comparison"]
+    # one type for a run's result: the runner's per-mode results are there too
+    assert type(run) is mjchain.RunResult and mjchain.RunData is mjchain.RunResult
+    r = run.results["mujoco"]
+    assert isinstance(r, mjchain.ModeResult) and r.series is s
+    assert (r.status, r.message, r.end_time) == (
+        "ok",
+        "",
+        run.summary["modes"]["mujoco"]["end_time"],
+    )
+    assert r.info["saturated_ticks"] == run.summary["modes"]["mujoco"]["saturated_ticks"]
+    assert not run.interrupted
 
 
 def test_run_with_log_dir_writes_the_run_folder_and_load_run_reads_it(tmp_path):
@@ -46,10 +57,19 @@ def test_run_with_log_dir_writes_the_run_folder_and_load_run_reads_it(tmp_path):
     assert "versions" in run.summary
     for where in (out, out / "run.mcap", str(out)):
         logged = mjchain.load_run(where)
+        assert type(logged) is mjchain.RunResult
         assert logged.path == out / "run.mcap"
         assert logged.summary == run.summary
         assert logged.scenario.sha256 == run.scenario.sha256
         _same_arrays(logged["mujoco"], run["mujoco"])  # the log holds the live arrays exactly
+        live, back = run.results["mujoco"], logged.results["mujoco"]
+        assert (back.status, back.end_time, back.message) == (
+            live.status,
+            live.end_time,
+            live.message,
+        )
+        assert back.info == json.loads(json.dumps(live.info))
+        assert back.wall_time == live.wall_time
     # the log's arrays are those of the same run in memory (deterministic)
     again = mjchain.run(variant("fig2-circle-kexp", duration=2.0), "mujoco")
     _same_arrays(again["mujoco"], run["mujoco"])

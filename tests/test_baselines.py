@@ -128,7 +128,7 @@ def test_kanayama_cannot_stabilize_a_point(mode):
         modes=(mode,),
         start=(-1.0, -0.5, 0.0),
     )
-    m = run_scenario(s).summary()["modes"][mode]
+    m = run_scenario(s).summary["modes"][mode]
     assert m["status"] == "ok"
     assert m["final_position_error"] == pytest.approx(0.5, abs=1e-6)  # it does not converge
     assert m["final_pose"]["x"] == pytest.approx(0.0, abs=1e-6)  # xe → 0 along its heading
@@ -139,7 +139,7 @@ def test_switching_switches_at_each_stop_and_start(mode):
     """Stop at 8 s (→ polar), go at 14 s (→ kanayama; the turn in place counts as moving),
     hold from 28 s (→ polar): exactly these three switches, each with its jump in (v, ω)."""
     s = scenario(SEGMENTS + SWITCHING, duration=32.0, modes=(mode,), start=(-0.3, -0.2, 0.3))
-    m = run_scenario(s).summary()["modes"][mode]
+    m = run_scenario(s).summary["modes"][mode]
     sw = m["switches"]
     assert [e["t"] for e in sw] == pytest.approx([8.0, 14.0, 28.0], abs=1e-9)
     assert [e["to"] for e in sw] == ["polar", "kanayama", "polar"]
@@ -157,7 +157,7 @@ def test_baselines_report_null_universal_figures():
         modes=("ideal", "sampled"),
         start=(-0.5, -0.5, 0.5),
     )
-    summary = run_scenario(s).summary()
+    summary = run_scenario(s).summary
     assert "K" not in summary["controller"]
     assert summary["controller"] == {"kind": "kanayama", "kx": 1.0, "ky": 4.0, "ktheta": 4.0}
     for m in summary["modes"].values():

@@ -62,7 +62,7 @@ def test_kidnap_same_time_and_offset_in_every_mode(kidnapped, mode, tol):
         assert b[k - 1] == pytest.approx(a[k - 1], abs=tol)
         assert b[k] - a[k] == pytest.approx(d, abs=tol)
     assert moved.series["x2d"][k] == pytest.approx(plain.series["x2d"][k], abs=tol)
-    s = kidnapped[1].summary()["modes"][mode]["disturbances"][0]
+    s = kidnapped[1].summary["modes"][mode]["disturbances"][0]
     assert s["time"] == pytest.approx(1.24, abs=1e-12)
     assert s["peak_position_error"] > 0.2
 
@@ -77,7 +77,7 @@ def test_physics_disturbances_only_in_mujoco():
     s = Scenario.from_text(BASE + PHYSICS, "d.yaml")
     plain = run_scenario(Scenario.from_text(BASE, "d.yaml"), ["sampled", "mujoco"])
     run = run_scenario(s, ["sampled", "mujoco"])
-    summary = run.summary()["modes"]
+    summary = run.summary["modes"]
     for d in summary["sampled"]["disturbances"]:
         assert d["applied"] is False and d["note"] == NOT_PHYSICS
         assert d["peak_position_error"] is None and d["recovery_time"] is None
@@ -169,7 +169,7 @@ def test_disturbance_after_the_end_and_at_the_last_tick():
     kidnaps = "  - {kind: kidnap, at: 2.0, dx: 0.3}\n  - {kind: kidnap, at: 2.5, dy: 0.2}\n"
     text = BASE + "disturbances:\n" + kidnaps
     run = run_scenario(Scenario.from_text(text, "d.yaml"), MODES)
-    summary = run.summary()["modes"]
+    summary = run.summary["modes"]
     for mode in MODES:
         last, never = summary[mode]["disturbances"]
         assert summary[mode]["status"] == "ok"

@@ -61,7 +61,8 @@ def strict_json(data: bytes):
 def run(tmp_path_factory):
     """A short ideal + sampled run written by `execute`: (RunResult, summary, run folder)."""
     out = tmp_path_factory.mktemp("runs") / "short"
-    result, summary = execute(short_scenario(), ("ideal", "sampled"), out)
+    result = execute(short_scenario(), ("ideal", "sampled"), out)
+    summary = result.summary
     return result, summary, out
 
 
@@ -459,7 +460,7 @@ def test_signal_while_logging_stops_the_run_before_the_next_mode(tmp_path, monke
         add_mode(self, result)
 
     monkeypatch.setattr(RunLog, "add_mode", add_mode_and_signal)
-    run, _ = execute(short_scenario(), ("ideal", "sampled"), tmp_path / "r")
+    run = execute(short_scenario(), ("ideal", "sampled"), tmp_path / "r")
     assert run.interrupted
     assert run.results["ideal"].status == "ok" and run.results["sampled"].status == "interrupted"
     logged = read_run(tmp_path / "r" / LOG_NAME)
@@ -547,7 +548,8 @@ def test_diff_summaries():
 
 
 def test_mujoco_mode_is_logged_with_its_wheels(tmp_path):
-    result, summary = execute(short_scenario(duration=1.0), ("mujoco",), tmp_path / "m")
+    result = execute(short_scenario(duration=1.0), ("mujoco",), tmp_path / "m")
+    summary = result.summary
     r = result.results["mujoco"]
     logged = read_run(tmp_path / "m" / LOG_NAME)
     ticks = [strict_json(m.data) for m in iter_messages(tmp_path / "m" / LOG_NAME)]
@@ -568,7 +570,7 @@ def test_mujoco_mode_is_logged_with_its_wheels(tmp_path):
 def _round_trip(scenario: Scenario, out: Path) -> tuple[dict, object]:
     """Run ``scenario`` in every mode; the log's series equal the live ones bit for bit and
     the summary recomputed from the log alone equals ``summary.json`` exactly."""
-    result, _ = execute(scenario, ("ideal", "sampled", "mujoco"), out)
+    result = execute(scenario, ("ideal", "sampled", "mujoco"), out)
     summary = json.loads((out / "summary.json").read_text())
     logged = read_run(out / LOG_NAME)
     for m, r in result.results.items():

@@ -55,7 +55,7 @@ def test_sampled_converges_to_ideal_at_least_linearly(name):
 
 
 def _summary_without_wall(run):
-    s = run.summary()
+    s = run.summary
     for m in s["modes"].values():
         m.pop("wall_time")
     return s
@@ -70,7 +70,7 @@ def test_deterministic():
 
 def test_kexp_line_converges_within_5mm(ideal_runs):
     """Paper Fig. 1 setting, ideal: final position error 3.98 mm (asserted < 5 mm)."""
-    s = run_scenario(variant("fig1-line-kexp"), ["ideal"]).summary()["modes"]["ideal"]
+    s = run_scenario(variant("fig1-line-kexp"), ["ideal"]).summary["modes"]["ideal"]
     assert s["final_position_error"] < 5e-3
     assert abs(s["final_heading_error"]) < 1e-6
     assert s["peaking_onset"] is None
@@ -94,7 +94,7 @@ def test_practical_circle_has_the_steady_offset(ideal_runs):
 def test_practical_line_offset_and_v_on_circle():
     """Line practical: offset 0.055 m measured. Circle practical: v does not tend to vr (§4)."""
     run = run_scenario(variant("fig3-line-practical"), ["ideal"])
-    assert 0.02 < run.summary()["modes"]["ideal"]["final_position_error"] < 0.08
+    assert 0.02 < run.summary["modes"]["ideal"]["final_position_error"] < 0.08
     ts = run_scenario(variant("fig4-circle-practical"), ["ideal"]).results["ideal"].series
     assert abs(ts.v[-1] - ts.vr[-1]) > 0.1
 

@@ -215,7 +215,7 @@ def test_saturation_is_counted_bounded_and_keeps_curvature():
     result = run_scenario(s, ["mujoco"])
     m = result.results["mujoco"]
     ts, info = m.series, m.info
-    summary = result.summary()["modes"]["mujoco"]
+    summary = result.summary["modes"]["mujoco"]
     sat = ts["saturated"]
     assert summary["saturated_ticks"] == int(sat.sum()) == info["saturated_ticks"] == 324
     limit, r, b = info["wheel_speed_limit"], info["wheel_radius"], info["track_width"]
@@ -252,7 +252,7 @@ def test_saturation_is_counted_bounded_and_keeps_curvature():
 
 def _summary_without_wall(s: Scenario) -> tuple[dict, dict]:
     result = run_scenario(s, ["mujoco"])
-    summary = result.summary()
+    summary = result.summary
     for m in summary["modes"].values():
         m.pop("wall_time")
     return summary, result.results["mujoco"].series

@@ -34,7 +34,7 @@ def runs():
 
 
 def test_k_exponential_peaks_in_mujoco(runs):
-    m = runs["fig1-line-kexp"].summary()["modes"]["mujoco"]
+    m = runs["fig1-line-kexp"].summary["modes"]["mujoco"]
     assert m["status"] == "ok"
     assert m["peaking_onset"] is not None and 35.0 < m["peaking_onset"] < 45.0
     # the controls spike right after the rate runs away
@@ -50,7 +50,7 @@ def test_k_exponential_peaks_in_mujoco(runs):
 
 
 def test_practical_does_not_peak_in_mujoco(runs):
-    m = runs["fig3-line-practical"].summary()["modes"]["mujoco"]
+    m = runs["fig3-line-practical"].summary["modes"]["mujoco"]
     assert m["status"] == "ok"
     assert m["peaking_onset"] is None
     assert m["max_oscillator_rate"] < 0.1
@@ -58,6 +58,6 @@ def test_practical_does_not_peak_in_mujoco(runs):
 
 @pytest.mark.parametrize("name", ["fig1-line-kexp", "fig3-line-practical"])
 def test_ideal_mode_shows_no_peaking(runs, name):
-    m = runs[name].summary()["modes"]["ideal"]
+    m = runs[name].summary["modes"]["ideal"]
     assert m["status"] == "ok"
     assert m["peaking_onset"] is None

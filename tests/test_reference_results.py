@@ -79,7 +79,7 @@ def test_rerun_matches_committed_summary(tmp_path):
     pairs = [
         (
             RESULTS / "runs" / f"paper-{stem}" / "summary.json",
-            run_scenario(load_scenario(PAPER[stem])).summary(),
+            run_scenario(load_scenario(PAPER[stem])).summary,
         )
         for stem in SUBSET
     ]
@@ -92,7 +92,7 @@ def test_rerun_matches_committed_summary(tmp_path):
 def test_rerun_matches_committed_peaking_study(tmp_path, name, mode):
     s = load_scenario(ROOT / "scenarios" / "peaking" / f"{name}.yaml")
     committed = PEAKING / "runs" / s.name / "summary.json"
-    _diff(tmp_path, [(committed, run_scenario(s, [mode]).summary())])
+    _diff(tmp_path, [(committed, run_scenario(s, [mode]).summary)])
 
 
 @exact
@@ -102,7 +102,7 @@ def test_rerun_matches_committed_leaderboard(tmp_path):
     pairs = []
     for task_controller in LEADERBOARD_RUNS:
         s = leaderboard_scenario(*task_controller.split("/"))
-        pairs.append((LEADERBOARD / "runs" / s.name / "summary.json", run_scenario(s).summary()))
+        pairs.append((LEADERBOARD / "runs" / s.name / "summary.json", run_scenario(s).summary))
     d = _diff(tmp_path, pairs)
     assert d.compared > 300 and d.not_compared > 0
 

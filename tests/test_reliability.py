@@ -292,7 +292,7 @@ RUNAWAY = dict(duration=50.0, mujoco="{latency_ticks: 1}")  # Fig. 1, one tick o
 
 @pytest.fixture(scope="module")
 def runaway_run():
-    return run_scenario(variant("fig1-line-kexp", **RUNAWAY), ["mujoco"]).summary()["modes"]
+    return run_scenario(variant("fig1-line-kexp", **RUNAWAY), ["mujoco"]).summary["modes"]
 
 
 def test_a_runaway_after_peaking_is_diverged_not_ok(runaway_run):
@@ -307,7 +307,7 @@ def test_a_runaway_after_peaking_is_diverged_not_ok(runaway_run):
     off = Scenario.from_text(
         s.text.replace("peak_threshold: 1.0", "peak_threshold: 1.0\n  diverge_error: null"), s.path
     )
-    assert run_scenario(off, ["mujoco"]).summary()["modes"]["mujoco"]["status"] == "ok"
+    assert run_scenario(off, ["mujoco"]).summary["modes"]["mujoco"]["status"] == "ok"
 
 
 @exact

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import subprocess
@@ -234,7 +235,8 @@ def test_a_non_finite_pose_ends_the_replay(logged, monkeypatch):
     series = dict(run["mujoco"])
     series["y"] = series["y"].copy()
     series["y"][150:] = np.nan  # a state gone non-finite at tick 150
-    cut = mjchain.RunData(run.scenario, {"mujoco": mjchain.TimeSeries(series)}, run.summary)
+    mode = dataclasses.replace(run.results["mujoco"], series=mjchain.TimeSeries(series))
+    cut = dataclasses.replace(run, results={"mujoco": mode})
     monkeypatch.setattr(render, "load_run", lambda path: cut)
     replay = load_replay(logged)
     assert replay.n == 150 and np.isfinite(replay.y).all()

@@ -368,7 +368,7 @@ def test_the_validation_circle_ends_ok_on_every_robot_in_all_three_modes(
     robot, speed, radius, low, high
 ):
     scenario = _circle_on(robot, speed, radius)
-    summary = run_scenario(scenario).summary()
+    summary = run_scenario(scenario).summary
     assert {m: v["status"] for m, v in summary["modes"].items()} == dict.fromkeys(
         ("ideal", "sampled", "mujoco"), "ok"
     )

@@ -217,7 +217,7 @@ def test_unproven_gains_allowed_with_a_warning(tmp_path):
     path.write_text(_replace("k2: 2.0", "k2: 0.3") + "allow_unproven_gains: true\n")
     s = load_scenario(path)
     assert s.warnings and "k2 > 2 k1" in s.warnings[0]
-    summary = run_scenario(s, ["sampled"]).summary()
+    summary = run_scenario(s, ["sampled"]).summary
     assert summary["warnings"] == list(s.warnings)
 
 
@@ -237,7 +237,7 @@ def test_every_bundled_scenario_validates_and_runs(path):
     if s.spec.duration > 2.0:
         s = Scenario.from_text(re.sub(r"^duration: .*$", "duration: 2.0", s.text, flags=re.M), path)
     short = s
-    summary = run_scenario(short, ["ideal", "sampled"]).summary()
+    summary = run_scenario(short, ["ideal", "sampled"]).summary
     for mode in ("ideal", "sampled"):
         m = summary["modes"][mode]
         assert m["status"] == "ok"

@@ -49,7 +49,7 @@ def study():
     for path in STUDY:
         s = load_scenario(path)
         run = run_scenario(s, [m for m in s.modes if m != "ideal"])
-        out[path.stem] = (run.summary(), run.results)
+        out[path.stem] = (run.summary, run.results)
     return out
 
 

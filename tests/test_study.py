@@ -84,7 +84,7 @@ def test_mechanism_figure_has_its_panels():
     sc = variant("fig2-circle-kexp", duration=4.0)
     run = run_scenario(sc, ["sampled", "mujoco"])
     fig = plot_mechanism(
-        {m: r.series for m, r in run.results.items()},
+        run.modes,
         title="t",
         settle_time=1.0,
         rate_threshold=5.0,

@@ -73,9 +73,9 @@ def test_figure_has_the_paper_panels(tmp_path):
 
     s = variant("fig2-circle-kexp", duration=8.0)
     run = run_scenario(s, ["ideal", "sampled", "mujoco"])
-    summary = run.summary()
+    summary = run.summary
     fig = plot_run(
-        {m: r.series for m, r in run.results.items()},
+        run.modes,
         title=title_for(summary),
         settle_time=5.0,
         peak_threshold=1.0,

@@ -141,7 +141,7 @@ def test_batched_poses_are_the_robots_state():
 def _compare(sweep, outcomes, mode, position_tol, until_onset, horizon, onset_tol):
     for run, o in enumerate(outcomes):
         single = run_scenario(scenario_of(sweep, run), (mode,))
-        summary = single.summary()["modes"][mode]
+        summary = single.summary["modes"][mode]
         series = single.results[mode].series
         assert o["status"] == summary["status"], run
         assert o["end_time"] == pytest.approx(summary["end_time"]), run
@@ -189,7 +189,7 @@ def test_sampled_batch_matches_single_runs(tmp_path):
     assert any(o["peaking_onset"] is not None for o in outcomes)
     _compare(sweep, outcomes, "sampled", 1e-9, True, 20.0, 0.01)
     for run, o in enumerate(outcomes):  # every figure of the row, the motion ones included
-        single = run_scenario(scenario_of(sweep, run), ("sampled",)).summary()["modes"]["sampled"]
+        single = run_scenario(scenario_of(sweep, run), ("sampled",)).summary["modes"]["sampled"]
         if o["peaking_onset"] is None:
             _same_row(o, single, 1e-9)
         else:  # (after the onset the two paths part: chaotic)
@@ -279,7 +279,7 @@ def test_mujoco_batch_rows_are_single_rows_over_10_s(tmp_path):
     runs = [(p.scenario, seed) for _, p, seed in sweep.runs()]
     outcomes, _ = run_batch("mujoco", runs)
     for run, o in enumerate(outcomes):
-        single = run_scenario(scenario_of(sweep, run), ("mujoco",)).summary()["modes"]["mujoco"]
+        single = run_scenario(scenario_of(sweep, run), ("mujoco",)).summary["modes"]["mujoco"]
         _same_row(o, single, 1e-8)
         assert o["over_limit_ticks"] == single["over_limit_ticks"], run
         assert o["saturated_ticks"] == single["saturated_ticks"], run
@@ -300,7 +300,7 @@ def test_runs_that_diverge_stop_as_their_single_runs_do(tmp_path, mode):
     outcomes, _ = run_batch(mode, [(p.scenario, 1) for p in sweep.points], nthread=2)
     statuses = set()
     for run, o in enumerate(outcomes):
-        single = run_scenario(scenario_of(sweep, run), (mode,)).summary()["modes"][mode]
+        single = run_scenario(scenario_of(sweep, run), (mode,)).summary["modes"][mode]
         assert (o["status"], o["end_time"]) == (single["status"], single["end_time"]), run
         if mode == "sampled":
             assert o["message"] == single.get("message", ""), run
@@ -412,7 +412,7 @@ def test_ideal_runs_go_one_per_worker_process_with_their_single_runs_figures(tmp
     res = run_sweep(sweep, tmp_path / "out", jobs=2, progress=False)
     assert [r["status"] for r in res.rows] == ["ok", "ok"]
     for run, row in enumerate(res.rows):
-        single = run_scenario(scenario_of(sweep, run), ("ideal",)).summary()["modes"]["ideal"]
+        single = run_scenario(scenario_of(sweep, run), ("ideal",)).summary["modes"]["ideal"]
         assert row["final_position_error"] == single["final_position_error"]
         assert row["max_oscillator_rate"] == single["max_oscillator_rate"]
 
@@ -455,7 +455,7 @@ def test_what_no_batched_engine_implements_is_refused_and_goes_as_single_runs(
     for a, b in zip(batched, single, strict=True):
         # in this process, the routed chunk is its single run exactly
         s_run = scenario_of(sweep, a["run"])
-        m = run_scenario(s_run, (a["mode"],)).summary()["modes"][a["mode"]]
+        m = run_scenario(s_run, (a["mode"],)).summary["modes"][a["mode"]]
         (o,), _ = run_chunk(a["mode"], [(sweep.points[0].scenario, a["seed"])])
         assert o["final_position_error"] == m["final_position_error"]
         assert o["saturated_ticks"] == m.get("saturated_ticks")
