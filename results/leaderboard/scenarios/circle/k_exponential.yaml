@@ -1,5 +1,5 @@
 name: bench-circle-k-exponential
-description: Benchmark, the paper's circle (vr = 1 m/s, R = 1 m), with the universal
+description: Leaderboard, the paper's circle (vr = 1 m/s, R = 1 m), with the universal
   K-exponential controller (Theorem 1, paper gains)
 duration: 30.0
 control_rate: 100.0
@@ -19,7 +19,7 @@ reference:
 analysis:
   settle_time: 5.0
   peak_threshold: 1.0
-benchmark:
+leaderboard:
   task: circle
   controller: k_exponential
 controller:

@@ -1,6 +1,6 @@
 name: bench-circle-polar
-description: Benchmark, the paper's circle (vr = 1 m/s, R = 1 m), with the polar point-stabilization
-  law
+description: Leaderboard, the paper's circle (vr = 1 m/s, R = 1 m), with the polar
+  point-stabilization law
 duration: 30.0
 control_rate: 100.0
 robot:
@@ -19,7 +19,7 @@ reference:
 analysis:
   settle_time: 5.0
   peak_threshold: 1.0
-benchmark:
+leaderboard:
   task: circle
   controller: polar
 controller:

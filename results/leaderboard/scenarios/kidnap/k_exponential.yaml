@@ -1,5 +1,5 @@
 name: bench-kidnap-k-exponential
-description: Benchmark, a lateral kidnap of 0.2 m at 30 s on the paper's line, with
+description: Leaderboard, a lateral kidnap of 0.2 m at 30 s on the paper's line, with
   the universal K-exponential controller (Theorem 1, paper gains)
 duration: 45.0
 control_rate: 100.0
@@ -24,7 +24,7 @@ disturbances:
 analysis:
   settle_time: 5.0
   peak_threshold: 1.0
-benchmark:
+leaderboard:
   task: kidnap
   controller: k_exponential
 controller:

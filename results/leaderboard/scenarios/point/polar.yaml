@@ -1,5 +1,5 @@
 name: bench-point-polar
-description: Benchmark, the paper's point stabilization, with the polar point-stabilization
+description: Leaderboard, the paper's point stabilization, with the polar point-stabilization
   law
 duration: 30.0
 control_rate: 100.0
@@ -17,7 +17,7 @@ reference:
 analysis:
   settle_time: 5.0
   peak_threshold: 1.0
-benchmark:
+leaderboard:
   task: point
   controller: polar
 controller:

@@ -1,5 +1,5 @@
 name: bench-push-k-exponential
-description: Benchmark, an 80 N, 0.2 s lateral push at 20 s on the paper's circle
+description: Leaderboard, an 80 N, 0.2 s lateral push at 20 s on the paper's circle
   (mujoco only), with the universal K-exponential controller (Theorem 1, paper gains)
 duration: 30.0
 control_rate: 100.0
@@ -26,7 +26,7 @@ disturbances:
 analysis:
   settle_time: 5.0
   peak_threshold: 1.0
-benchmark:
+leaderboard:
   task: push
   controller: k_exponential
 controller:

@@ -1,5 +1,5 @@
 name: bench-push-switching
-description: Benchmark, an 80 N, 0.2 s lateral push at 20 s on the paper's circle
+description: Leaderboard, an 80 N, 0.2 s lateral push at 20 s on the paper's circle
   (mujoco only), with the switching controller (Kanayama while the reference moves,
   polar while it stands)
 duration: 30.0
@@ -27,7 +27,7 @@ disturbances:
 analysis:
   settle_time: 5.0
   peak_threshold: 1.0
-benchmark:
+leaderboard:
   task: push
   controller: switching
 controller:

@@ -1,6 +1,6 @@
 name: bench-slip-polar
-description: Benchmark, a slip patch (wheel friction 0.2 from 10 to 14 s) on the paper's
-  circle (mujoco only), with the polar point-stabilization law
+description: Leaderboard, a slip patch (wheel friction 0.2 from 10 to 14 s) on the
+  paper's circle (mujoco only), with the polar point-stabilization law
 duration: 30.0
 control_rate: 100.0
 robot:
@@ -24,7 +24,7 @@ disturbances:
 analysis:
   settle_time: 5.0
   peak_threshold: 1.0
-benchmark:
+leaderboard:
   task: slip
   controller: polar
 controller:

@@ -1,7 +1,7 @@
 name: bench-slip-practical
-description: Benchmark, a slip patch (wheel friction 0.2 from 10 to 14 s) on the paper's
-  circle (mujoco only), with the universal practical controller (Theorem 2, paper
-  gains)
+description: Leaderboard, a slip patch (wheel friction 0.2 from 10 to 14 s) on the
+  paper's circle (mujoco only), with the universal practical controller (Theorem 2,
+  paper gains)
 duration: 30.0
 control_rate: 100.0
 robot:
@@ -25,7 +25,7 @@ disturbances:
 analysis:
   settle_time: 5.0
   peak_threshold: 1.0
-benchmark:
+leaderboard:
   task: slip
   controller: practical
 controller:

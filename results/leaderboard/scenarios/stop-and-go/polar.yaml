@@ -1,5 +1,5 @@
 name: bench-stop-and-go-polar
-description: Benchmark, stop-and-go (line, stop, arc, turn in place, backward line,
+description: Leaderboard, stop-and-go (line, stop, arc, turn in place, backward line,
   then hold from 28 s), with the polar point-stabilization law
 duration: 40.0
 control_rate: 100.0
@@ -33,7 +33,7 @@ reference:
 analysis:
   settle_time: 5.0
   peak_threshold: 1.0
-benchmark:
+leaderboard:
   task: stop-and-go
   controller: polar
 controller:

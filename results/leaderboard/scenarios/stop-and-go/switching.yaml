@@ -1,5 +1,5 @@
 name: bench-stop-and-go-switching
-description: Benchmark, stop-and-go (line, stop, arc, turn in place, backward line,
+description: Leaderboard, stop-and-go (line, stop, arc, turn in place, backward line,
   then hold from 28 s), with the switching controller (Kanayama while the reference
   moves, polar while it stands)
 duration: 40.0
@@ -34,7 +34,7 @@ reference:
 analysis:
   settle_time: 5.0
   peak_threshold: 1.0
-benchmark:
+leaderboard:
   task: stop-and-go
   controller: switching
 controller:
