@@ -753,7 +753,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="the figures that moved between two results folders (exit 1 if beyond tolerance)",
     )
     d.add_argument("a", help="results folder, e.g. the committed results/paper")
-    d.add_argument("b", help="results folder to compare with it, e.g. a rerun")
+    d.add_argument("b", help="results folder to diff against it, e.g. a rerun")
     d.add_argument(
         "--time-tol",
         type=_real(nonneg=True),
