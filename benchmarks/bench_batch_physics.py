@@ -10,7 +10,7 @@ limit (``--runs-per-axis`` values of mass around the model's, two of each other:
 ``--duration`` s) every robot gets wheel commands (its reference's, ± a per-robot offset) held
 over the tick's physics steps, stepped by:
 
-- ``batch``: `mjchain.batch.make_physics`, the engine of the mujoco batch (MuJoCo 4.0's
+- ``batch``: `mjchain.physics.make_physics`, the engine of the mujoco batch (MuJoCo 4.0's
   `mujoco.batch.Batch`, each run's whole integration state);
 - ``rollout``: one `mujoco.rollout.Rollout` call per tick over every robot, persistent pool,
   ``mjSTATE_FULLPHYSICS`` states carried from call to call (what mjchain used before);
@@ -94,7 +94,7 @@ def robots_of(runs):
 
 
 def run_batch_engine(models, datas, nstep, ctrl, nthread, mujoco):
-    from mjchain.batch import make_physics
+    from mjchain.physics import make_physics
 
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     states = np.array([_state(m, d, spec, mujoco) for m, d in zip(models, datas, strict=True)])

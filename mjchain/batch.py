@@ -19,15 +19,15 @@ where they agree); a controller that is not vectorized gets one instance per run
 floats. `not_batched` says why any other run cannot go through them (`run_batch` refuses it; a
 sweep runs it as a single run in a worker process).
 
-No full series is kept: four per-tick quantities are stored (``V``, ``|v − vr|``, the
-oscillator rate and the control deviation), from which the functions of `mjchain.metrics`
-that a single run's summary calls give the figures (`decay_rate`, `mean_speed_gap`,
-`onset_after`, `max_after`), so memory is ``4 × 8 bytes × ticks × runs``; the figures of
-`mjchain.metrics.motion_metrics` are streamed with its definitions (Σ e² after the settle
-time, maxima of ``|v|`` and ``|ω|``, the effort sum, over-limit ticks), and the final pose
-is kept.
+No full series is kept: six per-tick quantities are (those of `mjchain.metrics.Ticks`: ``V``,
+the oscillator rate, the control deviation, the command ``(v, ω)`` and the position error), so
+memory is ``6 × 8 bytes × ticks × runs``, with each run's final pose. At the end the figures are
+made by the functions that make a single run's (`mjchain.metrics.tracking_figures`,
+`motion_figures`, `final_figures`), on the rows of the runs that ended on one tick at a time:
+a run's figures are its single run's wherever its per-tick values are.
 
-The ``mujoco`` batch steps its physics through one interface, `Physics` (`make_physics`):
+The ``mujoco`` batch steps its physics through one interface, `mjchain.physics.Physics`
+(`mjchain.physics.make_physics`):
 MuJoCo's own `mujoco.batch.Batch`, each run on its own model, from its whole integration state
 (bit for bit the single run's physics). A GPU backend (MuJoCo Warp) would be another
 `Physics`; nothing else changes.
@@ -48,30 +48,30 @@ import numpy as np
 
 from .kinematics import arc_step
 from .metrics import (
+    Ticks,
     control_deviation,
-    decay_rate,
     divergence_bound,
-    max_after,
-    mean_speed_gap,
-    onset_after,
+    final_figures,
+    fit_after,
+    motion_figures,
     runaway_message,
+    tracking_figures,
 )
+from .physics import make_physics, state_spec
 from .plugin import Controller, ControllerFailure, Pose, Robot
 from .references import ReferenceSample
 from .registry import dump_params
 from .result import BLOCK_TICKS
 from .scenario import Scenario
 from .summary import FLAT_FIGURES, wheel_geometry
-from .transform import chained_inputs, nearest_angle, to_chained, unwrap_step, wrap_angle
+from .transform import chained_inputs, nearest_angle, to_chained, unwrap_step
 from .wheels import saturate, wheel_speeds
 
 __all__ = [
     "BATCH_MODES",
     "BATCH_REFERENCES",
     "FIGURES",
-    "Physics",
     "batch_key",
-    "make_physics",
     "not_batched",
     "run_batch",
 ]
@@ -129,122 +129,23 @@ def batch_key(scenario: Scenario, mode: str) -> str:
     return json.dumps(d, sort_keys=True)
 
 
-# --------------------------------------------------------------------------- physics
-
-
-class Physics:
-    """A batch of robots stepped together: ``qpos`` (runs × nq, m and quaternions), ``qvel``
-    (runs × nv) and ``unstable`` (runs, bool: MuJoCo found the state unstable and reset it)
-    after each ``step(ctrl)`` with ``ctrl`` (runs × nu, rad/s) held over ``nstep`` physics
-    steps, over the runs still going (`keep`)."""
-
-    qpos: np.ndarray
-    qvel: np.ndarray
-    unstable: np.ndarray
-
-    def step(self, ctrl: np.ndarray) -> None:
-        raise NotImplementedError
-
-    def keep(self, rows: np.ndarray) -> None:
-        """Keep only the runs ``rows`` (indices into the current runs)."""
-        raise NotImplementedError
-
-    def close(self) -> None:
-        pass
-
-
-def _state_spec() -> int:
-    import mujoco
-
-    return int(mujoco.mjtState.mjSTATE_INTEGRATION)
-
-
-class BatchPhysics(Physics):
-    """MuJoCo's own `mujoco.batch.Batch`: one batch of every run, each on its own model
-    (``set_models``), its whole ``mjSTATE_INTEGRATION`` state written at the start
-    (``Batch.state``: the state a step reads, so that the run is its single run bit for bit),
-    ``ctrl`` and the state bound as live (runs × …) arrays, ``step(ids, nstep)`` on
-    ``nthread`` threads over the runs still going (an MjData per thread, not per run: the
-    state rows are all a step needs). A run is unstable when MuJoCo counted one of
-    `mjchain.modes.mujoco_mode.INSTABILITY_WARNINGS` (bad qpos, qvel, qacc) in it
-    (``Batch.warning``; MuJoCo then reset its state), as the single mujoco mode reads them."""
-
-    def __init__(self, models, states: np.ndarray, nstep: int, nthread: int) -> None:
-        import mujoco
-        import mujoco.batch
-
-        self.models, self.nstep = list(models), nstep
-        b = mujoco.batch.Batch(self.models[0], len(self.models), max(1, nthread))
-        b.set_models(self.models)
-        if states.shape != b.state.shape:
-            raise ValueError(
-                f"states must be (runs, mjSTATE_INTEGRATION size) = {b.state.shape}, "
-                f"got {states.shape}"
-            )
-        b.state[:] = states
-        b.forward()
-        self.batch = b
-        self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
-        from .modes.mujoco_mode import INSTABILITY_WARNINGS
-
-        self._bad = [int(w) for w in INSTABILITY_WARNINGS]
-        self.ids: np.ndarray | None = None  # the runs still going (None: all of them)
-        self._read()
-
-    def _read(self) -> None:
-        ids = self.ids
-        if ids is None:
-            self.qpos, self.qvel = self._qpos, self._qvel
-            counts = self.batch.warning[:, self._bad, 1]
-        else:
-            self.qpos, self.qvel = self._qpos[ids], self._qvel[ids]
-            counts = self.batch.warning[ids][:, self._bad, 1]
-        self.unstable = counts.any(axis=1)
-
-    def step(self, ctrl: np.ndarray) -> None:
-        if self.ids is None:
-            self._ctrl[:] = ctrl
-        else:
-            self._ctrl[self.ids] = ctrl
-        self.batch.step(self.ids, nstep=self.nstep)
-        self._read()
-
-    def keep(self, rows: np.ndarray) -> None:
-        self.ids = rows if self.ids is None else self.ids[rows]
-        self._read()
-
-
-def make_physics(models, states: np.ndarray, nstep: int, nthread: int) -> Physics:
-    """The batch's physics: robots on ``models`` (one per run, `mujoco.MjModel` of one layout)
-    starting from ``states`` (runs × ``mjSTATE_INTEGRATION``), on ``nthread``
-    threads."""
-    return BatchPhysics(models, states, nstep, nthread)
-
-
 # --------------------------------------------------------------------------- the batch loop
 
 
 class _Figures:
-    """The summary's figures, accumulated over the ticks for ``n`` runs (original indices)."""
+    """What a batch keeps of ``n`` runs (original indices) to make their figures at the end."""
 
     def __init__(self, n: int, ticks: int) -> None:
-        # per tick, up to each run's last: V (the decay-rate fit), |v − vr| (the speed gap),
-        # the oscillator rate |k3 z / W| and the control deviation max(|u1 − u1r|, |u2 − u2r|)
-        # (the onsets and maxima), NaN where not finite on a tick that stops the run
+        # per tick, up to each run's last: the quantities of `mjchain.metrics.Ticks` (V, the
+        # oscillator rate |k3 z / W|, the control deviation, the command, the position error)
         self.V = np.empty((ticks, n))
-        self.gap = np.empty((ticks, n))
         self.rate = np.empty((ticks, n))
         self.dev = np.empty((ticks, n))
+        self.v = np.empty((ticks, n))
+        self.omega = np.empty((ticks, n))
+        self.err = np.empty((ticks, n))
+        self.vr = np.empty(ticks)  # the batch's one reference speed
         self.sat = np.zeros(n, np.int64)
-        # `mjchain.metrics.motion_metrics`, streamed: Σ e² and count of the finite position
-        # errors at t ≥ settle, max |v| and |ω| (finite), Σ (v² + (ω b/2)²) over the held
-        # commands (finite; × dt at the end), ticks asking a wheel speed beyond the limit
-        self.err2 = np.zeros(n)
-        self.nerr_bad = np.zeros(n, np.int64)  # non-finite errors at t ≥ settle (not counted)
-        self.max_v = np.full(n, np.nan)
-        self.max_w = np.full(n, np.nan)
-        self.effort = np.zeros(n)
-        self.over = np.zeros(n, np.int64)
         self.last_sat = np.full(n, -1, np.int64)
         self.end = np.full(n, -1, np.int64)  # the last recorded tick
         self.status = ["ok"] * n
@@ -323,11 +224,6 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
     fig.trace = np.full((3, n + 1, N), np.nan) if trace else None
     r0 = ref.at(0.0)
     starts = [s.spec.robot.start for s, _ in runs]
-    radius, track, wlimit = np.array([wheel_geometry(s) for s, _ in runs]).T  # (m, m, rad/s)
-    one_robot = bool((radius == radius[0]).all() and (track == track[0]).all())
-    one_robot &= bool((wlimit == wlimit[0]).all())
-    if one_robot:  # (the same doubles, without indexing them each tick)
-        radius, track, wlimit = float(radius[0]), float(track[0]), float(wlimit[0])
     theta0 = np.array([nearest_angle(p.theta, r0.theta) for p in starts])
     mj = mode == "mujoco"
     geometry = None
@@ -346,15 +242,14 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
         theta_m = np.full(N, r0.theta)
         sp = np.array([s.spec.mujoco.pose_noise.position for s, _ in runs])
         sh = np.array([s.spec.mujoco.pose_noise.heading for s, _ in runs])
-        from .modes.mujoco_mode import NOISE_STREAM
+        from .modes.mujoco_mode import NOISE_STREAM, CommandDelay
 
         noisy = (sp > 0) | (sh > 0)
         rngs = [
             np.random.default_rng([seed, NOISE_STREAM]) if noisy[i] else None
             for i, (_, seed) in enumerate(runs)
         ]
-        latency = s0.spec.mujoco.latency_ticks
-        pending = [np.zeros((N, 2)) for _ in range(latency)]
+        delay = CommandDelay(s0.spec.mujoco.latency_ticks, np.zeros((N, 2)))
         noise = np.zeros((N, 0, 3))
     else:
         x = np.array([p.x for p in starts])
@@ -401,10 +296,10 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
                 e0 = np.where(np.isfinite(err), err, 0.0)
                 de = np.array([s.spec.analysis.diverge_error for s, _ in runs], dtype=float)
                 bound = np.where(np.isnan(de), np.inf, divergence_bound(e0, de))
-            fig.V[k, cols] = V
+            fig.V[k, cols], fig.v[k, cols], fig.omega[k, cols], fig.err[k, cols] = V, v, omega, err
+            fig.vr[k] = vr
             if trace:
                 fig.trace[0, k, cols], fig.trace[1, k, cols], fig.trace[2, k, cols] = x, y, th
-            fig.gap[k, cols] = np.abs(v - vr)
             if mj:
                 wl, wr = wheel_speeds(v, omega, r_w, b_w)
                 state = q.sum(1) + phys.qvel.sum(1) + (wl + wr + x + y)
@@ -425,30 +320,8 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
                     bad_control = ~(np.isfinite(v) & np.isfinite(omega) & np.isfinite(x2d))
             if failed is not None:  # a controller that raised: its runs end 'error'
                 bad_control = bad_control | failed
-            arate = np.abs(rate)
-            dev = control_deviation({"u1": u1, "u1r": u1r, "u2": u2, "u2r": u2r})
-            if bad_control.any():
-                arate, dev = _finite_or_nan(arate), _finite_or_nan(dev)
-            fig.rate[k, cols] = arate
-            fig.dev[k, cols] = dev
-            # `motion_metrics`, streamed: its sums and maxima over the finite samples
-            av, aw = np.abs(v), np.abs(omega)
-            half = 0.5 * (track if one_robot else track[cols]) * omega
-            rim2 = v**2 + half**2  # (the effort of the command held over the next period)
-            e2 = err**2
-            if bad_control.any() or not np.isfinite(e2.sum() + rim2.sum()):
-                av, aw = _finite_or_nan(av), _finite_or_nan(aw)
-                fe = np.isfinite(err)
-                e2 = np.where(fe, e2, 0.0)
-                rim2 = np.where(np.isfinite(rim2), rim2, 0.0)
-                if t >= settle:
-                    fig.nerr_bad[cols] += ~fe
-            if t >= settle:
-                fig.err2[cols] += e2
-            fig.max_v[cols] = np.fmax(fig.max_v[cols], av)
-            fig.max_w[cols] = np.fmax(fig.max_w[cols], aw)
-            rw, lw = (radius, wlimit) if one_robot else (radius[cols], wlimit[cols])
-            fig.over[cols] += (np.abs(v - half) / rw > lw) | (np.abs(v + half) / rw > lw)
+            fig.rate[k, cols] = np.abs(rate)
+            fig.dev[k, cols] = control_deviation({"u1": u1, "u1r": u1r, "u2": u2, "u2r": u2r})
             runaway = err > bound[cols]
             stop = runaway | bad_control
             if k == n or stop.any():
@@ -482,22 +355,18 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
                     break
                 live = cols = live[keep]
                 x, y = x[keep], y[keep]
-                v, omega, rim2 = v[keep], omega[keep], rim2[keep]
+                v, omega = v[keep], omega[keep]
                 if mj:
                     true_theta, theta_m = true_theta[keep], theta_m[keep]
                     sp, sh, noise = sp[keep], sh[keep], noise[keep]
                     wl, wr = wl[keep], wr[keep]
-                    pending = [p[keep] for p in pending]
+                    delay.keep(keep)
                     phys.keep(keep)
                 else:
                     theta = theta[keep]
-            fig.effort[cols] += rim2
             if mj:
                 cmd = np.stack([wl, wr], axis=1)
-                if latency:
-                    pending.append(cmd)
-                    cmd = pending.pop(0)
-                phys.step(cmd)
+                phys.step(delay(cmd))
             else:
                 x, y, theta = arc_step(x, y, theta, v, omega, dt)
             if progress is not None and k % BLOCK == BLOCK - 1:
@@ -514,8 +383,7 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
     if progress is not None:
         progress(n + 1, n + 1)
     fig.dt = dt
-    fig.fit_settle = settle
-    fig.thresholds = rate_thr, peak_thr
+    fig.analysis = settle, peak_thr, rate_thr
     return fig
 
 
@@ -702,7 +570,7 @@ def _mujoco_setup(runs, nthread):
     nstep = steps_per_tick(s0.dt, robot.timestep)
     if nstep is None:  # (a validated scenario's control period is whole physics steps)
         raise ValueError(f"{s0.dt:g} s is not a whole number of {robot.timestep:g} s steps")
-    spec = _state_spec()
+    spec = state_spec()
     states = np.empty((len(runs), mujoco.mj_stateSize(model, spec)))
     # each run's robot, its parameters (ROBOT_PARAMETERS) its own; one per set
     robots = {_robot_parameters(s0): robot}
@@ -728,66 +596,46 @@ def _robot_parameters(scenario: Scenario) -> tuple:
     return tuple(getattr(cfg, k) for k in ROBOT_PARAMETERS)
 
 
-def _rms(sum_sq: float, count: int) -> float | None:
-    return _none(math.sqrt(sum_sq / count)) if count > 0 else None
-
-
-def _finite_or_nan(a: np.ndarray) -> np.ndarray:
-    return np.where(np.isfinite(a), a, np.nan)
-
-
 def _none(v) -> float | None:
     v = float(v)
     return v if math.isfinite(v) else None
 
 
 def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
-    dt = fig.dt
-    ticks = fig.V.shape[0]
-    t = np.arange(ticks, dtype=np.int64) * dt
+    """Each run's outcome: status, end time, message and `FIGURES`. The figures are those a
+    single run's summary has, made by the same functions: `mjchain.metrics.tracking_figures`
+    and `mjchain.metrics.motion_figures` on the runs that ended on one tick at a time (their
+    rows), `mjchain.metrics.final_figures` on each run's last tick."""
+    t = np.arange(fig.V.shape[0], dtype=np.int64) * fig.dt
+    settle = fig.analysis[0]
+    geometry = np.array([wheel_geometry(s) for s, _ in runs])  # (m, m, rad/s) per run
+    figures: list[dict[str, Any]] = [{} for _ in runs]
+    for e in np.unique(fig.end[fig.end >= 0]).tolist():
+        idx = np.flatnonzero(fig.end == e)
+        cut = (slice(None, e + 1), idx)
+        block = Ticks(
+            t[: e + 1], *(a[cut].T for a in (fig.V, fig.rate, fig.dev, fig.v, fig.omega)),
+            fig.vr[: e + 1], fig.err[cut].T,
+        )  # fmt: skip
+        saturated = [
+            float(t[j]) if mode == "mujoco" and j >= 0 else None for j in fig.last_sat[idx]
+        ]
+        fit_from = np.array([fit_after(settle, s) for s in saturated])
+        block_figures = tracking_figures(block, *fig.analysis, fit_from)
+        block_figures.update(motion_figures(block, settle, *geometry[idx].T))
+        for j, i in enumerate(idx.tolist()):
+            figures[i] = {k: v[j] for k, v in block_figures.items()}
+            figures[i].update(final_figures(*fig.final[i].tolist()))
+            figures[i]["saturated_ticks"] = int(fig.sat[i]) if mode == "mujoco" else None
     out = []
-    V, gap = fig.V, fig.gap
-    settle, (rate_thr, peak_thr) = fig.fit_settle, fig.thresholds
-    for i in range(len(runs)):
+    for i, f in enumerate(figures):
         e = int(fig.end[i])
-        row: dict[str, Any] = {
-            "status": fig.status[i],
-            "end_time": float(t[max(e, 0)]),
-            "message": fig.message[i],
-        }
-        if e < 0:
-            out.append(row)
-            continue
-        xf, yf, thf, xr, yr, thr = fig.final[i].tolist()
-        fit_from = fig.fit_settle
-        if mode == "mujoco" and fig.last_sat[i] >= 0:
-            fit_from = max(fit_from, float(t[fig.last_sat[i]]) + 1.0)
-        decay = decay_rate(t[: e + 1], V[: e + 1, i], fit_from, float(t[e]))
-        tt, rate, dev = t[: e + 1], fig.rate[: e + 1, i], fig.dev[: e + 1, i]
-        row.update(
-            final_position_error=_none(math.hypot(xf - xr, yf - yr)),
-            final_heading_error=_none(wrap_angle(thf - thr)) if math.isfinite(thf) else None,
-            final_x=_none(xf),
-            final_y=_none(yf),
-            final_theta=_none(wrap_angle(thf)) if math.isfinite(thf) else None,
-            lyapunov_initial=_none(V[0, i]),
-            lyapunov_final=_none(V[e, i]),
-            decay_rate=decay,
-            final_speed_gap=mean_speed_gap(tt, gap[: e + 1, i]),
-            peaking_onset=onset_after(tt, rate, settle, rate_thr),
-            control_spike_onset=onset_after(tt, dev, settle, peak_thr),
-            max_control_deviation=max_after(tt, dev, settle),
-            max_oscillator_rate=max_after(tt, rate, settle),
-            saturated_ticks=int(fig.sat[i]) if mode == "mujoco" else None,
-            rms_position_error=_rms(fig.err2[i], int(np.sum(tt >= settle)) - int(fig.nerr_bad[i])),
-            max_speed=_none(fig.max_v[i]),
-            max_turn_rate=_none(fig.max_w[i]),
-            control_effort=_none(fig.effort[i] * dt),
-            over_limit_ticks=int(fig.over[i]),
-        )
-        if fig.trace is not None:
-            row["trace"] = {"t": t[: e + 1]}
-            for c, name in enumerate(("x", "y", "theta")):
-                row["trace"][name] = fig.trace[c, : e + 1, i].copy()
+        row = {"status": fig.status[i], "end_time": float(t[max(e, 0)]), "message": fig.message[i]}
+        if e >= 0:
+            row.update({k: f[k] for k in FIGURES})
+            if fig.trace is not None:
+                row["trace"] = {"t": t[: e + 1]}
+                for c, name in enumerate(("x", "y", "theta")):
+                    row["trace"][name] = fig.trace[c, : e + 1, i].copy()
         out.append(row)
     return out

@@ -238,7 +238,7 @@ def test_batch_physics_reads_instability_per_run_and_keeps_the_rest_exact(tmp_pa
 
     monkeypatch.chdir(tmp_path)
 
-    from mjchain.batch import make_physics
+    from mjchain.physics import make_physics
     from mjchain.robot import DiffDriveRobot
 
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -268,10 +268,11 @@ def test_batch_physics_reads_instability_per_run_and_keeps_the_rest_exact(tmp_pa
         assert phys.qvel[j].tolist() == r.data.qvel.tolist()
 
 
-def test_mujoco_batch_rows_are_single_rows_over_10_s(tmp_path):
-    """Over a 10 s run (where batch and single run agree within 1e-6 m) every figure of a
-    mujoco row, the motion figures included, is the single run's: counts exactly, the rest
-    within 1e-8 relative (measured: 2e-10)."""
+def test_mujoco_batch_rows_are_single_rows(tmp_path):
+    """Every figure of a mujoco row, the motion figures included, is the single run's bit for
+    bit: the physics is (`mujoco.batch.Batch`), and the figures are made by the same
+    functions on the same per-tick values (`mjchain.metrics.tracking_figures`,
+    `motion_figures`, `final_figures`)."""
     path = write_sweep(
         tmp_path, "modes: [mujoco]\ngrid:\n  controller.k1: [0.2, 0.4]\nseeds: [1, 2]\n", 10.0
     )
@@ -280,9 +281,10 @@ def test_mujoco_batch_rows_are_single_rows_over_10_s(tmp_path):
     outcomes, _ = run_batch("mujoco", runs)
     for run, o in enumerate(outcomes):
         single = run_scenario(scenario_of(sweep, run), ("mujoco",)).summary()["modes"]["mujoco"]
-        _same_row(o, single, 1e-8)
-        assert o["over_limit_ticks"] == single["over_limit_ticks"], run
-        assert o["saturated_ticks"] == single["saturated_ticks"], run
+        want = flat_figures(single)
+        assert {k: o[k] for k in FLAT_FIGURES} == want, run
+    # (the decay fit starts after the last saturated tick: exercised)
+    assert any(o["saturated_ticks"] > 0 for o in outcomes)
 
 
 @pytest.mark.parametrize("mode", ["sampled", "mujoco"])

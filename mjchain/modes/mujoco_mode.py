@@ -40,7 +40,7 @@ from ..transform import unwrap_step
 from ..wheels import saturate, wheel_speeds
 from ..yamlsafe import MSG_FIELD, ScenarioError
 
-__all__ = ["NOISE_STREAM", "load_robot", "run"]
+__all__ = ["NOISE_STREAM", "CommandDelay", "load_robot", "run"]
 
 NOISE_STREAM = 1  # the pose-noise generator is default_rng([seed, NOISE_STREAM])
 # the MuJoCo warnings that end a run as unstable (MuJoCo resets the state when it raises them),
@@ -50,6 +50,29 @@ INSTABILITY_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_BADQVEL,
 )
+
+
+class CommandDelay:
+    """The wheel commands delayed by ``ticks`` control ticks (``latency_ticks``; zero until
+    the first arrives): ``delay(command)`` returns the command sent ``ticks`` ticks before. A
+    command is a pair of floats (a single run) or an (n, 2) array over the runs of a batch,
+    whose `keep` drops the rows of the runs that stopped. The one queue of both."""
+
+    __slots__ = ("queue",)
+
+    def __init__(self, ticks: int, zero) -> None:
+        self.queue = deque([zero] * ticks)
+
+    def __call__(self, command):
+        queue = self.queue
+        if not queue:
+            return command
+        queue.append(command)
+        return queue.popleft()
+
+    def keep(self, rows) -> None:
+        """Keep the runs ``rows`` (an index array) of each queued batch command."""
+        self.queue = deque(c[rows] for c in self.queue)
 
 
 def _unstable(robot: DiffDriveRobot) -> bool:
@@ -111,7 +134,8 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     # the noise of a block of ticks drawn at once: the same stream as 3 draws per tick
     flush_at = next_flush(-1, scenario.n_ticks)
     noise = iter(rng.standard_normal((flush_at + 1, 3)).tolist() if noisy else ())
-    pending: deque[tuple[float, float]] = deque([(0.0, 0.0)] * cfg.latency_ticks)
+    delay = CommandDelay(cfg.latency_ticks, (0.0, 0.0))
+    delayed = cfg.latency_ticks > 0
 
     warnings: list[str] = []
     mujoco.set_mju_user_warning(warnings.append)  # MuJoCo's warnings, not its log file
@@ -165,9 +189,8 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
                     noise = iter(rng.standard_normal((flush_at - k, 3)).tolist())
             if k == n:
                 break
-            if pending:
-                pending.append((wl, wr))
-                wl, wr = pending.popleft()
+            if delayed:
+                wl, wr = delay((wl, wr))
             set_wheel_speeds(wl, wr)
             step(nstep)
     except KeyboardInterrupt:
