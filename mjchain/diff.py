@@ -50,7 +50,7 @@ class ResultsError(MjchainError):
 
 
 NUMERICAL = ("mujoco", "numpy", "scipy")  # the libraries a run's numbers depend on
-# figures fitted by least squares (numpy.polyfit: LAPACK through OpenBLAS's CPU-specific kernels)
+# figures fitted by least squares over logarithms (`numpy.log` has CPU-specific SIMD kernels)
 FITTED = ("decay_rate",)
 
 
@@ -103,8 +103,9 @@ class Reproduction:
     Measured over OpenBLAS's Haswell, Sandybridge, Nehalem and Prescott kernels, numpy held to
     its baseline SIMD level, and an AVX-512 machine (docs/reproducibility.md):
 
-    - sampled and mujoco figures are bit-exact, but least-squares fits (`FITTED`), which go
-      through LAPACK, within relative ``fit_rtol``;
+    - sampled and mujoco figures are bit-exact, but least-squares fits (`FITTED`), fitted to
+      ``numpy.log`` of a series (whose SIMD kernel is chosen for the CPU), within relative
+      ``fit_rtol``;
     - the ideal mode's figures, and every comparison with it (``*_vs_ideal``), within
       ``solver_factor`` × (atol + rtol·|figure|) of the ideal run's solver tolerances, and its
       onsets within one control period: scipy's integrators sum their stages with ``numpy.dot``,
