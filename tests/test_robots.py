@@ -14,15 +14,15 @@ import yaml
 
 from mjchain.assets import DEFAULT_MODEL, bundled_robots
 from mjchain.cli import main
-from mjchain.robot import (
+from mjchain.conventions import (
     MSG_COUPLING,
     MSG_MISSING,
     MSG_MOTOR_JOINT,
     MSG_MOTOR_KIND,
     MSG_ROOT,
-    DiffDriveRobot,
     extra_wheels,
 )
+from mjchain.robot import DiffDriveRobot
 from mjchain.robots import spin, validate
 from mjchain.runner import run_scenario
 from mjchain.scenario import Scenario

@@ -224,7 +224,7 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
             "pose_noise": {"position": sigma_p, "heading": sigma_h},
             "latency_ticks": cfg.latency_ticks,
             "mujoco_warnings": warnings,
-            **({"disturbances": disturb.info()} if scenario.spec.disturbances else {}),  # 14
+            **({"disturbances": disturb.info()} if scenario.spec.disturbances else {}),
         },
         message=message,
         wall_time=time.perf_counter() - wall0,
