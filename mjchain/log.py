@@ -1,5 +1,9 @@
 """MCAP run logs: one ``run.mcap`` per run folder, viewable in Foxglove, read back exactly.
 
+One module on purpose (about 620 lines): the log format is its schemas, the writer and the
+reader, which share the tick layout and the non-finite encoding; split, each half would hold
+the other's rules.
+
 A log holds, in order (the topic table and how to view it: ``docs/log.md``):
 
 - the metadata record ``mjchain.run``: scenario text and sha256, seed, versions;
