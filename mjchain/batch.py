@@ -1,5 +1,9 @@
 """Batched engines: many runs of the ``sampled`` or ``mujoco`` mode advanced together (design §9).
 
+One module (about 640 lines): the batch's loop, how its runs share controller instances
+(`_groups`, `_Control`) and how its outcomes are made are one engine; the physics it steps is
+`mjchain.physics` and every figure is `mjchain.metrics`'.
+
 A batch is a list of runs ``(scenario, seed)`` that share the control period, the horizon, the
 reference, the analysis settings and (``mujoco``) the physics model, latency included
 (`batch_key`); they may differ in the controller (kind and gains), the start pose, the pose
