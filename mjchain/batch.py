@@ -46,6 +46,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import nullcontext
 from typing import Any
 
 import numpy as np
@@ -61,7 +62,7 @@ from .metrics import (
     runaway_message,
     tracking_figures,
 )
-from .physics import make_physics, state_spec
+from .physics import collect_warnings, make_physics, state_spec
 from .plugin import Controller, ControllerFailure, Pose, Robot
 from .references import ReferenceSample
 from .registry import dump_params
@@ -187,12 +188,14 @@ def run_batch(
         raise ValueError(f"runs of {len(keys)} different batch keys cannot run as one batch")
     wall0 = time.perf_counter()
     lanes = nthread if mode == "mujoco" and nthread > 1 and len(runs) >= 2 * nthread else 1
-    if lanes == 1:
-        with np.errstate(all="ignore"):
-            fig = _loop(mode, runs, nthread, progress, trace)
-        outcomes = _outcomes(runs, fig, mode)
-    else:
-        outcomes = _lanes(mode, runs, lanes, progress, trace)
+    # (instabilities are read per run from the warning counters; the messages are not kept)
+    with collect_warnings() if mode == "mujoco" else nullcontext():
+        if lanes == 1:
+            with np.errstate(all="ignore"):
+                fig = _loop(mode, runs, nthread, progress, trace)
+            outcomes = _outcomes(runs, fig, mode)
+        else:
+            outcomes = _lanes(mode, runs, lanes, progress, trace)
     return outcomes, time.perf_counter() - wall0
 
 

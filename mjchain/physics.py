@@ -8,9 +8,28 @@ batched run is its single run bit for bit. A GPU backend (MuJoCo Warp) would be 
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import numpy as np
 
-__all__ = ["BatchPhysics", "Physics", "make_physics", "state_spec"]
+__all__ = ["BatchPhysics", "Physics", "collect_warnings", "make_physics", "state_spec"]
+
+
+@contextmanager
+def collect_warnings() -> Iterator[list[str]]:
+    """MuJoCo's warning messages collected in a list for the duration, for a single run and a
+    batch alike: MuJoCo's default handler would append them to ``MUJOCO_LOG.TXT`` in the
+    working folder. The handler is MuJoCo's one process-wide callback; a `mujoco.batch.Batch`
+    takes the one installed when it is made (measured), so a batch is made inside."""
+    import mujoco
+
+    messages: list[str] = []
+    mujoco.set_mju_user_warning(messages.append)
+    try:
+        yield messages
+    finally:
+        mujoco.set_mju_user_warning(None)
 
 
 class Physics:

@@ -232,13 +232,13 @@ def test_robot_parameter_axes_batch_together_and_match_single_runs(tmp_path):
 def test_batch_physics_reads_instability_per_run_and_keeps_the_rest_exact(tmp_path, monkeypatch):
     """`make_physics` from the runs' whole states: a run whose velocity is absurd is flagged
     unstable (MuJoCo's bad-qvel warning) and only it; the runs kept after it go on exactly as
-    one MjData each stepped alone would. (MuJoCo's default warning handler appends to
-    MUJOCO_LOG.TXT in the working folder: the test runs in its own.)"""
+    one MjData each stepped alone would. MuJoCo's warning goes to `collect_warnings`, not to
+    its log file in the working folder."""
     import mujoco
 
     monkeypatch.chdir(tmp_path)
 
-    from mjchain.physics import make_physics
+    from mjchain.physics import collect_warnings, make_physics
     from mjchain.robot import DiffDriveRobot
 
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -252,10 +252,13 @@ def test_batch_physics_reads_instability_per_run_and_keeps_the_rest_exact(tmp_pa
     states = np.array(states)
     nv0 = 1 + robots[0].model.nq  # the qvel of a state row after time and qpos
     states[1, nv0] = 1e30
-    phys = make_physics([r.model for r in robots], states, 5, 1)
     ctrl = np.array([[3.0, -2.0], [1.0, 1.0], [-4.0, 2.5]])
-    phys.step(ctrl)
+    with collect_warnings() as messages:  # (around the batch's making: it takes the handler)
+        phys = make_physics([r.model for r in robots], states, 5, 1)
+        phys.step(ctrl)
     assert phys.unstable.tolist() == [False, True, False]
+    assert len(messages) == 1 and "QVEL" in messages[0], messages
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
     phys.keep(np.array([0, 2]))
     assert phys.unstable.tolist() == [False, False]
     for _ in range(3):

@@ -32,6 +32,7 @@ import numpy as np
 from ..assets import model_label
 from ..digital import digital_controller
 from ..disturbances import Schedule
+from ..physics import collect_warnings
 from ..plugin import ControllerFailure, Robot
 from ..result import CHANNELS, MUJOCO_CHANNELS, ModeResult, Recorder, Sink, empty_series, next_flush
 from ..robot import DEFAULT_MODEL, DiffDriveRobot
@@ -137,69 +138,68 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     delay = CommandDelay(cfg.latency_ticks, (0.0, 0.0))
     delayed = cfg.latency_ticks > 0
 
-    warnings: list[str] = []
-    mujoco.set_mju_user_warning(warnings.append)  # MuJoCo's warnings, not its log file
     rec = Recorder(CHANNELS + MUJOCO_CHANNELS, sink)
     status, message, t, saturated_ticks = "ok", "", 0.0, 0
     isfinite = math.isfinite
     append, tick, read = rec.append, ctrl.tick, robot.state
     set_wheel_speeds, step = robot.set_wheel_speeds, robot.step
-    try:
-        for k in range(n + 1):
-            t = k * dt
-            if k in disturb.events:  # kidnap, push, slip, before the state is read
-                disturb.fire_mujoco(k, robot)
-            x, y, yaw, roll, pitch, wl_meas, wr_meas, finite = read()
-            true_theta = unwrap_step(true_theta, yaw)
-            if noisy:
-                ex, ey, eh = next(noise)
-                xm, ym, yawm = x + sigma_p * ex, y + sigma_p * ey, yaw + sigma_h * eh
-            else:
-                xm, ym, yawm = x, y, yaw
-            theta_m = unwrap_step(theta_m, yawm)
-            row = tick(k, xm, ym, theta_m, (x, y, true_theta))  # recording the true pose
-            wl, wr = wheel_speeds(row[-2], row[-1], r, b)
-            sat = False
-            command = wl + wr + x + y
-            if finite and command - command == 0.0:  # every qpos, qvel, the pose and command
-                if not (-limit <= wl <= limit and -limit <= wr <= limit):
-                    wl, wr, sat = saturate(wl, wr, limit)
-                    saturated_ticks += 1
-                diverged = warnings and _unstable(robot)
-            else:
-                finite = isfinite(wl) and isfinite(wr) and isfinite(x) and isfinite(y)
-                if finite:
-                    wl, wr, sat = saturate(wl, wr, limit)
-                    saturated_ticks += sat
-                diverged = not finite or (warnings and _unstable(robot)) or not robot.is_finite()
-            # (a tuple concatenation: faster than unpacking into a new display)
-            append(row + (wl, wr, wl_meas, wr_meas, sat, roll, pitch, xm, ym, theta_m))  # noqa: RUF005
-            # MuJoCo reports an instability through the warning callback (the first time each
-            # counter moves)
-            if diverged:
-                status = "diverged"
-                why = "; ".join(warnings) if warnings else "non-finite state or command"
-                message = f"{why} at t = {t:.6g} s"
-                break
-            if k == flush_at:
-                flush_at = next_flush(k, n)
-                if not rec.flush():
+    with collect_warnings() as warnings:  # MuJoCo's warnings, not its log file
+        try:
+            for k in range(n + 1):
+                t = k * dt
+                if k in disturb.events:  # kidnap, push, slip, before the state is read
+                    disturb.fire_mujoco(k, robot)
+                x, y, yaw, roll, pitch, wl_meas, wr_meas, finite = read()
+                true_theta = unwrap_step(true_theta, yaw)
+                if noisy:
+                    ex, ey, eh = next(noise)
+                    xm, ym, yawm = x + sigma_p * ex, y + sigma_p * ey, yaw + sigma_h * eh
+                else:
+                    xm, ym, yawm = x, y, yaw
+                theta_m = unwrap_step(theta_m, yawm)
+                row = tick(k, xm, ym, theta_m, (x, y, true_theta))  # recording the true pose
+                wl, wr = wheel_speeds(row[-2], row[-1], r, b)
+                sat = False
+                command = wl + wr + x + y
+                if finite and command - command == 0.0:  # every qpos, qvel, the pose and command
+                    if not (-limit <= wl <= limit and -limit <= wr <= limit):
+                        wl, wr, sat = saturate(wl, wr, limit)
+                        saturated_ticks += 1
+                    diverged = warnings and _unstable(robot)
+                else:
+                    finite = isfinite(wl) and isfinite(wr) and isfinite(x) and isfinite(y)
+                    if finite:
+                        wl, wr, sat = saturate(wl, wr, limit)
+                        saturated_ticks += sat
+                    diverged = (
+                        not finite or (warnings and _unstable(robot)) or not robot.is_finite()
+                    )
+                # (a tuple concatenation: faster than unpacking into a new display)
+                append(row + (wl, wr, wl_meas, wr_meas, sat, roll, pitch, xm, ym, theta_m))  # noqa: RUF005
+                # MuJoCo reports an instability through the warning callback (the first time each
+                # counter moves)
+                if diverged:
+                    status = "diverged"
+                    why = "; ".join(warnings) if warnings else "non-finite state or command"
+                    message = f"{why} at t = {t:.6g} s"
                     break
-                if noisy:  # the ticks up to the next flush
-                    noise = iter(rng.standard_normal((flush_at - k, 3)).tolist())
-            if k == n:
-                break
-            if delayed:
-                wl, wr = delay((wl, wr))
-            set_wheel_speeds(wl, wr)
-            step(nstep)
-    except KeyboardInterrupt:
-        status, message = "interrupted", f"interrupted at t = {t:.6g} s"
-    except ControllerFailure as exc:  # the series ends at the last tick before it
-        status, message = "error", str(exc)
-        t = max(t - dt, 0.0)
-    finally:
-        mujoco.set_mju_user_warning(None)
+                if k == flush_at:
+                    flush_at = next_flush(k, n)
+                    if not rec.flush():
+                        break
+                    if noisy:  # the ticks up to the next flush
+                        noise = iter(rng.standard_normal((flush_at - k, 3)).tolist())
+                if k == n:
+                    break
+                if delayed:
+                    wl, wr = delay((wl, wr))
+                set_wheel_speeds(wl, wr)
+                step(nstep)
+        except KeyboardInterrupt:
+            status, message = "interrupted", f"interrupted at t = {t:.6g} s"
+        except ControllerFailure as exc:  # the series ends at the last tick before it
+            status, message = "error", str(exc)
+            t = max(t - dt, 0.0)
     series = rec.series()
     if rec.stopped:  # the sink ended the run at a tick of its last block
         t = float(series["t"][-1])
