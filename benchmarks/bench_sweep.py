@@ -4,7 +4,9 @@
 
 - sampled: a 1,000-run sweep of Fig. 2 (30 s, 100 Hz; the runs start from a 40 × 25 grid of
   poses) against the single sampled mode (median mode time of 10 singles, measured between
-  the sweep's repetitions): per-run throughput ratio, target ≥ 15×;
+  the sweep's repetitions): per-run throughput ratio, target ≥ 15×; and the same in CPU time
+  (the sweep's chunk against whole single runs with their figures), the ratio the shared
+  machine's load moves least;
 - mujoco: a 256-run sweep of the Fig. 2 full setting (noise seeds 0–255, cut to 10 s) on
   ``--threads`` threads, against the open-loop batch physics limit of the same 256 robots on
   the same threads (one `mujoco.rollout` call, constant controls), target ≥ 0.85×, and
@@ -65,17 +67,35 @@ def batch_time(path: Path, out: Path, mode: str, **kw) -> tuple[float, dict]:
 
 
 def bench_sampled(tmp: Path, reps: int) -> dict:
+    """The 1,000-run sweep against single runs, interleaved repetition by repetition: in wall
+    time (the sweep's own batch time against the single mode's), and in CPU time of this
+    process (the sweep's one chunk, `mjchain.sweep.run_chunk` as a worker runs it, against
+    whole single runs with their figures, `run_scenario(...).summary()`), which the other jobs
+    on a shared machine move far less than wall time."""
     from mjchain.modes import get_mode
+    from mjchain.runner import run_scenario
     from mjchain.scenario import load_scenario
+    from mjchain.sweep import load_sweep, plan_chunks, run_chunk
 
     path = sweep_file(tmp, "sampled1000", FIG2, "modes: [sampled]\n" + grid_of_starts(40, 25))
     scenario = load_scenario(FIG2)
     single = get_mode("sampled")
-    singles, batches = [], []
+    sweep = load_sweep(path)
+    (chunk,) = plan_chunks(sweep, {(i, "sampled") for i in range(1000)})
+    runs = chunk.payload()
+    singles, batches, cpu_singles, cpu_batches = [], [], [], []
     for _ in range(reps):
         singles += [single(scenario).wall_time for _ in range(10 // reps + 1)]
         batches.append(batch_time(path, tmp / "o-sampled", "sampled")[0])
+        for _ in range(10 // reps + 1):
+            c0 = time.process_time()
+            run_scenario(scenario, ("sampled",)).summary()
+            cpu_singles.append(time.process_time() - c0)
+        c0 = time.process_time()
+        run_chunk("sampled", runs)
+        cpu_batches.append(time.process_time() - c0)
     s, b = statistics.median(singles), statistics.median(batches)
+    cs, cb = statistics.median(cpu_singles), statistics.median(cpu_batches)
     return {
         "single_mode_s": s,
         "batch_s": b,
@@ -83,6 +103,9 @@ def bench_sampled(tmp: Path, reps: int) -> dict:
         "us_per_run_tick": b / 1000 / (scenario.n_ticks + 1) * 1e6,
         "single_us_per_tick": s / (scenario.n_ticks + 1) * 1e6,
         "ratio": s / (b / 1000),
+        "cpu_single_run_s": cs,
+        "cpu_batch_s": cb,
+        "cpu_ratio": cs / (cb / 1000),
     }
 
 
@@ -191,6 +214,10 @@ def markdown(r: dict) -> str:
         f"batch {s['batch_s']:.2f} s ({s['us_per_run_tick']:.3f} µs per run and tick); single "
         f"{s['single_mode_s'] * 1e3:.1f} ms ({s['single_us_per_tick']:.2f} µs per tick) | "
         f"{s['ratio']:.1f}× | ≥ 15× | {ok(s['ratio'], 15)} |",
+        "| sampled, in CPU time: the sweep's chunk (`run_chunk`, 1,000 runs) vs whole single "
+        f"runs (`run_scenario(...).summary()`) | batch {s['cpu_batch_s']:.2f} CPU s; one run "
+        f"{s['cpu_single_run_s'] * 1e3:.1f} CPU ms (its figures included) | "
+        f"{s['cpu_ratio']:.1f}× | ≥ 15× | {ok(s['cpu_ratio'], 15)} |",
     ]
     for b in ("batch",):
         lines += [

@@ -321,9 +321,11 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
                     fig.last_sat[si] = k
                 bad_control = ~finite | phys.unstable
             else:
-                s_ = v + omega + x2d
-                bad_control = ~np.isfinite(s_)
-                if bad_control.any():
+                # (an x2d that is NaN counts as 0: a controller that does not record one)
+                if np.isfinite((v + omega + x2d).sum()):  # (finite: so is each term)
+                    bad_control = np.zeros(len(v), bool)
+                else:
+                    x2d = _zero_nan(x2d, len(v))
                     bad_control = ~(np.isfinite(v) & np.isfinite(omega) & np.isfinite(x2d))
             if failed is not None:  # a controller that raised: its runs end 'error'
                 bad_control = bad_control | failed
@@ -483,7 +485,9 @@ class _Control:
             except ControllerFailure as exc:
                 return self._fail_all(str(exc), len(x))
             v, w, V, rate = _full(v, w, V, rate, n=len(x))
-            return v, w, _zero_nan(x2d, len(x)), V, rate, u1, u2, None
+            if type(x2d) is float and x2d != x2d:  # (none recorded)
+                x2d = 0.0
+            return v, w, x2d, V, rate, u1, u2, None
         return self._grouped(t, x, y, theta, ref, cols)
 
     def _fail_all(self, why: str, m: int):

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from math import cos, sin
 from typing import Annotated, Literal, NamedTuple
 
+import numpy as np
 from pydantic import Field, computed_field, field_validator
 
 from .params import NonNegReal, ParamsModel, PositiveReal, Real
@@ -103,10 +104,10 @@ def control_law(x1e, x2e, x3e, x2r, u1r, u2r, x2d, gains: Gains) -> ControlOutpu
     z = 2.0 * x3e - x1e * x2e - 2.0 * x2r * x1e
     if isinstance(W, float):
         rate = k3 * z / W if W != 0.0 else 0.0
-    else:  # numpy arrays: evaluate where W != 0
-        import numpy as np
-
-        rate = np.divide(k3 * z, W, out=np.zeros_like(z * W), where=W != 0)
+    else:  # numpy arrays (a batch's runs): 0 where W = 0
+        rate = k3 * z / W
+        if not W.all():
+            rate = np.where(W != 0, rate, 0.0)
     x2d_dot = -k1 * x2d + rate * x1e
     u1 = u1r - k1 * x1e - rate * x2d
     u2 = u2r + x2d_dot - k2 * e2
@@ -274,8 +275,6 @@ class _Universal:
         """``x2d(0)`` by the rule, elementwise (floats each) for arrays."""
         if isinstance(x1e, float):
             return self.law.initial_x2d(x1e, x2e, x3e)
-        import numpy as np
-
         law, n = self.law, len(x1e)
 
         def at(v, i):
