@@ -1,4 +1,4 @@
-"""Reduce time series to the summary's figures (pure functions of arrays).
+"""Reduce time series to the summary's figures (pure functions of arrays; design §10).
 
 The same functions serve a live run and a run read back from its MCAP log, so that
 ``mjchain compare`` recomputes the summary from the log alone.
