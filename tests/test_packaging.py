@@ -172,3 +172,60 @@ def test_schema_and_validate_import_neither_mujoco_nor_mcap():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"
+
+
+def import_cycles(package: Path) -> list[tuple[str, ...]]:
+    """The module-level import cycles among a package's modules (imports inside functions
+    and ``if TYPE_CHECKING:`` blocks do not run at import, so they are not counted)."""
+    import ast
+
+    mods = {}
+    for f in package.rglob("*.py"):
+        parts = f.relative_to(package.parent).with_suffix("").parts
+        mods[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = f
+    graph: dict[str, set[str]] = {}
+    for name, f in mods.items():
+        pkg = name if f.name == "__init__.py" else name.rpartition(".")[0]
+        deps = set()
+        for node in ast.parse(f.read_text()).body:
+            if isinstance(node, ast.ImportFrom):
+                base = pkg.split(".")[: len(pkg.split(".")) - max(node.level - 1, 0)]
+                target = ".".join([*base, node.module] if node.module else base)
+                if not node.level:
+                    target = node.module or ""
+                for alias in node.names:  # a submodule, or a name of the module itself
+                    sub = f"{target}.{alias.name}"
+                    deps.add(sub if sub in mods else target)
+            elif isinstance(node, ast.Import):
+                deps.update(a.name for a in node.names)
+        graph[name] = {d for d in deps if d in mods and d != name}
+    cycles: set[tuple[str, ...]] = set()
+
+    def walk(stack: list[str]) -> None:
+        for nxt in graph[stack[-1]]:
+            if nxt in stack:
+                c = stack[stack.index(nxt) :]
+                i = c.index(min(c))
+                cycles.add(tuple(c[i:] + c[:i]))
+            else:
+                walk([*stack, nxt])
+
+    for m in graph:
+        walk([m])
+    return sorted(cycles)
+
+
+def test_no_import_cycle(tmp_path):
+    """No module of mjchain imports, at import time, one that imports it back (the check
+    finds a planted cycle)."""
+    planted = tmp_path / "pkg"
+    (planted / "sub").mkdir(parents=True)
+    (planted / "__init__.py").write_text("from .a import x\n")
+    (planted / "a.py").write_text("from .sub.b import y\nx = 1\n")
+    (planted / "sub" / "__init__.py").write_text("")
+    (planted / "sub" / "b.py").write_text(
+        "from .. import a\ny = 2\n\ndef f():\n    from ..c import z\n"
+    )
+    (planted / "c.py").write_text("from .sub import b\nz = 3\n")
+    assert import_cycles(planted) == [("pkg.a", "pkg.sub.b")]
+    assert import_cycles(ROOT / "mjchain") == []
