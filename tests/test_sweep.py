@@ -232,13 +232,13 @@ def test_robot_parameter_axes_batch_together_and_match_single_runs(tmp_path):
 def test_batch_physics_reads_instability_per_run_and_keeps_the_rest_exact(tmp_path, monkeypatch):
     """`make_physics` from the runs' whole states: a run whose velocity is absurd is flagged
     unstable (MuJoCo's bad-qvel warning) and only it; the runs kept after it go on exactly as
-    one MjData each stepped alone would. (MuJoCo's default warning handler appends to
-    MUJOCO_LOG.TXT in the working folder: the test runs in its own.)"""
+    one MjData each stepped alone would. MuJoCo's warning goes to `collect_warnings`, not to
+    its log file in the working folder."""
     import mujoco
 
     monkeypatch.chdir(tmp_path)
 
-    from mjchain.batch import make_physics
+    from mjchain.physics import collect_warnings, make_physics
     from mjchain.robot import DiffDriveRobot
 
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -252,10 +252,13 @@ def test_batch_physics_reads_instability_per_run_and_keeps_the_rest_exact(tmp_pa
     states = np.array(states)
     nv0 = 1 + robots[0].model.nq  # the qvel of a state row after time and qpos
     states[1, nv0] = 1e30
-    phys = make_physics([r.model for r in robots], states, 5, 1)
     ctrl = np.array([[3.0, -2.0], [1.0, 1.0], [-4.0, 2.5]])
-    phys.step(ctrl)
+    with collect_warnings() as messages:  # (around the batch's making: it takes the handler)
+        phys = make_physics([r.model for r in robots], states, 5, 1)
+        phys.step(ctrl)
     assert phys.unstable.tolist() == [False, True, False]
+    assert len(messages) == 1 and "QVEL" in messages[0], messages
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
     phys.keep(np.array([0, 2]))
     assert phys.unstable.tolist() == [False, False]
     for _ in range(3):
@@ -268,10 +271,11 @@ def test_batch_physics_reads_instability_per_run_and_keeps_the_rest_exact(tmp_pa
         assert phys.qvel[j].tolist() == r.data.qvel.tolist()
 
 
-def test_mujoco_batch_rows_are_single_rows_over_10_s(tmp_path):
-    """Over a 10 s run (where batch and single run agree within 1e-6 m) every figure of a
-    mujoco row, the motion figures included, is the single run's: counts exactly, the rest
-    within 1e-8 relative (measured: 2e-10)."""
+def test_mujoco_batch_rows_are_single_rows(tmp_path):
+    """Every figure of a mujoco row, the motion figures included, is the single run's bit for
+    bit: the physics is (`mujoco.batch.Batch`), and the figures are made by the same
+    functions on the same per-tick values (`mjchain.metrics.tracking_figures`,
+    `motion_figures`, `final_figures`)."""
     path = write_sweep(
         tmp_path, "modes: [mujoco]\ngrid:\n  controller.k1: [0.2, 0.4]\nseeds: [1, 2]\n", 10.0
     )
@@ -280,9 +284,10 @@ def test_mujoco_batch_rows_are_single_rows_over_10_s(tmp_path):
     outcomes, _ = run_batch("mujoco", runs)
     for run, o in enumerate(outcomes):
         single = run_scenario(scenario_of(sweep, run), ("mujoco",)).summary["modes"]["mujoco"]
-        _same_row(o, single, 1e-8)
-        assert o["over_limit_ticks"] == single["over_limit_ticks"], run
-        assert o["saturated_ticks"] == single["saturated_ticks"], run
+        want = flat_figures(single)
+        assert {k: o[k] for k in FLAT_FIGURES} == want, run
+    # (the decay fit starts after the last saturated tick: exercised)
+    assert any(o["saturated_ticks"] > 0 for o in outcomes)
 
 
 @pytest.mark.parametrize("mode", ["sampled", "mujoco"])
