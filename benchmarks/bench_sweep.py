@@ -70,7 +70,7 @@ def bench_sampled(tmp: Path, reps: int) -> dict:
     """The 1,000-run sweep against single runs, interleaved repetition by repetition: in wall
     time (the sweep's own batch time against the single mode's), and in CPU time of this
     process (the sweep's one chunk, `mjchain.sweep.run_chunk` as a worker runs it, against
-    whole single runs with their figures, `run_scenario(...).summary()`), which the other jobs
+    whole single runs with their figures, `run_scenario(...)`), which the other jobs
     on a shared machine move far less than wall time."""
     from mjchain.modes import get_mode
     from mjchain.runner import run_scenario
@@ -89,7 +89,7 @@ def bench_sampled(tmp: Path, reps: int) -> dict:
         batches.append(batch_time(path, tmp / "o-sampled", "sampled")[0])
         for _ in range(10 // reps + 1):
             c0 = time.process_time()
-            run_scenario(scenario, ("sampled",)).summary()
+            run_scenario(scenario, ("sampled",))  # the run and its summary's figures
             cpu_singles.append(time.process_time() - c0)
         c0 = time.process_time()
         run_chunk("sampled", runs)
@@ -215,7 +215,7 @@ def markdown(r: dict) -> str:
         f"{s['single_mode_s'] * 1e3:.1f} ms ({s['single_us_per_tick']:.2f} µs per tick) | "
         f"{s['ratio']:.1f}× | ≥ 15× | {ok(s['ratio'], 15)} |",
         "| sampled, in CPU time: the sweep's chunk (`run_chunk`, 1,000 runs) vs whole single "
-        f"runs (`run_scenario(...).summary()`) | batch {s['cpu_batch_s']:.2f} CPU s; one run "
+        f"runs (`run_scenario(...)`) | batch {s['cpu_batch_s']:.2f} CPU s; one run "
         f"{s['cpu_single_run_s'] * 1e3:.1f} CPU ms (its figures included) | "
         f"{s['cpu_ratio']:.1f}× | ≥ 15× | {ok(s['cpu_ratio'], 15)} |",
     ]

@@ -1,4 +1,4 @@
-"""MCAP run logs: content, exact round trip, compare, truncation, interruption."""
+"""MCAP run logs: content, exact round trip, verify, truncation, interruption."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PAPER, ROOT, bench_data, signal_when
+from conftest import PAPER, ROOT, leaderboard_data, signal_when
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from mcap.reader import make_reader
@@ -61,7 +61,8 @@ def strict_json(data: bytes):
 def run(tmp_path_factory):
     """A short ideal + sampled run written by `execute`: (RunResult, summary, run folder)."""
     out = tmp_path_factory.mktemp("runs") / "short"
-    result, summary = execute(short_scenario(), ("ideal", "sampled"), out)
+    result = execute(short_scenario(), ("ideal", "sampled"), out)
+    summary = result.summary
     return result, summary, out
 
 
@@ -252,27 +253,37 @@ def test_logged_series_equal_the_live_series_exactly(run):
         assert logged.mode_info[m]["end_time"] == r.end_time
 
 
-def test_compare_recomputes_the_summary_from_the_log_alone(run, capsys):
+def test_verify_recomputes_the_summary_from_the_log_alone(run, capsys):
     _, _, out = run
     on_disk = json.loads((out / "summary.json").read_text())
     recomputed = read_run(out / LOG_NAME).recompute_summary()
     assert json.loads(json.dumps(recomputed)) == on_disk  # exactly, wall times included
     assert diff_summaries(on_disk, recomputed) == []
+    capsys.readouterr()
+    assert main(["verify", str(out / LOG_NAME)]) == 0
+    verified = capsys.readouterr()
+    assert "matches the summary stored in the log" in verified.out and verified.err == ""
+    assert main(["verify", str(out), "--summary", str(out / "summary.json")]) == 0
+    # `mjchain compare`, the deprecated name: the same command, and a note on stderr
+    capsys.readouterr()
     assert main(["compare", str(out / LOG_NAME)]) == 0
-    assert "matches the summary stored in the log" in capsys.readouterr().out
-    assert main(["compare", str(out), "--summary", str(out / "summary.json")]) == 0
+    compared = capsys.readouterr()
+    assert compared.out == verified.out
+    assert compared.err == "mjchain: note: `mjchain compare` is deprecated; use `mjchain verify`\n"
+    assert main(["--help"]) == 0
+    assert "compare" not in capsys.readouterr().out  # not listed
 
 
-def test_compare_reports_a_difference(run, tmp_path, capsys):
+def test_verify_reports_a_difference(run, tmp_path, capsys):
     result, summary, _ = run
     bad = json.loads(json.dumps(summary))
     bad["modes"]["sampled"]["final_position_error"] *= 1 + 1e-15
     bad["modes"]["ideal"]["wall_time"] += 1.0  # ignored
     path = write_log(tmp_path / LOG_NAME, result.scenario, result.results, bad)
-    assert main(["compare", str(path)]) == 1
+    assert main(["verify", str(path)]) == 1
     text = capsys.readouterr().out
     assert "modes.sampled.final_position_error" in text and "wall_time" not in text
-    assert main(["compare", str(tmp_path / "missing.mcap")]) == 2
+    assert main(["verify", str(tmp_path / "missing.mcap")]) == 2
 
 
 SPECIAL = [np.nan, np.inf, -np.inf, -0.0, 0.0, 5e-324, 1.7976931348623157e308, 1e-300, -123.456]
@@ -449,7 +460,7 @@ def test_signal_while_logging_stops_the_run_before_the_next_mode(tmp_path, monke
         add_mode(self, result)
 
     monkeypatch.setattr(RunLog, "add_mode", add_mode_and_signal)
-    run, _ = execute(short_scenario(), ("ideal", "sampled"), tmp_path / "r")
+    run = execute(short_scenario(), ("ideal", "sampled"), tmp_path / "r")
     assert run.interrupted
     assert run.results["ideal"].status == "ok" and run.results["sampled"].status == "interrupted"
     logged = read_run(tmp_path / "r" / LOG_NAME)
@@ -516,7 +527,7 @@ def test_not_a_log(tmp_path, capsys):
         w.finish()
     with pytest.raises(LogError, match=r"log format 'mjchain-log/1', expected 'mjchain-log/2'"):
         read_run(tmp_path / "old.mcap")
-    assert main(["compare", str(tmp_path / "old.mcap")]) == 2
+    assert main(["verify", str(tmp_path / "old.mcap")]) == 2
     err = capsys.readouterr().err
     assert "old.mcap: log format" in err and "Traceback" not in err
 
@@ -537,7 +548,8 @@ def test_diff_summaries():
 
 
 def test_mujoco_mode_is_logged_with_its_wheels(tmp_path):
-    result, summary = execute(short_scenario(duration=1.0), ("mujoco",), tmp_path / "m")
+    result = execute(short_scenario(duration=1.0), ("mujoco",), tmp_path / "m")
+    summary = result.summary
     r = result.results["mujoco"]
     logged = read_run(tmp_path / "m" / LOG_NAME)
     ticks = [strict_json(m.data) for m in iter_messages(tmp_path / "m" / LOG_NAME)]
@@ -558,7 +570,7 @@ def test_mujoco_mode_is_logged_with_its_wheels(tmp_path):
 def _round_trip(scenario: Scenario, out: Path) -> tuple[dict, object]:
     """Run ``scenario`` in every mode; the log's series equal the live ones bit for bit and
     the summary recomputed from the log alone equals ``summary.json`` exactly."""
-    result, _ = execute(scenario, ("ideal", "sampled", "mujoco"), out)
+    result = execute(scenario, ("ideal", "sampled", "mujoco"), out)
     summary = json.loads((out / "summary.json").read_text())
     logged = read_run(out / LOG_NAME)
     for m, r in result.results.items():
@@ -570,7 +582,7 @@ def _round_trip(scenario: Scenario, out: Path) -> tuple[dict, object]:
             assert np.array_equal(back, live), c
     assert json.loads(json.dumps(logged.recompute_summary())) == summary
     assert diff_summaries(summary, logged.recompute_summary()) == []
-    assert main(["compare", str(out / LOG_NAME)]) == 0
+    assert main(["verify", str(out / LOG_NAME)]) == 0
     assert validate_messages(out / LOG_NAME) > 0  # NaN channels, disturbances: still the schema
     return summary, logged
 
@@ -578,7 +590,7 @@ def _round_trip(scenario: Scenario, out: Path) -> tuple[dict, object]:
 def test_a_baseline_run_round_trips_with_its_switches(tmp_path):
     """A switching baseline on the stop-and-go reference: its NaN universal-only channels, its
     switch events and motion figures come back from the log alone."""
-    data = {**bench_data("stop-and-go", "switching"), "duration": 10.0}
+    data = {**leaderboard_data("stop-and-go", "switching"), "duration": 10.0}
     summary, logged = _round_trip(Scenario.from_data(data, None, "s.yaml"), tmp_path / "b")
     for m in ("ideal", "sampled", "mujoco"):
         entry = summary["modes"][m]
@@ -592,7 +604,7 @@ def test_a_baseline_run_round_trips_with_its_switches(tmp_path):
 def test_a_disturbed_run_round_trips_with_its_disturbance_figures(tmp_path):
     """A kidnap, a push and a slip: what each mode applied (its logged info) and the
     per-disturbance figures come back from the log alone."""
-    data = {**bench_data("kidnap", "kanayama"), "duration": 6.0}
+    data = {**leaderboard_data("kidnap", "kanayama"), "duration": 6.0}
     data["disturbances"] = [
         {**data["disturbances"][0], "at": 2.0},
         {"kind": "push", "at": 3.0, "duration": 0.2, "force": {"x": 0.0, "y": 80.0}},

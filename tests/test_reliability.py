@@ -251,7 +251,7 @@ def test_the_diverging_scenario_diverges_in_every_mode(tmp_path, capsys):
         err = np.hypot(ts.x - ts.xr, ts.y - ts.yr)
         assert err[-1] > DIVERGE_FACTOR * err[0] >= np.max(err[:-1])
     assert finalized_messages(out / LOG_NAME)
-    assert main(["compare", str(out)]) == 0
+    assert main(["verify", str(out)]) == 0
     assert "matches" in capsys.readouterr().out
 
 
@@ -292,7 +292,7 @@ RUNAWAY = dict(duration=50.0, mujoco="{latency_ticks: 1}")  # Fig. 1, one tick o
 
 @pytest.fixture(scope="module")
 def runaway_run():
-    return run_scenario(variant("fig1-line-kexp", **RUNAWAY), ["mujoco"]).summary()["modes"]
+    return run_scenario(variant("fig1-line-kexp", **RUNAWAY), ["mujoco"]).summary["modes"]
 
 
 def test_a_runaway_after_peaking_is_diverged_not_ok(runaway_run):
@@ -307,7 +307,7 @@ def test_a_runaway_after_peaking_is_diverged_not_ok(runaway_run):
     off = Scenario.from_text(
         s.text.replace("peak_threshold: 1.0", "peak_threshold: 1.0\n  diverge_error: null"), s.path
     )
-    assert run_scenario(off, ["mujoco"]).summary()["modes"]["mujoco"]["status"] == "ok"
+    assert run_scenario(off, ["mujoco"]).summary["modes"]["mujoco"]["status"] == "ok"
 
 
 @exact
