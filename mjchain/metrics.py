@@ -1,7 +1,7 @@
 """Reduce time series to the summary's figures (pure functions of arrays; design §10).
 
 The same functions serve a live run and a run read back from its MCAP log, so that
-``mjchain compare`` recomputes the summary from the log alone.
+``mjchain verify`` recomputes the summary from the log alone.
 
 Non-finite samples (a diverged run's last rows) never reach the summary as NaN or infinity,
 which strict JSON cannot hold: maxima, RMS values and exceedance times are taken over the finite

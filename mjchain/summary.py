@@ -1,6 +1,6 @@
 """A run's ``summary.json``: its figures, from the scenario and the modes' results.
 
-`build_summary` is shared by the run (`mjchain.runner`) and by ``mjchain compare``, which
+`build_summary` is shared by the run (`mjchain.runner`) and by ``mjchain verify``, which
 recomputes it from the log alone (`mjchain.log.LoggedRun.recompute_summary`).
 """
 
@@ -134,7 +134,8 @@ def flat_figures(mode_summary: dict[str, Any]) -> dict[str, Any]:
 
 
 def scenario_extras(scenario) -> dict[str, Any]:
-    """The summary's top-level ``disturbances`` and ``benchmark`` entries, where present."""
+    """The summary's top-level ``disturbances`` and ``benchmark`` entries, where present
+    (``benchmark``: the leaderboard cell, under its name in the summary format)."""
     out: dict[str, Any] = {}
     if scenario.spec.disturbances:
         out["disturbances"] = [d.model_dump() for d in scenario.spec.disturbances]
@@ -173,7 +174,7 @@ def build_summary(scenario, results: dict[str, ModeResult]) -> dict[str, Any]:
         "warnings": list(scenario.warnings),
         "modes": modes,
     }
-    out.update(scenario_extras(scenario))  # disturbances, benchmark cell
+    out.update(scenario_extras(scenario))  # disturbances, the leaderboard cell (key "benchmark")
     comparison = {}
     for other in ("sampled", "ideal"):
         if "mujoco" in results and other in results:

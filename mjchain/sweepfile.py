@@ -61,7 +61,7 @@ class SweepFile(StrictModel):
     name: Annotated[str, Field(strict=True, pattern=r"^[a-z0-9_-]+$", max_length=100)]
     description: Annotated[str, Field(strict=True)] = ""
     base: Annotated[str, Field(strict=True, min_length=1)] = Field(
-        description="a scenario file, relative to the sweep file; or a benchmark file's "
+        description="a scenario file, relative to the sweep file; or a leaderboard file's "
         "task with one of its controllers, FILE#TASK/CONTROLLER (`mjchain.studies.leaderboard`)"
     )
     modes: (
@@ -168,7 +168,7 @@ def load_sweep(path: Path | str) -> Sweep:
     base_file, _, cell = spec.base.partition("#")
     base_path = (path.parent / base_file).resolve()
     try:
-        if cell:  # a benchmark's task with one of its controllers
+        if cell:  # a leaderboard task with one of its controllers
             from .studies.leaderboard import LeaderboardError, leaderboard_scenario
 
             task, _, controller = cell.partition("/")
