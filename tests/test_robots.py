@@ -14,15 +14,15 @@ import yaml
 
 from mjchain.assets import DEFAULT_MODEL, bundled_robots
 from mjchain.cli import main
-from mjchain.robot import (
+from mjchain.conventions import (
     MSG_COUPLING,
     MSG_MISSING,
     MSG_MOTOR_JOINT,
     MSG_MOTOR_KIND,
     MSG_ROOT,
-    DiffDriveRobot,
     extra_wheels,
 )
+from mjchain.robot import DiffDriveRobot
 from mjchain.robots import spin, validate
 from mjchain.runner import run_scenario
 from mjchain.scenario import Scenario
@@ -368,7 +368,7 @@ def test_the_validation_circle_ends_ok_on_every_robot_in_all_three_modes(
     robot, speed, radius, low, high
 ):
     scenario = _circle_on(robot, speed, radius)
-    summary = run_scenario(scenario).summary()
+    summary = run_scenario(scenario).summary
     assert {m: v["status"] for m, v in summary["modes"].items()} == dict.fromkeys(
         ("ideal", "sampled", "mujoco"), "ok"
     )

@@ -141,7 +141,7 @@ def test_batched_poses_are_the_robots_state():
 def _compare(sweep, outcomes, mode, position_tol, until_onset, horizon, onset_tol):
     for run, o in enumerate(outcomes):
         single = run_scenario(scenario_of(sweep, run), (mode,))
-        summary = single.summary()["modes"][mode]
+        summary = single.summary["modes"][mode]
         series = single.results[mode].series
         assert o["status"] == summary["status"], run
         assert o["end_time"] == pytest.approx(summary["end_time"]), run
@@ -189,7 +189,7 @@ def test_sampled_batch_matches_single_runs(tmp_path):
     assert any(o["peaking_onset"] is not None for o in outcomes)
     _compare(sweep, outcomes, "sampled", 1e-9, True, 20.0, 0.01)
     for run, o in enumerate(outcomes):  # every figure of the row, the motion ones included
-        single = run_scenario(scenario_of(sweep, run), ("sampled",)).summary()["modes"]["sampled"]
+        single = run_scenario(scenario_of(sweep, run), ("sampled",)).summary["modes"]["sampled"]
         if o["peaking_onset"] is None:
             _same_row(o, single, 1e-9)
         else:  # (after the onset the two paths part: chaotic)
@@ -232,13 +232,13 @@ def test_robot_parameter_axes_batch_together_and_match_single_runs(tmp_path):
 def test_batch_physics_reads_instability_per_run_and_keeps_the_rest_exact(tmp_path, monkeypatch):
     """`make_physics` from the runs' whole states: a run whose velocity is absurd is flagged
     unstable (MuJoCo's bad-qvel warning) and only it; the runs kept after it go on exactly as
-    one MjData each stepped alone would. (MuJoCo's default warning handler appends to
-    MUJOCO_LOG.TXT in the working folder: the test runs in its own.)"""
+    one MjData each stepped alone would. MuJoCo's warning goes to `collect_warnings`, not to
+    its log file in the working folder."""
     import mujoco
 
     monkeypatch.chdir(tmp_path)
 
-    from mjchain.batch import make_physics
+    from mjchain.physics import collect_warnings, make_physics
     from mjchain.robot import DiffDriveRobot
 
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -252,10 +252,13 @@ def test_batch_physics_reads_instability_per_run_and_keeps_the_rest_exact(tmp_pa
     states = np.array(states)
     nv0 = 1 + robots[0].model.nq  # the qvel of a state row after time and qpos
     states[1, nv0] = 1e30
-    phys = make_physics([r.model for r in robots], states, 5, 1)
     ctrl = np.array([[3.0, -2.0], [1.0, 1.0], [-4.0, 2.5]])
-    phys.step(ctrl)
+    with collect_warnings() as messages:  # (around the batch's making: it takes the handler)
+        phys = make_physics([r.model for r in robots], states, 5, 1)
+        phys.step(ctrl)
     assert phys.unstable.tolist() == [False, True, False]
+    assert len(messages) == 1 and "QVEL" in messages[0], messages
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
     phys.keep(np.array([0, 2]))
     assert phys.unstable.tolist() == [False, False]
     for _ in range(3):
@@ -268,10 +271,11 @@ def test_batch_physics_reads_instability_per_run_and_keeps_the_rest_exact(tmp_pa
         assert phys.qvel[j].tolist() == r.data.qvel.tolist()
 
 
-def test_mujoco_batch_rows_are_single_rows_over_10_s(tmp_path):
-    """Over a 10 s run (where batch and single run agree within 1e-6 m) every figure of a
-    mujoco row, the motion figures included, is the single run's: counts exactly, the rest
-    within 1e-8 relative (measured: 2e-10)."""
+def test_mujoco_batch_rows_are_single_rows(tmp_path):
+    """Every figure of a mujoco row, the motion figures included, is the single run's bit for
+    bit: the physics is (`mujoco.batch.Batch`), and the figures are made by the same
+    functions on the same per-tick values (`mjchain.metrics.tracking_figures`,
+    `motion_figures`, `final_figures`)."""
     path = write_sweep(
         tmp_path, "modes: [mujoco]\ngrid:\n  controller.k1: [0.2, 0.4]\nseeds: [1, 2]\n", 10.0
     )
@@ -279,10 +283,11 @@ def test_mujoco_batch_rows_are_single_rows_over_10_s(tmp_path):
     runs = [(p.scenario, seed) for _, p, seed in sweep.runs()]
     outcomes, _ = run_batch("mujoco", runs)
     for run, o in enumerate(outcomes):
-        single = run_scenario(scenario_of(sweep, run), ("mujoco",)).summary()["modes"]["mujoco"]
-        _same_row(o, single, 1e-8)
-        assert o["over_limit_ticks"] == single["over_limit_ticks"], run
-        assert o["saturated_ticks"] == single["saturated_ticks"], run
+        single = run_scenario(scenario_of(sweep, run), ("mujoco",)).summary["modes"]["mujoco"]
+        want = flat_figures(single)
+        assert {k: o[k] for k in FLAT_FIGURES} == want, run
+    # (the decay fit starts after the last saturated tick: exercised)
+    assert any(o["saturated_ticks"] > 0 for o in outcomes)
 
 
 @pytest.mark.parametrize("mode", ["sampled", "mujoco"])
@@ -300,7 +305,7 @@ def test_runs_that_diverge_stop_as_their_single_runs_do(tmp_path, mode):
     outcomes, _ = run_batch(mode, [(p.scenario, 1) for p in sweep.points], nthread=2)
     statuses = set()
     for run, o in enumerate(outcomes):
-        single = run_scenario(scenario_of(sweep, run), (mode,)).summary()["modes"][mode]
+        single = run_scenario(scenario_of(sweep, run), (mode,)).summary["modes"][mode]
         assert (o["status"], o["end_time"]) == (single["status"], single["end_time"]), run
         if mode == "sampled":
             assert o["message"] == single.get("message", ""), run
@@ -412,7 +417,7 @@ def test_ideal_runs_go_one_per_worker_process_with_their_single_runs_figures(tmp
     res = run_sweep(sweep, tmp_path / "out", jobs=2, progress=False)
     assert [r["status"] for r in res.rows] == ["ok", "ok"]
     for run, row in enumerate(res.rows):
-        single = run_scenario(scenario_of(sweep, run), ("ideal",)).summary()["modes"]["ideal"]
+        single = run_scenario(scenario_of(sweep, run), ("ideal",)).summary["modes"]["ideal"]
         assert row["final_position_error"] == single["final_position_error"]
         assert row["max_oscillator_rate"] == single["max_oscillator_rate"]
 
@@ -455,7 +460,7 @@ def test_what_no_batched_engine_implements_is_refused_and_goes_as_single_runs(
     for a, b in zip(batched, single, strict=True):
         # in this process, the routed chunk is its single run exactly
         s_run = scenario_of(sweep, a["run"])
-        m = run_scenario(s_run, (a["mode"],)).summary()["modes"][a["mode"]]
+        m = run_scenario(s_run, (a["mode"],)).summary["modes"][a["mode"]]
         (o,), _ = run_chunk(a["mode"], [(sweep.points[0].scenario, a["seed"])])
         assert o["final_position_error"] == m["final_position_error"]
         assert o["saturated_ticks"] == m.get("saturated_ticks")
