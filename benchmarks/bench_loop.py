@@ -26,7 +26,9 @@ reports the best of them per control tick (other jobs only ever add time): the s
 whole loop, and the mujoco mode's cost beyond its physics (the run's CPU time less that of the
 same number of ``mj_step`` calls at constant wheel commands, the *physics limit* above). Prints
 each repetition, the medians over repetitions and the ratio this checkout / the other (the
-median of the repetitions' ratios, with their range): above 1 this checkout is slower.
+median of the repetitions' ratios, with their range), and the ratio of the best repetitions:
+above 1 this checkout is slower. On a shared machine a whole subprocess can run 30–60 % slow
+(another job on its core): the median of 15 or more repetitions and the best ratio hold.
 """
 
 from __future__ import annotations
@@ -138,9 +140,11 @@ def against(other: Path, scenario: Path, reps: int, runs: int, mujoco_runs: int)
         this = [f[key] for f in figures["this"]]
         other_ = [f[key] for f in figures["other"]]
         ratios = [a / b for a, b in zip(this, other_, strict=True)]
+        best, best_other = min(this), min(other_)
         print(f"{label:32s} this {statistics.median(this):6.2f}  other "
               f"{statistics.median(other_):6.2f} µs per tick  ratio this/other "
-              f"{statistics.median(ratios):.3f} ({min(ratios):.3f}–{max(ratios):.3f})")  # fmt: skip
+              f"{statistics.median(ratios):.3f} ({min(ratios):.3f}–{max(ratios):.3f}); "
+              f"best {best:.2f} / {best_other:.2f} = {best / best_other:.3f}")  # fmt: skip
     return 0
 
 
