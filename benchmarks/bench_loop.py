@@ -12,7 +12,7 @@ simulated seconds per wall second, its ratio to the physics limit, and the Pytho
 control tick beyond the physics. Wall-clock timings: run it on a quiet
 machine.
 
-    python benchmarks/bench_loop.py --against CHECKOUT [--reps 7] [--runs 20] [--mujoco-runs 5]
+    python benchmarks/bench_loop.py --against CHECKOUT [--reps 15] [--runs 20] [--mujoco-runs 7]
                                     [SCENARIO]
 
 *Against another checkout* (e.g. ``git worktree add ../base <commit>``): the single runs of the
@@ -23,8 +23,9 @@ relative to each checkout; default its ``scenarios/paper/fig2-circle-kexp.yaml``
 warm-up run of each mode, then times ``--runs`` sampled and ``--mujoco-runs`` mujoco runs in
 CPU time (`time.process_time`, which other jobs on the machine inflate less than wall time) and
 reports the best of them per control tick (other jobs only ever add time): the sampled mode's
-whole loop, and the mujoco mode's cost beyond its physics (the run's CPU time less that of the
-same number of ``mj_step`` calls at constant wheel commands, the *physics limit* above). Prints
+whole loop, and the mujoco mode's whole loop and its cost beyond its physics (the run's CPU time
+less that of the same number of ``mj_step`` calls at constant wheel commands, the *physics
+limit* above: a difference of two noisy figures, for information). Prints
 each repetition, the medians over repetitions and the ratio this checkout / the other (the
 median of the repetitions' ratios, with their range), and the ratio of the best repetitions:
 above 1 this checkout is slower. On a shared machine a whole subprocess can run 30–60 % slow
@@ -104,8 +105,8 @@ def worker(checkout: Path, scenario_path: Path, runs: int, mujoco_runs: int) -> 
     sampled_tick = min(samp) / ticks * 1e6
     mujoco_tick = min(muj) / ticks * 1e6
     physics_tick = min(phys) / ticks * 1e6
-    print(json.dumps({"sampled": sampled_tick, "mujoco": mujoco_tick - physics_tick,
-                      "physics": physics_tick}))  # fmt: skip
+    print(json.dumps({"sampled": sampled_tick, "mujoco_mode": mujoco_tick,
+                      "mujoco": mujoco_tick - physics_tick, "physics": physics_tick}))  # fmt: skip
     return 0
 
 
@@ -135,6 +136,7 @@ def against(other: Path, scenario: Path, reps: int, runs: int, mujoco_runs: int)
               f"= {a['sampled'] / b['sampled']:.3f}; mujoco beyond physics {a['mujoco']:6.2f} "
               f"/ {b['mujoco']:6.2f} µs = {a['mujoco'] / b['mujoco']:.3f}")  # fmt: skip
     for key, label in (("sampled", "sampled mode, whole loop"),
+                       ("mujoco_mode", "mujoco mode, whole loop"),
                        ("mujoco", "mujoco mode, beyond the physics"),
                        ("physics", "mujoco physics (5 mj_step)")):  # fmt: skip
         this = [f[key] for f in figures["this"]]
@@ -160,13 +162,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--reps", type=int, default=None, help="repetitions (≥ 5), medians reported")
     p.add_argument("--against", type=Path, help="another checkout to compare single runs with")
     p.add_argument("--runs", type=int, default=20, help="sampled runs per subprocess (--against)")
-    p.add_argument("--mujoco-runs", type=int, default=5, help="mujoco runs per subprocess")
+    p.add_argument("--mujoco-runs", type=int, default=7, help="mujoco runs per subprocess")
     p.add_argument("--worker", type=Path, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.worker is not None:
         return worker(args.worker, args.scenario, args.runs, args.mujoco_runs)
     if args.against is not None:
-        return against(args.against, args.scenario or SCENARIO, args.reps or 7, args.runs,
+        return against(args.against, args.scenario or SCENARIO, args.reps or 15, args.runs,
                        args.mujoco_runs)  # fmt: skip
     args.reps = args.reps or 9
     if args.reps < 5:
