@@ -97,7 +97,10 @@ def _check_class(kind: str, cls: Any) -> type:
         raise RegistryError(f"'{kind}' is {type(cls).__name__} {cls!r}, not a class")
     chained = getattr(cls, "plugin_api", 1) == 2 and callable(getattr(cls, "chained_command", None))
     if not (chained or callable(getattr(cls, "command", None))):
-        raise RegistryError(f"'{kind}': {cls.__qualname__} has no method command(t, pose, ref)")
+        raise RegistryError(
+            f"'{kind}': {cls.__qualname__} has no method command(t, pose, ref) (nor, with "
+            "plugin_api = 2, chained_command)"
+        )
     p = getattr(cls, "Params", None)
     if p is not None and not (_is_pydantic(p) or dataclasses.is_dataclass(p)):
         raise RegistryError(
