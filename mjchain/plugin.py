@@ -48,7 +48,8 @@ __all__ = [
 
 PLUGIN_API = 2  # the newest version; a class says which it is written to by ``plugin_api``
 APIS = (1, 2)  # the versions the adapter calls (a class without ``plugin_api``: 1)
-# the channels a controller may report through ``internals()`` (naming them in ``records``):
+# the channels a controller may report (naming them in ``records``; API 1 through
+# ``internals()``, API 2 with the command):
 # the log's ``controller`` group and the chained inputs (without them: NaN, and the chained
 # inputs of the command, ``u1 = ω``, ``u2 = v − ω x3``)
 INTERNALS = ("x2d", "V", "W", "z", "e2", "rate", "u1", "u2")
