@@ -76,7 +76,7 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
             "control_rate": scenario.spec.control_rate,
             "hold": "zero-order",
             "integration": "closed-form unicycle arcs",
-            **({"disturbances": kidnaps.info()} if scenario.spec.disturbances else {}),  # 14
+            **({"disturbances": kidnaps.info()} if scenario.spec.disturbances else {}),
         },
         message=message,
         wall_time=time.perf_counter() - wall0,
