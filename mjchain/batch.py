@@ -274,13 +274,16 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
             if k >= k1:
                 k0, k1 = k, k + BLOCK
                 times = np.arange(k0, k1, dtype=np.int64) * dt  # = k * dt exactly
-                refs = [np.broadcast_to(a, (BLOCK,)) for a in ref.at(times)]
+                # the block's samples (floats: the doubles of `Reference.at`, as the single
+                # modes' `DigitalController.tick` reads them)
+                columns = (np.broadcast_to(a, (BLOCK,)).tolist() for a in ref.at(times))
+                refs = [_new(ReferenceSample, row) for row in zip(*columns, strict=True)]
                 if mj:
                     noise = np.zeros((len(live), BLOCK, 3))
                     for j, i in enumerate(live.tolist()):
                         if rngs[i] is not None:
                             noise[j] = rngs[i].standard_normal((BLOCK, 3))
-            sample = _new(ReferenceSample, tuple(a[k - k0] for a in refs))
+            sample = refs[k - k0]
             xr, yr, thetar, vr, _omegar, _x1r, _x2r, _x3r, u1r, u2r = sample
             if mj:
                 q = phys.qpos
