@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import math
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -608,11 +607,6 @@ def _mujoco_setup(runs, nthread):
 def _robot_parameters(scenario: Scenario) -> tuple:
     cfg = scenario.spec.mujoco
     return tuple(getattr(cfg, k) for k in ROBOT_PARAMETERS)
-
-
-def _none(v) -> float | None:
-    v = float(v)
-    return v if math.isfinite(v) else None
 
 
 def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:

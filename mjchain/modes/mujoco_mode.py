@@ -136,7 +136,6 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
     flush_at = next_flush(-1, scenario.n_ticks)
     noise = iter(rng.standard_normal((flush_at + 1, 3)).tolist() if noisy else ())
     delay = CommandDelay(cfg.latency_ticks, (0.0, 0.0))
-    delayed = cfg.latency_ticks > 0
 
     rec = Recorder(CHANNELS + MUJOCO_CHANNELS, sink)
     status, message, t, saturated_ticks = "ok", "", 0.0, 0
@@ -191,7 +190,7 @@ def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
                         noise = iter(rng.standard_normal((flush_at - k, 3)).tolist())
                 if k == n:
                     break
-                if delayed:
+                if delay.queue:  # (latency_ticks > 0)
                     wl, wr = delay((wl, wr))
                 set_wheel_speeds(wl, wr)
                 step(nstep)
