@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from .errors import MSG_ARGUMENT, ArgumentError, check_path
+from .errors import MSG_ARGUMENT, ArgumentError, check_modules, check_path
 from .run_result import RunResult
 from .scenario import MODE_NAMES, Scenario, load_scenario
 
@@ -57,6 +57,7 @@ def run(
     log_dir: Path | str | None = None,
     *,
     force: bool = False,
+    allow_import: Iterable[str] = (),
 ) -> RunResult:
     """Run a scenario in its modes and return its `RunResult`: the arrays (``run["mujoco"]``),
     the modes' results and the summary.
@@ -67,7 +68,10 @@ def run(
             the scenario's own list).
         log_dir: if given, the run folder to write (``summary.json`` and ``run.mcap``, as
             ``mjchain run --out log_dir``); otherwise nothing is written.
-        force: replace an existing ``log_dir``.
+        force: replace an existing ``log_dir`` (only a folder mjchain made, or an empty one).
+        allow_import: modules whose controllers this run may import although the rule of
+            docs/controllers.md refuses them ("What a scenario file can make mjchain do":
+            a module of the working folder or the scenario's, say), as ``--allow-import``.
 
     Raises:
         ScenarioError: a bad scenario file (or a mujoco model it names).
@@ -90,6 +94,7 @@ def run(
         raise ArgumentError(MSG_ARGUMENT.format(name="force", expected="a bool", got=repr(force)))
     log_dir = check_path("log_dir", log_dir) if log_dir is not None else None
     names = _modes(modes, scenario)
+    scenario = scenario.bind(check_modules("allow_import", allow_import))
     scenario.check_mujoco(names)
     # the runner's two entry points: in memory, or the run folder (the CLI's `run`)
     from .runner import execute, run_scenario
@@ -113,5 +118,5 @@ def load_run(path: Path | str) -> RunResult:
 
     path = check_path("path", path)
     logged = read_run(path / LOG_NAME if path.is_dir() else path)
-    scenario = Scenario.from_text(logged.scenario_text)
+    scenario = Scenario.from_text(logged.scenario_text)  # reading imports no module
     return RunResult(scenario, logged.results(), logged.summary, logged.path)

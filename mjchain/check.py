@@ -52,7 +52,9 @@ class Finding:
     detail: str = ""
 
 
-def _tasks(leaderboard: Path | str | None, kind: str) -> list[tuple[str, Any]]:
+def _tasks(
+    leaderboard: Path | str | None, kind: str, allow_import: tuple[str, ...] = ()
+) -> list[tuple[str, Any]]:
     from .scenario import Scenario
     from .studies.leaderboard import LEADERBOARD_FILE, load_leaderboard
 
@@ -66,19 +68,23 @@ def _tasks(leaderboard: Path | str | None, kind: str) -> list[tuple[str, Any]]:
         data = board.scenario_data(task, column)
         data["controller"] = {"kind": kind}  # its defaults
         data["allow_unproven_gains"] = True  # (the defaults' conditions: their own finding)
-        out.append((task, Scenario.from_data(data, board.path, f"{board.path}#{task}")))
+        s = Scenario.from_data(data, board.path, f"{board.path}#{task}")
+        out.append((task, s.bind(allow_import)))
     return out
 
 
 def check_controller(kind: str, leaderboard: Path | str | None = None) -> list[Finding]:
     """The findings of every check on controller ``kind`` (see the module docstring);
     ``leaderboard``: the leaderboard file whose tasks it is ticked on (default
-    `mjchain.studies.leaderboard.LEADERBOARD_FILE`)."""
-    from .registry import ParamsError, RegistryError, resolve, validate_params
+    `mjchain.studies.leaderboard.LEADERBOARD_FILE`). ``kind`` is the user's own choice (a
+    command's argument, not a file's): its module may be imported although the rule of
+    `mjchain.registry.check_import` would refuse it in a scenario file."""
+    from .registry import ParamsError, RegistryError, resolve, typed_modules, validate_params
 
     found: list[Finding] = []
     try:
-        entry = resolve(kind)
+        allowed = typed_modules([kind])
+        entry = resolve(kind, allowed)
     except RegistryError as exc:
         return [Finding("resolves", False, str(exc))]
     found.append(Finding("resolves", True, f"{entry.cls.__module__}:{entry.cls.__qualname__}"))
@@ -98,7 +104,7 @@ def check_controller(kind: str, leaderboard: Path | str | None = None) -> list[F
         Finding("defaults meet its conditions", not problems, "; ".join(map(str, problems)))
     )
     try:
-        tasks = _tasks(leaderboard, kind)
+        tasks = _tasks(leaderboard, kind, allowed)
     except Exception as exc:
         return [*found, Finding("builds on the leaderboard's tasks", False, _why(exc))]
     api = _check_api(tasks[0][1]) if tasks else None

@@ -65,7 +65,7 @@ def print_summary(summary: dict) -> None:
 
 
 def cmd_validate(args) -> int:
-    from .scenario import find_scenarios, load_scenario
+    from .scenario import MSG_PENDING, find_scenarios, load_scenario
 
     failed = 0
     for path in find_scenarios(args.files):
@@ -78,6 +78,8 @@ def cmd_validate(args) -> int:
             continue
         warn = f" ({len(s.warnings)} warning(s))" if s.warnings else ""
         print(f"{path}: ok: {s.name}, {s.spec.controller.kind} on {s.reference.kind}{warn}")
+        if s.pending:
+            print(f"mjchain: {path}: note: {MSG_PENDING.format(kind=s.spec.controller.kind)}")
         _note_deprecations(path, s)
     return EXIT_USAGE if failed else EXIT_OK
 
@@ -104,7 +106,13 @@ def cmd_reproduce(args) -> int:
 
     check_output_folder(args.out)  # before anything is removed or run
 
-    verdict = reproduce(args.against, args.out, jobs=args.jobs, peaking=args.peaking or None)
+    verdict = reproduce(
+        args.against,
+        args.out,
+        jobs=args.jobs,
+        peaking=args.peaking or None,
+        allow_import=tuple(args.allow_import),
+    )
     print(verdict.report())
     print(f"wrote {Path(args.out)}/ (the rerun, untracked) and its reproduce.md")
     return EXIT_OK if verdict.reproduced else EXIT_ERROR
@@ -161,7 +169,7 @@ def cmd_run(args) -> int:
     from .runner import default_out_dir, execute
     from .scenario import load_scenario
 
-    scenario = load_scenario(args.file)
+    scenario = load_scenario(args.file).bind(args.allow_import)  # before anything is written
     _note_deprecations(args.file, scenario)
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else scenario.modes
     scenario.check_mujoco(modes)
@@ -181,40 +189,30 @@ def log_path(arg: Path | str) -> Path:
 
 
 def cmd_verify(args) -> int:
-    """Recompute a run's summary from its MCAP log alone and check it against the stored one."""
-    from .log import LogError, diff_summaries, read_run
+    """Recompute a run's summary from its MCAP log alone and check every figure of the
+    summaries that stand for it (`mjchain.verify.verify_run`)."""
+    from .verify import verify_run
 
-    path = log_path(args.log)
-    try:
-        run = read_run(path)
-        recomputed = run.recompute_summary()
-    except LogError as exc:
-        print(f"mjchain: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    print_summary(recomputed)
-    if not run.complete:
-        print(f"  {path}: the log was cut off ({run.error}); read what it holds")
-    if args.summary is not None:
-        try:
-            expected = json.loads(Path(args.summary).read_text())
-        except (OSError, ValueError) as exc:
-            print(f"mjchain: error: {args.summary}: cannot be read: {exc}", file=sys.stderr)
-            return EXIT_USAGE
-        against = str(args.summary)
-    elif run.summary is not None:
-        expected, against = run.summary, "the summary stored in the log"
-    else:
-        print(f"  {path}: no stored summary to verify against (the run did not finish)")
+    v = verify_run(log_path(args.log), args.summary)  # LogError: exit 2, one line
+    print_summary(v.recomputed)
+    if not v.complete:
+        print(f"  {v.path}: the log was cut off ({v.error}); read what it holds")
+    for note in v.unchecked:
+        print(f"  {note}")
+    if not v.checks:
+        print(f"  {v.path}: no stored summary to verify against (the run did not finish)")
         return EXIT_ERROR
-    # checked as JSON (tuples become lists), wall times aside
-    diff = diff_summaries(expected, json.loads(json.dumps(recomputed)))
-    if diff:
-        print(f"  differs from {against} ({len(diff)} field(s); stored != recomputed):")
-        for line in diff:
-            print(f"    {line}")
-        return EXIT_ERROR
-    print(f"  matches {against} (wall times aside)")
-    return EXIT_OK
+    for c in v.checks:
+        if c.differences:
+            print(
+                f"  differs from {c.against} ({len(c.differences)} figure(s); "
+                "name: summary != recomputed):"
+            )
+            for line in c.differences:
+                print(f"    {line}")
+        else:
+            print(f"  matches {c.against} (wall times aside)")
+    return EXIT_OK if v.matches else EXIT_ERROR
 
 
 def cmd_suite(args) -> int:
@@ -255,6 +253,7 @@ def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
             plot=not args.no_plots,
             resume=args.resume,
             strict=True,
+            allow_import=tuple(args.allow_import),
         )
         print((out / "summary.md").read_text(), end="")
         print(f"wrote {out}/summary.csv, {out}/summary.md and {out}/runs/")
@@ -335,7 +334,11 @@ def cmd_leaderboard(args) -> int:
             )
         return _suite(args, paths, report)
     board = load_leaderboard(Path(args.leaderboard) if args.leaderboard else LEADERBOARD_FILE)
-    board = board.with_controllers(list(dict.fromkeys(args.controller or [])))
+    typed = list(dict.fromkeys(args.controller or []))
+    board = board.with_controllers(typed)
+    from .registry import typed_modules
+
+    args.allow_import = [*args.allow_import, *typed_modules(typed)]  # the user's own choice
     scales = robot_scales(args.robot)
     out = Path(args.out)
     with output_lock(out):  # from the expanded scenarios to the tables
@@ -429,6 +432,7 @@ def cmd_sweep(args) -> int:
             dask=args.dask,
             resume=args.resume,
             log_runs=args.log,
+            allow_import=tuple(args.allow_import),
         )
     info = result.info
     for mode, counts in info["counts"].items():
@@ -489,6 +493,7 @@ def cmd_robots_study(args) -> int:
         jobs=args.jobs,
         resume=args.resume,
         leaderboard=Path(args.leaderboard) if args.leaderboard else None,
+        allow_import=tuple(args.allow_import),
     )
     print(written["table"].read_text(), end="")
     print(f"wrote {', '.join(str(p) for p in written.values())}")
@@ -597,8 +602,33 @@ def _real(nonneg: bool = False):
     return parse
 
 
+def _allow_option(p: argparse.ArgumentParser) -> None:
+    """``--allow-import MODULE``, on every command that runs scenarios."""
+    p.add_argument(
+        "--allow-import",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        type=_module_name,
+        help="let this run import controllers of MODULE (and its submodules) although the rule "
+        "refuses it: a module of the working or the scenario's folder, not installed "
+        "(docs/controllers.md; repeatable)",
+    )
+
+
+def _module_name(text: str) -> str:
+    """An argparse type: a dotted module name."""
+    import re
+
+    if not re.fullmatch(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*", text):
+        raise argparse.ArgumentTypeError(f"expected a module name (pkg.mod), got {text!r}")
+    return text
+
+
 def _suite_options(p: argparse.ArgumentParser) -> None:
-    """``--jobs`` and ``--force | --resume``, shared by the commands that run a suite."""
+    """``--jobs``, ``--force | --resume`` and ``--allow-import``, shared by the commands that
+    run a suite."""
+    _allow_option(p)
     p.add_argument("--jobs", type=_count(1), default=None, help="worker processes (default: cores)")
     again = p.add_mutually_exclusive_group()
     again.add_argument("--force", action="store_true", help="replace runs in an existing folder")
@@ -666,6 +696,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--out", help="run folder (default results/runs/<name>/)")
     r.add_argument("--force", action="store_true", help="replace an existing run folder")
+    _allow_option(r)
     r.set_defaults(func=cmd_run)
 
     ve = sub.add_parser(
@@ -780,6 +811,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--peaking", default="results/peaking", help="peaking study the claims table reads"
     )
     rp.add_argument("--jobs", type=_count(1), help="worker processes (default: cores)")
+    _allow_option(rp)
     rp.set_defaults(func=cmd_reproduce)
 
     rd = sub.add_parser(

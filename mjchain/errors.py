@@ -26,6 +26,7 @@ __all__ = [
     "ArgumentError",
     "MjchainError",
     "check_int",
+    "check_modules",
     "check_path",
 ]
 
@@ -73,3 +74,17 @@ def check_path(name: str, value: Any) -> Path:
         return Path(value)
     expected = "a file or folder path (str or pathlib.Path)"
     raise ArgumentError(MSG_ARGUMENT.format(name=name, expected=expected, got=_got(value)))
+
+
+def check_modules(name: str, value: Any) -> tuple[str, ...]:
+    """``value`` as a tuple of module names (an iterable of ``str`` like ``pkg.mod``, not a
+    single string); else `ArgumentError`."""
+    import re
+
+    ok = not isinstance(value, str | bytes) and hasattr(value, "__iter__")
+    names = tuple(value) if ok else ()
+    good = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*$")
+    if not ok or not all(isinstance(n, str) and good.match(n) for n in names):
+        expected = "a list of module names (e.g. ['mypkg'])"
+        raise ArgumentError(MSG_ARGUMENT.format(name=name, expected=expected, got=_got(value)))
+    return names

@@ -2,10 +2,16 @@
 
 ``kind: name`` is looked up among the entry points of group `GROUP` (``mjchain.controllers``)
 of the installed packages: mjchain's own pyproject declares the six built-in laws there,
-exactly as a plugin package declares its own. ``kind: "package.module:ClassName"`` imports the
+exactly as a plugin package declares its own. ``kind: "package.module:ClassName"`` names the
 class directly. The rest of the ``controller:`` block is validated into the class's ``Params``
 (a dataclass or a pydantic model) by `validate_params`; without ``Params`` it goes as a dict.
 The contract is ``docs/controllers.md`` (plugin API `mjchain.plugin.PLUGIN_API`).
+
+Two steps, apart: `parse` reads a kind (its syntax, its entry point's metadata: no import), and
+`resolve` loads its class, which imports the module the kind names. Only mjchain's own kinds
+(`builtin`: their modules are mjchain's, imported with it) are loaded while a file is read or
+validated; any other is loaded when a run starts, and only under the rule `check_import`
+applies ("What a scenario file can make mjchain do" in docs/controllers.md).
 """
 
 from __future__ import annotations
@@ -14,8 +20,10 @@ import dataclasses
 import functools
 import importlib
 import re
+import sys
 import typing
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from .errors import MjchainError
@@ -23,15 +31,22 @@ from .errors import MjchainError
 __all__ = [
     "GROUP",
     "Entry",
+    "ImportRefused",
+    "Kind",
     "Parameter",
     "RegistryError",
+    "builtin",
+    "check_import",
     "dump_params",
     "entries",
     "label",
+    "loaded",
     "parameters",
     "params_schema",
+    "parse",
     "registered",
     "resolve",
+    "typed_modules",
     "validate_params",
 ]
 
@@ -41,6 +56,11 @@ IMPORT_KIND = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")  # package.module
 
 class RegistryError(MjchainError):
     """A controller kind cannot be found, imported or used: ``str(err)`` says which and why."""
+
+
+class ImportRefused(RegistryError):
+    """A kind whose module the run may not import (`check_import`): the reason, and the
+    option that allows it."""
 
 
 @dataclass(frozen=True)
@@ -110,25 +130,54 @@ def _check_class(kind: str, cls: Any) -> type:
     return cls
 
 
+# The rule a kind's import obeys (`check_import`): each reason names what is refused; the
+# scenario's error (`mjchain.scenario`) puts it after the field ``controller.kind``.
+EXPECTED_IMPORT = (
+    "a controller of an installed distribution (an entry point of mjchain.controllers, or "
+    "'package.module:ClassName' of an installed package; never a standard-library or __main__ "
+    "module, nor one of the working folder or the scenario's folder: docs/controllers.md, "
+    "'What a scenario file can make mjchain do')"
+)
+WHY_MAIN = "module '{module}' is a __main__ module (importing it runs a program)"
+WHY_STDLIB = "module '{module}' is of the standard library ('{top}'), not a controller package"
+WHY_NOT_INSTALLED = "package '{top}' belongs to no installed distribution"
+WHY_LOCAL = (
+    "module '{module}' would be imported from {folder} ({which}), not from an installed "
+    "distribution"
+)
+WHY_DIST_LOCAL = "its distribution {dist} is found in {folder} ({which}), not installed"
+WHY_NOT_FOUND = "module '{module}' cannot be found"
+OPT_IN = (
+    "; --allow-import {module} (mjchain.run(..., allow_import=['{module}'])) imports it for one run"
+)
+
+
+@dataclass(frozen=True)
+class Kind:
+    """A controller kind as read, without importing anything: ``kind`` as the scenario names
+    it, the ``module`` and ``attr`` it names (an entry point's value, or the kind itself), and
+    ``entry_point`` (its `importlib.metadata.EntryPoint`, or None for ``module:Class``)."""
+
+    kind: str
+    module: str
+    attr: str
+    entry_point: Any = None
+
+    @property
+    def top(self) -> str:
+        """The top-level package of ``module``."""
+        return self.module.partition(".")[0]
+
+
 @functools.cache
-def resolve(kind: str) -> Entry:
-    """The controller ``kind`` names (raises `RegistryError` saying why it cannot be used)."""
+def parse(kind: str) -> Kind:
+    """The `Kind` ``kind`` names: its syntax checked and its entry point looked up in the
+    installed packages' metadata (which imports nothing). Raises `RegistryError`."""
     if ":" in kind:
         if not IMPORT_KIND.match(kind):
             raise RegistryError(f"'{kind}' is not of the form 'package.module:ClassName'")
         module, _, attr = kind.partition(":")
-        try:
-            obj: Any = importlib.import_module(module)
-        except Exception as exc:
-            raise RegistryError(
-                f"'{kind}': module '{module}' cannot be imported ({type(exc).__name__}: {exc})"
-            ) from None
-        try:
-            for part in attr.split("."):
-                obj = getattr(obj, part)
-        except AttributeError:
-            raise RegistryError(f"'{kind}': module '{module}' has no '{attr}'") from None
-        return Entry(kind, _check_class(kind, obj), "import")
+        return Kind(kind, module, attr)
     eps = registered().get(kind)
     if not eps:
         known = ", ".join(registered()) or "none"
@@ -142,6 +191,140 @@ def resolve(kind: str) -> Entry:
             f"'{kind}' is registered more than once ({who}): name it by 'package.module:ClassName'"
         )
     ep = eps[0]
+    module, _, attr = ep.value.partition(":")
+    return Kind(kind, module.strip(), attr.strip(), ep)
+
+
+def builtin(ref: Kind) -> bool:
+    """Whether ``ref`` names a class of mjchain itself (a module ``mjchain.*`` other than a
+    ``__main__``): loading it imports nothing mjchain does not hold, so a file naming it is
+    validated in full (its parameters too) while it is read."""
+    parts = ref.module.split(".")
+    return parts[0] == "mjchain" and "__main__" not in parts and all(parts)
+
+
+@functools.cache
+def _distributions() -> dict[str, list[str]]:
+    from importlib.metadata import packages_distributions
+
+    return packages_distributions()
+
+
+def _folders(folders) -> list[tuple[Path, str]]:
+    """The folders no controller is imported from: the working folder and ``folders`` (the
+    scenario's), resolved, each with its name for the message."""
+    out = [(Path.cwd().resolve(), "the working folder")]
+    for f in folders:
+        out.append((Path(f).resolve(), "the scenario's folder"))
+    return out
+
+
+def _imported_from(top: str) -> list[Path]:
+    """The folders (sys.path entries) package ``top`` would be imported from, found without
+    running it (`importlib.util.find_spec` of a top-level name executes nothing)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec(top)
+    if spec is None:
+        return []
+    if spec.submodule_search_locations:  # a package: the folder holding its folder
+        return [Path(p).resolve().parent for p in spec.submodule_search_locations]
+    if spec.origin and spec.has_location:
+        return [Path(spec.origin).resolve().parent]
+    return []
+
+
+def check_import(ref: Kind, allow_import=(), folders=()) -> None:
+    """Raise `RegistryError` (the reason, and how to opt in) unless the class ``ref`` names may
+    be imported for a run: mjchain's own (`builtin`); or a module named in ``allow_import``
+    (itself or a package above it); or else a module of an installed distribution (an entry
+    point's, or one `importlib.metadata.packages_distributions` lists) that is neither of the
+    standard library nor a ``__main__``, found neither in the working folder nor in
+    ``folders`` (the scenario's folder). Nothing is imported."""
+    if builtin(ref):
+        return
+    parts = ref.module.split(".")
+    if any(".".join(parts[: i + 1]) in allow_import for i in range(len(parts))):
+        return
+    top = ref.top
+
+    def refuse(why: str) -> RegistryError:
+        return ImportRefused(f"'{ref.kind}': {why}" + OPT_IN.format(module=ref.module))
+
+    if "__main__" in parts:
+        raise refuse(WHY_MAIN.format(module=ref.module))
+    if top in sys.stdlib_module_names:
+        raise refuse(WHY_STDLIB.format(module=ref.module, top=top))
+    places = _folders(folders)
+    if ref.entry_point is not None:
+        dist = getattr(ref.entry_point, "dist", None)
+        where = Path(str(dist.locate_file(""))).resolve() if dist is not None else None
+        for folder, which in places:
+            if where == folder:
+                raise refuse(
+                    WHY_DIST_LOCAL.format(dist=_origin(ref.entry_point), folder=folder, which=which)
+                )
+    elif top not in _distributions():
+        raise refuse(WHY_NOT_INSTALLED.format(top=top))
+    try:
+        found = _imported_from(top)
+    except (ImportError, ValueError) as exc:
+        raise refuse(f"{WHY_NOT_FOUND.format(module=ref.module)} ({exc})") from None
+    if not found:
+        raise refuse(WHY_NOT_FOUND.format(module=ref.module))
+    for folder, which in places:
+        if folder in found:
+            raise refuse(WHY_LOCAL.format(module=ref.module, folder=folder, which=which))
+
+
+def resolve(kind: str, allow_import=(), folders=()) -> Entry:
+    """The controller ``kind`` names, loaded (raises `RegistryError` saying why it cannot be
+    used): `parse`, then `check_import` (``allow_import``: the modules the run allows;
+    ``folders``: the scenario's folder), then its module imported."""
+    ref = parse(kind)
+    check_import(ref, tuple(allow_import), tuple(folders))
+    return _load(ref)
+
+
+def typed_modules(kinds) -> tuple[str, ...]:
+    """The modules of ``kinds`` a user typed on a command line (``check-controller KIND``,
+    ``leaderboard --controller KIND``): their own choice, allowed as ``--allow-import`` would
+    (raises `RegistryError` for a kind that does not parse)."""
+    return tuple(dict.fromkeys(parse(k).module for k in kinds))
+
+
+def loaded(kind: str) -> Entry | None:
+    """The class ``kind`` names if that imports nothing: mjchain's own (`builtin`), or one
+    whose module this process has imported already (a run's); else None. What reading
+    results uses (a table that asks whether a controller records the rate)."""
+    try:
+        ref = parse(kind)
+        if builtin(ref) or ref.module in sys.modules:
+            return _load(ref)
+    except RegistryError:
+        pass
+    return None
+
+
+@functools.cache
+def _load(ref: Kind) -> Entry:
+    """The class of a checked `Kind` (its module imported)."""
+    kind = ref.kind
+    if ref.entry_point is None:
+        module, attr = ref.module, ref.attr
+        try:
+            obj: Any = importlib.import_module(module)
+        except Exception as exc:
+            raise RegistryError(
+                f"'{kind}': module '{module}' cannot be imported ({type(exc).__name__}: {exc})"
+            ) from None
+        try:
+            for part in attr.split("."):
+                obj = getattr(obj, part)
+        except AttributeError:
+            raise RegistryError(f"'{kind}': module '{module}' has no '{attr}'") from None
+        return Entry(kind, _check_class(kind, obj), "import")
+    ep = ref.entry_point
     try:
         cls = ep.load()
     except Exception as exc:

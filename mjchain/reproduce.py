@@ -98,6 +98,7 @@ def reproduce(
     jobs: int | None = None,
     peaking: Path | str | None = None,
     progress: bool = True,
+    allow_import: tuple[str, ...] = (),
 ) -> Verdict:
     """Rerun the scenarios of results folder ``against`` into ``out`` (replaced if it is a
     previous rerun, refused if it holds anything else) and compare. ``peaking``: the peaking
@@ -122,7 +123,15 @@ def reproduce(
             else:
                 p.unlink()
         (out / MARK).write_text(f"rerun of {against} in progress\n")  # a rerun folder now
-        result = run_suite(files, out, jobs=jobs, plot=False, progress=progress, strict=True)
+        result = run_suite(
+            files,
+            out,
+            jobs=jobs,
+            plot=False,
+            progress=progress,
+            strict=True,
+            allow_import=allow_import,
+        )
         if result.interrupted:
             raise KeyboardInterrupt
         diff = diff_folders(against, out)

@@ -128,8 +128,10 @@ def run_scenario(
     `KeyboardInterrupt` (inside ``gate.interruptible()`` when a gate is given: a signal) ends the
     mode ``interrupted`` and the run after it; so does ``should_stop()``, checked before each
     mode. The `RunResult` holds the modes' results and the summary (`build_summary`; nothing
-    is written: its ``path`` is None).
+    is written: its ``path`` is None). A scenario whose controller is not loaded yet is bound
+    first (`Scenario.bind`, nothing allowed beyond the rule: bind it to allow more).
     """
+    scenario = scenario.bind()
     results: dict[str, ModeResult] = {}
     for name in modes if modes is not None else scenario.modes:
         check = RunawayCheck(scenario)
@@ -205,6 +207,7 @@ def execute(
     """
     out_dir = Path(out_dir)
     modes = tuple(modes)
+    scenario = scenario.bind()  # a refused controller: before the folder is touched
     tmp = prepare_out_dir(out_dir, force)
     writer: RunLog | None = None
     try:

@@ -15,9 +15,11 @@ turns it into exit code 2 with no traceback.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,6 +45,7 @@ from .yamlsafe import MSG_FIELD, MSG_FILE, ScenarioError, compose, construct, re
 __all__ = [
     "MAX_TICKS",
     "MODE_NAMES",
+    "MSG_PENDING",
     "Scenario",
     "find_scenarios",
     "load_scenario",
@@ -67,7 +70,9 @@ class Scenario:
         text: the file's text; ``sha256`` its hash.
         reference: the closed-form reference.
         entry: the controller ``controller.kind`` names (`mjchain.registry.Entry`: its class
-            and origin); ``params`` its validated parameters (its ``Params``, or a dict).
+            and origin); ``params`` its validated parameters (its ``Params``, or a dict). Both
+            None until `bind` for a kind that is not mjchain's own (`pending`): reading a file
+            imports no module; its parameters are checked when a run binds it.
         warnings: messages the summary records (e.g. unproven gains allowed).
         deprecations: the deprecated names the file uses, what to write instead
             (`mjchain.schema.deprecated_keys`); the CLI prints them, the summary does not
@@ -79,10 +84,33 @@ class Scenario:
     text: str
     sha256: str
     reference: Reference
-    entry: registry.Entry
+    entry: registry.Entry | None
     params: Any
     warnings: tuple[str, ...]
     deprecations: tuple[str, ...] = ()
+
+    @property
+    def pending(self) -> bool:
+        """Whether the controller is not loaded yet (a kind not of mjchain: `bind` loads it)."""
+        return self.entry is None
+
+    def bind(self, allow_import: Iterable[str] = ()) -> Scenario:
+        """This scenario with its controller loaded and its parameters validated (itself if
+        they are already): what a run does before it starts. The kind's module is imported
+        only under `mjchain.registry.check_import` (``allow_import``: the modules the run
+        allows besides; the scenario's folder is never a source). Raises `ScenarioError`
+        naming ``controller.kind`` (refused, or not found) or the parameter at fault."""
+        if self.entry is not None:
+            return self
+        label = str(self.path) if self.path is not None else "<scenario>"
+        fail = _failing(label, None)
+        folders = (self.path.parent,) if self.path is not None else ()
+        allowed = tuple(allow_import)
+        entry, params, problems = _controller(self.spec, fail, label, None, allowed, folders)
+        warnings = _gain_warnings(self.spec, entry, problems, fail)
+        return dataclasses.replace(
+            self, entry=entry, params=params, warnings=(*self.warnings, *warnings)
+        )
 
     def robot(self):
         """The `mjchain.plugin.Robot` a controller of this scenario drives (the geometry of
@@ -98,7 +126,7 @@ class Scenario:
         Raises `mjchain.plugin.ControllerFailure` if the class raises."""
         from .plugin import Controller, ControllerFailure
 
-        cls = self.entry.cls
+        cls = self.bind().entry.cls if self.entry is None else self.entry.cls
         try:
             instance = cls(
                 self.params if params is None else params,
@@ -161,16 +189,7 @@ class Scenario:
 
     @classmethod
     def _build(cls, spec: ScenarioFile, path, text, label, node, deprecations) -> Scenario:
-        def fail(field: str, expected: str, got: Any) -> ScenarioError:
-            return ScenarioError(
-                MSG_FIELD.format(
-                    file=label,
-                    field=field,
-                    where=where(node, field.split(".")),
-                    expected=expected,
-                    got=got,
-                )
-            )
+        fail = _failing(label, node)
 
         ticks = spec.duration * spec.control_rate
         if ticks > MAX_TICKS:
@@ -183,16 +202,7 @@ class Scenario:
             raise fail("duration", "at least one control period", f"{ticks:g} ticks")
 
         entry, params, problems = _controller(spec, fail, label, node)
-        warnings: list[str] = []
-        if problems:
-            if not spec.allow_unproven_gains:
-                meeting = getattr(entry.cls, "conditions", f"the {entry.kind} law's conditions")
-                raise fail(
-                    "controller",
-                    f"gains meeting {meeting} (or allow_unproven_gains: true)",
-                    "; ".join(problems),
-                )
-            warnings += [f"unproven gains allowed: {p}" for p in problems]
+        warnings = _gain_warnings(spec, entry, problems, fail)
 
         s = spec.reference.start
         ref: Reference
@@ -329,18 +339,65 @@ def _segments(start: Pose, pieces, fail) -> Segments:
         raise fail("reference.segments", "finite times and poses", str(exc)) from None
 
 
-def _controller(spec: ScenarioFile, fail, label, node) -> tuple[registry.Entry, Any, list[str]]:
-    """The controller ``spec.controller`` names (`mjchain.registry.resolve`), its parameters
-    validated into its ``Params``, and the conditions they break (its ``violations`` hook)."""
+def _failing(label: str, node):
+    """The `ScenarioError` maker of a scenario's checks: ``fail(field, expected, got)``."""
+
+    def fail(field: str, expected: str, got: Any) -> ScenarioError:
+        return ScenarioError(
+            MSG_FIELD.format(
+                file=label,
+                field=field,
+                where=where(node, field.split(".")),
+                expected=expected,
+                got=got,
+            )
+        )
+
+    return fail
+
+
+def _gain_warnings(spec: ScenarioFile, entry, problems: list[str], fail) -> list[str]:
+    """The summary's warnings for gains that break the law's conditions, allowed by
+    ``allow_unproven_gains`` (else `ScenarioError` naming ``controller``)."""
+    if not problems:
+        return []
+    if not spec.allow_unproven_gains:
+        meeting = getattr(entry.cls, "conditions", f"the {entry.kind} law's conditions")
+        raise fail(
+            "controller",
+            f"gains meeting {meeting} (or allow_unproven_gains: true)",
+            "; ".join(problems),
+        )
+    return [f"unproven gains allowed: {p}" for p in problems]
+
+
+KIND_EXPECTED = "a registered controller (`mjchain controllers`) or 'package.module:ClassName'"
+# `mjchain validate`'s note for a kind whose module is imported only by a run
+MSG_PENDING = (
+    "controller '{kind}' is not mjchain's own: its module is imported, and its parameters "
+    "checked, only when a run starts (docs/controllers.md)"
+)
+
+
+def _controller(
+    spec: ScenarioFile, fail, label, node, allow_import=None, folders=()
+) -> tuple[registry.Entry | None, Any, list[str]]:
+    """The controller ``spec.controller`` names, its parameters validated into its
+    ``Params``, and the conditions they break (its ``violations`` hook).
+
+    ``allow_import`` None (reading a file): only mjchain's own kinds are loaded
+    (`mjchain.registry.builtin`); another gives ``(None, None, [])``, its syntax and entry
+    point checked. Else (a run): `mjchain.registry.resolve` under its rule."""
     c = spec.controller
     try:
-        entry = registry.resolve(c.kind)
+        ref = registry.parse(c.kind)
+        if allow_import is None and not registry.builtin(ref):
+            return None, None, []
+        entry = registry.resolve(c.kind, allow_import or (), folders)
+    except registry.ImportRefused as exc:
+        raise fail("controller.kind", registry.EXPECTED_IMPORT, str(exc)) from None
     except registry.RegistryError as exc:
-        raise fail(
-            "controller.kind",
-            "a registered controller (`mjchain controllers`) or 'package.module:ClassName'",
-            str(exc),
-        ) from None
+        raise fail("controller.kind", KIND_EXPECTED, str(exc)) from None
     try:
         params = registry.validate_params(entry, c.block)
     except ValidationError as exc:

@@ -323,11 +323,29 @@ def scenario_json_schema() -> dict[str, Any]:
     schema = ScenarioFile.model_json_schema()
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["title"] = "mjchain scenario"
-    # the controller block: one alternative per registered controller, with its parameters,
-    # and any 'package.module:ClassName' (whose parameters its own Params checks)
+    # the controller block: one alternative per registered controller, with its parameters
+    # for mjchain's own; another's (and any 'package.module:ClassName') only by its kind: its
+    # parameters are its own Params', checked when a run loads it (the schema imports nothing)
     defs = schema.setdefault("$defs", {})
     options = []
-    for entry in registry.entries()[0]:
+    for name in registry.registered():
+        try:
+            ref = registry.parse(name)
+            entry = registry.resolve(name) if registry.builtin(ref) else None
+        except registry.RegistryError:
+            continue
+        if entry is None:
+            options.append(
+                {
+                    "type": "object",
+                    "title": name,
+                    "description": "parameters checked when a run loads the controller",
+                    "properties": {"kind": {"const": name, "type": "string"}},
+                    "required": ["kind"],
+                    "additionalProperties": True,
+                }
+            )
+            continue
         block = registry.params_schema(entry)
         defs.update(block.pop("$defs", {}))
         options.append(block)
@@ -337,6 +355,7 @@ def scenario_json_schema() -> dict[str, Any]:
             "title": "package.module:ClassName",
             "properties": {"kind": {"type": "string", "pattern": registry.IMPORT_KIND.pattern}},
             "required": ["kind"],
+            "additionalProperties": True,
         }
     )
     defs.pop("ControllerBlock", None)

@@ -19,11 +19,12 @@ from __future__ import annotations
 import json
 import os
 import shutil
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import MSG_ARGUMENT, ArgumentError, check_int, check_path
+from .errors import MSG_ARGUMENT, ArgumentError, check_int, check_modules, check_path
 from .jobs import Progress, describe_error, keeps, not_run, run_pool, stopping
 from .jobs import stop_requested as _stop_requested
 from .outputs import md_cell, output_lock, write_atomic, write_csv, write_json
@@ -165,7 +166,11 @@ class SuiteResult:
 
 
 def _run_one(
-    file: str, out_dir: str, modes: tuple[str, ...] | None, plot: bool
+    file: str,
+    out_dir: str,
+    modes: tuple[str, ...] | None,
+    plot: bool,
+    allow_import: tuple[str, ...] = (),
 ) -> dict[str, Any] | None:
     """Run one scenario file into ``out_dir`` (replacing it), plot, return its summary (in a
     worker process, or in the suite's own).
@@ -177,7 +182,7 @@ def _run_one(
 
     if _stop_requested():
         return None
-    scenario = load_scenario(file)
+    scenario = load_scenario(file).bind(allow_import)
     run = execute(
         scenario,
         modes or scenario.modes,
@@ -242,19 +247,22 @@ def is_complete(
 
 
 def plan_suite(
-    paths: list[Path | str], modes: tuple[str, ...] | None = None
+    paths: list[Path | str],
+    modes: tuple[str, ...] | None = None,
+    allow_import: tuple[str, ...] = (),
 ) -> list[ScenarioOutcome]:
     """Load every scenario under ``paths``: one outcome each, in input order.
 
     A file that does not load, or whose name another file of the suite already has, gets its
-    ``error``; the others their ``scenario`` and the ``modes`` to run (``modes`` or the
-    scenario's own), checked for what they need (`Scenario.check_mujoco`).
+    ``error``; the others their ``scenario`` (bound for the run: `Scenario.bind` with
+    ``allow_import``) and the ``modes`` to run (``modes`` or the scenario's own), checked for
+    what they need (`Scenario.check_mujoco`).
     """
     outcomes: list[ScenarioOutcome] = []
     seen: dict[str, str] = {}
     for f in find_scenarios(list(paths)):
         try:
-            s = load_scenario(f)
+            s = load_scenario(f).bind(allow_import)
             todo = tuple(modes) if modes else s.modes
             s.check_mujoco(todo)
         except ScenarioError as exc:
@@ -313,6 +321,7 @@ def run_suite(
     progress: bool = True,
     resume: bool = False,
     strict: bool = False,
+    allow_import: Iterable[str] = (),
 ) -> SuiteResult:
     """Run every scenario under ``paths`` into ``out_dir`` with ``jobs`` worker processes.
 
@@ -322,7 +331,8 @@ def run_suite(
     such message, one per line) before anything is written. ``resume`` keeps complete run
     folders (`is_complete`). SIGINT/SIGTERM stop the suite (see the module docstring):
     ``SuiteResult.interrupted`` is then True and the tables are still written. An output folder
-    that cannot be written raises `mjchain.runner.OutputError`.
+    that cannot be written raises `mjchain.runner.OutputError`. ``allow_import``: the modules
+    whose controllers the runs may import beyond the rule of docs/controllers.md.
     """
     out_dir = check_path("out_dir", out_dir)
     if isinstance(paths, str | os.PathLike) or not isinstance(paths, list | tuple):
@@ -341,13 +351,16 @@ def run_suite(
                 name="modes", expected=f"a tuple of {', '.join(MODE_NAMES)}", got=repr(modes)
             )
         )
+    allowed = check_modules("allow_import", allow_import)
     with output_lock(out_dir):
-        return _run_suite(paths, out_dir, jobs, modes, plot, progress, resume, strict)
+        return _run_suite(paths, out_dir, jobs, modes, plot, progress, resume, strict, allowed)
 
 
-def _run_suite(paths, out_dir: Path, jobs, modes, plot, progress, resume, strict) -> SuiteResult:
+def _run_suite(
+    paths, out_dir: Path, jobs, modes, plot, progress, resume, strict, allowed
+) -> SuiteResult:
     """`run_suite`, its output folder locked."""
-    outcomes = plan_suite(paths, modes)
+    outcomes = plan_suite(paths, modes, allowed)
     if strict and any(o.error for o in outcomes):
         raise ScenarioError("\n".join(o.error for o in outcomes if o.error))
     prepare_suite_dir(out_dir)
@@ -385,7 +398,7 @@ def _run_suite(paths, out_dir: Path, jobs, modes, plot, progress, resume, strict
     calls = []
     for i in todo:
         o = outcomes[i]
-        args = (str(o.scenario.path), str(out_dir / RUNS / o.name), o.modes, plot)
+        args = (str(o.scenario.path), str(out_dir / RUNS / o.name), o.modes, plot, allowed)
         calls.append((i, _run_one, args))
     warm = ("mjchain.plots", "matplotlib.backends.backend_agg") if plot else ()
     jobs = jobs or os.cpu_count() or 1

@@ -15,11 +15,13 @@ from .metrics import compare_series, mode_metrics, motion_metrics
 from .result import ModeResult
 
 __all__ = [
+    "CONTROLLER_FIGURES",
     "FLAT_FIGURES",
     "SUMMARY_FORMAT",
     "build_summary",
     "controller_summary",
     "flat_figures",
+    "mode_controller_figures",
     "run_figures",
     "scenario_extras",
     "wheel_geometry",
@@ -28,26 +30,45 @@ __all__ = [
 # The summary's layout and the definitions of its figures; a resumed suite re-runs runs of
 # another format. 2: peaking onset by the oscillator rate, V's decay rate, final |v − vr|.
 # 3: rms error, max speed and turn rate, control effort, over-limit ticks,
-# switches, disturbances.
-SUMMARY_FORMAT = 3
+# switches, disturbances. 4: a controller's own figures (its ``figures(series)``) under the
+# mode's ``controller_figures``, apart from mjchain's (`mode_controller_figures` reads both).
+SUMMARY_FORMAT = 4
+CONTROLLER_FIGURES = "controller_figures"  # a mode's key of the controller's own figures
 _SUMMARY_INFO = ("saturated_ticks",)  # mode info promoted to the mode's own figures
 
 
 def controller_summary(scenario) -> dict[str, Any]:
     """The summary's ``controller``: its ``kind`` and validated parameters (defaults filled;
-    the universal law's also its constant ``K``)."""
+    the universal law's also its constant ``K``). A scenario whose controller is not loaded
+    (`mjchain.scenario.Scenario.pending`: read from a log) gives its block as written."""
     from .registry import dump_params
 
-    return {"kind": scenario.spec.controller.kind, **dump_params(scenario.params)}
+    c = scenario.spec.controller
+    if scenario.pending:
+        return {"kind": c.kind, **c.block}
+    return {"kind": c.kind, **dump_params(scenario.params)}
 
 
-def controller_figures(scenario, series) -> dict[str, Any]:
+def mode_controller_figures(mode_summary: dict[str, Any]) -> dict[str, Any]:
+    """The controller's own figures of a mode's summary: its `CONTROLLER_FIGURES` (format 4),
+    or, in an older summary, the keys a controller's ``figures`` put beside mjchain's
+    (``switches``)."""
+    if CONTROLLER_FIGURES in mode_summary:
+        return dict(mode_summary[CONTROLLER_FIGURES] or {})
+    return {k: mode_summary[k] for k in ("switches",) if k in mode_summary}
+
+
+def controller_figures(scenario, series) -> dict[str, Any] | None:
     """The figures the controller adds to a mode's summary (its optional ``figures(series)``
-    hook, called on a new instance: a switching controller's ``switches``). A hook that raises
-    gives ``controller_figures_error``, its message."""
+    hook, called on a new instance: a switching controller's ``switches``), kept under the
+    mode's `CONTROLLER_FIGURES`, never among mjchain's own. A hook that raises gives
+    ``controller_figures_error``, its message. None: the class has no hook, or is not loaded
+    (`mjchain.scenario.Scenario.pending`)."""
+    if scenario.pending:
+        return None
     hook = getattr(scenario.entry.cls, "figures", None)
     if hook is None:
-        return {}
+        return None
     from .plugin import ControllerFailure
 
     try:
@@ -85,7 +106,9 @@ def run_figures(scenario, result: ModeResult) -> dict[str, Any]:
         return {}
     r, b, limit = wheel_geometry(scenario)
     out = motion_metrics(result.series, scenario.spec.analysis.settle_time, r, b, limit)
-    out.update(controller_figures(scenario, result.series))
+    own = controller_figures(scenario, result.series)
+    if own is not None:
+        out[CONTROLLER_FIGURES] = own
     if scenario.spec.disturbances:
         out["disturbances"] = disturbance_summary(scenario, result)
     return out

@@ -15,17 +15,19 @@ and the resume rule are those of a suite (`mjchain.jobs`).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import hashlib
 import io
 import json
 import math
 import os
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import MSG_ARGUMENT, ArgumentError, check_int, check_path
+from .errors import MSG_ARGUMENT, ArgumentError, check_int, check_modules, check_path
 from .jobs import Progress, keeps, not_run, run_pool, stop_requested, stopping
 from .outputs import append_csv, csv_cell, write_csv, write_json
 from .scenario import Scenario
@@ -83,7 +85,13 @@ def _with_seed(scenario: Scenario, seed: int) -> Scenario:
         return scenario
     data = load_yaml(scenario.text, str(scenario.path))
     data["seed"] = seed
-    return Scenario.from_data(data, scenario.path, str(scenario.path))
+    new = Scenario.from_data(data, scenario.path, str(scenario.path))
+    if scenario.pending:
+        return new
+    # the same controller block: the controller the sweep bound, not loaded again
+    return dataclasses.replace(
+        new, entry=scenario.entry, params=scenario.params, warnings=scenario.warnings
+    )
 
 
 def _run_single(mode: str, runs) -> tuple[list[dict[str, Any]], float]:
@@ -246,6 +254,7 @@ def run_sweep(
     progress: bool = True,
     chunk_runs: dict[str, int] | None = None,
     log_runs: int = 0,
+    allow_import: Iterable[str] = (),
 ) -> SweepResult:
     """Run ``sweep`` into ``out_dir`` (see the module docstring). ``jobs``: threads of the mujoco
     physics and processes of the single runs (default: cores); ``dask``: a scheduler address or
@@ -254,8 +263,11 @@ def run_sweep(
 
     The folder is locked while the sweep runs (`mjchain.outputs.output_lock`); ``runs.csv``
     gets each chunk's rows appended as they finish and is sorted once at the end; a sweep
-    killed at any point resumes (``resume=True``) from the rows on disk."""
+    killed at any point resumes (``resume=True``) from the rows on disk. ``allow_import``: the
+    modules whose controllers the runs may import beyond the rule of docs/controllers.md
+    (`mjchain.sweepfile.Sweep.bind`, before the folder is touched)."""
     out_dir = check_path("out_dir", out_dir)
+    sweep = sweep.bind(check_modules("allow_import", allow_import))
     if jobs is not None:
         check_int("jobs", jobs, minimum=1)
     check_int("log_runs", log_runs, minimum=0)

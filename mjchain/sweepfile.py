@@ -21,6 +21,7 @@ checks: gains, a control period the physics timestep divides, …); any mistake 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -109,6 +110,16 @@ class Sweep:
     seeds: tuple[int, ...] | None  # None: each point's own seed
     modes: tuple[str, ...]
 
+    def bind(self, allow_import: tuple[str, ...] = ()) -> Sweep:
+        """The sweep with every point's controller loaded for the run
+        (`mjchain.scenario.Scenario.bind`); itself if they are already."""
+        if not any(p.scenario.pending for p in self.points):
+            return self
+        points = tuple(
+            dataclasses.replace(p, scenario=p.scenario.bind(allow_import)) for p in self.points
+        )
+        return dataclasses.replace(self, points=points)
+
     @property
     def axes(self) -> tuple[str, ...]:
         return tuple(self.spec.grid or ())
@@ -132,7 +143,9 @@ def _schema_has(schema: dict, node: dict, path: list[str]) -> bool:
         if _schema_has(schema, alt, path):
             return True
     props = node.get("properties", {})
-    return path[0] in props and _schema_has(schema, props[path[0]], path[1:])
+    if path[0] not in props:  # a controller's block whose parameters are checked by a run
+        return node.get("additionalProperties") is True and len(path) == 1
+    return _schema_has(schema, props[path[0]], path[1:])
 
 
 def _set_path(data: dict, path: list[str], value: Any) -> None:

@@ -110,15 +110,13 @@ COLUMNS = (
 
 def records_rate(kind: str | None) -> bool:
     """Whether controller ``kind`` records the oscillator rate (``"rate"`` in its class's
-    ``records``): the peaking onset applies to it. False for a kind that cannot be found."""
-    from ..registry import RegistryError, resolve
+    ``records``): the peaking onset applies to it. Reading results imports no module
+    (`mjchain.registry.loaded`): False for a kind that cannot be found, or whose module is
+    neither mjchain's nor imported by this process (the run that made the results)."""
+    from ..registry import loaded
 
-    if not kind:
-        return False
-    try:
-        return "rate" in tuple(getattr(resolve(kind).cls, "records", ()) or ())
-    except RegistryError:
-        return False
+    entry = loaded(kind) if kind else None
+    return entry is not None and "rate" in tuple(getattr(entry.cls, "records", ()) or ())
 
 
 def _recovery(m: dict[str, Any]) -> float | None:
@@ -260,11 +258,19 @@ def leaderboard_rows(
                     "left_band": _left_band(m),
                     "settled_before": _settled(m),
                     "peaking_onset": f["peaking_onset"] if universal else None,
-                    "switches": len(m["switches"]) if "switches" in m else None,
+                    "switches": _switches(m),
                     "_disturbances": m.get("disturbances", []),
                 }
             )
     return rows
+
+
+def _switches(m: dict[str, Any]) -> int | None:
+    """The number of switches a mode's controller reports (its own figures), None if none."""
+    from ..summary import mode_controller_figures
+
+    own = mode_controller_figures(m).get("switches")
+    return len(own) if isinstance(own, list) else None
 
 
 def _abs(v: float | None) -> float | None:

@@ -118,6 +118,7 @@ def run_study(
     leaderboard: Path | None = None,
     full_setting: Path | None = None,
     progress: bool = True,
+    allow_import: tuple[str, ...] = (),
 ) -> dict[str, Path]:
     """Run the study into ``out`` (``robot``: a name, a file or ``"all"``, as
     `mjchain.studies.leaderboard.robot_scales`; ``seeds`` per robot for the peaking onset) and write
@@ -151,6 +152,7 @@ def run_study(
             progress=progress,
             resume=resume,
             strict=True,
+            allow_import=allow_import,
         )
         if result.interrupted or result.failed:
             raise StudyError(
@@ -158,7 +160,12 @@ def run_study(
             )
         for name, f in sweeps.items():
             r = run_sweep(
-                load_sweep(f), work / "peaking" / name, jobs=jobs, resume=resume, progress=progress
+                load_sweep(f),
+                work / "peaking" / name,
+                jobs=jobs,
+                resume=resume,
+                progress=progress,
+                allow_import=allow_import,
             )
             if r.interrupted:
                 raise StudyError(f"{work / 'peaking' / name}: interrupted; --resume runs the rest")

@@ -62,12 +62,12 @@ class Leaderboard:
     def with_controllers(self, kinds: list[str]) -> Leaderboard:
         """The leaderboard with a roster column per kind (its default parameters), named by
         `mjchain.registry.label`."""
-        from ..registry import RegistryError, label, resolve
+        from ..registry import RegistryError, label, resolve, typed_modules
 
         roster = dict(self.controllers)
         for kind in kinds:
-            try:
-                resolve(kind)
+            try:  # the user's own choice (a command's argument): its module may be imported
+                resolve(kind, typed_modules([kind]))
             except RegistryError as exc:
                 raise LeaderboardError(f"--controller {kind}: {exc}") from None
             name = label(kind)
