@@ -88,6 +88,7 @@ class Scenario:
     params: Any
     warnings: tuple[str, ...]
     deprecations: tuple[str, ...] = ()
+    from_file: bool = True  # ``text`` is the file's (errors give its lines), not a mapping's
 
     @property
     def pending(self) -> bool:
@@ -103,10 +104,11 @@ class Scenario:
         if self.entry is not None:
             return self
         label = str(self.path) if self.path is not None else "<scenario>"
-        fail = _failing(label, None)
+        node = compose(self.text, label) if self.from_file else None
+        fail = _failing(label, node)
         folders = (self.path.parent,) if self.path is not None else ()
         allowed = tuple(allow_import)
-        entry, params, problems = _controller(self.spec, fail, label, None, allowed, folders)
+        entry, params, problems = _controller(self.spec, fail, label, node, allowed, folders)
         warnings = _gain_warnings(self.spec, entry, problems, fail)
         return dataclasses.replace(
             self, entry=entry, params=params, warnings=(*self.warnings, *warnings)
@@ -185,7 +187,8 @@ class Scenario:
             raise ScenarioError(format_validation(exc, label, None)) from None
         text = json.dumps(data, ensure_ascii=False)
         path = Path(path) if path is not None else None
-        return cls._build(spec, path, text, label, None, deprecated_keys(data))
+        s = cls._build(spec, path, text, label, None, deprecated_keys(data))
+        return dataclasses.replace(s, from_file=False)
 
     @classmethod
     def _build(cls, spec: ScenarioFile, path, text, label, node, deprecations) -> Scenario:

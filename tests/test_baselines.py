@@ -140,7 +140,7 @@ def test_switching_switches_at_each_stop_and_start(mode):
     hold from 28 s (→ polar): exactly these three switches, each with its jump in (v, ω)."""
     s = scenario(SEGMENTS + SWITCHING, duration=32.0, modes=(mode,), start=(-0.3, -0.2, 0.3))
     m = run_scenario(s).summary["modes"][mode]
-    sw = m["switches"]
+    sw = m["controller_figures"]["switches"]
     assert [e["t"] for e in sw] == pytest.approx([8.0, 14.0, 28.0], abs=1e-9)
     assert [e["to"] for e in sw] == ["polar", "kanayama", "polar"]
     for e in sw:

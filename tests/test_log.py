@@ -594,8 +594,8 @@ def test_a_baseline_run_round_trips_with_its_switches(tmp_path):
     summary, logged = _round_trip(Scenario.from_data(data, None, "s.yaml"), tmp_path / "b")
     for m in ("ideal", "sampled", "mujoco"):
         entry = summary["modes"][m]
-        assert [e["to"] for e in entry["switches"]] == ["polar"], m  # at 8 s
-        assert entry["switches"][0]["t"] == 8.0
+        assert [e["to"] for e in entry["controller_figures"]["switches"]] == ["polar"], m  # at 8 s
+        assert entry["controller_figures"]["switches"][0]["t"] == 8.0
         assert entry["rms_position_error"] is not None and entry["control_effort"] > 0
         assert np.all(np.isnan(logged.modes[m]["V"])), m  # no universal-only state
     assert "K" not in summary["controller"]

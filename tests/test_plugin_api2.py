@@ -274,6 +274,10 @@ def test_check_controller_checks_the_api2_forms(site):
 def test_a_broken_api2_controller_ends_its_runs_with_one_message(site, tmp_path):
     path = scenario(tmp_path, "brokenapi2:Pair", "pair", duration=2.0)
     p = _run("run", str(path), "--out", str(tmp_path / "o"), env_path=[site])
+    assert p.returncode == 2 and "'brokenapi2' belongs to no installed distribution" in p.stderr
+    assert not (tmp_path / "o").exists()  # refused before anything is written
+    p = _run("run", str(path), "--out", str(tmp_path / "o"), "--allow-import", "brokenapi2",
+             env_path=[site])  # fmt: skip
     assert "Traceback" not in p.stderr, p.stderr
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     for m in MODES:

@@ -186,7 +186,14 @@ def test_unknown_kind_and_unimportable_class_exit_2(tmp_path):
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert "controller.kind (line 6, column 20): expected a registered controller" in p.stderr
     assert "'no_such_law' is not a registered controller (registered: " in p.stderr
-    p = _run("validate", str(scenario(tmp_path, "nowhere.mod:Law")))
+    # validating imports nothing (the kind is checked when a run loads it): running refuses it
+    path = scenario(tmp_path, "nowhere.mod:Law")
+    p = _run("validate", str(path))
+    assert p.returncode == 0 and "imported, and its parameters checked, only when a run" in p.stdout
+    p = _run("run", str(path), "--out", str(tmp_path / "o"))
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert "package 'nowhere' belongs to no installed distribution" in p.stderr
+    p = _run("run", str(path), "--out", str(tmp_path / "o"), "--allow-import", "nowhere")
     assert p.returncode == 2 and "module 'nowhere.mod' cannot be imported" in p.stderr
 
 
@@ -216,7 +223,7 @@ def test_a_controller_that_raises_or_returns_nan_ends_its_run_not_the_suite(brok
         scenario(tmp_path / "s", kind, name=name)
     scenario(tmp_path / "s", "brokenctl:Good", name="good")
     p = _run("suite", str(tmp_path / "s"), "--out", str(tmp_path / "o"), "--jobs", "1",
-             "--no-plots", env_path=broken)  # fmt: skip
+             "--no-plots", "--allow-import", "brokenctl", env_path=broken)  # fmt: skip
     assert p.returncode == 0 and "Traceback" not in p.stderr, p.stderr
     raises = json.loads((tmp_path / "o" / "runs" / "raises" / "summary.json").read_text())
     for m in MODES:
@@ -248,8 +255,8 @@ def test_a_sweep_equals_its_single_runs(installed, broken, tmp_path, kind, grid,
     """A vectorized plugin (one instance over the batch, its parameter an array) and one that
     is not (one instance per run): the sweep's rows equal the single runs' figures."""
     path = _sweep(tmp_path, kind, grid)
-    _run("sweep", str(path), "--out", str(tmp_path / "sw"), "--jobs", "1", env_path=broken,
-         check=True)  # fmt: skip
+    _run("sweep", str(path), "--out", str(tmp_path / "sw"), "--jobs", "1", "--allow-import",
+         "brokenctl", env_path=broken, check=True)  # fmt: skip
     with open(tmp_path / "sw" / "runs.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 4
@@ -260,8 +267,8 @@ def test_a_sweep_equals_its_single_runs(installed, broken, tmp_path, kind, grid,
         single = scenario(tmp_path, kind, extra, name=f"one{i}", duration=6.0)
         if field == "robot":
             single.write_text(single.read_text().replace("x: -0.5,", f"x: {value},"))
-        _run("run", str(single), "--out", str(tmp_path / f"one{i}"), env_path=broken,
-             check=True)  # fmt: skip
+        _run("run", str(single), "--out", str(tmp_path / f"one{i}"), "--allow-import",
+             "brokenctl", env_path=broken, check=True)  # fmt: skip
         summary = json.loads((tmp_path / f"one{i}" / "summary.json").read_text())
         for mode in ("sampled", "mujoco"):
             (row,) = [r for r in rows if int(r["point"]) == i and r["mode"] == mode]
