@@ -221,8 +221,9 @@ def cmd_suite(args) -> int:
 
 def _check_out(out: Path, args, what: str) -> None:
     """An output folder that holds something needs ``--force`` (replacing its ``what``) or
-    ``--resume`` (raises `OutputError`)."""
-    from .outputs import LOCK_NAME, OutputError
+    ``--resume``, and either only in a folder mjchain made (`mjchain.outputs.check_replaceable`;
+    raises `OutputError`). Checked before the folder's lock is taken (which leaves its file)."""
+    from .outputs import LOCK_NAME, OutputError, check_replaceable
 
     try:
         used = out.is_dir() and any(p.name != LOCK_NAME for p in out.iterdir())
@@ -233,6 +234,7 @@ def _check_out(out: Path, args, what: str) -> None:
             f"{out}: output folder exists; pass --force to replace its {what} or "
             "--resume to run only what is missing"
         )
+    check_replaceable(out)
 
 
 def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
@@ -242,9 +244,9 @@ def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
     from .suite import run_suite
 
     out = Path(args.out)
+    if not checked:
+        _check_out(out, args, "runs")
     with output_lock(out):  # one process at a time in a folder
-        if not checked:
-            _check_out(out, args, "runs")
         result = run_suite(
             paths,
             out,
@@ -341,8 +343,8 @@ def cmd_leaderboard(args) -> int:
     args.allow_import = [*args.allow_import, *typed_modules(typed)]  # the user's own choice
     scales = robot_scales(args.robot)
     out = Path(args.out)
+    _check_out(out, args, "runs")
     with output_lock(out):  # from the expanded scenarios to the tables
-        _check_out(out, args, "runs")
         files = write_scenarios(board, out / "scenarios", scales)
         return _suite(args, files, report, checked=True)
 
@@ -423,8 +425,8 @@ def cmd_sweep(args) -> int:
         check_dask_address(args.dask)
     sweep = load_sweep(args.file)
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep.spec.name
+    _check_out(out, args, "rows")
     with output_lock(out):  # one process at a time in a folder
-        _check_out(out, args, "rows")
         result = run_sweep(
             sweep,
             out,
@@ -477,15 +479,10 @@ def cmd_sweep_study(args) -> int:
 
 def cmd_robots_study(args) -> int:
     """The robots study (mjchain.studies.robots): the gap, peaking and saturation per robot."""
-    from .outputs import OutputError
     from .studies.robots import run_study
 
     out = Path(args.out)
-    if out.is_dir() and any(out.iterdir()) and not (args.force or args.resume):
-        raise OutputError(
-            f"{out}: output folder exists; pass --force to replace its work/ and tables or "
-            "--resume to run only what is missing"
-        )
+    _check_out(out, args, "work/ and tables")
     written = run_study(
         out,
         robot=args.robot,

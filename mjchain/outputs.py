@@ -8,6 +8,11 @@ exits (SIGKILL included), so a folder is never left locked.
 
 `check_output_file` and `check_output_folder` refuse an output that cannot be written (a
 missing folder, a file where a folder is expected, no permission) before anything runs.
+`check_replaceable` is the rule of ``--force`` (and ``--resume``): an existing folder is
+replaced or added to only if it is empty or mjchain made it (`made_by_mjchain`: it holds
+`LOCK_NAME`, which every suite, sweep, leaderboard, study and rerun leaves in its folder, or
+it is a run folder: a ``summary.json`` with mjchain's ``format`` and ``modes``); any other is
+refused (`MSG_NOT_OURS`), whatever the option.
 
 `write_atomic` (and `atomic_path`, for a writer that wants a file name, e.g. a figure's
 ``savefig``) writes a file whole or not at all: to ``NAME.part`` beside it, then renamed over
@@ -38,8 +43,10 @@ __all__ = [
     "atomic_path",
     "check_output_file",
     "check_output_folder",
+    "check_replaceable",
     "csv_cell",
     "csv_text",
+    "made_by_mjchain",
     "md_cell",
     "output_lock",
     "write_atomic",
@@ -55,6 +62,12 @@ MSG_LOCKED = (
     "or give another --out"
 )
 MSG_UNWRITABLE = "{path}: cannot be written: {reason}"
+MSG_NOT_OURS = (
+    "{path}: not replaced: expected an empty folder or one mjchain made (a run folder with its "
+    "summary.json, or a folder holding " + LOCK_NAME + "), got a folder holding other files "
+    "({example}); give another --out"
+)
+SUMMARY_NAME = "summary.json"
 
 
 class OutputError(MjchainError):
@@ -84,6 +97,46 @@ def check_output_folder(path: Path | str) -> Path:
         )
     _probe_write(probe, path)
     return path
+
+
+def made_by_mjchain(folder: Path | str) -> bool:
+    """Whether ``folder`` is one mjchain made: it holds `LOCK_NAME` (left by every command
+    that writes a folder of runs or rows), or a ``summary.json`` that is a run summary (a JSON
+    object with an integer ``format`` and a ``modes`` object: a run folder)."""
+    folder = Path(folder)
+    lock = folder / LOCK_NAME
+    if lock.is_file() and not lock.is_symlink():
+        return True
+    summary = folder / SUMMARY_NAME
+    if not summary.is_file() or summary.is_symlink():
+        return False
+    try:
+        with open(summary, "rb") as f:
+            data = json.loads(f.read(64 * 1024 * 1024))
+    except (OSError, ValueError, RecursionError):
+        return False
+    return (
+        isinstance(data, dict)
+        and isinstance(data.get("format"), int)
+        and not isinstance(data.get("format"), bool)
+        and isinstance(data.get("modes"), dict)
+    )
+
+
+def check_replaceable(folder: Path | str) -> Path:
+    """``folder`` if replacing it (or adding to it) loses nothing mjchain did not make: it does
+    not exist, is empty (`LOCK_NAME` aside), or `made_by_mjchain`. Else `OutputError`
+    (`MSG_NOT_OURS`, exit code 2), naming it and one file it holds."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return folder
+    try:
+        held = sorted(p.name for p in folder.iterdir() if p.name != LOCK_NAME)
+    except OSError as exc:
+        raise OutputError(MSG_UNWRITABLE.format(path=folder, reason=_reason(exc))) from None
+    if held and not made_by_mjchain(folder):
+        raise OutputError(MSG_NOT_OURS.format(path=folder, example=held[0]))
+    return folder
 
 
 def check_output_file(path: Path | str) -> Path:

@@ -23,7 +23,7 @@ from . import __version__
 from .log import LOG_NAME, RunLog
 from .metrics import initial_error, runaway, runaway_message
 from .modes import STREAMING_MODES, get_mode
-from .outputs import OutputError, write_json
+from .outputs import OutputError, check_replaceable, write_json
 from .result import ModeResult, TimeSeries, empty_series, series_of
 from .run_result import RunResult
 from .scenario import Scenario
@@ -164,6 +164,7 @@ def prepare_out_dir(out_dir: Path, force: bool) -> Path:
         raise OutputError(f"{out_dir}: output folder exists; pass --force to replace it")
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(f"{out_dir}: expected a folder, got a file")
+    check_replaceable(out_dir)  # --force replaces only a folder mjchain made
     tmp = out_dir.with_name(f".{out_dir.name}.tmp-{os.getpid()}-{time.monotonic_ns()}")
     try:
         tmp.mkdir(parents=True)
