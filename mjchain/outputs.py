@@ -64,10 +64,15 @@ MSG_LOCKED = (
 MSG_UNWRITABLE = "{path}: cannot be written: {reason}"
 MSG_NOT_OURS = (
     "{path}: not replaced: expected an empty folder or one mjchain made (a run folder with its "
-    "summary.json, or a folder holding " + LOCK_NAME + "), got a folder holding other files "
+    "summary.json or run.mcap, or a folder holding "
+    + LOCK_NAME
+    + "), got a folder holding other files "
     "({example}); give another --out"
 )
 SUMMARY_NAME = "summary.json"
+LOG_FILE = "run.mcap"  # `mjchain.log.LOG_NAME` (not imported: mcap is a heavy import)
+LOG_PROFILE = b"mjchain"  # `mjchain.log.PROFILE`
+MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
 class OutputError(MjchainError):
@@ -99,13 +104,28 @@ def check_output_folder(path: Path | str) -> Path:
     return path
 
 
+def _mjchain_log(path: Path) -> bool:
+    """Whether ``path`` is a regular file that starts as an mjchain MCAP log does: the MCAP
+    magic, then a header record whose profile is ``mjchain`` (`mjchain.log.PROFILE`)."""
+    if not path.is_file() or path.is_symlink():
+        return False
+    try:
+        with open(path, "rb") as f:
+            head = f.read(8 + 1 + 8 + 4 + len(LOG_PROFILE))
+    except OSError:
+        return False
+    profile = len(LOG_PROFILE).to_bytes(4, "little") + LOG_PROFILE
+    return head[:9] == MCAP_MAGIC + b"\x01" and head[17:] == profile
+
+
 def made_by_mjchain(folder: Path | str) -> bool:
     """Whether ``folder`` is one mjchain made: it holds `LOCK_NAME` (left by every command
-    that writes a folder of runs or rows), or a ``summary.json`` that is a run summary (a JSON
-    object with an integer ``format`` and a ``modes`` object: a run folder)."""
+    that writes a folder of runs or rows), or it is a run folder: a ``summary.json`` that is a
+    run summary (a JSON object with an integer ``format`` and a ``modes`` object), or a
+    ``run.mcap`` that is an mjchain log (`_mjchain_log`: a run whose summary was lost)."""
     folder = Path(folder)
     lock = folder / LOCK_NAME
-    if lock.is_file() and not lock.is_symlink():
+    if (lock.is_file() and not lock.is_symlink()) or _mjchain_log(folder / LOG_FILE):
         return True
     summary = folder / SUMMARY_NAME
     if not summary.is_file() or summary.is_symlink():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 from conftest import PAPER
@@ -16,16 +17,33 @@ from mjchain.suite import run_suite
 
 @pytest.fixture(scope="module")
 def made(tmp_path_factory):
-    """A results folder of two short scenarios (3 s), made by the suite."""
+    """A results folder of two short scenarios (3 s), made by the suite, its scenarios inside
+    it (``results/scenarios/``: a results folder reruns only its own files)."""
     root = tmp_path_factory.mktemp("made")
+    (root / "results" / "scenarios").mkdir(parents=True)
     files = []
     for stem in ("fig1-line-kexp", "point-practical"):
         text = PAPER[stem].read_text().replace("duration: 30.0", "duration: 3.0")
         assert "duration: 3.0" in text
-        (root / f"{stem}.yaml").write_text(text)
-        files.append(root / f"{stem}.yaml")
+        (root / "results" / "scenarios" / f"{stem}.yaml").write_text(text)
+        files.append(root / "results" / "scenarios" / f"{stem}.yaml")
     run_suite(files, root / "results", jobs=1, plot=False, progress=False)
     return root
+
+
+def _copy(made, target, edit=None) -> None:
+    """The results folder ``made/results`` copied to ``target`` (its summaries through
+    ``edit``)."""
+    for p in (made / "results").rglob("*"):
+        if p.is_file() and (p.name == "summary.json" or p.parent.name == "scenarios"):
+            dest = target / p.relative_to(made / "results")
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            if p.name == "summary.json" and edit is not None:
+                s = json.loads(p.read_text())
+                edit(s)
+                dest.write_text(json.dumps(s))
+            else:
+                dest.write_bytes(p.read_bytes())
 
 
 def test_a_rerun_of_unchanged_code_is_reproduced(made, tmp_path):
@@ -44,13 +62,11 @@ def test_a_rerun_of_unchanged_code_is_reproduced(made, tmp_path):
 
 def test_a_moved_figure_is_not_reproduced_exit_1(made, tmp_path, capsys):
     edited = tmp_path / "edited"
-    edited.mkdir()
-    for p in (made / "results").rglob("summary.json"):
-        target = edited / p.relative_to(made / "results")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        s = json.loads(p.read_text())
+
+    def move(s):
         s["modes"]["sampled"]["final_position_error"] *= 1 + 1e-12  # bit-exact mode: moved
-        target.write_text(json.dumps(s))
+
+    _copy(made, edited, move)
     code = main(
         ["reproduce", "--against", str(edited), "--out", str(tmp_path / "b"), "--jobs", "1"]
     )
@@ -65,14 +81,16 @@ def test_an_edited_scenario_file_is_reported(made, tmp_path):
     assert sorted(f.name for f in files) == ["fig1-line-kexp.yaml", "point-practical.yaml"]
     assert changed == []
     copy = tmp_path / "results"
-    for p in (made / "results").rglob("summary.json"):
-        target = copy / p.relative_to(made / "results")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        s = json.loads(p.read_text())
-        s["scenario"]["sha256"] = "0" * 64
-        target.write_text(json.dumps(s))
+    # the scenarios named by their place in the folder (as a checkout's by scenarios/...)
+    _copy(
+        made,
+        copy,
+        lambda s: s["scenario"].update(
+            file=f"scenarios/{Path(s['scenario']['file']).name}", sha256="0" * 64
+        ),
+    )
     files, changed = scenario_files(copy)
-    assert len(changed) == 2
+    assert len(changed) == 2 and all(f.is_relative_to(copy.resolve()) for f in files)
 
 
 def test_outputs_it_must_not_touch_are_refused(made, tmp_path):
