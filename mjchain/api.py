@@ -84,7 +84,7 @@ def run(
     if isinstance(scenario_or_path, Scenario):
         scenario = scenario_or_path
     elif isinstance(scenario_or_path, str | Path):
-        scenario = load_scenario(scenario_or_path)
+        scenario = load_scenario(scenario_or_path, check_modules("allow_import", allow_import))
     else:
         raise ArgumentError(
             "scenario_or_path: expected a Scenario or a scenario file path, got "
@@ -94,7 +94,7 @@ def run(
         raise ArgumentError(MSG_ARGUMENT.format(name="force", expected="a bool", got=repr(force)))
     log_dir = check_path("log_dir", log_dir) if log_dir is not None else None
     names = _modes(modes, scenario)
-    scenario = scenario.bind(check_modules("allow_import", allow_import))
+    scenario = scenario.bind(check_modules("allow_import", allow_import) or None)
     scenario.check_mujoco(names)
     # the runner's two entry points: in memory, or the run folder (the CLI's `run`)
     from .runner import execute, run_scenario
@@ -118,5 +118,6 @@ def load_run(path: Path | str) -> RunResult:
 
     path = check_path("path", path)
     logged = read_run(path / LOG_NAME if path.is_dir() else path)
-    scenario = Scenario.from_text(logged.scenario_text)  # reading imports no module
+    # reading imports no module (the rule is a run's: `Scenario.bind` applies it)
+    scenario = Scenario.from_text(logged.scenario_text, allow_import=None)
     return RunResult(scenario, logged.results(), logged.summary, logged.path)

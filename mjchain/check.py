@@ -68,8 +68,8 @@ def _tasks(
         data = board.scenario_data(task, column)
         data["controller"] = {"kind": kind}  # its defaults
         data["allow_unproven_gains"] = True  # (the defaults' conditions: their own finding)
-        s = Scenario.from_data(data, board.path, f"{board.path}#{task}")
-        out.append((task, s.bind(allow_import)))
+        s = Scenario.from_data(data, board.path, f"{board.path}#{task}", allow_import)
+        out.append((task, s.bind()))
     return out
 
 

@@ -70,7 +70,7 @@ def cmd_validate(args) -> int:
     failed = 0
     for path in find_scenarios(args.files):
         try:
-            s = load_scenario(path)
+            s = load_scenario(path, args.allow_import)
             s.check_mujoco()
         except ScenarioError as exc:
             print(exc, file=sys.stderr)
@@ -169,7 +169,7 @@ def cmd_run(args) -> int:
     from .runner import default_out_dir, execute
     from .scenario import load_scenario
 
-    scenario = load_scenario(args.file).bind(args.allow_import)  # before anything is written
+    scenario = load_scenario(args.file, args.allow_import).bind()  # before anything is written
     _note_deprecations(args.file, scenario)
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else scenario.modes
     scenario.check_mujoco(modes)
@@ -193,7 +193,8 @@ def cmd_verify(args) -> int:
     summaries that stand for it (`mjchain.verify.verify_run`)."""
     from .verify import verify_run
 
-    v = verify_run(log_path(args.log), args.summary)  # LogError: exit 2, one line
+    # LogError, ScenarioError (a refused controller kind): exit 2, one line
+    v = verify_run(log_path(args.log), args.summary, tuple(args.allow_import))
     print_summary(v.recomputed)
     if not v.complete:
         print(f"  {v.path}: the log was cut off ({v.error}); read what it holds")
@@ -325,7 +326,7 @@ def cmd_leaderboard(args) -> int:
                     f"{flag} scales or adds to a leaderboard file, not --scenarios"
                 )
         paths = [Path(args.scenarios)]
-        found, deprecated = check_entries(paths)
+        found, deprecated = check_entries(paths, tuple(args.allow_import))
         robots.update(found)
         if deprecated:
             print(
@@ -423,7 +424,7 @@ def cmd_sweep(args) -> int:
 
     if args.dask is not None:
         check_dask_address(args.dask)
-    sweep = load_sweep(args.file)
+    sweep = load_sweep(args.file, args.allow_import)
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep.spec.name
     _check_out(out, args, "rows")
     with output_lock(out):  # one process at a time in a folder
@@ -657,6 +658,7 @@ def _leaderboard_file(p: argparse.ArgumentParser, name: str, what: str) -> None:
 
 
 def _verify_options(p: argparse.ArgumentParser) -> None:
+    _allow_option(p)
     p.add_argument("log", type=Path, help="RUN.mcap, or a run folder holding run.mcap")
     p.add_argument(
         "--summary",
@@ -681,6 +683,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     v = sub.add_parser("validate", help="check scenario files (or folders of them)")
     v.add_argument("files", nargs="+", type=Path)
+    _allow_option(v)
     v.set_defaults(func=cmd_validate)
 
     r = sub.add_parser("run", help="run one scenario and write its run folder")

@@ -499,11 +499,15 @@ class LoggedRun:
     def scenario_text(self) -> str:
         return self.metadata["scenario_text"]
 
-    def scenario(self):
-        """The `Scenario`, rebuilt from the logged text (and the original file name)."""
+    def scenario(self, allow_import=None):
+        """The `Scenario`, rebuilt from the logged text (and the original file name), its
+        controller not loaded unless mjchain's own; ``allow_import`` (None: not checked) as
+        `mjchain.scenario.Scenario.from_text`'s."""
         from .scenario import Scenario
 
-        return Scenario.from_text(self.scenario_text, self.metadata.get("scenario_file"))
+        return Scenario.from_text(
+            self.scenario_text, self.metadata.get("scenario_file"), allow_import
+        )
 
     def results(self) -> dict[str, ModeResult]:
         """`ModeResult`s of the modes, rebuilt from the logged series and per-mode records."""
@@ -525,11 +529,12 @@ class LoggedRun:
             )
         return out
 
-    def recompute_summary(self) -> dict[str, Any]:
-        """The summary, recomputed from the log alone (`mjchain.summary.build_summary`)."""
+    def recompute_summary(self, scenario=None) -> dict[str, Any]:
+        """The summary, recomputed from the log alone (`mjchain.summary.build_summary`;
+        ``scenario``: the log's, `scenario`, if given)."""
         from .summary import build_summary
 
-        summary = build_summary(self.scenario(), self.results())
+        summary = build_summary(scenario or self.scenario(), self.results())
         if "versions" in self.metadata:
             summary["versions"] = self.metadata["versions"]
         return summary

@@ -171,7 +171,7 @@ def scenario_files(against: Path | str) -> tuple[list[Path], list[str]]:
     return files, changed
 
 
-def _check_loads(files: list[Path], against: Path) -> None:
+def _check_loads(files: list[Path], against: Path, allow_import: tuple[str, ...]) -> None:
     """Every file loads as a scenario whose robot model is a bundled one or a regular file
     inside ``against``; else a `ResultsError` naming it (`MSG_NOT_SCENARIO`, `MSG_MODEL`:
     never its content, which a scenario error would quote)."""
@@ -182,7 +182,7 @@ def _check_loads(files: list[Path], against: Path) -> None:
     robots = {p.resolve() for p in bundled_robots().values()}
     for f in files:
         try:
-            s = load_scenario(f)
+            s = load_scenario(f, allow_import)
         except ScenarioError as exc:
             why = "not a valid scenario" if "\n" not in str(exc) else "several errors"
             raise ResultsError(MSG_NOT_SCENARIO.format(file=f, why=why)) from None
@@ -214,7 +214,7 @@ def reproduce(
 
     against, out = Path(against), Path(out)
     files, changed = scenario_files(against)
-    _check_loads(files, against)
+    _check_loads(files, against, tuple(allow_import))
     if out.resolve() == against.resolve():
         raise OutputError(f"{out}: expected a folder other than the results it reproduces")
     with output_lock(out):  # one process at a time, from the clearing to the verdict

@@ -192,6 +192,11 @@ class DiffDriveRobot:
         if self.model_path.exists() and not self.model_path.is_file():  # MuJoCo: a log file
             kind = "a folder" if self.model_path.is_dir() else "not a regular file"
             raise RobotModelError(model_path, f"expected an MJCF file, got {kind}")
+        from .mjcf import file_problem
+
+        problem = file_problem(self.model_path)  # before MuJoCo reads anything
+        if problem is not None:
+            raise RobotModelError(model_path, problem)
         try:
             model = mujoco.MjModel.from_xml_path(str(model_path))
         except ValueError as exc:  # MuJoCo reports parse/compile errors as ValueError

@@ -89,26 +89,31 @@ class Scenario:
     warnings: tuple[str, ...]
     deprecations: tuple[str, ...] = ()
     from_file: bool = True  # ``text`` is the file's (errors give its lines), not a mapping's
+    # the modules the rule lets this scenario's controller come from besides its own (None:
+    # the rule was not applied: a log's scenario, read only; `bind` applies it)
+    allow_import: tuple[str, ...] | None = ()
 
     @property
     def pending(self) -> bool:
         """Whether the controller is not loaded yet (a kind not of mjchain: `bind` loads it)."""
         return self.entry is None
 
-    def bind(self, allow_import: Iterable[str] = ()) -> Scenario:
+    def bind(self, allow_import: Iterable[str] | None = None) -> Scenario:
         """This scenario with its controller loaded and its parameters validated (itself if
         they are already): what a run does before it starts. The kind's module is imported
         only under `mjchain.registry.check_import` (``allow_import``: the modules the run
-        allows besides; the scenario's folder is never a source). Raises `ScenarioError`
+        allows besides, default the scenario's own `allow_import`). Raises `ScenarioError`
         naming ``controller.kind`` (refused, or not found) or the parameter at fault."""
         if self.entry is not None:
             return self
+        if allow_import is None:
+            allow_import = self.allow_import or ()
         label = str(self.path) if self.path is not None else "<scenario>"
         node = compose(self.text, label) if self.from_file else None
         fail = _failing(label, node)
         folders = (self.path.parent,) if self.path is not None else ()
         allowed = tuple(allow_import)
-        entry, params, problems = _controller(self.spec, fail, label, node, allowed, folders)
+        entry, params, problems = _controller(self.spec, fail, label, node, allowed, folders, True)
         warnings = _gain_warnings(self.spec, entry, problems, fail)
         return dataclasses.replace(
             self, entry=entry, params=params, warnings=(*self.warnings, *warnings)
@@ -161,8 +166,18 @@ class Scenario:
         return self.spec.modes if self.spec.modes is not None else MODE_NAMES
 
     @classmethod
-    def from_text(cls, text: str, path: Path | str | None = None) -> Scenario:
-        """Parse and validate YAML ``text``; ``path`` names it in errors and resolves models."""
+    def from_text(
+        cls,
+        text: str,
+        path: Path | str | None = None,
+        allow_import: Iterable[str] | None = (),
+    ) -> Scenario:
+        """Parse and validate YAML ``text``; ``path`` names it in errors and resolves models.
+
+        ``controller.kind`` is checked against the rule of `mjchain.registry.check_import`
+        (``allow_import``: the modules allowed besides; None: not checked, for a log's scenario
+        read only) without importing anything; only mjchain's own controllers are loaded (the
+        others' parameters are validated by `bind`, when a run starts)."""
         label = str(path) if path is not None else "<scenario>"
         node = compose(text, label)
         data = construct(node, label)
@@ -171,15 +186,22 @@ class Scenario:
         except ValidationError as exc:
             raise ScenarioError(format_validation(exc, label, node)) from None
         path = Path(path) if path is not None else None
-        return cls._build(spec, path, text, label, node, deprecated_keys(data))
+        allowed = tuple(allow_import) if allow_import is not None else None
+        return cls._build(spec, path, text, label, node, deprecated_keys(data), allowed)
 
     @classmethod
-    def from_data(cls, data: dict[str, Any], path: Path | str | None, label: str) -> Scenario:
+    def from_data(
+        cls,
+        data: dict[str, Any],
+        path: Path | str | None,
+        label: str,
+        allow_import: Iterable[str] | None = (),
+    ) -> Scenario:
         """Validate a scenario given as a mapping (e.g. a sweep's base with its overrides).
 
         ``path`` resolves relative model paths as the file's would; errors name ``label`` and
         the field path (no line: there is no file); ``text`` is the mapping as JSON (which is
-        YAML: `from_text` reads it back).
+        YAML: `from_text` reads it back). ``allow_import`` as `from_text`'s.
         """
         try:
             spec = ScenarioFile.model_validate(data)
@@ -187,11 +209,12 @@ class Scenario:
             raise ScenarioError(format_validation(exc, label, None)) from None
         text = json.dumps(data, ensure_ascii=False)
         path = Path(path) if path is not None else None
-        s = cls._build(spec, path, text, label, None, deprecated_keys(data))
+        allowed = tuple(allow_import) if allow_import is not None else None
+        s = cls._build(spec, path, text, label, None, deprecated_keys(data), allowed)
         return dataclasses.replace(s, from_file=False)
 
     @classmethod
-    def _build(cls, spec: ScenarioFile, path, text, label, node, deprecations) -> Scenario:
+    def _build(cls, spec: ScenarioFile, path, text, label, node, deprecations, allowed):
         fail = _failing(label, node)
 
         ticks = spec.duration * spec.control_rate
@@ -204,7 +227,8 @@ class Scenario:
         if ticks < 1:
             raise fail("duration", "at least one control period", f"{ticks:g} ticks")
 
-        entry, params, problems = _controller(spec, fail, label, node)
+        folders = (path.parent,) if path is not None else ()
+        entry, params, problems = _controller(spec, fail, label, node, allowed, folders)
         warnings = _gain_warnings(spec, entry, problems, fail)
 
         s = spec.reference.start
@@ -220,7 +244,16 @@ class Scenario:
                 ref = _segments(s, pieces, fail)
         digest = hashlib.sha256(text.encode()).hexdigest()
         return cls(
-            spec, path, text, digest, ref, entry, params, tuple(warnings), tuple(deprecations)
+            spec,
+            path,
+            text,
+            digest,
+            ref,
+            entry,
+            params,
+            tuple(warnings),
+            tuple(deprecations),
+            allow_import=allowed,
         )
 
     def check_mujoco(self, modes: tuple[str, ...] | None = None) -> None:
@@ -383,18 +416,21 @@ MSG_PENDING = (
 
 
 def _controller(
-    spec: ScenarioFile, fail, label, node, allow_import=None, folders=()
+    spec: ScenarioFile, fail, label, node, allow_import, folders=(), load: bool = False
 ) -> tuple[registry.Entry | None, Any, list[str]]:
     """The controller ``spec.controller`` names, its parameters validated into its
     ``Params``, and the conditions they break (its ``violations`` hook).
 
-    ``allow_import`` None (reading a file): only mjchain's own kinds are loaded
-    (`mjchain.registry.builtin`); another gives ``(None, None, [])``, its syntax and entry
-    point checked. Else (a run): `mjchain.registry.resolve` under its rule."""
+    The kind is parsed and checked against the rule (`mjchain.registry.check_import`, with
+    ``allow_import`` and ``folders``; None: not checked), which imports nothing; then loaded
+    if ``load`` (a run) or mjchain's own (`mjchain.registry.builtin`), else ``(None, None,
+    [])``: its parameters wait for a run."""
     c = spec.controller
     try:
         ref = registry.parse(c.kind)
-        if allow_import is None and not registry.builtin(ref):
+        if allow_import is not None:
+            registry.check_import(ref, tuple(allow_import), tuple(folders))
+        if not (load or registry.builtin(ref)):
             return None, None, []
         entry = registry.resolve(c.kind, allow_import or (), folders)
     except registry.ImportRefused as exc:
@@ -467,14 +503,17 @@ def _check_timestep(
         )
 
 
-def load_scenario(path: Path | str) -> Scenario:
+def load_scenario(path: Path | str, allow_import: Iterable[str] = ()) -> Scenario:
     """Read and validate one scenario file. Raises `ScenarioError` for any user mistake.
 
     What running it needs beyond the file (the MJCF model, the physics timestep) is checked by
     `Scenario.check_mujoco` once the modes to run are known (the CLI does, before any run).
+    Reading imports no module: ``controller.kind`` is checked against the rule of
+    docs/controllers.md (``allow_import``: modules allowed besides), its class loaded by
+    `Scenario.bind` when a run starts (mjchain's own controllers at once).
     """
     path = check_path("path", path)
-    return Scenario.from_text(read_text(path), path)
+    return Scenario.from_text(read_text(path), path, allow_import)
 
 
 def find_scenarios(paths: list[Path | str]) -> list[Path]:

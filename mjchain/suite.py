@@ -182,7 +182,7 @@ def _run_one(
 
     if _stop_requested():
         return None
-    scenario = load_scenario(file).bind(allow_import)
+    scenario = load_scenario(file, allow_import).bind()
     run = execute(
         scenario,
         modes or scenario.modes,
@@ -262,7 +262,7 @@ def plan_suite(
     seen: dict[str, str] = {}
     for f in find_scenarios(list(paths)):
         try:
-            s = load_scenario(f).bind(allow_import)
+            s = load_scenario(f, allow_import).bind()
             todo = tuple(modes) if modes else s.modes
             s.check_mujoco(todo)
         except ScenarioError as exc:

@@ -85,7 +85,7 @@ def _with_seed(scenario: Scenario, seed: int) -> Scenario:
         return scenario
     data = load_yaml(scenario.text, str(scenario.path))
     data["seed"] = seed
-    new = Scenario.from_data(data, scenario.path, str(scenario.path))
+    new = Scenario.from_data(data, scenario.path, str(scenario.path), scenario.allow_import)
     if scenario.pending:
         return new
     # the same controller block: the controller the sweep bound, not loaded again
@@ -267,7 +267,7 @@ def run_sweep(
     modules whose controllers the runs may import beyond the rule of docs/controllers.md
     (`mjchain.sweepfile.Sweep.bind`, before the folder is touched)."""
     out_dir = check_path("out_dir", out_dir)
-    sweep = sweep.bind(check_modules("allow_import", allow_import))
+    sweep = sweep.bind(check_modules("allow_import", allow_import) or None)
     if jobs is not None:
         check_int("jobs", jobs, minimum=1)
     check_int("log_runs", log_runs, minimum=0)

@@ -110,7 +110,7 @@ class Sweep:
     seeds: tuple[int, ...] | None  # None: each point's own seed
     modes: tuple[str, ...]
 
-    def bind(self, allow_import: tuple[str, ...] = ()) -> Sweep:
+    def bind(self, allow_import: tuple[str, ...] | None = None) -> Sweep:
         """The sweep with every point's controller loaded for the run
         (`mjchain.scenario.Scenario.bind`); itself if they are already."""
         if not any(p.scenario.pending for p in self.points):
@@ -143,9 +143,7 @@ def _schema_has(schema: dict, node: dict, path: list[str]) -> bool:
         if _schema_has(schema, alt, path):
             return True
     props = node.get("properties", {})
-    if path[0] not in props:  # a controller's block whose parameters are checked by a run
-        return node.get("additionalProperties") is True and len(path) == 1
-    return _schema_has(schema, props[path[0]], path[1:])
+    return path[0] in props and _schema_has(schema, props[path[0]], path[1:])
 
 
 def _set_path(data: dict, path: list[str], value: Any) -> None:
@@ -163,8 +161,10 @@ def _show(value: Any) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
-def load_sweep(path: Path | str) -> Sweep:
-    """Read and validate a sweep file and every scenario it makes. Raises `SweepError`."""
+def load_sweep(path: Path | str, allow_import: tuple[str, ...] = ()) -> Sweep:
+    """Read and validate a sweep file and every scenario it makes. Raises `SweepError`.
+    ``allow_import``: the modules its controller may come from besides the rule's
+    (`mjchain.scenario.load_scenario`)."""
     path = check_path("path", path)
     label = str(path)
     try:  # read with a scenario file's checks (`mjchain.yamlsafe.read_text`)
@@ -186,11 +186,13 @@ def load_sweep(path: Path | str) -> Sweep:
 
             task, _, controller = cell.partition("/")
             try:
-                base = leaderboard_scenario(task, controller, base_path)
+                base = leaderboard_scenario(
+                    task, controller, base_path, allow_import=tuple(allow_import)
+                )
             except (LeaderboardError, KeyError) as exc:
                 raise ScenarioError(f"{spec.base}: {exc}") from None
         else:
-            base = load_scenario(base_path)
+            base = load_scenario(base_path, allow_import)
     except ScenarioError as exc:
         raise SweepError(
             MSG_FIELD.format(
@@ -207,7 +209,9 @@ def load_sweep(path: Path | str) -> Sweep:
         why = ""
         if keys[0] in NOT_AXES:
             why = f" ('{keys[0]}' is the sweep's own)"
-        if why or not all(keys) or not _schema_has(schema, schema, keys):
+        # a controller not loaded yet (not mjchain's): its parameters are checked by the run
+        theirs = base.pending and keys[0] == "controller" and len(keys) == 2
+        if why or not all(keys) or not (theirs or _schema_has(schema, schema, keys)):
             raise SweepError(MSG_AXIS.format(file=label, axis=axis, why=why))
     if "seed" in grid and spec.seeds is not None:
         raise SweepError(
@@ -237,7 +241,7 @@ def load_sweep(path: Path | str) -> Sweep:
         d = copy.deepcopy(base_data)
         for axis, value in values.items():
             _set_path(d, axis.split("."), value)
-        return _check_point(d, base_path, label, values, modes)
+        return _check_point(d, base_path, label, values, modes, tuple(allow_import))
 
     points = []
     for i, combo in enumerate(itertools.product(*grid.values())):
@@ -252,9 +256,9 @@ def load_sweep(path: Path | str) -> Sweep:
     return Sweep(spec, path, text, digest, base_path, tuple(points), seeds, tuple(modes))
 
 
-def _check_point(data, base_path: Path, label: str, values: dict, modes) -> Scenario:
+def _check_point(data, base_path: Path, label: str, values: dict, modes, allowed) -> Scenario:
     try:
-        s = Scenario.from_data(data, base_path, str(base_path))
+        s = Scenario.from_data(data, base_path, str(base_path), allowed)
         s.check_mujoco(tuple(modes))
         return s
     except ScenarioError as exc:

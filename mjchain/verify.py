@@ -85,16 +85,19 @@ def _compare(stored: dict, recomputed: dict, pending: bool) -> list[str]:
     return out
 
 
-def verify_run(log: Path | str, summary: Path | str | None = None) -> Verification:
+def verify_run(
+    log: Path | str, summary: Path | str | None = None, allow_import: tuple[str, ...] = ()
+) -> Verification:
     """Recompute the run of ``log`` (``RUN.mcap`` or a run folder) and check it against
     ``summary`` (a summary.json) if given, else against the log's stored summary and the
     ``summary.json`` beside the log. Raises `mjchain.log.LogError` for a file that cannot be
-    read."""
+    read, `mjchain.ScenarioError` for a logged scenario whose controller kind the rule refuses
+    (``allow_import``: modules allowed besides; nothing is imported either way)."""
     log = Path(log)
     path = log / LOG_NAME if log.is_dir() else log
     run = read_run(path)
-    scenario = run.scenario()
-    recomputed = json.loads(json.dumps(run.recompute_summary()))  # as JSON: tuples are lists
+    scenario = run.scenario(allow_import)
+    recomputed = json.loads(json.dumps(run.recompute_summary(scenario)))  # JSON: lists
     against: list[tuple[str, dict[str, Any]]] = []
     if summary is not None:
         against.append((str(summary), _read_summary(Path(summary))))

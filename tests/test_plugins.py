@@ -186,13 +186,14 @@ def test_unknown_kind_and_unimportable_class_exit_2(tmp_path):
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert "controller.kind (line 6, column 20): expected a registered controller" in p.stderr
     assert "'no_such_law' is not a registered controller (registered: " in p.stderr
-    # validating imports nothing (the kind is checked when a run loads it): running refuses it
+    # validating imports nothing: a module of no installed distribution breaks the rule; with
+    # --allow-import it validates (its parameters wait for a run) and the run cannot import it
     path = scenario(tmp_path, "nowhere.mod:Law")
     p = _run("validate", str(path))
-    assert p.returncode == 0 and "imported, and its parameters checked, only when a run" in p.stdout
-    p = _run("run", str(path), "--out", str(tmp_path / "o"))
     assert p.returncode == 2 and "Traceback" not in p.stderr
-    assert "package 'nowhere' belongs to no installed distribution" in p.stderr
+    assert "package 'nowhere' belongs to no installed distribution" in p.stdout + p.stderr
+    p = _run("validate", str(path), "--allow-import", "nowhere")
+    assert p.returncode == 0 and "imported, and its parameters checked, only when a run" in p.stdout
     p = _run("run", str(path), "--out", str(tmp_path / "o"), "--allow-import", "nowhere")
     assert p.returncode == 2 and "module 'nowhere.mod' cannot be imported" in p.stderr
 

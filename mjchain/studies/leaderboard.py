@@ -162,7 +162,9 @@ def scenario_robot(scenario) -> str:
     return m if m in bundled_robots() else Path(m).stem
 
 
-def check_entries(paths: list[Path]) -> tuple[dict[str, str], list[Path]]:
+def check_entries(
+    paths: list[Path], allow_import: tuple[str, ...] = ()
+) -> tuple[dict[str, str], list[Path]]:
     """Every scenario under ``paths`` has its ``leaderboard:`` block, and no two the same
     robot, task and controller: else `ScenarioError` (every such file, one per line), before
     anything runs. (A scenario without one would leave a blank cell.) Returns each
@@ -174,7 +176,7 @@ def check_entries(paths: list[Path]) -> tuple[dict[str, str], list[Path]]:
     problems, seen, robots, deprecated = [], {}, {}, []
     for f in find_scenarios(list(paths)):
         try:
-            scenario = load_scenario(f)
+            scenario = load_scenario(f, allow_import)
         except ScenarioError as exc:
             problems.append(str(exc))
             continue

@@ -160,7 +160,7 @@ def run_study(
             )
         for name, f in sweeps.items():
             r = run_sweep(
-                load_sweep(f),
+                load_sweep(f, allow_import),
                 work / "peaking" / name,
                 jobs=jobs,
                 resume=resume,

@@ -185,7 +185,11 @@ def write_scenarios(
 
 
 def leaderboard_scenario(
-    task: str, controller: str, path: Path | str = LEADERBOARD_FILE, robot: str | None = None
+    task: str,
+    controller: str,
+    path: Path | str = LEADERBOARD_FILE,
+    robot: str | None = None,
+    allow_import: tuple[str, ...] = (),
 ):
     """The `mjchain.scenario.Scenario` of ``task`` with ``controller`` of the leaderboard file
     ``path`` on ``robot`` (a bundled name or an MJCF file; default the default robot; in
@@ -195,7 +199,8 @@ def leaderboard_scenario(
     board = load_leaderboard(path)
     label = f"{board.path}#{task}/{controller}"
     scale = robot_scale(robot) if robot is not None else None
-    return Scenario.from_data(board.scenario_data(task, controller, scale), board.path, label)
+    data = board.scenario_data(task, controller, scale)
+    return Scenario.from_data(data, board.path, label, allow_import)
 
 
 # --------------------------------------------------------------------------- robots
