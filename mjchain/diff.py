@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import MjchainError
+from .summary import current_mode
 
 __all__ = [
     "Change",
@@ -349,7 +350,8 @@ def _load(folder: Path | str):
         try:
             name = summary["scenario"]["name"]
             modes = summary["modes"]
-            entries = [(mode, dict(entry)) for mode, entry in modes.items()]
+            # an older summary's controller figures read where this format keeps them
+            entries = [(mode, current_mode(dict(entry))) for mode, entry in modes.items()]
             ideal = dict(modes.get("ideal", {}).get("info", {}))
             meta[name] = {
                 "status": {mode: entry.get("status") for mode, entry in entries},

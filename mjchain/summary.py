@@ -20,6 +20,7 @@ __all__ = [
     "SUMMARY_FORMAT",
     "build_summary",
     "controller_summary",
+    "current_mode",
     "flat_figures",
     "mode_controller_figures",
     "run_figures",
@@ -49,13 +50,26 @@ def controller_summary(scenario) -> dict[str, Any]:
     return {"kind": c.kind, **dump_params(scenario.params)}
 
 
-def mode_controller_figures(mode_summary: dict[str, Any]) -> dict[str, Any]:
-    """The controller's own figures of a mode's summary: its `CONTROLLER_FIGURES` (format 4),
-    or, in an older summary, the keys a controller's ``figures`` put beside mjchain's
-    (``switches``)."""
+_OLD_CONTROLLER_FIGURES = ("switches",)  # before format 4: a controller's, beside mjchain's
+
+
+def current_mode(mode_summary: dict[str, Any]) -> dict[str, Any]:
+    """A mode's summary in this format's layout: an older one's controller figures (the
+    built-in controllers' ``switches``, beside mjchain's) moved under `CONTROLLER_FIGURES`."""
     if CONTROLLER_FIGURES in mode_summary:
-        return dict(mode_summary[CONTROLLER_FIGURES] or {})
-    return {k: mode_summary[k] for k in ("switches",) if k in mode_summary}
+        return mode_summary
+    old = {k: mode_summary[k] for k in _OLD_CONTROLLER_FIGURES if k in mode_summary}
+    if not old:
+        return mode_summary
+    out = {k: v for k, v in mode_summary.items() if k not in old}
+    out[CONTROLLER_FIGURES] = old
+    return out
+
+
+def mode_controller_figures(mode_summary: dict[str, Any]) -> dict[str, Any]:
+    """The controller's own figures of a mode's summary (`CONTROLLER_FIGURES`; an older
+    summary's as `current_mode` reads them)."""
+    return dict(current_mode(mode_summary).get(CONTROLLER_FIGURES) or {})
 
 
 def controller_figures(scenario, series) -> dict[str, Any] | None:

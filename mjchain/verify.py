@@ -22,6 +22,7 @@ from typing import Any
 
 from .log import LOG_NAME, LogError, diff_summaries, read_run
 from .summary import CONTROLLER_FIGURES
+from .yamlsafe import ScenarioError
 
 __all__ = ["MSG_STORED", "MSG_UNCHECKED", "Check", "Verification", "verify_run"]
 
@@ -96,7 +97,10 @@ def verify_run(
     log = Path(log)
     path = log / LOG_NAME if log.is_dir() else log
     run = read_run(path)
-    scenario = run.scenario(allow_import)
+    try:
+        scenario = run.scenario(allow_import)
+    except ScenarioError as exc:  # the log's scenario: named by the log too
+        raise ScenarioError(f"{path}: its scenario: {exc}") from None
     recomputed = json.loads(json.dumps(run.recompute_summary(scenario)))  # JSON: lists
     against: list[tuple[str, dict[str, Any]]] = []
     if summary is not None:
