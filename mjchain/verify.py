@@ -70,12 +70,22 @@ def _read_summary(path: Path) -> dict[str, Any]:
     return data
 
 
+def _without_file(summary: dict) -> dict:
+    """``summary`` without ``scenario.file``: where the scenario was, relative to the folder
+    the run was made in (not a figure: the scenario itself is its ``sha256``, compared)."""
+    out = dict(summary)
+    if isinstance(out.get("scenario"), dict):
+        out["scenario"] = {k: v for k, v in out["scenario"].items() if k != "file"}
+    return out
+
+
 def _compare(stored: dict, recomputed: dict, pending: bool) -> list[str]:
-    """``stored`` against ``recomputed``, every figure (wall times aside); for a controller not
-    loaded, its parameters as the scenario sets them and not its own figures."""
+    """``stored`` against ``recomputed``, every figure (wall times and ``scenario.file``
+    aside); for a controller not loaded, its parameters as the scenario sets them and not its
+    own figures."""
+    stored, recomputed = _without_file(stored), _without_file(recomputed)
     if not pending:
         return diff_summaries(stored, recomputed)
-    stored, recomputed = dict(stored), dict(recomputed)
     ours = recomputed.pop("controller", {})
     theirs = stored.pop("controller", None)
     theirs = theirs if isinstance(theirs, dict) else {"(not an object)": theirs}
