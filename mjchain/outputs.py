@@ -11,7 +11,8 @@ missing folder, a file where a folder is expected, no permission) before anythin
 `check_replaceable` is the rule of ``--force`` (and ``--resume``): an existing folder is
 replaced or added to only if it is empty or mjchain made it (`made_by_mjchain`: it holds
 `LOCK_NAME`, which every suite, sweep, leaderboard, study and rerun leaves in its folder, or
-it is a run folder: a ``summary.json`` with mjchain's ``format`` and ``modes``); any other is
+a file only mjchain writes: a run's ``summary.json`` or ``run.mcap``, a suite's
+``versions.json``, a sweep's ``sweep.json``, the robots study's ``gap.csv``); any other is
 refused (`MSG_NOT_OURS`), whatever the option.
 
 `write_atomic` (and `atomic_path`, for a writer that wants a file name, e.g. a figure's
@@ -63,16 +64,16 @@ MSG_LOCKED = (
 )
 MSG_UNWRITABLE = "{path}: cannot be written: {reason}"
 MSG_NOT_OURS = (
-    "{path}: not replaced: expected an empty folder or one mjchain made (a run folder with its "
-    "summary.json or run.mcap, or a folder holding "
+    "{path}: not replaced: expected an empty folder or one mjchain made (holding "
     + LOCK_NAME
-    + "), got a folder holding other files "
-    "({example}); give another --out"
+    + ", or a run's summary.json or run.mcap, a suite's versions.json, a sweep's sweep.json), "
+    "got a folder holding other files ({example}); give another --out"
 )
 SUMMARY_NAME = "summary.json"
 LOG_FILE = "run.mcap"  # `mjchain.log.LOG_NAME` (not imported: mcap is a heavy import)
 LOG_PROFILE = b"mjchain"  # `mjchain.log.PROFILE`
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+ROBOTS_GAP_HEADER = "robot,task,controller,gap_position_rms,"  # `mjchain.studies.robots`'
 
 
 class OutputError(MjchainError):
@@ -118,29 +119,55 @@ def _mjchain_log(path: Path) -> bool:
     return head[:9] == MCAP_MAGIC + b"\x01" and head[17:] == profile
 
 
+def _json_object(path: Path) -> dict:
+    """The JSON object in regular file ``path`` ({} if none, or not one)."""
+    if not path.is_file() or path.is_symlink():
+        return {}
+    try:
+        with open(path, "rb") as f:
+            data = json.loads(f.read(64 * 1024 * 1024))
+    except (OSError, ValueError, RecursionError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _integer(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _first_line(path: Path) -> str:
+    if not path.is_file() or path.is_symlink():
+        return ""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            return f.readline(4096)
+    except OSError:
+        return ""
+
+
 def made_by_mjchain(folder: Path | str) -> bool:
-    """Whether ``folder`` is one mjchain made: it holds `LOCK_NAME` (left by every command
-    that writes a folder of runs or rows), or it is a run folder: a ``summary.json`` that is a
-    run summary (a JSON object with an integer ``format`` and a ``modes`` object), or a
-    ``run.mcap`` that is an mjchain log (`_mjchain_log`: a run whose summary was lost)."""
+    """Whether ``folder`` is one mjchain made, by what it holds (each a regular file):
+
+    - `LOCK_NAME`, left by every command that writes a folder of runs or rows;
+    - a run folder's ``summary.json`` (a JSON object with an integer ``format`` and a ``modes``
+      object) or ``run.mcap`` (an mjchain log, `_mjchain_log`: a run whose summary was lost);
+    - a suite's (peaking's, leaderboard's) ``versions.json`` (a JSON object with ``mjchain``);
+    - a sweep's ``sweep.json`` (a JSON object with an integer ``format``, ``sha256`` and
+      ``base_sha256``);
+    - the robots study's ``gap.csv`` (its header, `ROBOTS_GAP_HEADER`)."""
     folder = Path(folder)
     lock = folder / LOCK_NAME
     if (lock.is_file() and not lock.is_symlink()) or _mjchain_log(folder / LOG_FILE):
         return True
-    summary = folder / SUMMARY_NAME
-    if not summary.is_file() or summary.is_symlink():
-        return False
-    try:
-        with open(summary, "rb") as f:
-            data = json.loads(f.read(64 * 1024 * 1024))
-    except (OSError, ValueError, RecursionError):
-        return False
-    return (
-        isinstance(data, dict)
-        and isinstance(data.get("format"), int)
-        and not isinstance(data.get("format"), bool)
-        and isinstance(data.get("modes"), dict)
-    )
+    run = _json_object(folder / SUMMARY_NAME)
+    if _integer(run.get("format")) and isinstance(run.get("modes"), dict):
+        return True
+    if isinstance(_json_object(folder / "versions.json").get("mjchain"), str):
+        return True
+    sweep = _json_object(folder / "sweep.json")
+    if _integer(sweep.get("format")) and {"sha256", "base_sha256"} <= set(sweep):
+        return True
+    return _first_line(folder / "gap.csv").startswith(ROBOTS_GAP_HEADER)
 
 
 def check_replaceable(folder: Path | str) -> Path:

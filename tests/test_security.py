@@ -21,7 +21,14 @@ import pytest
 from conftest import PAPER, ROOT
 
 from mjchain.mjcf import MSG_NOT_REGULAR, MSG_OUTSIDE
-from mjchain.outputs import LOG_FILE, LOG_PROFILE, MSG_NOT_OURS, OutputError
+from mjchain.outputs import (
+    LOG_FILE,
+    LOG_PROFILE,
+    MSG_NOT_OURS,
+    ROBOTS_GAP_HEADER,
+    OutputError,
+    made_by_mjchain,
+)
 from mjchain.registry import (
     EXPECTED_IMPORT,
     WHY_LOCAL,
@@ -469,10 +476,22 @@ def test_force_replaces_mjchains_own_and_empty_folders(tmp_path, stranger):
     for _ in range(2):  # an empty folder, then the run folder it became
         r = mjchain.run(PAPER["point-exp"], modes=["sampled"], log_dir=empty, force=True)
         assert r.path == empty and (empty / "summary.json").is_file()
-    assert (LOG_FILE, LOG_PROFILE) == ("run.mcap", b"mjchain")  # mjchain.log's, not imported
+    # mjchain.log's and the robots study's, not imported by outputs
     from mjchain.log import LOG_NAME, PROFILE
+    from mjchain.studies.robots import GAP_COLUMNS
 
     assert (LOG_FILE, LOG_PROFILE) == (LOG_NAME, PROFILE.encode())
+    assert ",".join(GAP_COLUMNS).startswith(ROBOTS_GAP_HEADER)
+
+
+@pytest.mark.parametrize(
+    "folder", ["paper", "peaking", "leaderboard", "robots", "sweeps/peaking-seeds"]
+)
+def test_the_committed_results_are_mjchains_own(folder):
+    """A fresh clone's results folders (no lock file: it is not committed) are recognised,
+    so that their documented ``--force`` commands remake them."""
+    assert made_by_mjchain(ROOT / "results" / folder)
+    assert not made_by_mjchain(ROOT / "docs") and not made_by_mjchain(ROOT / "scenarios")
 
 
 # --------------------------------------------------------------------------- MJCF files
