@@ -1,8 +1,8 @@
 """MCAP run logs: one ``run.mcap`` per run folder, viewable in Foxglove, read back exactly.
 
-One module on purpose (about 620 lines): the log format is its schemas, the writer and the
-reader, which share the tick layout and the non-finite encoding; split, each half would hold
-the other's rules.
+The log format is its topics (`mjchain.topics`: schemas, and how ticks become messages), the
+writer `RunLog` and the reader `read_run`, which share the tick layout and the non-finite
+encoding.
 
 A log holds, in order (the topic table and how to view it: ``docs/log.md``):
 
@@ -15,13 +15,13 @@ A log holds, in order (the topic table and how to view it: ``docs/log.md``):
 - the metadata record ``mjchain.summary`` (the run's ``summary.json``).
 
 Messages are JSON written by orjson: a float is the shortest text that reads back to the same
-double, so `read_run` gives back every series bit for bit. JSON has no NaN or infinity: a
-non-finite value is written ``null`` and named in the tick's ``nonfinite`` object with its
-value (``"nonfinite": {"controller.rate": "Infinity"}``), as the tick schema allows; ticks with
-a non-finite pose publish no transform. ``log_time = publish_time`` = simulated time (ns),
-``sequence`` = tick index. The file is written with mcap's public `Writer` (chunk and data
-CRCs, profile `PROFILE`) in chunks of `CHUNK_SIZE`, so a file cut off mid-write loses at most
-its last chunk: `read_run` and `iter_messages` read up to it.
+double, so `read_run` gives back every series bit for bit; a non-finite value is written
+``null`` and named in the tick's ``nonfinite`` object. ``log_time = publish_time`` = simulated
+time (ns); ``sequence`` counts a channel's messages from 1 (on ``/M/tick``: the tick index + 1).
+The file is written by foxglove-sdk's MCAP writer (Rust; `foxglove.open_mcap` on a context of
+the log's own, each topic a `foxglove.Channel`), with chunk and data-section CRCs, profile
+`PROFILE`, in chunks of `CHUNK_SIZE`, so a file cut off mid-write loses at most its last
+chunk: `read_run` and `iter_messages` read up to it (with the `mcap` package's reader).
 
 Reading::
 
@@ -35,26 +35,42 @@ Reading::
 from __future__ import annotations
 
 import json
-import math
 import os
 import struct
 from collections.abc import Iterator
 from dataclasses import dataclass
-from functools import cache
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import foxglove
 import numpy as np
 import orjson
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from mcap.exceptions import McapError
 from mcap.records import Channel, Chunk, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader, breakup_chunk
-from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
-from . import __version__
 from .errors import MjchainError, check_path
-from .result import CHANNEL_UNITS, ModeResult, TimeSeries
+from .result import ModeResult, TimeSeries
+from .topics import (  # noqa: F401 - the log's layout, named here as before
+    GROUP_OF,
+    GROUPS,
+    MAX_PATH_MESSAGES,
+    MAX_PATH_POINTS,
+    MODE_COLORS,
+    NONFINITE,
+    PATH_POINT_PERIOD,
+    PATH_RATE,
+    REQUIRED_GROUPS,
+    SCHEMAS,
+    VIEW_RATE,
+    ModeTopics,
+    channel_metadata,
+    foxglove_schema,
+    schema_data,
+    tick_layout,
+    tick_schema,
+)
 
 __all__ = ["FORMAT", "LOG_NAME", "LogError", "LoggedRun", "RunLog", "iter_messages", "read_run"]
 
@@ -64,42 +80,7 @@ LOG_NAME = "run.mcap"
 PART_SUFFIX = ".part"
 CHUNK_SIZE = 1 << 18  # bytes (uncompressed) per chunk: a truncated file loses at most one
 COMPRESSION = "lz4"  # chunk compression: "lz4", "zstd" (smaller files, slower) or "none"
-VIEW_RATE = 30.0  # Hz (about): /M/tf, every round(control_rate / VIEW_RATE) ticks
-PATH_RATE = 2.0  # Hz: /M/paths (each holds the whole trace so far), at most MAX_PATH_MESSAGES
-PATH_POINT_PERIOD = 0.2  # s between path points, at most MAX_PATH_POINTS per line strip
-MAX_PATH_MESSAGES = 600
-MAX_PATH_POINTS = 500
-
-# The groups of a tick message, each with its channels in order; "t" is at the top level and
-# a channel in no group goes to "other" (so that every channel a mode records round-trips).
-GROUPS: dict[str, tuple[str, ...]] = {
-    "robot": ("x", "y", "theta"),
-    "reference": ("xr", "yr", "thetar", "vr", "omegar"),
-    "chained": ("x1", "x2", "x3", "x1r", "x2r", "x3r", "x1e", "x2e", "x3e"),
-    "controller": ("x2d", "V", "W", "z", "e2", "rate"),
-    "controls": ("u1", "u2", "u1r", "u2r", "v", "omega"),
-    "wheels": ("wheel_l_cmd", "wheel_r_cmd", "wheel_l", "wheel_r", "saturated", "roll", "pitch"),
-    "measured": ("x_meas", "y_meas", "theta_meas"),
-}
-GROUP_OF = {c: g for g, cs in GROUPS.items() for c in cs}
-REQUIRED_GROUPS = ("robot", "reference", "chained", "controller", "controls")  # every mode's
-DESCRIPTIONS = {
-    "robot": "Robot pose (theta continuous, unwrapped); in mujoco mode the true pose",
-    "reference": "Reference pose and inputs",
-    "chained": "Chained state of robot and reference, errors xi - xir",
-    "controller": "Universal controller internals; rate = k3 z / W is the oscillator rate",
-    "controls": "Chained controls, reference chained controls, unicycle inputs",
-    "wheels": "mujoco mode: wheel speeds (commanded after saturation, measured), chassis tilt",
-    "measured": "mujoco mode: the pose the controller saw (true pose + seeded noise)",
-    "other": "Further channels of this mode",
-}
-NONFINITE = ("NaN", "Infinity", "-Infinity")
-MODE_COLORS = {
-    "ideal": (0.20, 0.45, 0.95),
-    "sampled": (0.15, 0.70, 0.30),
-    "mujoco": (0.95, 0.5, 0.1),
-}
-REFERENCE_COLOR = (0.85, 0.85, 0.85)
+_COMPRESSIONS = {"lz4": MCAPCompression.Lz4, "zstd": MCAPCompression.Zstd, "none": None}
 # Metadata values are strings; these keys hold text as is, every other key holds JSON text.
 _TEXT_KEYS = frozenset(
     {"format", "scenario_name", "scenario_sha256", "scenario_text", "mode", "status", "message"}
@@ -110,141 +91,25 @@ class LogError(MjchainError):
     """A log cannot be read (missing, not MCAP, or not an mjchain log) or written."""
 
 
-# --------------------------------------------------------------------------- schemas
-
-
-def tick_schema() -> dict:
-    """The ``mjchain.Tick`` jsonschema: every known channel, with its unit."""
-
-    def field(c: str) -> dict:
-        if c == "saturated":
-            return {"type": "boolean", "description": "wheel command saturated at this tick"}
-        unit = CHANNEL_UNITS[c]
-        return {"type": ["number", "null"], "description": f"{c} ({unit}); null if not finite"}
-
-    def group(g: str, fields: tuple[str, ...]) -> dict:
-        props = {c: field(c) for c in fields}
-        return {"type": "object", "description": DESCRIPTIONS[g], "properties": props}
-
-    props: dict[str, Any] = {"t": {"type": "number", "description": "simulated time, s"}}
-    props.update({g: {**group(g, cs), "required": list(cs)} for g, cs in GROUPS.items()})
-    props["other"] = {
-        "type": "object",
-        "description": DESCRIPTIONS["other"],
-        "additionalProperties": {"type": ["number", "null"]},
-    }
-    props["nonfinite"] = {
-        "type": "object",
-        "description": "The tick's non-finite values (written null), by path: 'group.channel'",
-        "additionalProperties": {"enum": list(NONFINITE)},
-    }
-    return {
-        "title": "mjchain.Tick",
-        "description": "One control tick of one mode: every channel it records, by group",
-        "type": "object",
-        "properties": props,
-        "required": ["t", *REQUIRED_GROUPS],
-        "additionalProperties": False,
-    }
-
-
-@cache
-def foxglove_schema(name: str) -> bytes:
-    """Foxglove's published JSON Schema ``name`` (from @foxglove/schemas, in ``schemas/``)."""
-    return resources.files(__package__).joinpath("schemas", f"{name}.json").read_bytes()
-
-
 # --------------------------------------------------------------------------- writing
 
 
-def tick_layout(channels) -> list[tuple[str, tuple[str, ...]]]:
-    """The groups of a mode's tick messages: ``(group, its channels)``, in series order."""
-    layout: dict[str, list[str]] = {}
-    for c in channels:
-        if c != "t":
-            layout.setdefault(GROUP_OF.get(c, "other"), []).append(c)
-    return [(g, tuple(cs)) for g, cs in layout.items()]
-
-
-def _nonfinite(series: TimeSeries, layout) -> dict[int, dict[str, str]]:
-    """tick -> {"group.channel": "NaN" | "Infinity" | "-Infinity"} for the non-finite values."""
-    out: dict[int, dict[str, str]] = {}
-    for g, fields in layout:
-        for c in fields:
-            a = series[c]
-            if a.dtype.kind == "f":
-                for i in np.flatnonzero(~np.isfinite(a)).tolist():
-                    v = a[i]
-                    text = "NaN" if v != v else "Infinity" if v > 0 else "-Infinity"
-                    out.setdefault(i, {})[f"{g}.{c}"] = text
-    return out
-
-
-def tick_messages(series: TimeSeries) -> list[bytes]:
-    """The ``/M/tick`` messages of a series, one per tick (`tick_schema`)."""
-    layout = tick_layout(series)
-    bad = _nonfinite(series, layout)
-    groups = [
-        (g, cs, list(zip(*(series[c].tolist() for c in cs), strict=True))) for g, cs in layout
-    ]
-    dumps, out = orjson.dumps, []
-    for i, t in enumerate(series["t"].tolist()):
-        msg = {"t": t}
-        for g, cs, rows in groups:
-            msg[g] = dict(zip(cs, rows[i], strict=False))  # (rows are of cs)
-        if i in bad:
-            msg["nonfinite"] = bad[i]
-        out.append(dumps(msg))
-    return out
-
-
-def _stamp(ns: int) -> dict[str, int]:
-    sec, nsec = divmod(ns, 1_000_000_000)
-    return {"sec": sec, "nsec": nsec}
-
-
-def _transform(stamp: dict, child: str, x: float, y: float, theta: float) -> dict:
+def open_channels(context: foxglove.Context, topics: ModeTopics) -> dict[str, foxglove.Channel]:
+    """A mode's topics as channels of ``context``: topic key → `foxglove.Channel` (the same
+    names, schemas and metadata for the log and for a live view)."""
+    meta = channel_metadata(topics.mode, topics.channels)
     return {
-        "timestamp": stamp,
-        "parent_frame_id": "world",
-        "child_frame_id": child,
-        "translation": {"x": x, "y": y, "z": 0.0},
-        "rotation": {"x": 0.0, "y": 0.0, "z": math.sin(theta / 2), "w": math.cos(theta / 2)},
+        key: foxglove.Channel(
+            topic,
+            schema=foxglove.Schema(
+                name=SCHEMAS[key], encoding="jsonschema", data=schema_data(SCHEMAS[key])
+            ),
+            message_encoding="json",
+            context=context,
+            metadata=meta[key],
+        )
+        for key, topic in topics.topics().items()
     }
-
-
-def _line(ident: str, stamp: dict, points: list[dict], rgb: tuple, thickness: float) -> dict:
-    """A ``foxglove.SceneEntity`` holding one line strip in frame ``world``."""
-    r, g, b = rgb
-    pose = {"position": {"x": 0, "y": 0, "z": 0}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}}
-    line = {
-        "type": 0,  # LINE_STRIP
-        "pose": pose,
-        "thickness": thickness,
-        "scale_invariant": False,
-        "points": points,
-        "color": {"r": r, "g": g, "b": b, "a": 1.0},
-        "colors": [],
-        "indices": [],
-    }
-    empty = ("arrows", "cubes", "spheres", "cylinders", "triangles", "texts", "models")
-    return {
-        "timestamp": stamp,
-        "frame_id": "world",
-        "id": ident,
-        "lifetime": {"sec": 0, "nsec": 0},
-        "frame_locked": False,
-        "metadata": [],
-        "lines": [line],
-        **{k: [] for k in empty},
-    }
-
-
-def _points(x: np.ndarray, y: np.ndarray) -> list[dict]:
-    """Line-strip points (mm: for display), the non-finite ones left out."""
-    keep = np.isfinite(x) & np.isfinite(y)
-    xs, ys = np.round(x[keep], 3).tolist(), np.round(y[keep], 3).tolist()
-    return [{"x": a, "y": b, "z": 0.0} for a, b in zip(xs, ys, strict=True)]
 
 
 class RunLog:
@@ -276,25 +141,20 @@ class RunLog:
         self.part = self.path.with_name(self.path.name + PART_SUFFIX)
         self.scenario = scenario
         self._done = False
+        self._context = foxglove.Context()  # the log's own: no other sink sees its channels
+        options = MCAPWriteOptions(
+            compression=_COMPRESSIONS[compression or COMPRESSION],
+            profile=PROFILE,
+            chunk_size=chunk_size,
+            compression_threads=0,  # no thread of its own (zstd): the process may fork
+        )
         try:
-            self._file = open(self.part, "wb")
+            self._writer = foxglove.open_mcap(
+                self.part, allow_overwrite=True, context=self._context, writer_options=options
+            )
         except OSError as exc:
-            raise LogError(f"{self.part}: cannot be written: {exc.strerror}") from None
+            raise LogError(f"{self.part}: cannot be written: {exc.strerror or exc}") from None
         try:
-            w = self._writer = Writer(
-                self._file,
-                chunk_size=chunk_size,
-                compression=CompressionType[(compression or COMPRESSION).upper()],
-                enable_data_crcs=True,
-            )
-            w.start(profile=PROFILE, library=f"mjchain/{__version__}; {LIBRARY_IDENTIFIER}")
-            self._tick = w.register_schema(
-                "mjchain.Tick", "jsonschema", orjson.dumps(tick_schema())
-            )
-            self._tf, self._scene = (
-                w.register_schema(f"foxglove.{n}", "jsonschema", foxglove_schema(f"foxglove.{n}"))
-                for n in ("FrameTransforms", "SceneUpdate")
-            )
             spec = scenario.spec
             self._meta(
                 "mjchain.run",
@@ -310,28 +170,27 @@ class RunLog:
                 versions=versions,
             )
         except BaseException:
-            self._file.close()
+            self._close_writer()
             raise
 
     def _meta(self, name: str, **values: Any) -> None:
         text = {k: v if k in _TEXT_KEYS else json.dumps(v) for k, v in values.items()}
-        self._writer.add_metadata(name, text)
+        try:
+            self._writer.write_metadata(name, text)
+        except RuntimeError as exc:  # a write failed (disk full): the writer says so here
+            raise LogError(f"{self.part}: cannot be written: {exc}") from None
 
     def add_mode(self, result: ModeResult) -> None:
         """Log one finished mode: every tick of its series, its views and its outcome record."""
-        m, series, w = result.mode, result.series, self._writer
+        m, series = result.mode, result.series
         names = list(series)
-        meta = {"mode": m, "channels": json.dumps(names)}
-        tick = w.register_channel(f"/{m}/tick", "json", self._tick, metadata=meta)
-        messages = tick_messages(series)
-        lt = [round(t * 1e9) for t in series["t"].tolist()] if messages else []
-        has_pose = messages and {"x", "y", "theta", "xr", "yr", "thetar"} <= set(names)
-        views = self._views(m, series, lt) if has_pose else {}
-        add = w.add_message
-        for i, data in enumerate(messages):
-            add(tick, lt[i], data, lt[i], i)
-            for channel, view in views.get(i, ()):
-                add(channel, lt[i], view, lt[i], i)
+        topics = ModeTopics(self.scenario, m, names)
+        channels = open_channels(self._context, topics)
+        logs = {key: channel.log for key, channel in channels.items()}
+        for key, log_time, data in topics.encode(series.data, last=True):
+            logs[key](data, log_time=log_time)
+        for channel in channels.values():
+            channel.close()
         dtypes = {c: str(series[c].dtype) for c in names}
         self._meta(
             f"mjchain.mode.{m}",
@@ -341,48 +200,16 @@ class RunLog:
             end_time=result.end_time,
             wall_time=result.wall_time,
             info=result.info,
-            ticks=len(messages),
+            ticks=topics.n,
             channels=names,
             dtypes=dtypes,
         )
 
-    def _views(self, m: str, s: TimeSeries, lt: list[int]) -> dict[int, list[tuple[int, bytes]]]:
-        """tick -> the ``/M/tf`` and ``/M/paths`` messages published with it."""
-        w, n, rate = self._writer, s.n, self.scenario.spec.control_rate
-        tf = w.register_channel(f"/{m}/tf", "json", self._tf, metadata={"mode": m})
-        paths = w.register_channel(f"/{m}/paths", "json", self._scene, metadata={"mode": m})
-        out: dict[int, list[tuple[int, bytes]]] = {}
-        # /M/tf at about VIEW_RATE: the robot and the reference (finite poses only)
-        pose = np.column_stack([s[c] for c in ("x", "y", "theta", "xr", "yr", "thetar")])
-        finite, rows = np.isfinite(pose).all(axis=1).tolist(), pose.tolist()
-        for i in sorted({*range(0, n, max(1, round(rate / VIEW_RATE))), n - 1}):
-            if finite[i]:
-                x, y, th, xr, yr, thr = rows[i]
-                stamp = _stamp(lt[i])
-                robot = _transform(stamp, f"{m}/base_link", x, y, th)
-                ref = _transform(stamp, f"{m}/reference", xr, yr, thr)
-                out.setdefault(i, []).append((tf, orjson.dumps({"transforms": [robot, ref]})))
-        # /M/paths at PATH_RATE: the reference over the planned horizon, the trace up to now
-        sc = self.scenario
-        every = max(1, round(rate * max(1.0 / PATH_RATE, sc.spec.duration / MAX_PATH_MESSAGES)))
-        stride = max(1, round(rate * max(PATH_POINT_PERIOD, sc.spec.duration / MAX_PATH_POINTS)))
-        planned = np.arange(0, sc.n_ticks + 1, stride) * sc.dt
-        ref = sc.reference.at(planned)
-        reference = _points(*(np.broadcast_to(a, planned.shape) for a in (ref.x, ref.y)))
-        xs, ys = s.x[::stride], s.y[::stride]
-        trace = _points(xs, ys)
-        upto = np.cumsum(np.isfinite(xs) & np.isfinite(ys)).tolist()  # points kept so far
-        color = MODE_COLORS.get(m, (0.6, 0.6, 0.6))
-        for i in sorted({*range(0, n, every), n - 1}):
-            stamp = _stamp(lt[i])
-            here = _points(s.x[i : i + 1], s.y[i : i + 1]) if i % stride else []
-            entities = [
-                _line("reference", stamp, reference, REFERENCE_COLOR, 0.02),
-                _line("trace", stamp, trace[: upto[i // stride]] + here, color, 0.03),
-            ]
-            scene = orjson.dumps({"deletions": [], "entities": entities})
-            out.setdefault(i, []).append((paths, scene))
-        return out
+    def _close_writer(self) -> None:
+        try:
+            self._writer.close()
+        except RuntimeError as exc:
+            raise LogError(f"{self.part}: cannot be written: {exc}") from None
 
     def finish(self, summary: dict[str, Any] | None = None) -> Path:
         """Write ``summary`` (if given), finalize the file and rename it to ``path``."""
@@ -392,9 +219,8 @@ class RunLog:
         try:
             if summary is not None:
                 self._meta("mjchain.summary", summary=summary)
-            self._writer.finish()
         finally:
-            self._file.close()
+            self._close_writer()
         os.replace(self.part, self.path)
         return self.path
 

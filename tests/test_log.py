@@ -97,7 +97,7 @@ def test_topics_schemas_counts_metadata_and_crcs(run):
         summary = reader.get_summary()
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
     assert header.profile == mlog.PROFILE == "mjchain"
-    assert header.library.startswith("mjchain/")
+    assert header.library.startswith("foxglove-sdk-python/")  # the writer (mjchain: metadata)
     expected = {f"/{m}/{g}" for m in ("ideal", "sampled") for g in ("tick", "tf", "paths")}
     assert set(counts) == expected
     for m in ("ideal", "sampled"):
@@ -107,10 +107,9 @@ def test_topics_schemas_counts_metadata_and_crcs(run):
         assert schemas[f"/{m}/tick"] == "mjchain.Tick"
         assert schemas[f"/{m}/tf"] == "foxglove.FrameTransforms"
         assert schemas[f"/{m}/paths"] == "foxglove.SceneUpdate"
-        # sequence = tick index: 0, 1, 2, … on /M/tick; the viewer ticks on the others
-        assert sequences[f"/{m}/tick"] == list(range(TICKS))
-        assert sequences[f"/{m}/tf"] == list(range(0, TICKS, 3))
-        assert sequences[f"/{m}/paths"] == list(range(0, TICKS, 50))
+        # sequence counts a channel's messages from 1 (on /M/tick: tick index + 1)
+        for g in ("tick", "tf", "paths"):
+            assert sequences[f"/{m}/{g}"] == list(range(1, counts[f"/{m}/{g}"] + 1))
     stats = summary.statistics
     assert stats.message_count == sum(counts.values())
     assert sum(stats.channel_message_counts.values()) == stats.message_count
@@ -325,7 +324,7 @@ def test_non_finite_and_extreme_values_round_trip_within_the_schema(tmp_path):
     assert ticks[1]["nonfinite"]["controller.x2d"] == "-Infinity"
     assert ticks[8]["nonfinite"] == {"controller.V": "NaN"}
     assert "nonfinite" not in ticks[4] and ticks[3]["robot"]["x"] == -0.0
-    tf_ticks = [m.sequence for _, c, m in msgs if c.topic == "/sampled/tf"]
+    tf_ticks = [round(m.log_time * 1e-7) for _, c, m in msgs if c.topic == "/sampled/tf"]
     assert tf_ticks == [3, 6, 8]  # every 3rd tick and the last, but tick 0 (x NaN)
     back = read_run(path).modes["sampled"]
     for c, a in result.series.items():
