@@ -21,10 +21,14 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .errors import MSG_ARGUMENT, ArgumentError, check_path
 from .run_result import RunResult
 from .scenario import MODE_NAMES, Scenario, load_scenario
+
+if TYPE_CHECKING:
+    from .live import Live
 
 __all__ = ["RunData", "RunResult", "load_run", "run"]
 
@@ -57,6 +61,7 @@ def run(
     log_dir: Path | str | None = None,
     *,
     force: bool = False,
+    live: Live | bool | None = None,
 ) -> RunResult:
     """Run a scenario in its modes and return its `RunResult`: the arrays (``run["mujoco"]``),
     the modes' results and the summary.
@@ -68,10 +73,15 @@ def run(
         log_dir: if given, the run folder to write (``summary.json`` and ``run.mcap``, as
             ``mjchain run --out log_dir``); otherwise nothing is written.
         force: replace an existing ``log_dir``.
+        live: show the run in Foxglove as it runs (``mjchain run --live``): True (on
+            ``ws://127.0.0.1:8765``, at real time) or a `mjchain.live.Live` (``host``, ``port``,
+            ``speed``: simulated seconds per real second, 0 as fast as it runs). The server is
+            started before any work and stopped when the call returns.
 
     Raises:
         ScenarioError: a bad scenario file (or a mujoco model it names).
         OutputError: ``log_dir`` exists (without ``force``) or cannot be written.
+        LiveError: the live view cannot listen (its port is in use).
         ArgumentError: an argument of the wrong type, an unknown mode (also a `TypeError` and
             a `ValueError`).
 
@@ -89,14 +99,26 @@ def run(
     if not isinstance(force, bool):
         raise ArgumentError(MSG_ARGUMENT.format(name="force", expected="a bool", got=repr(force)))
     log_dir = check_path("log_dir", log_dir) if log_dir is not None else None
+    shown = None
+    if live is not None and live is not False:  # foxglove's server imported only then
+        from .live import Live
+
+        shown = Live.of(live)
     names = _modes(modes, scenario)
     scenario.check_mujoco(names)
     # the runner's two entry points: in memory, or the run folder (the CLI's `run`)
     from .runner import execute, run_scenario
 
-    if log_dir is None:
-        return run_scenario(scenario, names)
-    return execute(scenario, names, Path(log_dir), force=force)
+    if shown is None:
+        if log_dir is None:
+            return run_scenario(scenario, names)
+        return execute(scenario, names, Path(log_dir), force=force)
+    from .live import LiveView
+
+    with LiveView(scenario, shown) as view:
+        if log_dir is None:
+            return run_scenario(scenario, names, live=view)
+        return execute(scenario, names, Path(log_dir), force=force, live=view)
 
 
 def load_run(path: Path | str) -> RunResult:

@@ -19,7 +19,7 @@ import json
 import sys
 from pathlib import Path
 
-from .errors import MjchainError
+from .errors import ArgumentError, MjchainError
 from .scenario import MODE_NAMES
 from .yamlsafe import ScenarioError
 
@@ -158,18 +158,71 @@ def cmd_schema(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .runner import default_out_dir, execute
+    from .runner import default_out_dir, execute, run_scenario
     from .scenario import load_scenario
 
+    live = _live_option(args)
     scenario = load_scenario(args.file)
     _note_deprecations(args.file, scenario)
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else scenario.modes
     scenario.check_mujoco(modes)
-    out = Path(args.out) if args.out else default_out_dir(scenario)
-    run = execute(scenario, modes, out, force=args.force)
+    if live is None:
+        out = Path(args.out) if args.out else default_out_dir(scenario)
+        run = execute(scenario, modes, out, force=args.force)
+    else:  # the server first: a port in use is refused before any work
+        from .live import LiveView
+
+        with LiveView(scenario, live) as view:
+            print(
+                f"mjchain: live on ws://{live.host}:{view.port} at {live.speed:g}x "
+                "(Foxglove: Open connection)",
+                file=sys.stderr,
+                flush=True,
+            )
+            if args.out:
+                run = execute(scenario, modes, Path(args.out), force=args.force, live=view)
+            else:
+                run = run_scenario(scenario, modes, live=view)
     print_summary(run.summary)
-    print(f"  wrote {out}/")
+    if run.path is not None:
+        print(f"  wrote {run.path}/")
     return EXIT_INTERRUPTED if run.interrupted else EXIT_OK
+
+
+def _live_option(args):
+    """The `mjchain.live.Live` that ``--live`` (with ``--host``, ``--port``, ``--speed``) asks
+    for, or None."""
+    given = [o for o, v in (("--host", args.host), ("--port", args.port), ("--speed", args.speed))
+             if v is not None]  # fmt: skip
+    if not args.live:
+        if given:
+            raise ArgumentError(f"{given[0]}: expected with --live, got it without")
+        return None
+    from .live import DEFAULT_HOST, DEFAULT_PORT, Live
+
+    return Live(
+        host=args.host if args.host is not None else DEFAULT_HOST,
+        port=args.port if args.port is not None else DEFAULT_PORT,
+        speed=args.speed if args.speed is not None else 1.0,
+    )
+
+
+def cmd_serve(args) -> int:
+    """Replay a logged run to Foxglove with playback control, until Ctrl-C."""
+    from .live import serve
+
+    path = log_path(args.log)
+
+    def ready(port: int) -> None:
+        print(
+            f"mjchain: serving {path} on ws://{args.host}:{port} (Foxglove: Open connection; "
+            "Ctrl-C ends)",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    serve(path, args.host, args.port, ready=ready)
+    return EXIT_OK
 
 
 def log_path(arg: Path | str) -> Path:
@@ -666,7 +719,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--out", help="run folder (default results/runs/<name>/)")
     r.add_argument("--force", action="store_true", help="replace an existing run folder")
+    r.add_argument(
+        "--live",
+        action="store_true",
+        help="serve the run to Foxglove as it runs (ws://HOST:PORT); the run folder is "
+        "written only with --out",
+    )
+    r.add_argument("--host", help="--live: address to listen on (default 127.0.0.1)")
+    r.add_argument("--port", type=_count(0), help="--live: TCP port (default 8765; 0: any)")
+    r.add_argument(
+        "--speed",
+        type=_real(nonneg=True),
+        help="--live: simulated seconds per real second (default 1; 0: as fast as it runs)",
+    )
     r.set_defaults(func=cmd_run)
+
+    sv = sub.add_parser(
+        "serve", help="replay a logged run to Foxglove with playback control (until Ctrl-C)"
+    )
+    sv.add_argument("log", type=Path, help="RUN.mcap, or a run folder holding run.mcap")
+    sv.add_argument("--host", default="127.0.0.1", help="address to listen on (127.0.0.1)")
+    sv.add_argument("--port", type=_count(0), default=8765, help="TCP port (8765; 0: any)")
+    sv.set_defaults(func=cmd_serve)
 
     ve = sub.add_parser(
         "verify",

@@ -17,7 +17,9 @@ import sys
 import time
 from collections.abc import Callable, Iterable
 from contextlib import nullcontext
+from functools import partial
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from . import __version__
 from .log import LOG_NAME, RunLog
@@ -29,6 +31,9 @@ from .run_result import RunResult
 from .scenario import Scenario
 from .signals import InterruptGate
 from .summary import SUMMARY_FORMAT, build_summary
+
+if TYPE_CHECKING:
+    from .live import LiveView
 
 __all__ = [
     "SUMMARY_FORMAT",
@@ -43,7 +48,17 @@ __all__ = [
 ]
 
 
-RECORDED = ("numpy", "scipy", "mujoco", "mcap", "orjson", "matplotlib", "pydantic", "pyyaml")
+RECORDED = (
+    "numpy",
+    "scipy",
+    "mujoco",
+    "mcap",
+    "foxglove-sdk",
+    "orjson",
+    "matplotlib",
+    "pydantic",
+    "pyyaml",
+)
 
 
 def versions() -> dict[str, str]:
@@ -89,14 +104,16 @@ class RunawayCheck:
     Each block is checked for a runaway (`mjchain.metrics.runaway`, against the position error
     of the mode's first tick): the mode stops at the first runaway tick instead of simulating
     past it; `bound_runaway` then gives the result its status and message. The blocks kept are
-    the series of a mode interrupted between two blocks (``series()``).
+    the series of a mode interrupted between two blocks (``series()``). ``then(channels,
+    rows)``, if given, gets each block's rows kept (a live view).
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, then: Callable | None = None) -> None:
         self.diverge_error = scenario.spec.analysis.diverge_error
         self.e0: float | None = None
         self.channels: tuple[str, ...] = ()
         self.blocks: list = []
+        self.then = then
 
     def __call__(self, channels: tuple[str, ...], table) -> int:
         if len(table) == 0:
@@ -107,6 +124,8 @@ class RunawayCheck:
         hit = runaway(cols, self.diverge_error, self.e0)
         keep = len(table) if hit is None else hit[0] + 1
         self.blocks.append(table[:keep])
+        if self.then is not None:
+            self.then(channels, table[:keep])
         return keep
 
     def series(self) -> TimeSeries:
@@ -121,31 +140,40 @@ def run_scenario(
     log: RunLog | None = None,
     gate: InterruptGate | None = None,
     should_stop: Callable[[], bool] | None = None,
+    live: LiveView | None = None,
 ) -> RunResult:
     """Run ``scenario`` in ``modes`` (default: the scenario's own list), in order.
 
     Each mode's result passes `bound_runaway` and goes to ``log`` as soon as the mode ends. A
     `KeyboardInterrupt` (inside ``gate.interruptible()`` when a gate is given: a signal) ends the
     mode ``interrupted`` and the run after it; so does ``should_stop()``, checked before each
-    mode. The `RunResult` holds the modes' results and the summary (`build_summary`; nothing
-    is written: its ``path`` is None).
+    mode. With ``live`` (`mjchain.live.LiveView`) each mode is shown as it records its ticks,
+    and what it did not show while running (the ideal mode's ticks) when it ends; an interrupt
+    while it shows a finished mode keeps that mode's result and ends the run after it. The
+    `RunResult` holds the modes' results and the summary (`build_summary`; nothing is written:
+    its ``path`` is None).
     """
     results: dict[str, ModeResult] = {}
     for name in modes if modes is not None else scenario.modes:
-        check = RunawayCheck(scenario)
+        check = RunawayCheck(scenario, partial(live.block, name) if live is not None else None)
+        ran, stop = None, False
         try:
             with gate.interruptible() if gate is not None else nullcontext():
                 if should_stop is not None and should_stop():
                     raise KeyboardInterrupt("stop requested")
                 mode = get_mode(name)
-                result = mode(scenario, sink=check) if name in STREAMING_MODES else mode(scenario)
+                ran = mode(scenario, sink=check) if name in STREAMING_MODES else mode(scenario)
+                if live is not None:
+                    live.end_mode(bound_runaway(scenario, ran))
         except KeyboardInterrupt:
-            result = ModeResult(name, "interrupted", 0.0, check.series(), message="interrupted")
-        result = bound_runaway(scenario, result)
+            stop = True
+        if ran is None:
+            ran = ModeResult(name, "interrupted", 0.0, check.series(), message="interrupted")
+        result = bound_runaway(scenario, ran)
         results[name] = result
         if log is not None:
             log.add_mode(result)
-        if result.status == "interrupted":
+        if stop or result.status == "interrupted":
             break
     return RunResult(scenario, results, build_summary(scenario, results))
 
@@ -189,6 +217,7 @@ def execute(
     force: bool = False,
     log: bool = True,
     should_stop: Callable[[], bool] | None = None,
+    live: LiveView | None = None,
 ) -> RunResult:
     """Run ``scenario`` (`run_scenario`) and write its run folder ``out_dir`` atomically; the
     `RunResult` has the summary written (with ``versions``) and ``path`` ``out_dir``.
@@ -201,7 +230,8 @@ def execute(
     series; one arriving while a mode's log is written stops the run before the next mode.
     Either way the run folder is completed (summary and finalized log of what ran). A real
     error removes the temporary folder (its log is finalized first) and propagates.
-    ``should_stop()`` (a suite's stop request) ends the run the same way.
+    ``should_stop()`` (a suite's stop request) ends the run the same way. ``live``: the run is
+    shown as it runs (`run_scenario`), the log written all the same.
     """
     out_dir = Path(out_dir)
     modes = tuple(modes)
@@ -214,7 +244,9 @@ def execute(
                 get_mode(name)
             if log:
                 writer = RunLog(tmp / LOG_NAME, scenario, vers, modes)
-            run = run_scenario(scenario, modes, log=writer, gate=gate, should_stop=should_stop)
+            run = run_scenario(
+                scenario, modes, log=writer, gate=gate, should_stop=should_stop, live=live
+            )
             summary = {**run.summary, "versions": vers}
             write_json(tmp / "summary.json", summary)
             if writer is not None:
