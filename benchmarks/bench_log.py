@@ -6,7 +6,10 @@ For each mode (``sampled``; ``mujoco`` when `mjchain.modes.mujoco_mode` exists) 
 `mjchain.runner.execute` on the scenario (default: the paper's Fig. 2, 30 s at 100 Hz) with
 ``log=True`` and ``log=False``, alternating, and prints the medians, their ratio, the time spent
 writing the log alone (`RunLog.add_mode` + finish, median), and the log's size per
-simulated minute. Timings are wall-clock medians of ``--reps`` (≥ 5) repetitions: run it on a
+simulated minute. Then the two MCAP writers on the same messages (the mode's, encoded once by
+`mjchain.topics.ModeTopics`), alternating: the `mcap` package's pure-Python `Writer` (what
+wrote the logs until 0.2.0) against foxglove-sdk's (Rust, what `RunLog` writes with), and the
+encoding alone. Timings are wall-clock medians of ``--reps`` (≥ 5) repetitions: run it on a
 quiet machine.
 """
 
@@ -28,6 +31,7 @@ from mjchain import log as mlog  # noqa: E402
 from mjchain.modes import get_mode  # noqa: E402
 from mjchain.runner import execute, versions  # noqa: E402
 from mjchain.scenario import load_scenario  # noqa: E402
+from mjchain.topics import SCHEMAS, ModeTopics, schema_data  # noqa: E402
 
 DEFAULT = ROOT / "scenarios" / "paper" / "fig2-circle-kexp.yaml"
 
@@ -77,6 +81,7 @@ def bench_mode(scenario, mode: str, reps: int, workdir: Path, compression: str) 
         w.finish({})
 
     write = median_time(write_only, reps)
+    writers = compare_writers(scenario, result, reps, out, compression)
     print(
         f"{mode:8s} {scenario.spec.duration:g} s, {result.series.n} ticks, "
         f"{len(result.series)} channels, {compression}: "
@@ -85,6 +90,68 @@ def bench_mode(scenario, mode: str, reps: int, workdir: Path, compression: str) 
         f"{cpu[False]:.3f} s ({cpu[True] / cpu[False]:.2f}x); "
         f"writing the log {write * 1000:.1f} ms; "
         f"{size / 1e6:.2f} MB = {size / 1e6 / minutes:.2f} MB per simulated minute"
+    )
+    print(f"         {writers}")
+
+
+def compare_writers(scenario, result, reps: int, out: Path, compression: str) -> str:
+    """The two MCAP writers on the same encoded messages (alternating medians), and the
+    encoding alone."""
+    import foxglove
+    from mcap.writer import CompressionType, Writer
+
+    series, mode = result.series, result.mode
+
+    def encode():
+        return ModeTopics(scenario, mode, list(series)).encode(series.data, last=True)
+
+    messages = encode()
+
+    def python_writer():
+        with open(out / "python-writer.mcap", "wb") as f:
+            w = Writer(
+                f,
+                chunk_size=mlog.CHUNK_SIZE,
+                compression=CompressionType[compression.upper()],
+                enable_data_crcs=True,
+            )
+            w.start(profile=mlog.PROFILE, library="mcap python")
+            ids = {}
+            for key, name in SCHEMAS.items():
+                sid = w.register_schema(name, "jsonschema", schema_data(name))
+                ids[key] = w.register_channel(f"/{mode}/{key}", "json", sid)
+            for i, (key, log_time, data) in enumerate(messages):
+                w.add_message(ids[key], log_time, data, log_time, i)
+            w.finish()
+
+    def foxglove_writer():
+        context = foxglove.Context()
+        options = foxglove.mcap.MCAPWriteOptions(
+            compression=mlog.COMPRESSIONS[compression],
+            profile=mlog.PROFILE,
+            chunk_size=mlog.CHUNK_SIZE,
+            compression_threads=0,
+        )
+        path = out / "foxglove-writer.mcap"
+        with foxglove.open_mcap(
+            path, allow_overwrite=True, context=context, writer_options=options
+        ):
+            channels = mlog.open_channels(context, ModeTopics(scenario, mode, list(series)))
+            for key, log_time, data in messages:
+                channels[key].log(data, log_time=log_time)
+
+    times: dict[str, list[float]] = {"python": [], "foxglove": []}
+    for _ in range(reps):
+        for name, fn in (("python", python_writer), ("foxglove", foxglove_writer)):
+            t0 = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - t0)
+    py, fox = (statistics.median(times[k]) for k in ("python", "foxglove"))
+    sizes = [(out / f"{k}-writer.mcap").stat().st_size / 1e6 for k in ("python", "foxglove")]
+    return (
+        f"{len(messages)} messages: mcap Writer {py * 1000:.1f} ms ({sizes[0]:.2f} MB), "
+        f"foxglove-sdk {fox * 1000:.1f} ms ({sizes[1]:.2f} MB), {py / fox:.2f}x faster; "
+        f"encoding them {median_time(encode, reps) * 1000:.1f} ms"
     )
 
 

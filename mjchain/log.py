@@ -80,7 +80,7 @@ LOG_NAME = "run.mcap"
 PART_SUFFIX = ".part"
 CHUNK_SIZE = 1 << 18  # bytes (uncompressed) per chunk: a truncated file loses at most one
 COMPRESSION = "lz4"  # chunk compression: "lz4", "zstd" (smaller files, slower) or "none"
-_COMPRESSIONS = {"lz4": MCAPCompression.Lz4, "zstd": MCAPCompression.Zstd, "none": None}
+COMPRESSIONS = {"lz4": MCAPCompression.Lz4, "zstd": MCAPCompression.Zstd, "none": None}
 # Metadata values are strings; these keys hold text as is, every other key holds JSON text.
 _TEXT_KEYS = frozenset(
     {"format", "scenario_name", "scenario_sha256", "scenario_text", "mode", "status", "message"}
@@ -143,7 +143,7 @@ class RunLog:
         self._done = False
         self._context = foxglove.Context()  # the log's own: no other sink sees its channels
         options = MCAPWriteOptions(
-            compression=_COMPRESSIONS[compression or COMPRESSION],
+            compression=COMPRESSIONS[compression or COMPRESSION],
             profile=PROFILE,
             chunk_size=chunk_size,
             compression_threads=0,  # no thread of its own (zstd): the process may fork
