@@ -289,30 +289,33 @@ class _Player(ServerListener):
 
 
 def _load(path: Path, context) -> tuple[list[int], list[tuple[object, int, bytes]]]:
-    """A log's messages in log-time order, on channels of ``context`` named as in the file."""
-    from mcap.reader import make_reader
+    """A log's messages in log-time order (file order among equal times), on channels of
+    ``context`` named as in the file (topic, schema, encoding, metadata); a file cut off
+    mid-write is read up to its last complete chunk."""
+    from mcap.records import Channel, Message, Schema
 
-    from .log import read_run
+    from .log import _records, read_run
 
     read_run(path)  # an mjchain run log (or a LogError naming what it is not)
+    schemas: dict[int, Schema] = {}
     channels: dict[int, foxglove.Channel] = {}
     out: list[tuple[int, int, object, bytes]] = []
-    with open(path, "rb") as f:
-        reader = make_reader(f)
-        for k, (schema, channel, message) in enumerate(reader.iter_messages(log_time_order=False)):
-            if channel.id not in channels:
-                channels[channel.id] = foxglove.Channel(
-                    channel.topic,
-                    schema=foxglove.Schema(
-                        name=schema.name, encoding=schema.encoding, data=schema.data
-                    )
-                    if schema is not None
-                    else None,
-                    message_encoding=channel.message_encoding,
-                    context=context,
-                    metadata=dict(channel.metadata),
-                )
-            out.append((message.log_time, k, channels[channel.id], message.data))
+    for rec in _records(path):
+        if isinstance(rec, Schema):
+            schemas[rec.id] = rec
+        elif isinstance(rec, Channel) and rec.id not in channels:
+            schema = schemas.get(rec.schema_id)
+            channels[rec.id] = foxglove.Channel(
+                rec.topic,
+                schema=foxglove.Schema(name=schema.name, encoding=schema.encoding, data=schema.data)
+                if schema is not None
+                else None,
+                message_encoding=rec.message_encoding,
+                context=context,
+                metadata=dict(rec.metadata),
+            )
+        elif isinstance(rec, Message) and rec.channel_id in channels:
+            out.append((rec.log_time, len(out), channels[rec.channel_id], rec.data))
     out.sort(key=lambda m: (m[0], m[1]))
     return [m[0] for m in out], [(m[2], m[0], m[3]) for m in out]
 

@@ -355,3 +355,20 @@ def test_serve_replays_a_run_with_play_pause_seek_and_speed(tmp_path):
         proc.send_signal(signal.SIGINT)
         proc.communicate(timeout=30)
     assert proc.returncode == 0
+
+
+def test_serve_refuses_what_it_cannot_replay_in_one_line(tmp_path, capsys):
+    garbage = tmp_path / "garbage.mcap"
+    garbage.write_bytes(b"not a log at all")
+    assert main(["serve", str(garbage)]) == 2
+    assert capsys.readouterr().err == f"mjchain: error: {garbage}: not an MCAP file\n"
+    out = tmp_path / "run"
+    execute(variant("fig2-circle-kexp", duration=1.0), ("sampled",), out)
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        assert main(["serve", str(out), "--port", str(port)]) == 2
+    assert capsys.readouterr().err == (
+        f"mjchain: error: serve: cannot serve on 127.0.0.1:{port}: address already in use\n"
+    )
