@@ -268,14 +268,16 @@ def test_sigint_ends_the_server_and_keeps_the_log_complete(tmp_path, monkeypatch
     assert main(["verify", str(out)]) == 0
 
 
-def test_blocks_encode_as_the_whole_series_does():
+@pytest.mark.parametrize("mode", ["sampled", "mujoco"])
+def test_blocks_encode_as_the_whole_series_does(mode):
     """The live view encodes each block as it comes; the log, the series at once: the same
-    messages, in the same order."""
+    messages, in the same order (mujoco: with the wheels' boolean ``saturated``)."""
     scenario = variant("fig2-circle-kexp", duration=3.0)
-    series = mjchain.run(scenario, modes="sampled")["sampled"]
-    whole = ModeTopics(scenario, "sampled", list(series)).encode(series.data, last=True)
+    series = mjchain.run(scenario, modes=mode)[mode]
+    whole = ModeTopics(scenario, mode, list(series)).encode(series.data, last=True)
+    assert [k for k, _, _ in whole].count("tick") == series.n == 301
     for sizes in ([1, 2, 3, 50, 100], [7] * 42, [256, 256]):
-        topics = ModeTopics(scenario, "sampled", list(series))
+        topics = ModeTopics(scenario, mode, list(series))
         parts, lo = [], 0
         for n in [*sizes, series.n]:
             hi = min(lo + n, series.n)
