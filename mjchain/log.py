@@ -35,7 +35,9 @@ Reading::
 from __future__ import annotations
 
 import json
+import logging
 import os
+import re
 import struct
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -112,6 +114,31 @@ def open_channels(context: foxglove.Context, topics: ModeTopics) -> dict[str, fo
     }
 
 
+_SINK_LOGGER = "foxglove.log_sink_set"  # where foxglove-sdk reports a message it could not write
+
+
+class _WriteErrors(logging.Filter):
+    """foxglove-sdk reports a write that failed (a full disk) as one warning per message, and
+    raises only at the next metadata record or at close: keep the first warning, the cause, for
+    the one-line `LogError`, and drop them all from the output."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.first: str | None = None
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        text = record.getMessage()
+        if "error logging message" not in text:
+            return True
+        self.first = self.first or text
+        return False
+
+    def cause(self, exc: BaseException) -> str:
+        """What went wrong: the OS's words for the first failed write, else ``exc``."""
+        found = re.search(r'message: "([^"]+)"', self.first or "")
+        return found.group(1) if found else str(exc).removeprefix("FoxgloveError: ")
+
+
 class RunLog:
     """Writes one run's MCAP log at ``path`` (named ``path + ".part"`` until finalized).
 
@@ -142,6 +169,7 @@ class RunLog:
         self.scenario = scenario
         self._done = False
         self._context = foxglove.Context()  # the log's own: no other sink sees its channels
+        self._errors = _WriteErrors()
         options = MCAPWriteOptions(
             compression=COMPRESSIONS[compression or COMPRESSION],
             profile=PROFILE,
@@ -154,6 +182,7 @@ class RunLog:
             )
         except OSError as exc:
             raise LogError(f"{self.part}: cannot be written: {exc.strerror or exc}") from None
+        logging.getLogger(_SINK_LOGGER).addFilter(self._errors)
         try:
             spec = scenario.spec
             self._meta(
@@ -178,7 +207,7 @@ class RunLog:
         try:
             self._writer.write_metadata(name, text)
         except RuntimeError as exc:  # a write failed (disk full): the writer says so here
-            raise LogError(f"{self.part}: cannot be written: {exc}") from None
+            raise LogError(f"{self.part}: cannot be written: {self._errors.cause(exc)}") from None
 
     def add_mode(self, result: ModeResult) -> None:
         """Log one finished mode: every tick of its series, its views and its outcome record."""
@@ -209,7 +238,9 @@ class RunLog:
         try:
             self._writer.close()
         except RuntimeError as exc:
-            raise LogError(f"{self.part}: cannot be written: {exc}") from None
+            raise LogError(f"{self.part}: cannot be written: {self._errors.cause(exc)}") from None
+        finally:
+            logging.getLogger(_SINK_LOGGER).removeFilter(self._errors)
 
     def finish(self, summary: dict[str, Any] | None = None) -> Path:
         """Write ``summary`` (if given), finalize the file and rename it to ``path``."""

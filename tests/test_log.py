@@ -658,3 +658,33 @@ def test_the_foxglove_layout_plots_fields_the_log_has(run):
         logged = {c.topic for c in make_reader(f).get_summary().channels.values()}
     shown = {t.replace("/mujoco/", "/sampled/") for t in three_d[0]["topics"]}
     assert shown <= logged  # the run has no mujoco mode: its topics are named alike
+
+
+def test_a_write_that_fails_is_one_line_and_leaves_nothing(tmp_path):
+    """The file-size limit hit mid-log (as a full disk would be): foxglove-sdk's writer reports
+    each failed message as a warning and raises later; the run says it once, with the cause,
+    exits 2 and leaves no folder."""
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (200 * 1024, 200 * 1024))
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+
+    out = tmp_path / "run"
+    args = ["run", str(SCENARIO), "--mode", "sampled", "--out", str(out)]
+    done = subprocess.run(
+        [sys.executable, "-m", "mjchain", *args],
+        preexec_fn=limit,
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+        check=False,
+    )
+    assert done.returncode == 2
+    assert re.fullmatch(
+        r"mjchain: error: \S+/\.run\.tmp-[\d-]+/run\.mcap\.part: cannot be written: "
+        r"File too large\n",
+        done.stderr,
+    ), done.stderr
+    assert list(tmp_path.iterdir()) == []
