@@ -235,10 +235,11 @@ class ModeTopics:
 
     ``encode(block, last)`` takes the next ticks (a mapping channel → 1-D array, the block's
     ticks in order; the arrays of a `TimeSeries` or of a recorded block) and returns their
-    messages in publishing order as ``(topic, log_time, data)``: each tick's ``/M/tick``, then
-    the ``/M/tf`` and ``/M/paths`` published with it. ``last`` says the block ends the mode:
-    its last tick publishes the views too. ``log_time`` is the simulated time ``round(t · 1e9)``
-    (ns). Encoding a series at once or block by block gives the same messages.
+    messages in publishing order as ``(key, log_time, data)``, ``key`` one of `TOPICS`: each
+    tick's ``/M/tick``, then the ``/M/tf`` and ``/M/paths`` published with it. ``last`` says
+    the block ends the mode: its last tick publishes the views too. ``log_time`` is the
+    simulated time ``round(t · 1e9)`` (ns). Encoding a series at once or block by block gives
+    the same messages.
     """
 
     def __init__(self, scenario, mode: str, channels: Iterable[str]) -> None:
@@ -251,7 +252,7 @@ class ModeTopics:
         groups = "".join(
             f",{_key(g)}:{{" + ",".join(f"{_key(c)}:%s" for c in cs) + "}" for g, cs in layout
         )
-        self._template = ('{"t":%s' + groups).encode()  # + "}" or the nonfinite object
+        self._template = ('{"t":%s' + groups + "}").encode()
         spec = scenario.spec
         rate = spec.control_rate
         self._views = set(POSE) <= set(self.channels)
@@ -288,7 +289,7 @@ class ModeTopics:
         bad = self._nonfinite(block)
         template = self._template
         rows = zip(*(tokens[c] for c in self._columns), strict=True)
-        ticks = [template % row + b"}" for row in rows]
+        ticks = [template % row for row in rows]
         for i, values in bad.items():
             ticks[i] = ticks[i][:-1] + b',"nonfinite":' + orjson.dumps(values) + b"}"
         views: dict[int, list[tuple[str, bytes]]] = {}
