@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from pathlib import Path
+from typing import Any
 
 from .errors import MSG_ARGUMENT, ArgumentError, check_path
 from .run_result import RunResult
@@ -57,6 +58,9 @@ def run(
     log_dir: Path | str | None = None,
     *,
     force: bool = False,
+    robot: str | Path | None = None,
+    controller: str | None = None,
+    sets: Mapping[str, Any] | None = None,
 ) -> RunResult:
     """Run a scenario in its modes and return its `RunResult`: the arrays (``run["mujoco"]``),
     the modes' results and the summary.
@@ -68,6 +72,10 @@ def run(
         log_dir: if given, the run folder to write (``summary.json`` and ``run.mcap``, as
             ``mjchain run --out log_dir``); otherwise nothing is written.
         force: replace an existing ``log_dir``.
+        robot, controller, sets: the scenario changed for this run, as ``mjchain run``'s
+            ``--robot``, ``--controller`` and ``--set`` (`mjchain.overrides.with_overrides`):
+            a robot's name or MJCF file, a controller kind, dotted field paths to values
+            (``{"duration": 10, "controller.k1": 0.3}``).
 
     Raises:
         ScenarioError: a bad scenario file (or a mujoco model it names).
@@ -89,6 +97,10 @@ def run(
     if not isinstance(force, bool):
         raise ArgumentError(MSG_ARGUMENT.format(name="force", expected="a bool", got=repr(force)))
     log_dir = check_path("log_dir", log_dir) if log_dir is not None else None
+    if robot is not None or controller is not None or sets:
+        from .overrides import with_overrides
+
+        scenario = with_overrides(scenario, robot=robot, controller=controller, sets=sets)
     names = _modes(modes, scenario)
     scenario.check_mujoco(names)
     # the runner's two entry points: in memory, or the run folder (the CLI's `run`)

@@ -163,6 +163,11 @@ def cmd_run(args) -> int:
 
     scenario = load_scenario(args.file)
     _note_deprecations(args.file, scenario)
+    if args.robot or args.controller or args.set:
+        from .overrides import parse_sets, with_overrides
+
+        sets = parse_sets(args.set or ())
+        scenario = with_overrides(scenario, robot=args.robot, controller=args.controller, sets=sets)
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else scenario.modes
     scenario.check_mujoco(modes)
     out = Path(args.out) if args.out else default_out_dir(scenario)
@@ -666,6 +671,25 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--out", help="run folder (default results/runs/<name>/)")
     r.add_argument("--force", action="store_true", help="replace an existing run folder")
+    r.add_argument(
+        "--robot",
+        metavar="NAME|FILE.xml",
+        help="run on this robot instead (a bundled robot's name, `mjchain robots`, or an MJCF "
+        "file): the scenario's mujoco.model",
+    )
+    r.add_argument(
+        "--controller",
+        metavar="KIND",
+        help="run this controller instead, with its default parameters (set others with "
+        "--set controller.NAME=VALUE)",
+    )
+    r.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="set a field of the scenario by its dotted path, e.g. duration=10 or "
+        "controller.k1=0.3 (repeatable; validated as the file is)",
+    )
     r.set_defaults(func=cmd_run)
 
     ve = sub.add_parser(

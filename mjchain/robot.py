@@ -53,6 +53,7 @@ from .conventions import (
     WHEEL_SHAPES,
     convention_problems,
     extra_wheels,
+    physics_problems,
     wheel_geom_name,
 )
 from .errors import ArgumentError, MjchainError
@@ -221,7 +222,7 @@ class DiffDriveRobot:
     # ------------------------------------------------------------------ setup
     def _resolve_elements(self) -> None:
         m, path = self.model, self.model_path
-        problems = convention_problems(m)
+        problems = convention_problems(m) or physics_problems(m)  # names, then physics
         if problems:
             raise RobotModelError(path, "; ".join(problems))
         obj = mujoco.mjtObj
