@@ -150,6 +150,16 @@ def cmd_check_controller(args) -> int:
     return EXIT_OK
 
 
+def cmd_new_controller(args) -> int:
+    """A controller plugin package to start from (`mjchain.template.write_template`)."""
+    from .template import write_template
+
+    root = write_template(args.name, args.folder)
+    print(f"wrote {root}/ (pyproject.toml, README.md, src/, tests/)")
+    print(f"  pip install -e {root} && mjchain check-controller {args.name}")
+    return EXIT_OK
+
+
 def cmd_schema(args) -> int:
     from .schema import scenario_json_schema
 
@@ -249,6 +259,7 @@ def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
     from .suite import run_suite
 
     out = Path(args.out)
+    quiet = getattr(args, "quiet", False)  # --quiet: no progress, no tables; what was written
     with output_lock(out):  # one process at a time in a folder
         if not checked:
             _check_out(out, args, "runs")
@@ -258,10 +269,12 @@ def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
             jobs=args.jobs,
             modes=tuple(dict.fromkeys(args.mode)) if args.mode else None,
             plot=not args.no_plots,
+            progress=not quiet,
             resume=args.resume,
             strict=True,
         )
-        print((out / "summary.md").read_text(), end="")
+        if not quiet:
+            print((out / "summary.md").read_text(), end="")
         print(f"wrote {out}/summary.csv, {out}/summary.md and {out}/runs/")
         if (
             after is not None
@@ -318,7 +331,8 @@ def cmd_leaderboard(args) -> int:
 
     def report(out: Path) -> None:
         written = write_leaderboard(out, robots=robots)
-        print(written["table"].read_text(), end="")
+        if not args.quiet:
+            print(written["table"].read_text(), end="")
         print(f"wrote {', '.join(str(p) for p in written.values())}")
 
     args.no_plots = True  # the per-task figures stand for the per-run ones
@@ -505,7 +519,7 @@ def cmd_robots(args) -> int:
     from .assets import bundled_robots
     from .robots import describe
 
-    rows = [describe(name, measure=True) for name in bundled_robots()]
+    rows = [describe(name, measure=True) for name in (args.robots or bundled_robots())]
     if args.json:
         print(json.dumps(rows, indent=2))
         return EXIT_OK
@@ -560,6 +574,12 @@ def cmd_check_robot(args) -> int:
     return EXIT_OK
 
 
+def _version() -> str:
+    from . import __version__
+
+    return __version__
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, with a usage mistake as one line (``mjchain run: error: …``) and exit code 2."""
 
@@ -600,6 +620,15 @@ def _real(nonneg: bool = False):
 
     parse.__name__ = "number"
     return parse
+
+
+def _quiet_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--quiet",
+        "-q",
+        action="store_true",
+        help="print only what was written and what failed (no progress, no tables)",
+    )
 
 
 def _suite_options(p: argparse.ArgumentParser) -> None:
@@ -654,6 +683,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="mjchain",
         description="Universal controllers for chained nonholonomic systems, checked in MuJoCo.",
     )
+    p.add_argument("--version", action="version", version=f"mjchain {_version()}")
     sub = p.add_subparsers(dest="command", required=True)
     hidden = {"compare"}  # deprecated names: they work, --help does not list them
 
@@ -713,6 +743,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="mode to run (repeatable; default: each scenario's modes)",
     )
     su.add_argument("--no-plots", action="store_true", help="skip the per-scenario figures")
+    _quiet_option(su)
     _suite_options(su)
     su.set_defaults(func=cmd_suite)
 
@@ -761,6 +792,7 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument(
         "--mode", action="append", choices=MODE_NAMES, help="mode to run (default: all three)"
     )
+    _quiet_option(lb)
     _suite_options(lb)
     lb.set_defaults(func=cmd_leaderboard)
 
@@ -839,7 +871,15 @@ def build_parser() -> argparse.ArgumentParser:
     sw.set_defaults(func=cmd_sweep)
 
     ro = sub.add_parser(
-        "robots", help="list the bundled robots (mass, wheels, track, limits, drive type)"
+        "robots",
+        help="list the bundled robots, or the robots named (mass, wheels, track, limits, "
+        "drive type)",
+    )
+    ro.add_argument(
+        "robots",
+        nargs="*",
+        metavar="NAME|FILE.xml",
+        help="robots to describe (default: every bundled robot)",
     )
     ro.add_argument("--json", action="store_true", help="JSON instead of a table")
     ro.set_defaults(func=cmd_robots)
@@ -905,6 +945,15 @@ def build_parser() -> argparse.ArgumentParser:
         "leaderboard file (default: the bundled scenarios/leaderboard/leaderboard.yaml)",
     )
     cc.set_defaults(func=cmd_check_controller)
+
+    nc = sub.add_parser(
+        "new-controller",
+        help="write a controller plugin package to start from: its entry point, a "
+        "vectorized plugin-API-2 law and a test (DIR/mjchain-NAME/)",
+    )
+    nc.add_argument("name", help="the controller's name (lower case, digits, _): its kind")
+    nc.add_argument("folder", nargs="?", default=".", help="where to write it (default .)")
+    nc.set_defaults(func=cmd_new_controller)
 
     s = sub.add_parser("schema", help="print the scenario JSON Schema")
     s.set_defaults(func=cmd_schema)

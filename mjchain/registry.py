@@ -11,6 +11,7 @@ The contract is ``docs/controllers.md`` (plugin API `mjchain.plugin.PLUGIN_API`)
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import functools
 import importlib
 import re
@@ -132,8 +133,10 @@ def resolve(kind: str) -> Entry:
     eps = registered().get(kind)
     if not eps:
         known = ", ".join(registered()) or "none"
+        close = difflib.get_close_matches(kind, list(registered()), n=1)
+        hint = f"did you mean '{close[0]}'? " if close else ""
         raise RegistryError(
-            f"'{kind}' is not a registered controller (registered: {known}; or give "
+            f"'{kind}' is not a registered controller ({hint}registered: {known}; or give "
             "'package.module:ClassName')"
         )
     if len(eps) > 1:
