@@ -113,11 +113,14 @@ class DigitalController(ContinuousHeading):
         else:
             try:
                 out = self._call(t, _new(Pose, (x, y, theta)), self._refs[k - self._k0])
-                if self._api == 1:
-                    v, omega = out
             except Exception as exc:
                 raise ControllerFailure(self.controller._why("command", t, exc)) from exc
-            if self._api != 1:
+            if self._api == 1:
+                try:
+                    v, omega = out
+                except Exception:  # not two values: as the adapter says
+                    v, omega = self.controller.pair(out, t)
+            else:
                 v, omega, inner = self.controller.triple(out, "command", t)
             if type(v) is not float or type(omega) is not float:
                 v, omega = self.controller._numbers(v, omega, t, _new(Pose, (x, y, theta)))

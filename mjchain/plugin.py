@@ -152,11 +152,11 @@ class Controller:
             return self._chained(t, pose, ref)
         try:
             out = self.method(t, pose, ref)
-            if self.api == 1:
-                v, omega = out
         except Exception as exc:
             raise ControllerFailure(self._why("command", t, exc)) from exc
-        if self.api != 1:
+        if self.api == 1:
+            v, omega = out if type(out) is tuple and len(out) == 2 else self.pair(out, t)
+        else:
             v, omega, self._inner = self.triple(out, "command", t)
         if type(v) is float and type(omega) is float:
             return v, omega
@@ -177,6 +177,23 @@ class Controller:
         self._u = (u1, u2)
         return unicycle_inputs(u1, u2, x3)
 
+    def pair(self, out, t) -> tuple:
+        """An API-1 ``command``'s result ``out`` as its two values, or a `ControllerFailure`
+        saying what was expected (`MSG_NONE`, `MSG_THREE` for the likely mistakes)."""
+        try:
+            v, omega = out
+            return v, omega
+        except Exception:
+            pass
+        at = f"{self.name}.command at t = {_t(t)} s"
+        if out is None:
+            raise ControllerFailure(MSG_NONE.format(at=at, what="(v, omega)")) from None
+        if isinstance(out, tuple | list) and len(out) == 3:
+            raise ControllerFailure(MSG_THREE.format(at=at, got=_short(out))) from None
+        raise ControllerFailure(
+            f"{at}: expected (v, omega) (plugin API 1), got {_short(out)}"
+        ) from None
+
     def triple(self, out, call: str, t) -> tuple:
         """An API-2 call's result ``out`` as its three values (the command's two and the
         internals), or a `ControllerFailure` saying what was expected."""
@@ -187,6 +204,10 @@ class Controller:
             return a, b, inner
         except Exception:
             what = "u1, u2" if call == "chained_command" else "v, omega"
+            if out is None:
+                at = f"{self.name}.{call} at t = {_t(t)} s"
+                what = f"({what}, internals)"
+                raise ControllerFailure(MSG_NONE.format(at=at, what=what)) from None
             raise ControllerFailure(
                 f"{self.name}.{call} at t = {_t(t)} s: expected ({what}, internals) (plugin API "
                 f"2; internals: the values of records, () for none), got {_short(out)}"
@@ -303,7 +324,29 @@ class Controller:
 
     def _why(self, call: str, t, exc: BaseException) -> str:
         at = f" at t = {_t(t)} s" if t is not None else ""
-        return f"{self.name}.{call} raised {type(exc).__name__}{at}: {exc}"
+        text = str(exc)
+        hint = ""
+        if isinstance(exc, AttributeError) and any(w in text for w in _READ_ONLY_ATTRIBUTE):
+            hint = f" ({MSG_READ_ONLY})"
+        elif isinstance(exc, ValueError) and "read-only" in text:
+            hint = f" ({MSG_READ_ONLY_ARRAY})"
+        return f"{self.name}.{call} raised {type(exc).__name__}{at}: {text}{hint}"
+
+
+# The messages of a command's likely mistakes (`Controller.pair`, `Controller.triple`,
+# `Controller._why`), reused by the tests.
+MSG_NONE = "{at} returned None: expected {what} (does the method end without its return?)"
+MSG_THREE = (
+    "{at}: expected (v, omega) (plugin API 1), got 3 values {got}: a command that returns "
+    "(v, omega, internals) is written to plugin API 2; say so in the class: plugin_api = 2"
+)
+MSG_READ_ONLY = (
+    "the pose and the reference sample are read-only named tuples: make a new one, e.g. "
+    "pose._replace(x=...)"
+)
+MSG_READ_ONLY_ARRAY = "the arrays a controller is given are read-only: copy one to change it"
+# what Python says of an assignment to a named tuple's field (3.11; 3.12 and later)
+_READ_ONLY_ATTRIBUTE = ("can't set attribute", "has no setter")
 
 
 def _t(t) -> str:

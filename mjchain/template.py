@@ -9,6 +9,7 @@ module with a vectorized plugin-API-2 controller (Kanayama's tracking law, a dat
 
 from __future__ import annotations
 
+import json
 import keyword
 import re
 from pathlib import Path
@@ -82,7 +83,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Params", "{cls}"]
+__all__ = {names}
 
 
 @dataclass(frozen=True)
@@ -175,7 +176,8 @@ def write_template(name: str, folder: Path | str = ".") -> Path:
         f"src/{module}/__init__.py": MODULE,
         f"tests/test_{name}.py": TEST,
     }
-    fields = {"name": name, "dist": dist, "module": module, "cls": cls}
+    names = json.dumps(sorted(["Params", cls]))  # as ruff sorts __all__
+    fields = {"name": name, "dist": dist, "module": module, "cls": cls, "names": names}
     try:
         for rel, text in files.items():
             path = root / rel

@@ -30,7 +30,11 @@ from ..result import CHANNELS, ModeResult, TimeSeries, empty_series
 from ..scenario import Scenario
 from ..transform import chained_inputs, nearest_angle, to_chained
 
-__all__ = ["closed_loop_rhs", "initial_state", "run"]
+__all__ = ["MSG_SOLVER", "closed_loop_rhs", "initial_state", "run"]
+
+# the message of a failed solver step, with scipy's reason (e.g. "Required step size is less
+# than spacing between numbers.": near a finite-time blow-up, or a loop too stiff for it)
+MSG_SOLVER = "solver failed at t = {t:.6g} s ({method}, rtol {rtol:g}): {why}"
 
 SOLVERS = {
     "DOP853": integrate.DOP853,
@@ -101,9 +105,12 @@ def run(scenario: Scenario) -> ModeResult:
                     f"(max_evaluations = {cfg.max_evaluations}) at t = {solver.t:.6g} s"
                 )
                 break
-            solver.step()
+            why = solver.step()  # scipy's reason when the step fails, else None
             if solver.status == "failed":
-                status, message = "diverged", f"solver failed at t = {solver.t:.6g} s"
+                why = MSG_SOLVER.format(
+                    t=solver.t, method=cfg.method, rtol=cfg.rtol, why=why or "no reason given"
+                )
+                status, message = "diverged", why
                 break
             if not np.all(np.isfinite(solver.y)):
                 status, message = "diverged", f"non-finite state at t = {solver.t:.6g} s"
