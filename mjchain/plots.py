@@ -109,8 +109,12 @@ def plot_run(
     ax["a-x2e"] = fig.add_subplot(gs[1, 0], sharex=ax["a-x1e"])
     ax["a-x3e"] = fig.add_subplot(gs[2, 0], sharex=ax["a-x1e"])
     ax["b-omega"] = fig.add_subplot(gs[1, 1], sharex=ax["b-v"])
-    ax["d-deviation"] = fig.add_subplot(gs[2, 1], sharex=ax["b-v"])
-    ax["d-rate"] = fig.add_subplot(gs[2, 2], sharex=ax["b-v"])
+    # a controller that records no oscillator rate (NaN in every mode) has no onset panel:
+    # the deviation panel takes its place
+    rated = any(np.isfinite(np.asarray(ts["rate"], dtype=float)).any() for ts in modes.values())
+    ax["d-deviation"] = fig.add_subplot(gs[2, 1] if rated else gs[2, 1:], sharex=ax["b-v"])
+    if rated:
+        ax["d-rate"] = fig.add_subplot(gs[2, 2], sharex=ax["b-v"])
     for gid, a in ax.items():
         a.set_gid(gid)
         a.grid(True, alpha=0.3)
@@ -129,8 +133,9 @@ def plot_run(
         with np.errstate(invalid="ignore", over="ignore"):
             dev = control_deviation(ts)
         ax["d-deviation"].semilogy(t, np.maximum(d(dev), _TINY), label=mode, **st)
-        ax["d-rate"].semilogy(t, np.maximum(np.abs(d(ts["rate"])), _TINY), label=mode, **st)
-        onset = peaking_onset(ts, settle_time, rate_threshold)
+        if rated:
+            ax["d-rate"].semilogy(t, np.maximum(np.abs(d(ts["rate"])), _TINY), label=mode, **st)
+        onset = peaking_onset(ts, settle_time, rate_threshold) if rated else None
         if onset is not None:
             for key in ("d-deviation", "d-rate"):
                 ax[key].axvline(onset, color=st["color"], ls=":", lw=1.5)
@@ -150,7 +155,8 @@ def plot_run(
         ax["c-locus"].plot(xr, yr, color="k", ls=":", lw=1.2, label="reference")
         ax["c-locus"].plot(d(first["x"][:1]), d(first["y"][:1]), "ko", ms=4, label="robot start")
         ax["c-locus"].plot(xr[:1], yr[:1], "ks", ms=4, mfc="none", label="reference start")
-    undrawn = _undrawn(modes, ("t", "x", "y", "v", "omega", "x1e", "x2e", "x3e", "rate"))
+    channels = ("t", "x", "y", "v", "omega", "x1e", "x2e", "x3e", *(("rate",) if rated else ()))
+    undrawn = _undrawn(modes, channels)
     if undrawn:
         fig.text(
             0.5,
@@ -162,25 +168,31 @@ def plot_run(
             color="#d62728",
         )
     ax["d-deviation"].axhline(peak_threshold, color="r", lw=0.8, ls="--", label="spike threshold")
-    ax["d-rate"].axhline(rate_threshold, color="r", lw=0.8, ls="--", label="peaking threshold")
-    for key in ("d-deviation", "d-rate"):
+    d_panels = ("d-deviation", "d-rate") if rated else ("d-deviation",)
+    if rated:
+        ax["d-rate"].axhline(rate_threshold, color="r", lw=0.8, ls="--", label="peaking threshold")
+    for key in d_panels:
         ax[key].axvspan(0, settle_time, color="0.9", zorder=0)
 
     ax["a-x1e"].set_title("(a) tracking errors")
     ax["b-v"].set_title("(b) controls")
     ax["c-locus"].set_title("(c) locus")
-    ax["d-deviation"].set_title("(d) peaking: control deviation")
-    ax["d-rate"].set_title("(d) peaking: oscillator rate")
+    ax["d-deviation"].set_title(
+        "(d) peaking: control deviation"
+        + ("" if rated else " (the controller records no oscillator rate: no onset)")
+    )
     ax["b-v"].set_ylabel("v (m/s)")
     ax["b-omega"].set_ylabel("ω (rad/s)")
     ax["d-deviation"].set_ylabel("max|u − ur|")
-    ax["d-rate"].set_ylabel("|k3 z / W| (rad/s)")
-    for key in ("a-x3e", "d-deviation", "d-rate"):
+    if rated:
+        ax["d-rate"].set_title("(d) peaking: oscillator rate")
+        ax["d-rate"].set_ylabel("|k3 z / W| (rad/s)")
+    for key in ("a-x3e", *d_panels):
         ax[key].set_xlabel("t (s)")
     ax["c-locus"].set_xlabel("x (m)")
     ax["c-locus"].set_ylabel("y (m)")
     ax["c-locus"].set_aspect("equal", adjustable="datalim")
-    for key in ("a-x1e", "b-v", "c-locus", "d-deviation", "d-rate"):
+    for key in ("a-x1e", "b-v", "c-locus", *d_panels):
         ax[key].legend(fontsize=8, loc="best")
     fig.suptitle(title)
     return fig

@@ -94,6 +94,13 @@ MSG_GIF_BYTES = (
     "number of frames"
 )
 MSG_UNWRITABLE = "{path}: cannot be written: {reason}"
+MSG_EXTRA = (
+    "{path}: a {fmt} needs the `render` extra, not installed (missing: {missing}); "
+    "pip install 'mjchain[render]'"
+)
+# the modules of the `render` extra each output format needs (pillow draws the overlay)
+EXTRA_MODULES = {".mp4": ("imageio", "imageio_ffmpeg", "PIL"), ".gif": ("PIL",)}
+NO_RATE = "n/a"  # the overlay's rate of a controller that records none
 
 
 class RenderError(MjchainError):
@@ -362,7 +369,7 @@ class ReplayRenderer:
         hot = math.isfinite(rate) and abs(rate) > self._rate_threshold
         draw.text(
             (x, pad),
-            f"rate {rate:+.3g} rad/s",
+            rate_text(rate),
             font=self._font,
             fill=(255, 80, 60) if hot else (255, 255, 255),
         )
@@ -466,6 +473,28 @@ def _output(run: Path, output: Path | str | None) -> Path:
     return out
 
 
+def check_extra(out: Path) -> None:
+    """Raise `RenderError` (`MSG_EXTRA`) if a module of the `render` extra that writing
+    ``out`` needs cannot be imported."""
+    import importlib
+
+    missing = []
+    for name in EXTRA_MODULES.get(out.suffix.lower(), ()):
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            missing.append(name)
+    if missing:
+        fmt = out.suffix.lower().lstrip(".").upper()
+        raise RenderError(MSG_EXTRA.format(path=out, fmt=fmt, missing=", ".join(missing)))
+
+
+def rate_text(rate: float) -> str:
+    """The overlay's rate: ``rate +0.123 rad/s``, or `NO_RATE` where the log holds none (a
+    controller that records no oscillator rate logs NaN)."""
+    return f"rate {rate:+.3g} rad/s" if math.isfinite(rate) else f"rate {NO_RATE}"
+
+
 def _open_output(out: Path) -> Path:
     """Create the temporary file the video is encoded into (beside ``out``, renamed into place
     when complete): an output that cannot be written is refused before any frame is drawn."""
@@ -506,6 +535,7 @@ def render_run(
     _check_options(fps, speed, start, end, size)
     run = check_path("run", run)
     out = _output(run, output)
+    check_extra(out)  # before the log is read
     width, height = size
     replay = load_replay(run)
     n = frame_count(float(replay.t[0]), float(replay.t[-1]), start, end, fps, speed)
