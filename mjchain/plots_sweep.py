@@ -5,7 +5,8 @@
 - one axis: the median onset (5–95 % band over the seeds) and the median final position error
   against the axis values, one line per mode;
 - two axes (or more: the first two, the rest pooled): heatmaps of the median onset and of the
-  median final error per mode.
+  median final error per mode, each cell's number sized to fit its cell (`cell_font_size`:
+  dropped where it would be smaller than `CELL_FONT_MIN` pt).
 
 Every axes carries a ``gid`` naming its panel (``hist-<mode>``, ``onset``, ``error``,
 ``onset-<mode>``, ``error-<mode>``).
@@ -23,9 +24,16 @@ import numpy as np
 
 from .plots import MODE_STYLE
 
-__all__ = ["plot_sweep"]
+__all__ = ["cell_font_size", "plot_sweep", "sweep_figure"]
 
 DPI = 110
+# A heatmap cell's number (`cell_font_size`): at most CELL_FONT_MAX pt, filling at most
+# CELL_FILL of its cell; below CELL_FONT_MIN pt the numbers are dropped. LINE_HEIGHT: a line's
+# height per pt of font size.
+CELL_FONT_MAX = 7.0
+CELL_FONT_MIN = 4.5
+CELL_FILL = 0.9
+LINE_HEIGHT = 1.2
 
 
 def _num(v: Any) -> float:
@@ -61,6 +69,48 @@ def _key(v: Any) -> Any:
 
 def plot_sweep(sweep, rows: list[dict[str, Any]], out: Path) -> Path:
     """Draw ``rows`` (`mjchain.sweep.run_sweep`'s) of ``sweep`` into the PNG ``out``."""
+    import matplotlib.pyplot as plt
+
+    fig = sweep_figure(sweep, rows)
+    out = Path(out)
+    fig.savefig(out, dpi=DPI)
+    plt.close(fig)
+    return out
+
+
+def cell_font_size(width: float, height: float, text_width: float) -> float | None:
+    """The font size (pt) of a heatmap cell's number: the largest up to `CELL_FONT_MAX` at
+    which the widest number (``text_width`` pt at 1 pt) fills at most `CELL_FILL` of the cell's
+    ``width`` and its line of the cell's ``height`` (pt); None below `CELL_FONT_MIN`: the
+    numbers are dropped (the colours and the colour bar remain)."""
+    size = min(CELL_FONT_MAX, CELL_FILL * width / text_width, CELL_FILL * height / LINE_HEIGHT)
+    return size if size >= CELL_FONT_MIN else None
+
+
+def _label_cells(fig, a, grid: np.ndarray, what: str) -> None:
+    """Write each finite cell's number of heatmap ``a``, sized to fit its cell (laid out
+    figure: `cell_font_size`), or none if they cannot be read."""
+    cells = [(i, j) for i, j in zip(*np.nonzero(np.isfinite(grid)), strict=True)]
+    if not cells:
+        return
+    texts = {ij: f"{grid[ij]:.1f}" if what == "onset" else f"{grid[ij]:.1e}" for ij in cells}
+    renderer = fig.canvas.get_renderer()
+    box = a.get_window_extent(renderer)  # px
+    to_pt = 72.0 / fig.dpi
+    rows, cols = grid.shape
+    widest = max(texts.values(), key=len)
+    probe = a.text(0, 0, widest, fontsize=1.0)
+    text_width = probe.get_window_extent(renderer).width * to_pt  # pt at 1 pt
+    probe.remove()
+    size = cell_font_size(box.width * to_pt / cols, box.height * to_pt / rows, text_width)
+    if size is None:
+        return
+    for (i, j), txt in texts.items():
+        a.text(j, i, txt, ha="center", va="center", fontsize=size, color="w", gid="cell")
+
+
+def sweep_figure(sweep, rows: list[dict[str, Any]]):
+    """The matplotlib figure of ``rows`` of ``sweep`` (see the module)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -72,6 +122,7 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], out: Path) -> Path:
     for r in rows:
         by_point.setdefault((r["mode"], int(r["point"])), []).append(r)
     title = f"{sweep.spec.name}: {sweep.spec.description}".strip(": ")
+    heatmaps: list = []
     if not axes:
         fig, ax = plt.subplots(
             1, len(modes), figsize=(max(6.5, 5.0 * len(modes)), 3.8), squeeze=False
@@ -177,16 +228,12 @@ def plot_sweep(sweep, rows: list[dict[str, Any]], out: Path) -> Path:
                     ),
                     fontsize=9,
                 )
-                for i in range(len(v0) if grid.size <= 400 else 0):  # labels if they fit
-                    for j in range(len(v1)):
-                        if np.isfinite(grid[i, j]):
-                            txt = f"{grid[i, j]:.1f}" if what == "onset" else f"{grid[i, j]:.1e}"
-                            a.text(j, i, txt, ha="center", va="center", fontsize=6, color="w")
+                heatmaps.append((a, grid, what))
                 fig.colorbar(im, ax=a)
     width = fig.get_size_inches()[0]
     fig.suptitle(textwrap.fill(title, int(width * 12)), fontsize=9)
+    fig.set_dpi(DPI)
     fig.tight_layout()
-    out = Path(out)
-    fig.savefig(out, dpi=DPI)
-    plt.close(fig)
-    return out
+    for a, grid, what in heatmaps:  # once laid out: the cells' sizes are known
+        _label_cells(fig, a, grid, what)
+    return fig
