@@ -1,4 +1,4 @@
-"""Files shipped inside the package: the bundled robot models and scenarios.
+"""Files shipped inside the package: the bundled robot models, scenarios and Foxglove layout.
 
 The project's top-level ``models/`` folder is installed as the data package ``mjchain.models``
 (``pyproject.toml``), so the robots are found the same way from an editable install of a
@@ -14,7 +14,14 @@ from __future__ import annotations
 from importlib.resources import files
 from pathlib import Path
 
-__all__ = ["DEFAULT_MODEL", "DEFAULT_ROBOT", "bundled_robots", "bundled_scenarios", "model_label"]
+__all__ = [
+    "DEFAULT_MODEL",
+    "DEFAULT_ROBOT",
+    "bundled_robots",
+    "bundled_scenarios",
+    "foxglove_layout",
+    "model_label",
+]
 
 DEFAULT_ROBOT = "diffdrive"  # the Pioneer 3-DX class robot every scenario has by default
 # MuJoCo reads models by file name, so the resource must be a real file (it is, for a source
@@ -33,6 +40,12 @@ def bundled_scenarios(folder: str) -> Path:
     """A folder of the bundled scenarios (``peaking``, ``paper``, ``leaderboard``, …), wherever
     mjchain is installed: the studies' default inputs."""
     return Path(str(files("mjchain.scenarios").joinpath(folder)))
+
+
+def foxglove_layout() -> Path:
+    """The Foxglove layout for a run's log (panels for the pose, the reference, the command and
+    the peaking figures; docs/log.md), wherever mjchain is installed."""
+    return Path(str(files("mjchain.foxglove").joinpath("mjchain-layout.json")))
 
 
 def model_label(path: Path | str, given: str | None = None) -> str:

@@ -160,6 +160,14 @@ def cmd_new_controller(args) -> int:
     return EXIT_OK
 
 
+def cmd_layout(args) -> int:
+    """Where the bundled Foxglove layout is installed."""
+    from .assets import foxglove_layout
+
+    print(foxglove_layout())
+    return EXIT_OK
+
+
 def cmd_schema(args) -> int:
     from .schema import scenario_json_schema
 
@@ -954,6 +962,13 @@ def build_parser() -> argparse.ArgumentParser:
     nc.add_argument("name", help="the controller's name (lower case, digits, _): its kind")
     nc.add_argument("folder", nargs="?", default=".", help="where to write it (default .)")
     nc.set_defaults(func=cmd_new_controller)
+
+    la = sub.add_parser(
+        "layout",
+        help="print the path of the Foxglove layout for a run's log (Foxglove: Layouts → "
+        "Import from file…)",
+    )
+    la.set_defaults(func=cmd_layout)
 
     s = sub.add_parser("schema", help="print the scenario JSON Schema")
     s.set_defaults(func=cmd_schema)

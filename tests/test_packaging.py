@@ -47,6 +47,9 @@ def test_the_wheel_ships_the_robot_and_runs_it_from_any_folder(tmp_path):
     assert "mjchain/models/diffdrive.xml" in names
     for robot in ("burger", "husky"):  # every bundled robot class
         assert f"mjchain/models/{robot}.xml" in names
+    # the Foxglove layout (`mjchain layout`) and the licence pyproject.toml names
+    assert "mjchain/foxglove/mjchain-layout.json" in names
+    assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
     # the studies' scenarios, every one of the checkout's
     shipped = {n.removeprefix("mjchain/scenarios/") for n in names if n.endswith(".yaml")}
     assert shipped == {
@@ -103,6 +106,14 @@ def test_the_wheel_ships_the_robot_and_runs_it_from_any_folder(tmp_path):
     study = Path(proc.stdout.strip())
     assert proc.returncode == 0 and study.is_relative_to(site), proc.stderr
     assert len(list(study.glob("*.yaml"))) == len(list((ROOT / "scenarios/peaking").glob("*.yaml")))
+    # `mjchain layout`: the Foxglove layout inside the wheel, the checkout's file byte for byte
+    proc = subprocess.run(
+        [sys.executable, "-S", "-c", code, "layout"], cwd=work, env=env, capture_output=True,
+        text=True,
+    )  # fmt: skip
+    layout = Path(proc.stdout.splitlines()[0])
+    assert proc.returncode == 0 and layout.is_relative_to(site), proc.stderr
+    assert layout.read_bytes() == (ROOT / "foxglove" / "mjchain-layout.json").read_bytes()
     # the robots from the wheel, and a user's own MJCF (written by the docs'
     # conventions: a copy of the Burger class under another name) checked and run by path
     proc = subprocess.run(
