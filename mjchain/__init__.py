@@ -8,7 +8,6 @@ from importlib.metadata import version as _version
 
 __version__ = _version("mjchain")  # the one source is pyproject.toml
 
-from .api import RunData as RunData
 from .api import load_run as load_run
 from .api import run as run
 from .baselines import Kanayama as Kanayama
@@ -46,7 +45,6 @@ __all__ = [
     "Polar",
     "Pose",
     "Robot",
-    "RunData",
     "RunResult",
     "Scenario",
     "ScenarioError",

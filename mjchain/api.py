@@ -27,11 +27,7 @@ from .errors import MSG_ARGUMENT, ArgumentError, check_path
 from .run_result import RunResult
 from .scenario import MODE_NAMES, Scenario, load_scenario
 
-__all__ = ["RunData", "RunResult", "load_run", "run"]
-
-# the notebook API's type in 0.2.0 (then of its own: scenario, modes, summary, path), kept as a
-# name of the one type
-RunData = RunResult
+__all__ = ["RunResult", "load_run", "run"]
 
 
 def _modes(modes: Iterable[str] | str | None, scenario: Scenario) -> tuple[str, ...]:

@@ -78,14 +78,7 @@ def cmd_validate(args) -> int:
             continue
         warn = f" ({len(s.warnings)} warning(s))" if s.warnings else ""
         print(f"{path}: ok: {s.name}, {s.spec.controller.kind} on {s.reference.kind}{warn}")
-        _note_deprecations(path, s)
     return EXIT_USAGE if failed else EXIT_OK
-
-
-def _note_deprecations(path, scenario) -> None:
-    """One line on stderr per deprecated name the scenario file uses."""
-    for note in scenario.deprecations:
-        print(f"mjchain: {path}: note: {note}", file=sys.stderr)
 
 
 def cmd_diff(args) -> int:
@@ -180,7 +173,6 @@ def cmd_run(args) -> int:
     from .scenario import load_scenario
 
     scenario = load_scenario(args.file)
-    _note_deprecations(args.file, scenario)
     if args.robot or args.controller or args.set:
         from .overrides import parse_sets, with_overrides
 
@@ -351,15 +343,7 @@ def cmd_leaderboard(args) -> int:
                     f"{flag} scales or adds to a leaderboard file, not --scenarios"
                 )
         paths = [Path(args.scenarios)]
-        found, deprecated = check_entries(paths)
-        robots.update(found)
-        if deprecated:
-            print(
-                f"mjchain: note: {len(deprecated)} scenario file(s) name their block "
-                "benchmark:, the deprecated name of leaderboard: (read as leaderboard:; "
-                f"rename it), e.g. {deprecated[0]}",
-                file=sys.stderr,
-            )
+        robots.update(check_entries(paths))
         return _suite(args, paths, report)
     board = load_leaderboard(Path(args.leaderboard) if args.leaderboard else LEADERBOARD_FILE)
     board = board.with_controllers(list(dict.fromkeys(args.controller or [])))
@@ -651,24 +635,9 @@ def _suite_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-class _Deprecated(argparse.Action):
-    """A deprecated option name, hidden from ``--help``: it still works (its value goes where
-    the option ``new`` puts its own), with a one-line note on stderr."""
-
-    def __init__(self, option_strings, dest, new: str, **kwargs) -> None:
-        self.new = new
-        super().__init__(option_strings, dest, help=argparse.SUPPRESS, **kwargs)
-
-    def __call__(self, parser, namespace, values, option_string=None) -> None:
-        print(f"mjchain: note: {option_string} is deprecated; use {self.new}", file=sys.stderr)
-        setattr(namespace, self.dest, values)
-
-
 def _leaderboard_file(p: argparse.ArgumentParser, name: str, what: str) -> None:
-    """The option ``name`` naming a leaderboard file (``dest`` ``leaderboard``) and its
-    deprecated name ``--benchmark``."""
+    """The option ``name`` naming a leaderboard file (``dest`` ``leaderboard``)."""
     p.add_argument(name, dest="leaderboard", metavar="FILE", help=what)
-    p.add_argument("--benchmark", dest="leaderboard", action=_Deprecated, new=name)
 
 
 def _verify_options(p: argparse.ArgumentParser) -> None:
@@ -680,12 +649,6 @@ def _verify_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-def cmd_compare(args) -> int:
-    """``mjchain compare``, the deprecated name of ``mjchain verify``."""
-    print("mjchain: note: `mjchain compare` is deprecated; use `mjchain verify`", file=sys.stderr)
-    return cmd_verify(args)
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="mjchain",
@@ -693,7 +656,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"mjchain {_version()}")
     sub = p.add_subparsers(dest="command", required=True)
-    hidden = {"compare"}  # deprecated names: they work, --help does not list them
 
     v = sub.add_parser("validate", help="check scenario files (or folders of them)")
     v.add_argument("files", nargs="+", type=Path)
@@ -737,9 +699,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _verify_options(ve)
     ve.set_defaults(func=cmd_verify)
-    old = sub.add_parser("compare", description="Deprecated name of `mjchain verify`.")
-    _verify_options(old)
-    old.set_defaults(func=cmd_compare)
 
     su = sub.add_parser("suite", help="run scenario files or folders in parallel")
     su.add_argument("paths", nargs="+", type=Path)
@@ -972,7 +931,6 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("schema", help="print the scenario JSON Schema")
     s.set_defaults(func=cmd_schema)
-    sub.metavar = "{" + ",".join(c for c in sub.choices if c not in hidden) + "}"
     return p
 
 

@@ -35,7 +35,6 @@ from .schema import (
     Pose,
     ScenarioFile,
     SegmentsSpec,
-    deprecated_keys,
     format_validation,
 )
 from .yamlsafe import MSG_FIELD, MSG_FILE, ScenarioError, compose, construct, read_text, where
@@ -69,9 +68,6 @@ class Scenario:
         entry: the controller ``controller.kind`` names (`mjchain.registry.Entry`: its class
             and origin); ``params`` its validated parameters (its ``Params``, or a dict).
         warnings: messages the summary records (e.g. unproven gains allowed).
-        deprecations: the deprecated names the file uses, what to write instead
-            (`mjchain.schema.deprecated_keys`); the CLI prints them, the summary does not
-            record them (the run is the one the new names make).
     """
 
     spec: ScenarioFile
@@ -82,7 +78,6 @@ class Scenario:
     entry: registry.Entry
     params: Any
     warnings: tuple[str, ...]
-    deprecations: tuple[str, ...] = ()
 
     def robot(self):
         """The `mjchain.plugin.Robot` a controller of this scenario drives (the geometry of
@@ -141,7 +136,7 @@ class Scenario:
         except ValidationError as exc:
             raise ScenarioError(format_validation(exc, label, node)) from None
         path = Path(path) if path is not None else None
-        return cls._build(spec, path, text, label, node, deprecated_keys(data))
+        return cls._build(spec, path, text, label, node)
 
     @classmethod
     def from_data(cls, data: dict[str, Any], path: Path | str | None, label: str) -> Scenario:
@@ -157,10 +152,10 @@ class Scenario:
             raise ScenarioError(format_validation(exc, label, None)) from None
         text = json.dumps(data, ensure_ascii=False)
         path = Path(path) if path is not None else None
-        return cls._build(spec, path, text, label, None, deprecated_keys(data))
+        return cls._build(spec, path, text, label, None)
 
     @classmethod
-    def _build(cls, spec: ScenarioFile, path, text, label, node, deprecations) -> Scenario:
+    def _build(cls, spec: ScenarioFile, path, text, label, node) -> Scenario:
         def fail(field: str, expected: str, got: Any) -> ScenarioError:
             return ScenarioError(
                 MSG_FIELD.format(
@@ -206,9 +201,7 @@ class Scenario:
             case SegmentsSpec(segments=pieces):
                 ref = _segments(s, pieces, fail)
         digest = hashlib.sha256(text.encode()).hexdigest()
-        return cls(
-            spec, path, text, digest, ref, entry, params, tuple(warnings), tuple(deprecations)
-        )
+        return cls(spec, path, text, digest, ref, entry, params, tuple(warnings))
 
     def check_mujoco(self, modes: tuple[str, ...] | None = None) -> None:
         """Check what the ``mujoco`` mode needs before anything runs (if it is in ``modes``).

@@ -17,7 +17,6 @@ from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import (
-    AliasChoices,
     BaseModel,
     ConfigDict,
     Field,
@@ -31,18 +30,18 @@ from .params import NonNegReal, PositiveReal, Real
 from .yamlsafe import MSG_FIELD, where
 
 __all__ = [
-    "DEPRECATED_KEYS",
+    "REMOVED_KEYS",
     "ScenarioFile",
     "StrictModel",
-    "deprecated_keys",
     "distinct_modes",
     "format_validation",
     "scenario_json_schema",
 ]
 
-# the blocks of a scenario file read under an old name too: name → its deprecated name (a file
-# that uses the old name runs as if it used the new one; docs/scenarios.md, "Deprecated names")
-DEPRECATED_KEYS = {"leaderboard": "benchmark"}
+# the blocks of a scenario file renamed, no longer read under their old names: old name → (its
+# name, the version that stopped reading the old one); an old name is refused saying so
+# (docs/scenarios.md, "Removed names")
+REMOVED_KEYS = {"benchmark": ("leaderboard", "0.3.0")}
 
 
 class StrictModel(BaseModel):
@@ -312,8 +311,6 @@ class ScenarioFile(StrictModel):
     disturbances: tuple[DisturbanceSpec, ...] = ()
     leaderboard: LeaderboardSpec | None = Field(
         None,
-        # `benchmark:` is the block's deprecated name (docs/scenarios.md, "Deprecated names")
-        validation_alias=AliasChoices("leaderboard", DEPRECATED_KEYS["leaderboard"]),
         description="the scenario's cell in a leaderboard (`mjchain leaderboard --scenarios`)",
     )
 
@@ -455,21 +452,6 @@ def _describe(value: Any) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
-_OLD_NAMES = {old: new for new, old in DEPRECATED_KEYS.items()}
-
-
-def deprecated_keys(data: Any) -> list[str]:
-    """One note per deprecated block name the scenario mapping ``data`` uses
-    (`DEPRECATED_KEYS`): what to write instead. Not recorded in the summary."""
-    if not isinstance(data, dict):
-        return []
-    return [
-        f"{old}: is the deprecated name of {new}: (read as {new}:; rename it)"
-        for new, old in DEPRECATED_KEYS.items()
-        if old in data
-    ]
-
-
 def format_validation(
     exc: ValidationError, label: str, root: yaml.Node | None, prefix: tuple[str, ...] = ()
 ) -> str:
@@ -477,7 +459,7 @@ def format_validation(
     ``root`` (its `mjchain.yamlsafe.compose` tree, or None) gives each field's line and column,
     ``prefix`` the path of the validated part (e.g. ``("controller",)``)."""
     lines = []
-    top = not prefix  # the document itself, where a block's deprecated name can be
+    top = not prefix  # the document itself, where a removed block name can be
     for field, err, got in _user_errors(exc, prefix):
         kind = err["type"]
         if kind == "missing":
@@ -496,15 +478,15 @@ def format_validation(
                 )
             )
             continue
-        elif kind == "extra_forbidden" and top and field in _OLD_NAMES:
-            new = _OLD_NAMES[field]
+        elif kind == "extra_forbidden" and top and field in REMOVED_KEYS:
+            new, version = REMOVED_KEYS[field]
             lines.append(
                 MSG_FIELD.format(
                     file=label,
                     field=field,
                     where=where(root, [field]),
-                    expected=f"{new}: or its deprecated name {field}:, not both",
-                    got="both",
+                    expected=f"{new}: (the block's name since {version}; rename it)",
+                    got=f"{field}:, its old name",
                 )
             )
             continue

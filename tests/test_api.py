@@ -36,7 +36,7 @@ def test_run_writes_nothing_without_log_dir(tmp_path, monkeypatch):
     assert run.summary["modes"]["sampled"]["end_time"] == pytest.approx(2.0)
     assert "mujoco_vs_sampled" in run.summary["comparison"]
     # one type for a run's result: the runner's per-mode results are there too
-    assert type(run) is mjchain.RunResult and mjchain.RunData is mjchain.RunResult
+    assert type(run) is mjchain.RunResult and not hasattr(mjchain, "RunData")  # gone in 0.3.0
     r = run.results["mujoco"]
     assert isinstance(r, mjchain.ModeResult) and r.series is s
     assert (r.status, r.message, r.end_time) == (

@@ -24,8 +24,7 @@ TASKS = {
 
 
 def write(folder, task: str, controller: str, block: str = "leaderboard") -> None:
-    """A scenario file of ``task`` with ``controller``, its cell in a ``block:`` block (the
-    deprecated name ``benchmark`` reads the same)."""
+    """A scenario file of ``task`` with ``controller``, its cell in a ``block:`` block."""
     (folder / f"{task}-{controller}.yaml").write_text(
         f"name: b-{task}-{controller}\nduration: 3.0\ncontrol_rate: 100.0\n"
         f"{block}: {{task: {task}, controller: {controller}}}\n"
@@ -41,21 +40,11 @@ def test_leaderboard_from_scenario_files(tmp_path, capsys):
     scen.mkdir()
     for task in TASKS:
         for c in ("kanayama", "practical"):
-            # one file names its block by the deprecated name: the same cell, and a note
-            write(
-                scen,
-                task,
-                c,
-                "benchmark" if (task, c) == ("kidnap", "practical") else "leaderboard",
-            )
+            write(scen, task, c)
     args = ["leaderboard", "--scenarios", str(scen), "--out", str(out), "--mode", "sampled"]
     capsys.readouterr()
     assert main([*args, "--jobs", "1"]) == 0
-    notes = [x for x in capsys.readouterr().err.splitlines() if "note:" in x]
-    assert notes == [
-        "mjchain: note: 1 scenario file(s) name their block benchmark:, the deprecated name of "
-        f"leaderboard: (read as leaderboard:; rename it), e.g. {scen / 'kidnap-practical.yaml'}"
-    ]
+    assert "note:" not in capsys.readouterr().err
     md = (out / "leaderboard.md").read_text()
     assert "## sampled" in md and "## mujoco" not in md
     assert "| task | kanayama | practical |" in md  # (a folder of files: names in order)
@@ -301,7 +290,7 @@ def test_leaderboard_robot_all(tmp_path, capsys):
     assert sat["diffdrive"] < sat["burger"] and sat["diffdrive"] < sat["husky"]
 
 
-# --------------------------------------------------------------------------- deprecated names
+# --------------------------------------------------------------------------- removed names
 
 CELL = """name: cell
 duration: 1.0
@@ -310,12 +299,16 @@ robot: {start: {x: -0.3, y: -0.3, theta: 0.3}}
 reference: {kind: line, start: {x: 0.0, y: 0.0, theta: 0.0}, speed: 0.5}
 controller: {kind: kanayama}
 """
+MSG_OLD_BLOCK = (
+    "{file}: benchmark (line 7, column 12): expected leaderboard: (the block's name since "
+    "0.3.0; rename it), got benchmark:, its old name"
+)
 
 
-def test_the_deprecated_benchmark_block_reads_as_the_leaderboard_block(tmp_path, capsys):
-    """A scenario's ``benchmark:`` block is its ``leaderboard:`` block under the deprecated
-    name: the same cell, the same summary entry, a note (not a summary warning); both at once
-    are refused, naming the line."""
+def test_the_benchmark_block_removed_in_0_3_0_is_refused_naming_its_new_name(tmp_path, capsys):
+    """A scenario's ``benchmark:`` block (the ``leaderboard:`` block's name until 0.3.0) is a
+    one-line error naming the line and the new name, exit 2; the summary's cell keeps its key
+    ``benchmark`` (the summary format is unchanged)."""
     import pytest
 
     from mjchain.scenario import Scenario
@@ -324,70 +317,32 @@ def test_the_deprecated_benchmark_block_reads_as_the_leaderboard_block(tmp_path,
     from mjchain.yamlsafe import ScenarioError
 
     new = Scenario.from_text(CELL + "leaderboard: {task: line, controller: kanayama}\n", "n.yaml")
-    old = Scenario.from_text(CELL + "benchmark: {task: line, controller: kanayama}\n", "o.yaml")
     cell = LeaderboardSpec(task="line", controller="kanayama")
-    assert new.spec.leaderboard == cell and old.spec.leaderboard == cell
-    assert new.spec == old.spec and old.warnings == new.warnings == ()
-    assert new.deprecations == ()
-    assert old.deprecations == (
-        "benchmark: is the deprecated name of leaderboard: (read as leaderboard:; rename it)",
-    )
-    assert scenario_extras(old) == scenario_extras(new) == {"benchmark": cell.model_dump()}
-    with pytest.raises(ScenarioError) as both:
-        Scenario.from_text(
-            CELL
-            + "leaderboard: {task: line, controller: kanayama}\n"
-            + "benchmark: {task: line, controller: kanayama}\n",
-            "b.yaml",
-        )
-    assert str(both.value) == (
-        "b.yaml: benchmark (line 8, column 12): expected leaderboard: or its deprecated name "
-        "benchmark:, not both, got both"
-    )
-    with pytest.raises(ScenarioError) as bad:  # an error inside it names the name written
-        Scenario.from_text(CELL + "benchmark: {task: Line!, controller: kanayama}\n", "o.yaml")
-    assert str(bad.value) == (
-        "o.yaml: benchmark.task (line 7, column 19): expected match pattern '^[a-z0-9_-]+$', "
-        "got 'Line!'"
-    )
+    assert new.spec.leaderboard == cell
+    assert scenario_extras(new) == {"benchmark": cell.model_dump()}
+    with pytest.raises(ScenarioError) as old:
+        Scenario.from_text(CELL + "benchmark: {task: line, controller: kanayama}\n", "o.yaml")
+    assert str(old.value) == MSG_OLD_BLOCK.format(file="o.yaml")
     f = tmp_path / "old.yaml"
     f.write_text(CELL + "benchmark: {task: line, controller: kanayama}\n")
     capsys.readouterr()
-    assert main(["validate", str(f)]) == 0
-    captured = capsys.readouterr()
-    assert captured.out == f"{f}: ok: cell, kanayama on line\n"
-    assert captured.err == (
-        f"mjchain: {f}: note: benchmark: is the deprecated name of leaderboard: (read as "
-        "leaderboard:; rename it)\n"
-    )
+    assert main(["validate", str(f)]) == 2
+    assert capsys.readouterr().err == MSG_OLD_BLOCK.format(file=f) + "\n"
 
 
-def test_the_deprecated_benchmark_option_still_names_the_leaderboard_file(capsys):
-    """``--benchmark FILE`` of leaderboard, check-controller and robots-study: hidden from
-    --help, the same as the new option, with a one-line note on stderr."""
-    from mjchain.cli import build_parser
-    from mjchain.studies.leaderboard import LEADERBOARD_FILE
-
-    parser = build_parser()
-    for command, new in (
-        (["leaderboard"], "--file"),
-        (["check-controller", "kanayama"], "--leaderboard"),
-        (["robots-study"], "--leaderboard"),
+def test_the_removed_benchmark_option_and_compare_command_are_usage_errors(capsys):
+    """``--benchmark FILE`` (the leaderboard file's option until 0.3.0) and ``mjchain compare``
+    (``verify`` until 0.3.0) are argparse usage errors, exit 2, one line; --help lists
+    neither."""
+    for argv in (
+        ["leaderboard", "--benchmark", "f.yaml"],
+        ["check-controller", "kanayama", "--benchmark", "f.yaml"],
+        ["robots-study", "--benchmark", "f.yaml"],
+        ["compare", "run.mcap"],
     ):
         capsys.readouterr()
-        assert parser.parse_args([*command, new, "f.yaml"]).leaderboard == "f.yaml"
-        assert capsys.readouterr().err == ""
-        assert parser.parse_args([*command, "--benchmark", "f.yaml"]).leaderboard == "f.yaml"
-        assert capsys.readouterr().err == f"mjchain: note: --benchmark is deprecated; use {new}\n"
-        assert (
-            "--benchmark"
-            not in parser._subparsers._group_actions[0].choices[command[0]].format_help()
-        )
-    # and it runs: the conformance check on the bundled leaderboard's tasks
-    capsys.readouterr()
-    assert main(["check-controller", "kanayama", "--benchmark", str(LEADERBOARD_FILE)]) == 0
-    captured = capsys.readouterr()
-    assert captured.err == "mjchain: note: --benchmark is deprecated; use --leaderboard\n"
-    assert captured.out.splitlines()[-1].startswith(
-        "kanayama: conforms to the controller plugin API ("
-    )
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and ("--benchmark" in err or "'compare'" in err), err
+    assert main(["--help"]) == 0
+    assert "compare" not in capsys.readouterr().out

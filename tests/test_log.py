@@ -264,14 +264,6 @@ def test_verify_recomputes_the_summary_from_the_log_alone(run, capsys):
     verified = capsys.readouterr()
     assert "matches the summary stored in the log" in verified.out and verified.err == ""
     assert main(["verify", str(out), "--summary", str(out / "summary.json")]) == 0
-    # `mjchain compare`, the deprecated name: the same command, and a note on stderr
-    capsys.readouterr()
-    assert main(["compare", str(out / LOG_NAME)]) == 0
-    compared = capsys.readouterr()
-    assert compared.out == verified.out
-    assert compared.err == "mjchain: note: `mjchain compare` is deprecated; use `mjchain verify`\n"
-    assert main(["--help"]) == 0
-    assert "compare" not in capsys.readouterr().out  # not listed
 
 
 def test_verify_reports_a_difference(run, tmp_path, capsys):

@@ -164,16 +164,15 @@ def scenario_robot(scenario) -> str:
     return m if m in bundled_robots() else Path(m).stem
 
 
-def check_entries(paths: list[Path]) -> tuple[dict[str, str], list[Path]]:
+def check_entries(paths: list[Path]) -> dict[str, str]:
     """Every scenario under ``paths`` has its ``leaderboard:`` block, and no two the same
     robot, task and controller: else `ScenarioError` (every such file, one per line), before
     anything runs. (A scenario without one would leave a blank cell.) Returns each
-    scenario's robot by scenario name (`scenario_robot`), and the files that name the block
-    by its deprecated name ``benchmark:``."""
+    scenario's robot by scenario name (`scenario_robot`)."""
     from ..scenario import find_scenarios, load_scenario
     from ..yamlsafe import MSG_FIELD, ScenarioError
 
-    problems, seen, robots, deprecated = [], {}, {}, []
+    problems, seen, robots = [], {}, {}
     for f in find_scenarios(list(paths)):
         try:
             scenario = load_scenario(f)
@@ -182,8 +181,6 @@ def check_entries(paths: list[Path]) -> tuple[dict[str, str], list[Path]]:
             continue
         b = scenario.spec.leaderboard
         robot = robots[scenario.name] = scenario_robot(scenario)
-        if scenario.deprecations:
-            deprecated.append(f)
         if b is None:
             problems.append(
                 MSG_FIELD.format(
@@ -207,7 +204,7 @@ def check_entries(paths: list[Path]) -> tuple[dict[str, str], list[Path]]:
             seen[robot, b.task, b.controller] = f
     if problems:
         raise ScenarioError("\n".join(problems))
-    return robots, deprecated
+    return robots
 
 
 def _run_robot(s: dict[str, Any], robots: dict[str, str]) -> str:
