@@ -560,6 +560,8 @@ def cmd_check_robot(args) -> int:
     for c in checks:
         verdict = "reported" if c.ok is None else "ok" if c.ok else "FAIL"
         print(f"  {c.test:<20} {c.command:<24} {c.measured:<34} {c.tolerance:<24} {verdict}")
+    for why in dict.fromkeys(c.why for c in failed if c.why):  # each cause once
+        print(f"  why: {why}")
     if failed:
         print(f"mjchain: {len(failed)} check(s) failed", file=sys.stderr)
         return EXIT_ERROR

@@ -19,13 +19,14 @@ one robot (a conventions problem is a `RobotModelError`: exit 2, no traceback).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .assets import DEFAULT_ROBOT, bundled_robots
+from .conventions import WHEEL_MOTORS
 from .robot import DiffDriveRobot, RobotModelError
 from .wheels import wheel_speeds
 
@@ -114,6 +115,7 @@ class Check:
     tolerance: str
     ok: bool | None
     value: float  # the measured figure in SI units (m/s, rad/s, m)
+    why: str = ""  # a failed check's likely cause and what to change in the model (`WHY_*`)
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -289,7 +291,51 @@ def validate(robot: DiffDriveRobot) -> list[Check]:
             b_eff,
         )
     )
-    return out
+    return [replace(c, why=_why(c, robot, sp)) for c in out]
+
+
+# A failed check's likely cause (`Check.why`), reused by the tests.
+WHY_UNSTABLE = (
+    "the simulation went unstable (MuJoCo's BADQACC/BADQPOS/BADQVEL warnings): lower the "
+    "model's <option timestep>, or check inertias and armature"
+)
+WHY_BACKWARDS = (
+    "the robot moves backwards or sideways when driven forward: a wheel's hinge axis (or its "
+    "motor's gear) is reversed or not along +y of the chassis (docs/robot.md)"
+)
+WHY_SLOW = (
+    "the robot is slower than commanded with its motors below their limit: the wheels slip or "
+    'something drags (the caster needs priority="1" and condim="1", docs/robot.md; the '
+    "wheels need friction with the floor)"
+)
+WHY_TORQUE = (
+    "the motors are at their torque limit: raise the forcerange of {motors} (now ±{limit:g} "
+    "N·m), or lower the ctrlrange (the top speed)"
+)
+WHY_TIPS = (
+    "a wheel lost the floor in the spin: the robot tips over, or a slipping wheel chatters "
+    "(MuJoCo's sliding contacts push apart); lower the centre of mass, widen the track or give "
+    "the wheels more friction"
+)
+
+
+def _why(c: Check, robot: DiffDriveRobot, sp: Spin) -> str:
+    """The likely cause of failed check ``c`` (empty if it passed or is reported)."""
+    if c.ok is not False:
+        return ""
+    if not (robot.is_finite() and not _unstable(robot)) or not sp.stable:
+        return WHY_UNSTABLE
+    limit = robot.geometry.torque_limit
+    motors = " and ".join(WHEEL_MOTORS)
+    if c.test in ("straight-line drift", "forward speed", "spin rate") and c.value <= 0.0:
+        return WHY_BACKWARDS
+    if c.test == "spin torque" or (c.test in ("forward speed", "spin rate") and sp.at_limit > 0):
+        return WHY_TORQUE.format(motors=motors, limit=limit)
+    if c.test == "spin wheel contact":
+        return WHY_TIPS
+    if c.test == "straight-line drift":
+        return WHY_BACKWARDS
+    return WHY_SLOW
 
 
 def _unstable(robot: DiffDriveRobot) -> bool:
