@@ -76,36 +76,33 @@ MSG_GRAVITY = (
     "the wheels grip through the weight they carry"
 )
 MSG_AXIS_REVERSED = (
-    "wheel {name!r} is reversed: its hinge axis{gear} points along -y of the chassis frame, so a "
-    'positive wheel speed rolls it backwards; expected +y (axis="0 1 0" for x forward)'
+    "{wheels} reversed: a hinge axis{gear} along -y of the chassis frame rolls the robot "
+    'backwards on a positive wheel speed; expected +y (axis="0 1 0", x forward)'
 )
 MSG_AXIS = (
-    "wheel {name!r}: its hinge axis{gear} is ({got}) in the chassis frame; expected +y "
-    '(axis="0 1 0": x forward, y to the left, a positive wheel speed rolls it forward)'
+    "{wheels} a hinge axis{gear} of ({got}) in the chassis frame; expected +y "
+    '(axis="0 1 0": x forward, y to the left)'
 )
 MSG_NO_GRIP = (
-    "wheel geom {geom!r} has no grip on the floor {floor!r}: their contact's {why}; expected a "
-    "sliding friction > 0 with condim 3 or more"
+    "{geoms} no grip on the floor {floor!r}: the contact's {why}; expected a sliding "
+    "friction > 0 with condim 3 or more"
 )
 MSG_CASTER_DRAGS = (
-    "caster {geom!r} drags on the floor {floor!r}: their contact's sliding friction is {mu:g} "
-    "(MuJoCo takes the larger of two geoms' friction and condim unless one has a higher "
-    'priority); expected a frictionless caster: give it priority="1" with condim="1" '
-    "(docs/robot.md)"
+    "caster {geom!r} drags: its contact with {floor!r} has friction {mu:g} (equal priorities "
+    'take the larger geom\'s); expected a frictionless caster, priority="1" condim="1"'
 )
 MSG_TIPS = (
-    "the robot tips over: its centre of mass is {h:.3g} m above the floor and {d:.3g} m inside "
-    "the nearest edge of its support (wheels and caster), so {a_tip:.3g} m/s² (g d / h) tips "
-    "it, less than the {a_motor:.3g} m/s² its motors give (2 × {tau:.3g} N·m / (r m)); expected "
-    "a lower centre of mass or a wider support"
+    "the robot tips over: its centre of mass, {h:.3g} m above the floor and {d:.3g} m inside "
+    "its support's nearest edge, tips at g d / h = {a_tip:.3g} m/s², below the {a_motor:.3g} "
+    "m/s² its motors give; expected a lower centre of mass or a wider support"
 )
 MSG_COM_OUTSIDE = (
     "the robot tips over at rest: its centre of mass is outside its support (wheels and caster)"
 )
 MSG_NO_TORQUE = (
-    "the motors give {tau:.3g} N·m (the smaller of forcerange and kv × ctrlrange), an "
-    "acceleration of {a_motor:.3g} m/s²: the robot needs {ramp:g} s or less to reach its top "
-    "speed {top:.3g} m/s, which takes {need:.3g} m/s²; expected a larger forcerange (or kv)"
+    "the motors give {tau:.3g} N·m (forcerange, or kv × ctrlrange), {a_motor:.3g} m/s²: the "
+    "top speed {top:.3g} m/s takes {need:.3g} m/s² to reach in {ramp:g} s; expected a larger "
+    "forcerange (or kv)"
 )
 # The bounds of the static physics part: a wheel axis within AXIS_COS of +y (8°), the top speed
 # reached within TOP_SPEED_RAMP s at the motors' full torque.
@@ -284,6 +281,12 @@ def _inside_margin(hull: np.ndarray, p: np.ndarray) -> float:
     return margin
 
 
+def _which(what: str, names: list[str], one: str = "is", more: str = "are") -> str:
+    """``wheel 'a' is`` or ``wheels 'a', 'b' are`` (``what`` of ``names`` and its verb)."""
+    listed = ", ".join(repr(n) for n in names)
+    return f"{what} {listed} {one}" if len(names) == 1 else f"{what}s {listed} {more}"
+
+
 def physics_problems(model: mujoco.MjModel) -> list[str]:
     """The static physics part of the conventions on a model that names every element right
     (`convention_problems` empty), one message each (the `MSG_*` templates); empty if it passes.
@@ -316,6 +319,7 @@ def physics_problems(model: mujoco.MjModel) -> list[str]:
         out.append(MSG_GRAVITY.format(got=" ".join(f"{v:g}" for v in gravity)))
     frame = d.xmat[chassis].reshape(3, 3)
     motors = dict(zip(WHEEL_JOINTS, WHEEL_MOTORS, strict=True))
+    axes: dict[tuple, list[str]] = {}  # (template, gear, got) → the wheels it holds for
     for name in wheels:
         jnt = mujoco.mj_name2id(m, obj.mjOBJ_JOINT, name)
         axis = frame.T @ d.xaxis[jnt]
@@ -323,19 +327,24 @@ def physics_problems(model: mujoco.MjModel) -> list[str]:
         if name in motors:
             sign = math.copysign(1.0, m.actuator_gear[m.actuator(motors[name]).id, 0])
             axis = axis * sign
-            gear = " (times its motor's gear, negative)" if sign < 0 else ""
+            gear = " (times its motor's negative gear)" if sign < 0 else ""
         if axis[1] <= -AXIS_COS:
-            out.append(MSG_AXIS_REVERSED.format(name=name, gear=gear))
+            axes.setdefault((MSG_AXIS_REVERSED, gear, ""), []).append(name)
         elif axis[1] < AXIS_COS:
             got = ", ".join(f"{v:.3g}" for v in axis + 0.0)
-            out.append(MSG_AXIS.format(name=name, gear=gear, got=got))
+            axes.setdefault((MSG_AXIS, gear, got), []).append(name)
+    for (template, gear, got), names in axes.items():
+        verbs = ("is", "are") if template is MSG_AXIS_REVERSED else ("has", "have")
+        out.append(template.format(wheels=_which("wheel", names, *verbs), gear=gear, got=got))
+    grip: dict[str, list[str]] = {}  # why → the wheel geoms without grip
     for g in geoms if floors else ():
         condim, mu = _contact(m, g, floors[0])
         if condim < 3 or mu <= 0.0:
             why = f"condim is {condim}" if condim < 3 else f"sliding friction is {mu:g}"
-            out.append(
-                MSG_NO_GRIP.format(geom=m.geom(g).name, floor=m.geom(floors[0]).name, why=why)
-            )
+            grip.setdefault(why, []).append(m.geom(g).name)
+    for why, names in grip.items():
+        geoms_text = _which("wheel geom", names, "has", "have")
+        out.append(MSG_NO_GRIP.format(geoms=geoms_text, floor=m.geom(floors[0]).name, why=why))
     caster = mujoco.mj_name2id(m, obj.mjOBJ_GEOM, CASTER_GEOM)
     if caster >= 0 and floors:
         condim, mu = _contact(m, caster, floors[0])
@@ -386,5 +395,5 @@ def _drive_problems(m, d, chassis: int, geoms: list[int], caster: int, g: float)
     h = float(com[2] - low[:, 2].min())
     a_tip = g * margin / h if h > 0.0 else math.inf
     if a_tip < a_motor:
-        return [MSG_TIPS.format(h=h, d=margin, a_tip=a_tip, a_motor=a_motor, tau=tau)]
+        return [MSG_TIPS.format(h=h, d=margin, a_tip=a_tip, a_motor=a_motor)]
     return []

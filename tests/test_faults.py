@@ -69,7 +69,8 @@ def table() -> str:
     """The record as the Markdown table of docs/faults.md."""
     out = "| family | cases | clean | tracebacks | hangs | work lost |\n"
     out += "| --- | --- | --- | --- | --- | --- |\n"
-    for fam in FAMILIES:
+    others = [f for f in dict.fromkeys(c.family for c in RECORD) if f not in FAMILIES]
+    for fam in (*FAMILIES, *others):  # others: the families of tests/test_newuser.py
         cases = [c for c in RECORD if c.family == fam]
         if cases:
             lost = sum(c.lost for c in cases)
