@@ -19,7 +19,7 @@ import json
 import sys
 from pathlib import Path
 
-from .errors import MjchainError
+from .errors import ArgumentError, MjchainError
 from .scenario import MODE_NAMES
 from .yamlsafe import ScenarioError
 
@@ -80,14 +80,7 @@ def cmd_validate(args) -> int:
         print(f"{path}: ok: {s.name}, {s.spec.controller.kind} on {s.reference.kind}{warn}")
         if s.pending:
             print(f"mjchain: {path}: note: {MSG_PENDING.format(kind=s.spec.controller.kind)}")
-        _note_deprecations(path, s)
     return EXIT_USAGE if failed else EXIT_OK
-
-
-def _note_deprecations(path, scenario) -> None:
-    """One line on stderr per deprecated name the scenario file uses."""
-    for note in scenario.deprecations:
-        print(f"mjchain: {path}: note: {note}", file=sys.stderr)
 
 
 def cmd_diff(args) -> int:
@@ -158,6 +151,24 @@ def cmd_check_controller(args) -> int:
     return EXIT_OK
 
 
+def cmd_new_controller(args) -> int:
+    """A controller plugin package to start from (`mjchain.template.write_template`)."""
+    from .template import write_template
+
+    root = write_template(args.name, args.folder)
+    print(f"wrote {root}/ (pyproject.toml, README.md, src/, tests/)")
+    print(f"  pip install -e {root} && mjchain check-controller {args.name}")
+    return EXIT_OK
+
+
+def cmd_layout(args) -> int:
+    """Where the bundled Foxglove layout is installed."""
+    from .assets import foxglove_layout
+
+    print(foxglove_layout())
+    return EXIT_OK
+
+
 def cmd_schema(args) -> int:
     from .schema import scenario_json_schema
 
@@ -166,18 +177,79 @@ def cmd_schema(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .runner import default_out_dir, execute
+    from .runner import default_out_dir, execute, run_scenario
     from .scenario import load_scenario
 
-    scenario = load_scenario(args.file, args.allow_import).bind()  # before anything is written
-    _note_deprecations(args.file, scenario)
+    live = _live_option(args)
+    scenario = load_scenario(args.file, args.allow_import)
+    if args.robot or args.controller or args.set:
+        from .overrides import parse_sets, with_overrides
+
+        sets = parse_sets(args.set or ())
+        scenario = with_overrides(scenario, robot=args.robot, controller=args.controller, sets=sets)
+    from .registry import typed_modules
+
+    typed = typed_modules([args.controller]) if args.controller else ()  # the user's choice
+    scenario = scenario.bind([*args.allow_import, *typed])  # before anything is written
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else scenario.modes
     scenario.check_mujoco(modes)
-    out = Path(args.out) if args.out else default_out_dir(scenario)
-    run = execute(scenario, modes, out, force=args.force)
+    if live is None:
+        out = Path(args.out) if args.out else default_out_dir(scenario)
+        run = execute(scenario, modes, out, force=args.force)
+    else:  # the server first: a port in use is refused before any work
+        from .live import LiveView
+
+        with LiveView(scenario, live) as view:
+            print(
+                f"mjchain: live on ws://{live.host}:{view.port} at {live.speed:g}x "
+                "(Foxglove: Open connection)",
+                file=sys.stderr,
+                flush=True,
+            )
+            if args.out:
+                run = execute(scenario, modes, Path(args.out), force=args.force, live=view)
+            else:
+                run = run_scenario(scenario, modes, live=view)
     print_summary(run.summary)
-    print(f"  wrote {out}/")
+    if run.path is not None:
+        print(f"  wrote {run.path}/")
     return EXIT_INTERRUPTED if run.interrupted else EXIT_OK
+
+
+def _live_option(args):
+    """The `mjchain.live.Live` that ``--live`` (with ``--host``, ``--port``, ``--speed``) asks
+    for, or None."""
+    given = [o for o, v in (("--host", args.host), ("--port", args.port), ("--speed", args.speed))
+             if v is not None]  # fmt: skip
+    if not args.live:
+        if given:
+            raise ArgumentError(f"{given[0]}: expected with --live, got it without")
+        return None
+    from .live import DEFAULT_HOST, DEFAULT_PORT, Live
+
+    return Live(
+        host=args.host if args.host is not None else DEFAULT_HOST,
+        port=args.port if args.port is not None else DEFAULT_PORT,
+        speed=args.speed if args.speed is not None else 1.0,
+    )
+
+
+def cmd_serve(args) -> int:
+    """Replay a logged run to Foxglove with playback control, until Ctrl-C."""
+    from .live import serve
+
+    path = log_path(args.log)
+
+    def ready(port: int) -> None:
+        print(
+            f"mjchain: serving {path} on ws://{args.host}:{port} (Foxglove: Open connection; "
+            "Ctrl-C ends)",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    serve(path, args.host, args.port, ready=ready)
+    return EXIT_OK
 
 
 def log_path(arg: Path | str) -> Path:
@@ -245,6 +317,7 @@ def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
     from .suite import run_suite
 
     out = Path(args.out)
+    quiet = getattr(args, "quiet", False)  # --quiet: no progress, no tables; what was written
     if not checked:
         _check_out(out, args, "runs")
     with output_lock(out):  # one process at a time in a folder
@@ -254,11 +327,13 @@ def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
             jobs=args.jobs,
             modes=tuple(dict.fromkeys(args.mode)) if args.mode else None,
             plot=not args.no_plots,
+            progress=not quiet,
             resume=args.resume,
             strict=True,
             allow_import=tuple(args.allow_import),
         )
-        print((out / "summary.md").read_text(), end="")
+        if not quiet:
+            print((out / "summary.md").read_text(), end="")
         print(f"wrote {out}/summary.csv, {out}/summary.md and {out}/runs/")
         if (
             after is not None
@@ -315,7 +390,8 @@ def cmd_leaderboard(args) -> int:
 
     def report(out: Path) -> None:
         written = write_leaderboard(out, robots=robots)
-        print(written["table"].read_text(), end="")
+        if not args.quiet:
+            print(written["table"].read_text(), end="")
         print(f"wrote {', '.join(str(p) for p in written.values())}")
 
     args.no_plots = True  # the per-task figures stand for the per-run ones
@@ -326,15 +402,7 @@ def cmd_leaderboard(args) -> int:
                     f"{flag} scales or adds to a leaderboard file, not --scenarios"
                 )
         paths = [Path(args.scenarios)]
-        found, deprecated = check_entries(paths, tuple(args.allow_import))
-        robots.update(found)
-        if deprecated:
-            print(
-                f"mjchain: note: {len(deprecated)} scenario file(s) name their block "
-                "benchmark:, the deprecated name of leaderboard: (read as leaderboard:; "
-                f"rename it), e.g. {deprecated[0]}",
-                file=sys.stderr,
-            )
+        robots.update(check_entries(paths, tuple(args.allow_import)))
         return _suite(args, paths, report)
     board = load_leaderboard(Path(args.leaderboard) if args.leaderboard else LEADERBOARD_FILE)
     typed = list(dict.fromkeys(args.controller or []))
@@ -503,7 +571,7 @@ def cmd_robots(args) -> int:
     from .assets import bundled_robots
     from .robots import describe
 
-    rows = [describe(name, measure=True) for name in bundled_robots()]
+    rows = [describe(name, measure=True) for name in (args.robots or bundled_robots())]
     if args.json:
         print(json.dumps(rows, indent=2))
         return EXIT_OK
@@ -552,10 +620,18 @@ def cmd_check_robot(args) -> int:
     for c in checks:
         verdict = "reported" if c.ok is None else "ok" if c.ok else "FAIL"
         print(f"  {c.test:<20} {c.command:<24} {c.measured:<34} {c.tolerance:<24} {verdict}")
+    for why in dict.fromkeys(c.why for c in failed if c.why):  # each cause once
+        print(f"  why: {why}")
     if failed:
         print(f"mjchain: {len(failed)} check(s) failed", file=sys.stderr)
         return EXIT_ERROR
     return EXIT_OK
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
 
 
 class _Parser(argparse.ArgumentParser):
@@ -623,6 +699,15 @@ def _module_name(text: str) -> str:
     return text
 
 
+def _quiet_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--quiet",
+        "-q",
+        action="store_true",
+        help="print only what was written and what failed (no progress, no tables)",
+    )
+
+
 def _suite_options(p: argparse.ArgumentParser) -> None:
     """``--jobs``, ``--force | --resume`` and ``--allow-import``, shared by the commands that
     run a suite."""
@@ -637,24 +722,9 @@ def _suite_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-class _Deprecated(argparse.Action):
-    """A deprecated option name, hidden from ``--help``: it still works (its value goes where
-    the option ``new`` puts its own), with a one-line note on stderr."""
-
-    def __init__(self, option_strings, dest, new: str, **kwargs) -> None:
-        self.new = new
-        super().__init__(option_strings, dest, help=argparse.SUPPRESS, **kwargs)
-
-    def __call__(self, parser, namespace, values, option_string=None) -> None:
-        print(f"mjchain: note: {option_string} is deprecated; use {self.new}", file=sys.stderr)
-        setattr(namespace, self.dest, values)
-
-
 def _leaderboard_file(p: argparse.ArgumentParser, name: str, what: str) -> None:
-    """The option ``name`` naming a leaderboard file (``dest`` ``leaderboard``) and its
-    deprecated name ``--benchmark``."""
+    """The option ``name`` naming a leaderboard file (``dest`` ``leaderboard``)."""
     p.add_argument(name, dest="leaderboard", metavar="FILE", help=what)
-    p.add_argument("--benchmark", dest="leaderboard", action=_Deprecated, new=name)
 
 
 def _verify_options(p: argparse.ArgumentParser) -> None:
@@ -667,19 +737,13 @@ def _verify_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-def cmd_compare(args) -> int:
-    """``mjchain compare``, the deprecated name of ``mjchain verify``."""
-    print("mjchain: note: `mjchain compare` is deprecated; use `mjchain verify`", file=sys.stderr)
-    return cmd_verify(args)
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="mjchain",
         description="Universal controllers for chained nonholonomic systems, checked in MuJoCo.",
     )
+    p.add_argument("--version", action="version", version=f"mjchain {_version()}")
     sub = p.add_subparsers(dest="command", required=True)
-    hidden = {"compare"}  # deprecated names: they work, --help does not list them
 
     v = sub.add_parser("validate", help="check scenario files (or folders of them)")
     v.add_argument("files", nargs="+", type=Path)
@@ -696,8 +760,48 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--out", help="run folder (default results/runs/<name>/)")
     r.add_argument("--force", action="store_true", help="replace an existing run folder")
+    r.add_argument(
+        "--robot",
+        metavar="NAME|FILE.xml",
+        help="run on this robot instead (a bundled robot's name, `mjchain robots`, or an MJCF "
+        "file): the scenario's mujoco.model",
+    )
+    r.add_argument(
+        "--controller",
+        metavar="KIND",
+        help="run this controller instead, with its default parameters (set others with "
+        "--set controller.NAME=VALUE)",
+    )
+    r.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="set a field of the scenario by its dotted path, e.g. duration=10 or "
+        "controller.k1=0.3 (repeatable; validated as the file is)",
+    )
+    r.add_argument(
+        "--live",
+        action="store_true",
+        help="serve the run to Foxglove as it runs (ws://HOST:PORT); the run folder is "
+        "written only with --out",
+    )
+    r.add_argument("--host", help="--live: address to listen on (default 127.0.0.1)")
+    r.add_argument("--port", type=_count(0), help="--live: TCP port (default 8765; 0: any)")
+    r.add_argument(
+        "--speed",
+        type=_real(nonneg=True),
+        help="--live: simulated seconds per real second (default 1; 0: as fast as it runs)",
+    )
     _allow_option(r)
     r.set_defaults(func=cmd_run)
+
+    sv = sub.add_parser(
+        "serve", help="replay a logged run to Foxglove with playback control (until Ctrl-C)"
+    )
+    sv.add_argument("log", type=Path, help="RUN.mcap, or a run folder holding run.mcap")
+    sv.add_argument("--host", default="127.0.0.1", help="address to listen on (127.0.0.1)")
+    sv.add_argument("--port", type=_count(0), default=8765, help="TCP port (8765; 0: any)")
+    sv.set_defaults(func=cmd_serve)
 
     ve = sub.add_parser(
         "verify",
@@ -706,9 +810,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _verify_options(ve)
     ve.set_defaults(func=cmd_verify)
-    old = sub.add_parser("compare", description="Deprecated name of `mjchain verify`.")
-    _verify_options(old)
-    old.set_defaults(func=cmd_compare)
 
     su = sub.add_parser("suite", help="run scenario files or folders in parallel")
     su.add_argument("paths", nargs="+", type=Path)
@@ -720,6 +821,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="mode to run (repeatable; default: each scenario's modes)",
     )
     su.add_argument("--no-plots", action="store_true", help="skip the per-scenario figures")
+    _quiet_option(su)
     _suite_options(su)
     su.set_defaults(func=cmd_suite)
 
@@ -768,6 +870,7 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument(
         "--mode", action="append", choices=MODE_NAMES, help="mode to run (default: all three)"
     )
+    _quiet_option(lb)
     _suite_options(lb)
     lb.set_defaults(func=cmd_leaderboard)
 
@@ -847,7 +950,15 @@ def build_parser() -> argparse.ArgumentParser:
     sw.set_defaults(func=cmd_sweep)
 
     ro = sub.add_parser(
-        "robots", help="list the bundled robots (mass, wheels, track, limits, drive type)"
+        "robots",
+        help="list the bundled robots, or the robots named (mass, wheels, track, limits, "
+        "drive type)",
+    )
+    ro.add_argument(
+        "robots",
+        nargs="*",
+        metavar="NAME|FILE.xml",
+        help="robots to describe (default: every bundled robot)",
     )
     ro.add_argument("--json", action="store_true", help="JSON instead of a table")
     ro.set_defaults(func=cmd_robots)
@@ -914,9 +1025,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cc.set_defaults(func=cmd_check_controller)
 
+    nc = sub.add_parser(
+        "new-controller",
+        help="write a controller plugin package to start from: its entry point, a "
+        "vectorized plugin-API-2 law and a test (DIR/mjchain-NAME/)",
+    )
+    nc.add_argument("name", help="the controller's name (lower case, digits, _): its kind")
+    nc.add_argument("folder", nargs="?", default=".", help="where to write it (default .)")
+    nc.set_defaults(func=cmd_new_controller)
+
+    la = sub.add_parser(
+        "layout",
+        help="print the path of the Foxglove layout for a run's log (Foxglove: Layouts → "
+        "Import from file…)",
+    )
+    la.set_defaults(func=cmd_layout)
+
     s = sub.add_parser("schema", help="print the scenario JSON Schema")
     s.set_defaults(func=cmd_schema)
-    sub.metavar = "{" + ",".join(c for c in sub.choices if c not in hidden) + "}"
     return p
 
 

@@ -17,6 +17,7 @@ applies ("What a scenario file can make mjchain do" in docs/controllers.md).
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import functools
 import importlib
 import re
@@ -181,8 +182,10 @@ def parse(kind: str) -> Kind:
     eps = registered().get(kind)
     if not eps:
         known = ", ".join(registered()) or "none"
+        close = difflib.get_close_matches(kind, list(registered()), n=1)
+        hint = f"did you mean '{close[0]}'? " if close else ""
         raise RegistryError(
-            f"'{kind}' is not a registered controller (registered: {known}; or give "
+            f"'{kind}' is not a registered controller ({hint}registered: {known}; or give "
             "'package.module:ClassName')"
         )
     if len(eps) > 1:

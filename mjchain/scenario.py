@@ -37,7 +37,6 @@ from .schema import (
     Pose,
     ScenarioFile,
     SegmentsSpec,
-    deprecated_keys,
     format_validation,
 )
 from .yamlsafe import MSG_FIELD, MSG_FILE, ScenarioError, compose, construct, read_text, where
@@ -74,9 +73,6 @@ class Scenario:
             None until `bind` for a kind that is not mjchain's own (`pending`): reading a file
             imports no module; its parameters are checked when a run binds it.
         warnings: messages the summary records (e.g. unproven gains allowed).
-        deprecations: the deprecated names the file uses, what to write instead
-            (`mjchain.schema.deprecated_keys`); the CLI prints them, the summary does not
-            record them (the run is the one the new names make).
     """
 
     spec: ScenarioFile
@@ -87,7 +83,6 @@ class Scenario:
     entry: registry.Entry | None
     params: Any
     warnings: tuple[str, ...]
-    deprecations: tuple[str, ...] = ()
     from_file: bool = True  # ``text`` is the file's (errors give its lines), not a mapping's
     # the modules the rule lets this scenario's controller come from besides its own (None:
     # the rule was not applied: a log's scenario, read only; `bind` applies it)
@@ -187,7 +182,7 @@ class Scenario:
             raise ScenarioError(format_validation(exc, label, node)) from None
         path = Path(path) if path is not None else None
         allowed = tuple(allow_import) if allow_import is not None else None
-        return cls._build(spec, path, text, label, node, deprecated_keys(data), allowed)
+        return cls._build(spec, path, text, label, node, allowed)
 
     @classmethod
     def from_data(
@@ -210,11 +205,11 @@ class Scenario:
         text = json.dumps(data, ensure_ascii=False)
         path = Path(path) if path is not None else None
         allowed = tuple(allow_import) if allow_import is not None else None
-        s = cls._build(spec, path, text, label, None, deprecated_keys(data), allowed)
+        s = cls._build(spec, path, text, label, None, allowed)
         return dataclasses.replace(s, from_file=False)
 
     @classmethod
-    def _build(cls, spec: ScenarioFile, path, text, label, node, deprecations, allowed):
+    def _build(cls, spec: ScenarioFile, path, text, label, node, allowed):
         fail = _failing(label, node)
 
         ticks = spec.duration * spec.control_rate
@@ -252,7 +247,6 @@ class Scenario:
             entry,
             params,
             tuple(warnings),
-            tuple(deprecations),
             allow_import=allowed,
         )
 

@@ -33,7 +33,7 @@ SCENARIO = PAPER["fig2-circle-kexp"]
 DURATION, RATE = 3.0, 100.0
 TICKS = round(DURATION * RATE) + 1
 VIEW_TICKS = len(range(0, TICKS, round(RATE / mlog.VIEW_RATE)))  # /M/tf: every 3rd tick, 101
-LAYOUT = ROOT / "foxglove" / "mjchain-layout.json"
+LAYOUT = ROOT / "mjchain" / "foxglove" / "mjchain-layout.json"
 
 
 def scenario_text(**changes) -> str:
@@ -97,7 +97,7 @@ def test_topics_schemas_counts_metadata_and_crcs(run):
         summary = reader.get_summary()
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
     assert header.profile == mlog.PROFILE == "mjchain"
-    assert header.library.startswith("mjchain/")
+    assert header.library.startswith("foxglove-sdk-python/")  # the writer (mjchain: metadata)
     expected = {f"/{m}/{g}" for m in ("ideal", "sampled") for g in ("tick", "tf", "paths")}
     assert set(counts) == expected
     for m in ("ideal", "sampled"):
@@ -107,10 +107,9 @@ def test_topics_schemas_counts_metadata_and_crcs(run):
         assert schemas[f"/{m}/tick"] == "mjchain.Tick"
         assert schemas[f"/{m}/tf"] == "foxglove.FrameTransforms"
         assert schemas[f"/{m}/paths"] == "foxglove.SceneUpdate"
-        # sequence = tick index: 0, 1, 2, … on /M/tick; the viewer ticks on the others
-        assert sequences[f"/{m}/tick"] == list(range(TICKS))
-        assert sequences[f"/{m}/tf"] == list(range(0, TICKS, 3))
-        assert sequences[f"/{m}/paths"] == list(range(0, TICKS, 50))
+        # sequence counts a channel's messages from 1 (on /M/tick: tick index + 1)
+        for g in ("tick", "tf", "paths"):
+            assert sequences[f"/{m}/{g}"] == list(range(1, counts[f"/{m}/{g}"] + 1))
     stats = summary.statistics
     assert stats.message_count == sum(counts.values())
     assert sum(stats.channel_message_counts.values()) == stats.message_count
@@ -264,14 +263,6 @@ def test_verify_recomputes_the_summary_from_the_log_alone(run, capsys):
     verified = capsys.readouterr()
     assert "matches the summary stored in the log" in verified.out and verified.err == ""
     assert main(["verify", str(out), "--summary", str(out / "summary.json")]) == 0
-    # `mjchain compare`, the deprecated name: the same command, and a note on stderr
-    capsys.readouterr()
-    assert main(["compare", str(out / LOG_NAME)]) == 0
-    compared = capsys.readouterr()
-    assert compared.out == verified.out
-    assert compared.err == "mjchain: note: `mjchain compare` is deprecated; use `mjchain verify`\n"
-    assert main(["--help"]) == 0
-    assert "compare" not in capsys.readouterr().out  # not listed
 
 
 def test_verify_reports_a_difference(run, tmp_path, capsys):
@@ -325,7 +316,7 @@ def test_non_finite_and_extreme_values_round_trip_within_the_schema(tmp_path):
     assert ticks[1]["nonfinite"]["controller.x2d"] == "-Infinity"
     assert ticks[8]["nonfinite"] == {"controller.V": "NaN"}
     assert "nonfinite" not in ticks[4] and ticks[3]["robot"]["x"] == -0.0
-    tf_ticks = [m.sequence for _, c, m in msgs if c.topic == "/sampled/tf"]
+    tf_ticks = [round(m.log_time * 1e-7) for _, c, m in msgs if c.topic == "/sampled/tf"]
     assert tf_ticks == [3, 6, 8]  # every 3rd tick and the last, but tick 0 (x NaN)
     back = read_run(path).modes["sampled"]
     for c, a in result.series.items():
@@ -659,3 +650,33 @@ def test_the_foxglove_layout_plots_fields_the_log_has(run):
         logged = {c.topic for c in make_reader(f).get_summary().channels.values()}
     shown = {t.replace("/mujoco/", "/sampled/") for t in three_d[0]["topics"]}
     assert shown <= logged  # the run has no mujoco mode: its topics are named alike
+
+
+def test_a_write_that_fails_is_one_line_and_leaves_nothing(tmp_path):
+    """The file-size limit hit mid-log (as a full disk would be): foxglove-sdk's writer reports
+    each failed message as a warning and raises later; the run says it once, with the cause,
+    exits 2 and leaves no folder."""
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (200 * 1024, 200 * 1024))
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+
+    out = tmp_path / "run"
+    args = ["run", str(SCENARIO), "--mode", "sampled", "--out", str(out)]
+    done = subprocess.run(
+        [sys.executable, "-m", "mjchain", *args],
+        preexec_fn=limit,
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+        check=False,
+    )
+    assert done.returncode == 2
+    assert re.fullmatch(
+        r"mjchain: error: \S+/\.run\.tmp-[\d-]+/run\.mcap\.part: cannot be written: "
+        r"File too large\n",
+        done.stderr,
+    ), done.stderr
+    assert list(tmp_path.iterdir()) == []
