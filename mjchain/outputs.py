@@ -66,7 +66,8 @@ MSG_UNWRITABLE = "{path}: cannot be written: {reason}"
 MSG_NOT_OURS = (
     "{path}: not replaced: expected an empty folder or one mjchain made (holding "
     + LOCK_NAME
-    + ", or a run's summary.json or run.mcap, a suite's versions.json, a sweep's sweep.json), "
+    + ", or a run's summary.json or run.mcap, a suite's versions.json, a sweep's sweep.json "
+    "or runs.csv), "
     "got a folder holding other files ({example}); give another --out"
 )
 SUMMARY_NAME = "summary.json"
@@ -74,6 +75,8 @@ LOG_FILE = "run.mcap"  # `mjchain.log.LOG_NAME` (not imported: mcap is a heavy i
 LOG_PROFILE = b"mjchain"  # `mjchain.log.PROFILE`
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 ROBOTS_GAP_HEADER = "robot,task,controller,gap_position_rms,"  # `mjchain.studies.robots`'
+# a sweep's runs.csv header (`mjchain.sweep.RUN_COLUMNS`, the grid's axes after "point")
+SWEEP_ROWS_HEADER = ("run,point,", ",seed,mode,status,end_time,")
 
 
 class OutputError(MjchainError):
@@ -154,6 +157,8 @@ def made_by_mjchain(folder: Path | str) -> bool:
     - a suite's (peaking's, leaderboard's) ``versions.json`` (a JSON object with ``mjchain``);
     - a sweep's ``sweep.json`` (a JSON object with an integer ``format``, ``sha256`` and
       ``base_sha256``);
+    - a sweep's ``runs.csv`` (its header, `SWEEP_ROWS_HEADER`: a sweep killed before its
+      ``sweep.json``, by an older version);
     - the robots study's ``gap.csv`` (its header, `ROBOTS_GAP_HEADER`)."""
     folder = Path(folder)
     lock = folder / LOCK_NAME
@@ -166,6 +171,10 @@ def made_by_mjchain(folder: Path | str) -> bool:
         return True
     sweep = _json_object(folder / "sweep.json")
     if _integer(sweep.get("format")) and {"sha256", "base_sha256"} <= set(sweep):
+        return True
+    head, middle = SWEEP_ROWS_HEADER
+    rows = _first_line(folder / "runs.csv")
+    if rows.startswith(head) and middle in rows:
         return True
     return _first_line(folder / "gap.csv").startswith(ROBOTS_GAP_HEADER)
 

@@ -26,6 +26,7 @@ from mjchain.outputs import (
     LOG_PROFILE,
     MSG_NOT_OURS,
     ROBOTS_GAP_HEADER,
+    SWEEP_ROWS_HEADER,
     OutputError,
     made_by_mjchain,
 )
@@ -482,6 +483,10 @@ def test_force_replaces_mjchains_own_and_empty_folders(tmp_path, stranger):
 
     assert (LOG_FILE, LOG_PROFILE) == (LOG_NAME, PROFILE.encode())
     assert ",".join(GAP_COLUMNS).startswith(ROBOTS_GAP_HEADER)
+    from mjchain.sweep import RUN_COLUMNS
+
+    head, middle = SWEEP_ROWS_HEADER
+    assert ",".join(RUN_COLUMNS).startswith(head) and middle in ",".join(RUN_COLUMNS)
 
 
 @pytest.mark.parametrize(
