@@ -14,7 +14,14 @@ from __future__ import annotations
 from importlib.resources import files
 from pathlib import Path
 
-__all__ = ["DEFAULT_MODEL", "DEFAULT_ROBOT", "bundled_robots", "bundled_scenarios", "model_label"]
+__all__ = [
+    "DEFAULT_MODEL",
+    "DEFAULT_ROBOT",
+    "bundled_robots",
+    "bundled_scenarios",
+    "foxglove_layout",
+    "model_label",
+]
 
 DEFAULT_ROBOT = "diffdrive"  # the Pioneer 3-DX class robot every scenario has by default
 # MuJoCo reads models by file name, so the resource must be a real file (it is, for a source
@@ -33,6 +40,13 @@ def bundled_scenarios(folder: str) -> Path:
     """A folder of the bundled scenarios (``peaking``, ``paper``, ``leaderboard``, …), wherever
     mjchain is installed: the studies' default inputs."""
     return Path(str(files("mjchain.scenarios").joinpath(folder)))
+
+
+def foxglove_layout() -> Path | None:
+    """The Foxglove layout for a run's log (the checkout's ``foxglove/mjchain-layout.json``,
+    installed as ``mjchain.foxglove``), wherever mjchain is installed; None if it is missing."""
+    path = Path(str(files("mjchain.foxglove").joinpath("mjchain-layout.json")))
+    return path if path.is_file() else None
 
 
 def model_label(path: Path | str, given: str | None = None) -> str:

@@ -638,6 +638,15 @@ def _verify_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def cmd_report(args) -> int:
+    from .report import make_report
+
+    command = "mjchain " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["report"] else None
+    out = make_report(args.folder, args.output, runs=args.runs, command=command)
+    print(f"wrote {out} ({out.stat().st_size / 1e6:.2f} MB)")
+    return EXIT_OK
+
+
 def cmd_compare(args) -> int:
     """``mjchain compare``, the deprecated name of ``mjchain verify``."""
     print("mjchain: note: `mjchain compare` is deprecated; use `mjchain verify`", file=sys.stderr)
@@ -881,6 +890,23 @@ def build_parser() -> argparse.ArgumentParser:
         "leaderboard file (default: the bundled scenarios/leaderboard/leaderboard.yaml)",
     )
     cc.set_defaults(func=cmd_check_controller)
+
+    rpt = sub.add_parser(
+        "report",
+        help="one static HTML page (offline, no network request) for a results folder: a run, "
+        "suite, leaderboard, sweep or study",
+    )
+    rpt.add_argument("folder", type=Path, help="a results folder")
+    rpt.add_argument("-o", "--output", type=Path, help="FILE.html (default FOLDER/report.html)")
+    rpt.add_argument(
+        "--run",
+        dest="runs",
+        action="append",
+        metavar="NAME",
+        help="a leaderboard's run to draw mode by mode from its log (repeatable; default: per "
+        "task the roster's first controller and the best in mujoco)",
+    )
+    rpt.set_defaults(func=cmd_report)
 
     s = sub.add_parser("schema", help="print the scenario JSON Schema")
     s.set_defaults(func=cmd_schema)
