@@ -26,8 +26,9 @@ def plain(text: str) -> str:
 
 
 def leading_number(text: str) -> float | None:
-    """The number a table cell starts with (``"25.32 s"``, ``"14.2 (diverged 42.34 s)"``),
-    None for a cell that starts with none (``"none"``, ``"—"``)."""
+    """The number a table cell starts with (``"25.32 s"``, ``"14.2 (diverged 42.34 s)"``,
+    after at most three other characters: ``"≤ 0.1"``), None for a cell that starts with
+    none (``"none"``, ``"—"``)."""
     m = _NUMBER.match(text.strip())
     return float(m.group(1)) if m else None
 
