@@ -1,1 +1,2 @@
-"""The Foxglove layout for a run's log, installed with mjchain (`mjchain.assets.foxglove_layout`)."""
+"""The Foxglove layout for a run's log, installed with mjchain
+(`mjchain.assets.foxglove_layout`)."""

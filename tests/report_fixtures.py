@@ -134,8 +134,9 @@ def families_board(folder: Path) -> Path:
 def logged_run(folder: Path) -> Path:
     """A 5 s run of the paper's Fig. 2 circle (K-exponential) in the sampled mode, with its
     log: a folder as ``mjchain run --out`` writes it."""
-    import mjchain
     from conftest import variant
+
+    import mjchain
 
     mjchain.run(variant("fig2-circle-kexp", duration=5.0), modes=["sampled"], log_dir=folder)
     return folder

@@ -271,7 +271,9 @@ def test_not_a_results_folder_is_one_line_exit_2(tmp_path, capsys):
     (tmp_path / "notes.txt").write_text("x")
     assert main(["report", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert err == "mjchain: error: " + MSG_NOT_RESULTS.format(folder=tmp_path, got="notes.txt") + "\n"
+    assert (
+        err == "mjchain: error: " + MSG_NOT_RESULTS.format(folder=tmp_path, got="notes.txt") + "\n"
+    )
     assert not (tmp_path / "report.html").exists()
     with pytest.raises(ReportError):
         make_report(tmp_path / "missing")
@@ -291,7 +293,9 @@ def test_a_broken_file_names_itself(tmp_path, capsys):
     (run / "summary.json").write_text("{not json")
     assert main(["report", str(run)]) == 2
     err = capsys.readouterr().err
-    assert re.match(rf"mjchain: error: {re.escape(str(run / 'summary.json'))}: expected a JSON", err)
+    assert re.match(
+        rf"mjchain: error: {re.escape(str(run / 'summary.json'))}: expected a JSON", err
+    )
 
 
 def test_cli_writes_the_default_report_and_records_its_command(tmp_path, capsys, monkeypatch):

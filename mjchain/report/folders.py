@@ -330,17 +330,15 @@ SUITE_COLUMNS = (
 
 
 def _csv_table(tid: str, caption: str, rows, columns) -> Table:
+    """A sortable table of CSV rows: a column is numeric when every value is a number or
+    empty (a figure no run has, such as the peaking onset when nothing peaked, included);
+    an empty cell shows '—' (none), the message column nothing."""
     numeric = tuple(
-        all(r.get(k) is None or isinstance(r.get(k), float) for r in rows)
-        and any(r.get(k) is not None for r in rows)
+        k != "message" and all(r.get(k) is None or isinstance(r.get(k), float) for r in rows)
         for k, _ in columns
     )
     body = tuple(
-        tuple(
-            cell(r.get(k), none="" if not n else "—")
-            for (k, _), n in zip(columns, numeric, strict=True)
-        )
-        for r in rows
+        tuple(cell(r.get(k), none="" if k == "message" else "—") for k, _ in columns) for r in rows
     )
     return Table(tid, caption, tuple(h for _, h in columns), body, numeric)
 
