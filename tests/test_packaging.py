@@ -47,6 +47,10 @@ def test_the_wheel_ships_the_robot_and_runs_it_from_any_folder(tmp_path):
     assert "mjchain/models/diffdrive.xml" in names
     for robot in ("burger", "husky"):  # every bundled robot class
         assert f"mjchain/models/{robot}.xml" in names
+    # the report's templates, and the Foxglove layout a report and a log point to
+    for name in ("report.html.j2", "blocks.html.j2", "report.css", "sort.js"):
+        assert f"mjchain/report/templates/{name}" in names
+    assert "mjchain/foxglove/mjchain-layout.json" in names
     # the studies' scenarios, every one of the checkout's
     shipped = {n.removeprefix("mjchain/scenarios/") for n in names if n.endswith(".yaml")}
     assert shipped == {

@@ -137,11 +137,12 @@ def test_the_exact_tier_holds_on_a_baseline_cpu():
     assert "4 passed" in proc.stdout, proc.stdout[-2000:]
 
 
-def test_readme_shows_the_committed_tables():
-    """The README's claims and onset tables are the generated ones, verbatim."""
-    readme = (ROOT / "README.md").read_text()
+def test_results_doc_shows_the_committed_tables():
+    """The claims and onset tables of docs/results.md (moved there from the README) are the
+    generated ones, verbatim."""
+    doc = (ROOT / "docs" / "results.md").read_text()
     for table in (RESULTS / "claims.md", PEAKING / "onsets.md"):
-        assert table.read_text().strip() in readme, f"README is out of date with {table}"
+        assert table.read_text().strip() in doc, f"docs/results.md is out of date with {table}"
 
 
 def test_the_lock_pins_every_dependency_and_extra():
