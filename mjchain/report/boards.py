@@ -194,20 +194,23 @@ def _task_section(
 ) -> Section:
     mine = [r for r in rows if r.get("task") == task]
     modes = _order([r.get("mode") for r in mine], MODES)
+    robots = _order([r.get("robot") for r in mine])
+    # one group per controller (and robot, on a board of several robots)
+    several = len(robots) > 1
+    for r in mine:
+        r["who"] = f"{r.get('controller')} ({r.get('robot')})" if several else r.get("controller")
+    who = [f"{c} ({b})" for c in controllers for b in robots] if several else list(controllers)
+    who = [w for w in who if any(r["who"] == w for r in mine)]
     n = max(
-        (
-            sum(1 for r in mine if r.get("controller") == c and r.get("mode") == m)
-            for c in controllers
-            for m in modes
-        ),
+        (sum(1 for r in mine if r["who"] == w and r.get("mode") == m) for w in who for m in modes),
         default=0,
     )
     blocks: list[Any] = []
     if mine:
         fig = fg.strip(
             mine,
-            group="controller",
-            groups=controllers,
+            group="who",
+            groups=who,
             modes=modes,
             figures=figs,
             title=f"{task}: {n} instance(s) per controller and mode",
