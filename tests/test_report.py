@@ -16,7 +16,7 @@ from report_fixtures import families_board, logged_run
 
 from mjchain.cli import main
 from mjchain.report import ReportError, make_report
-from mjchain.report.boards import competition_ranks
+from mjchain.report.boards import MSG_NO_RUN, competition_ranks
 from mjchain.report.folders import MSG_NOT_RESULTS, folder_kind
 from mjchain.report.markdown import leading_number
 
@@ -153,6 +153,32 @@ def test_the_committed_leaderboard_ranks_by_final_error_with_ties(tmp_path):
     # each task's section: its strip figure and its committed picture
     assert page.svgs == 6
     assert len([a for a in page.alts if a.startswith("stop-and-go:")]) == 1
+
+
+def test_a_leaderboard_draws_its_chosen_runs_from_their_logs(tmp_path, capsys):
+    board = tmp_path / "lb"
+    shutil.copytree(RESULTS / "leaderboard", board)
+    (board / "report.html").unlink(missing_ok=True)
+    # the circle's universal-law run, with a log (a 5 s sampled run of the same law)
+    shutil.rmtree(board / "runs" / "bench-circle-k-exponential")
+    logged_run(board / "runs" / "bench-circle-k-exponential")
+    page = parse(make_report(board, tmp_path / "lb.html"))
+    # the default: per task the roster's first controller (k_exponential) and the best in
+    # mujoco; only the circle's k_exponential run has its log
+    assert page.svgs == 6 + 1
+    assert "lb/runs/bench-circle-k-exponential/run.mcap" in page.links
+    # --run chooses; a name that is not a run of the board is refused in one line
+    assert main(["report", str(board), "-o", str(tmp_path / "x.html"), "--run", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        err
+        == "mjchain: error: "
+        + MSG_NO_RUN.format(name="nope", path=board / "runs" / "nope" / "summary.json")
+        + "\n"
+    )
+    assert not (tmp_path / "x.html").exists()
+    page = parse(make_report(board, tmp_path / "y.html", runs=["bench-point-kanayama"]))
+    assert page.svgs == 6  # that run has no log: nothing drawn
 
 
 def test_competition_ranks_share_ties_and_skip():

@@ -18,10 +18,20 @@ from pathlib import Path
 from typing import Any
 
 from . import figures as fg
-from .folders import LOG_NAME, other_files, provenance, read_csv, read_json, run_card
+from .folders import (
+    LOG_NAME,
+    ReportError,
+    other_files,
+    provenance,
+    read_csv,
+    read_json,
+    run_card,
+)
 from .page import Cell, Page, Section, Table, Text, cell, image_file, number
 
-__all__ = ["TIE_RTOL", "board_page", "competition_ranks"]
+__all__ = ["MSG_NO_RUN", "TIE_RTOL", "board_page", "competition_ranks"]
+
+MSG_NO_RUN = "--run {name}: expected a run of this leaderboard ({path}), got none"
 
 TIE_RTOL = 1e-9  # equal final errors within this relative tolerance tie (leaderboard.md's rule)
 GROUP = ("task", "mode", "robot")
@@ -228,7 +238,10 @@ def _task_section(
         blocks.append(
             image_file(pic, f"{task}: the controllers' runs overlaid ({pic.name})", pic.name)
         )
-    names = chosen if chosen is not None else _chosen(mine, task, controllers, figs[0][0])
+    if chosen is None:
+        names = _chosen(mine, task, controllers, figs[0][0])
+    else:
+        names = [n for n in chosen if _run_task(folder / "runs" / n, mine) == task]
     for j, name in enumerate(names):
         run_dir = folder / "runs" / name
         if (run_dir / LOG_NAME).is_file() and (run_dir / "summary.json").is_file():
@@ -246,7 +259,21 @@ def _task_section(
     return Section(f"task-{task}", f"Task: {task}", tuple(blocks))
 
 
+def _run_task(run_dir: Path, rows: list[dict[str, Any]]) -> str | None:
+    """The task of a leaderboard's run: its row's, or its summary's leaderboard cell."""
+    for r in rows:
+        if r.get("scenario") == run_dir.name:
+            return r.get("task")
+    cell_ = read_json(run_dir / "summary.json").get("benchmark")
+    return cell_.get("task") if isinstance(cell_, dict) else None
+
+
 def board_page(folder: Path, out_dir: Path, command: str | None, runs: list[str] | None) -> Page:
+    for name in runs or ():
+        if not (folder / "runs" / name / "summary.json").is_file():
+            raise ReportError(
+                MSG_NO_RUN.format(name=name, path=folder / "runs" / name / "summary.json")
+            )
     sections: list[Section] = []
     skip = {"leaderboard.md", "summary.md"}
     if (folder / "scores.csv").is_file():
