@@ -44,7 +44,7 @@ def _figure(width: float, height: float, rows: int = 1):
 
     fig = MplFigure(figsize=(width, height))
     fig.subplots_adjust(
-        left=0.7 / width,
+        left=0.85 / width,
         right=1 - 0.2 / width,
         bottom=0.55 / height,
         top=1 - 0.45 / height,

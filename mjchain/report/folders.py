@@ -21,6 +21,7 @@ import datetime as _dt
 import json
 import os
 import platform
+import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -163,6 +164,10 @@ def provenance(
 
     rows: list[tuple[str, str]] = [("results folder", str(folder)), ("kind", kind)]
     rows += list(extra)
+    for md in sorted(folder.glob("*.md")):  # a study's notes name the command that made them
+        made = re.search(r"Made (?:by|with) `([^`]+)`", md.read_text(encoding="utf-8"))
+        if made and not any(label == "made by" for label, _ in rows):
+            rows.append(("made by", f"{made.group(1)} (as {md.name} says)"))
     for name, prefix in (("versions.json", "versions"), ("submission.json", "submission")):
         path = folder / name
         if path.is_file():

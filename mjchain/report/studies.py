@@ -191,8 +191,10 @@ def sweep_page(folder: Path, out_dir: Path, command: str | None) -> Page:
     sections = sweep_sections(folder, "sweep") + other_files(folder, out_dir, skip={"figure.png"})
     extra = [(f"versions.{k}", str(v)) for k, v in (meta.get("versions") or {}).items()]
     extra += [
+        ("made by", f"mjchain sweep {meta.get('file')}"),
         ("sweep file", f"{meta.get('file')} (sha256 {meta.get('sha256')})"),
         ("jobs", str(meta.get("jobs"))),
+        ("wall time (s)", cell(meta.get("wall_time")).text),
     ]
     return Page(
         title=f"mjchain sweep: {meta.get('name') or folder.name}",
