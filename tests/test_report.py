@@ -243,6 +243,14 @@ def test_controller_figures_are_read_from_their_namespace(tmp_path):
     row = next(r for r in fig["rows"] if r[0][0] == "controller: switches")
     assert row[3] == ("3", "3.0")
     assert not any(r[0][0] == "controller: bad" for r in fig["rows"])
+    # or at the summary's top level, by mode
+    del data["modes"]["mujoco"]["controller_figures"]
+    data["controller_figures"] = {"sampled": {"switches": 2, "flag": True}}
+    (run / "summary.json").write_text(json.dumps(data))
+    fig = parse(make_report(run)).tables["fig-run"]
+    row = next(r for r in fig["rows"] if r[0][0] == "controller: switches")
+    assert [c[0] for c in row[1:]] == ["—", "2", "—"]
+    assert not any(r[0][0] == "controller: flag" for r in fig["rows"])
 
 
 def test_a_logged_run_is_drawn_from_its_log_and_linked(tmp_path):

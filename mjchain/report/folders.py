@@ -208,13 +208,20 @@ RUN_FIGURES = (
 )
 
 
-def _controller_figures(m: dict[str, Any]) -> dict[str, Any]:
-    """A controller's own figures, namespaced in the mode's summary (``controller_figures``),
-    numbers only; anything else is left out."""
-    got = m.get("controller_figures")
+def _controller_figures(summary: dict[str, Any], mode: str) -> dict[str, Any]:
+    """A controller's own figures, in their own namespace ``controller_figures``: in the mode's
+    entry, or at the summary's top level by mode; numbers only, anything else left out."""
+    got = (summary.get("modes") or {}).get(mode, {}).get("controller_figures")
+    top = summary.get("controller_figures")
+    if not isinstance(got, dict) and isinstance(top, dict):
+        got = top.get(mode)
     if not isinstance(got, dict):
         return {}
-    return {str(k): v for k, v in got.items() if isinstance(v, int | float | None)}
+    return {
+        str(k): v
+        for k, v in got.items()
+        if isinstance(v, int | float | None) and not isinstance(v, bool)
+    }
 
 
 def _relative(target: Path, base: Path) -> str:
@@ -242,7 +249,7 @@ def run_card(run_dir: Path, summary: dict[str, Any], out_dir: Path, salt: str) -
         for m, v in modes.items()
     )
     flat = {m: {**flat_figures(v), "end_time": v.get("end_time")} for m, v in modes.items()}
-    own = {m: _controller_figures(v) for m, v in modes.items()}
+    own = {m: _controller_figures(summary, m) for m in modes}
     rows = [
         (Cell(label, label), *(cell(flat[m].get(key)) for m in modes))
         for key, label in RUN_FIGURES
