@@ -1,4 +1,4 @@
-"""Files shipped inside the package: the bundled robot models and scenarios.
+"""Files shipped inside the package: the bundled robot models, scenarios and Foxglove layout.
 
 The project's top-level ``models/`` folder is installed as the data package ``mjchain.models``
 (``pyproject.toml``), so the robots are found the same way from an editable install of a
@@ -42,11 +42,10 @@ def bundled_scenarios(folder: str) -> Path:
     return Path(str(files("mjchain.scenarios").joinpath(folder)))
 
 
-def foxglove_layout() -> Path | None:
-    """The Foxglove layout for a run's log (the checkout's ``foxglove/mjchain-layout.json``,
-    installed as ``mjchain.foxglove``), wherever mjchain is installed; None if it is missing."""
-    path = Path(str(files("mjchain.foxglove").joinpath("mjchain-layout.json")))
-    return path if path.is_file() else None
+def foxglove_layout() -> Path:
+    """The Foxglove layout for a run's log (panels for the pose, the reference, the command and
+    the peaking figures; docs/log.md), wherever mjchain is installed."""
+    return Path(str(files("mjchain.foxglove").joinpath("mjchain-layout.json")))
 
 
 def model_label(path: Path | str, given: str | None = None) -> str:

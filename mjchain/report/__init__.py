@@ -9,7 +9,6 @@ script, matplotlib's SVG figures and the folder's pictures inline) that opens fr
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 from ..errors import ArgumentError, check_path
@@ -55,7 +54,6 @@ def make_report(
         ReportError: ``folder`` is not a results folder, or a file in it cannot be read.
         OutputError: ``output`` cannot be written (checked before any work).
     """
-    from ..assets import foxglove_layout
     from ..outputs import check_output_file, write_atomic
     from .boards import board_page
     from .folders import run_page, suite_page
@@ -78,7 +76,5 @@ def make_report(
         page = sweep_page(folder, out_dir, command)
     else:
         page = study_page(folder, out_dir, command)
-    layout = foxglove_layout()
-    page = replace(page, foxglove_layout=str(layout) if layout else None)
     write_atomic(out, render_page(page))
     return out

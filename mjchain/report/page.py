@@ -144,7 +144,6 @@ class Page:
     sections: tuple[Section, ...]
     provenance: Provenance
     foxglove: bool = False  # the page links run logs: say how to open one in Foxglove
-    foxglove_layout: str | None = None
 
 
 def number(v: Any) -> float | None:
