@@ -50,6 +50,9 @@ def test_the_wheel_ships_the_robot_and_runs_it_from_any_folder(tmp_path):
     # the Foxglove layout (`mjchain layout`) and the licence pyproject.toml names
     assert "mjchain/foxglove/mjchain-layout.json" in names
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
+    # the report's templates, styles and script (`mjchain report`)
+    for name in ("report.html.j2", "blocks.html.j2", "report.css", "sort.js"):
+        assert f"mjchain/report/templates/{name}" in names
     # the studies' scenarios, every one of the checkout's
     shipped = {n.removeprefix("mjchain/scenarios/") for n in names if n.endswith(".yaml")}
     assert shipped == {
