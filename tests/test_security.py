@@ -267,6 +267,27 @@ def test_reading_a_log_resolves_no_kind(tmp_path):
     assert not (here / MARKER).exists()
 
 
+def test_report_of_a_folder_naming_code_imports_nothing(tmp_path):
+    """``mjchain report`` of a results folder whose summary names ``payload:X`` (its module
+    on ``sys.path``): the page is written, nothing imported. (A guard: the report has read
+    summaries as data since it was written.)"""
+    from mjchain.suite import run_suite
+
+    here = _folder(tmp_path, "payload:X")
+    run_suite([PAPER["point-exp"]], here / "res", jobs=1, modes=("sampled",), plot=False,
+              progress=False)  # fmt: skip
+    (summary,) = (here / "res").glob("runs/*/summary.json")
+    s = json.loads(summary.read_text())
+    summary.write_text(json.dumps({**s, "controller": {"kind": "payload:X"}}))
+    code = (
+        "import sys; from mjchain.cli import main; "
+        "print(main(['report', 'res', '-o', 'r.html']), 'payload' in sys.modules)"
+    )
+    p = _python(here, code)
+    assert p.returncode == 0 and p.stdout.split()[-2:] == ["0", "False"], p.stdout + p.stderr
+    assert (here / "r.html").is_file() and not (here / MARKER).exists()
+
+
 # --------------------------------------------------------------------------- reproduce
 
 
