@@ -16,6 +16,10 @@ work is done:
   (its own gate) and a queued one does not start (`stop_requested`).
 - `Progress` is the one display: a bar with the work done and an ETA on a terminal, a line
   per finished piece (or per tenth of the work) elsewhere.
+- `plan_chunks` and `run_chunks` are the one way many runs are done: the runs a batched engine
+  takes (`mjchain.batch.not_batched`) grouped by batch key into chunks run in this process
+  (`mjchain.batch.run_batch`), every other run a chunk of its own in the pool (`run_chunk`).
+  A sweep's grid points and a leaderboard's instances go through them.
 - `FINISHED` and `keeps` are the one resume rule: a result on disk is kept when it was written
   in this version's format for the same input (its hashes) and every status in it is a finished
   one; anything else runs again. A piece never run reads `not_run` (`MSG_NOT_RUN`).
@@ -34,23 +38,30 @@ from collections.abc import Callable, Iterable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any
 
 from .processes import die_with_parent
 from .signals import InterruptGate
 
 __all__ = [
+    "CHUNK_RUNS",
     "FINISHED",
     "MSG_NOT_RUN",
+    "Chunk",
     "Progress",
     "describe_error",
     "fork_is_safe",
     "keeps",
     "not_run",
+    "plan_chunks",
     "pool_context",
+    "run_chunk",
+    "run_chunks",
     "run_pool",
     "stop_requested",
     "stopping",
+    "with_seed",
 ]
 
 FINISHED = ("ok", "diverged", "stalled")  # a run's statuses that are results (not interrupted)
@@ -299,3 +310,153 @@ class Progress:
     def _line(self, text: str, end: bool) -> None:
         self.stream.write(("\r\x1b[2K" if self.tty else "") + text + ("\n" if end else ""))
         self.stream.flush()
+
+
+# --------------------------------------------------------------------------- runs, batched
+
+# Runs per batch: enough to amortise the per-tick Python over the array (sampled) or over the
+# physics (mujoco); bounded so that a batch's six per-tick quantities stay small
+# (6 × 8 bytes × ticks × runs: 288 MB for 2,000 runs of 30 s at 100 Hz).
+CHUNK_RUNS = {"sampled": 2000, "mujoco": 256, "ideal": 1}
+
+
+@dataclass
+class Chunk:
+    """Runs of one mode done together: ``runs`` (``(scenario, seed)`` pairs) of one batch key
+    (`mjchain.batch.batch_key`), or one single run; ``items`` says what each run is to the
+    caller (a sweep's ``(run, point, seed)``, a leaderboard's cell and instance)."""
+
+    mode: str
+    items: list[Any]
+    runs: list[tuple[Any, int]]
+
+    def payload(self) -> list[tuple[Any, int]]:
+        return self.runs
+
+    @property
+    def single(self) -> bool:
+        """A chunk of one single run (ideal, or what no batched engine implements)."""
+        from .batch import not_batched
+
+        return not_batched(self.runs[0][0], self.mode) is not None
+
+
+def plan_chunks(
+    entries: Iterable[tuple[Any, str, Any, int]], chunk_runs: Mapping[str, int] | None = None
+) -> list[Chunk]:
+    """``entries`` (``(item, mode, scenario, seed)``) grouped into chunks: the runs a batched
+    engine takes (`mjchain.batch.not_batched`) by mode and `mjchain.batch.batch_key`, at most
+    ``chunk_runs[mode]`` (`CHUNK_RUNS`) a chunk, in the order first met; every other run a
+    chunk of its own."""
+    from .batch import batch_key, not_batched
+
+    sizes = chunk_runs or CHUNK_RUNS
+    groups: dict[tuple[str, str], list] = {}
+    for n, (item, mode, scenario, seed) in enumerate(entries):
+        if not_batched(scenario, mode) is None:
+            key = (mode, batch_key(scenario, mode))
+        else:
+            key = (mode, f"single {n}")
+        groups.setdefault(key, []).append((item, scenario, seed))
+    chunks: list[Chunk] = []
+    for (mode, key), members in groups.items():
+        size = 1 if key.startswith("single ") else sizes[mode]
+        for i in range(0, len(members), size):
+            part = members[i : i + size]
+            chunks.append(Chunk(mode, [m[0] for m in part], [(m[1], m[2]) for m in part]))
+    return chunks
+
+
+def with_seed(scenario, seed: int):
+    """``scenario`` with its ``seed`` set to ``seed`` (itself if it has it already)."""
+    if scenario.spec.seed == seed:
+        return scenario
+    from .scenario import Scenario
+    from .yamlsafe import load_yaml
+
+    data = load_yaml(scenario.text, str(scenario.path))
+    data["seed"] = seed
+    return Scenario.from_data(data, scenario.path, str(scenario.path))
+
+
+def run_chunk(mode: str, runs: list[tuple[Any, int]], nthread: int = 1):
+    """Run one chunk (runs of one batch key, or one single run): the outcomes (``status``,
+    ``end_time``, ``message`` and `mjchain.summary.FLAT_FIGURES`) and the chunk's own wall
+    time (s). Picklable: what a process or a Dask worker executes."""
+    from .batch import not_batched, run_batch
+
+    if any(not_batched(s, mode) for s, _ in runs):
+        return _run_single(mode, runs)
+    return run_batch(mode, runs, nthread=nthread)
+
+
+def _run_single(mode: str, runs) -> tuple[list[dict[str, Any]], float]:
+    """``runs`` one by one as single runs (`run_scenario`) in ``mode``: their rows. A signal
+    (or a stop of the orchestration, `stop_requested`) ends the run going and the rest
+    ``interrupted``."""
+    from .runner import run_scenario
+    from .summary import flat_figures
+
+    t0 = time.perf_counter()
+    out = []
+    with InterruptGate() as gate:
+        results = []
+        for scenario, seed in runs:
+            s = with_seed(scenario, seed)
+            stop = lambda: gate.received is not None or stop_requested()  # noqa: E731
+            results.append(run_scenario(s, (mode,), gate=gate, should_stop=stop))
+    for res in results:
+        m = res.summary["modes"][mode]
+        out.append(
+            {
+                "status": m["status"],
+                "end_time": m["end_time"],
+                "message": m.get("message", ""),
+                **flat_figures(m),
+            }
+        )
+    return out, time.perf_counter() - t0
+
+
+def run_chunks(
+    chunks: list[Chunk],
+    record: Callable[[Chunk, list[dict[str, Any]], float], None],
+    *,
+    jobs: int,
+    stop: InterruptGate,
+    bar: Progress | None = None,
+    finished: list[int] | None = None,
+) -> None:
+    """The batched chunks in this process (the mujoco physics on ``jobs`` threads), then the
+    single runs (ideal, and what no batched engine implements) in a pool of ``jobs`` processes
+    (`run_pool`), until done or ``stop`` receives a signal; ``record(chunk, outcomes, wall)``
+    is called in this process as each chunk finishes. ``finished[0]`` counts the runs recorded
+    (the bar's progress within a batch is drawn from it)."""
+    from .batch import run_batch
+
+    finished = finished if finished is not None else [0]
+    for chunk in (c for c in chunks if not c.single):
+        if stop.received is not None:
+            return
+        base, n = finished[0], len(chunk.items)
+
+        def tick(done, total, base=base, n=n):
+            if bar:
+                bar.show(base + n * done / total)
+
+        try:
+            with stop.interruptible():  # a signal ends the batch's runs going interrupted
+                outcomes, wall = run_batch(chunk.mode, chunk.payload(), nthread=jobs, progress=tick)
+        except KeyboardInterrupt:  # received while the last rows were written
+            return
+        record(chunk, outcomes, wall)
+
+    def done(chunk: Chunk, value, error, wall: float) -> None:
+        if error is not None:
+            raise error
+        if value is not None:  # (None: not started)
+            record(chunk, *value)
+
+    single = [(c, run_chunk, (c.mode, c.payload())) for c in chunks if c.single]
+    if single and stop.received is None:
+        run_pool(single, done, jobs=jobs, stop=stop, progress=bar)

@@ -26,12 +26,22 @@ from pathlib import Path
 from typing import Any
 
 from .errors import MSG_ARGUMENT, ArgumentError, check_int, check_path
-from .jobs import Progress, keeps, not_run, run_pool, stop_requested, stopping
+from .jobs import (
+    CHUNK_RUNS,
+    Chunk,
+    Progress,
+    keeps,
+    not_run,
+    run_chunk,
+    run_chunks,
+    stopping,
+    with_seed,
+)
+from .jobs import plan_chunks as plan_jobs
 from .outputs import append_csv, csv_cell, write_csv, write_json
 from .scenario import Scenario
-from .summary import FLAT_FIGURES, flat_figures
+from .summary import FLAT_FIGURES
 from .sweepfile import MAX_RUNS, Sweep, SweepError, SweepFile, SweepPoint, load_sweep
-from .yamlsafe import load_yaml
 
 __all__ = [
     "CHUNK_RUNS",
@@ -49,10 +59,6 @@ __all__ = [
 ]
 
 SWEEP_FORMAT = 1
-# Runs per batch: enough to amortise the per-tick Python over the array (sampled) or over the
-# physics (mujoco); bounded so that a batch's six per-tick quantities stay small
-# (6 × 8 bytes × ticks × runs: 288 MB for 2,000 runs of 30 s at 100 Hz).
-CHUNK_RUNS = {"sampled": 2000, "mujoco": 256, "ideal": 1}
 
 # a row's columns: the run, its point (the axes' columns go after it), seed and mode, how it
 # ended, the figures every run gets (`mjchain.summary.FLAT_FIGURES`), its message
@@ -65,94 +71,18 @@ _INT_COLUMNS = ("saturated_ticks", "over_limit_ticks")
 # --------------------------------------------------------------------------- running
 
 
-def run_chunk(
-    mode: str, runs: list[tuple[Scenario, int]], nthread: int = 1
-) -> tuple[list[dict[str, Any]], float]:
-    """Run one chunk of a sweep (runs of one batch key, or one single run): the outcomes and
-    the chunk's own wall time (s). Picklable: what a process or a Dask worker executes."""
-    from .batch import not_batched, run_batch
-
-    if any(not_batched(s, mode) for s, _ in runs):
-        return _run_single(mode, runs)
-
-    return run_batch(mode, runs, nthread=nthread)
-
-
-def _with_seed(scenario: Scenario, seed: int) -> Scenario:
-    if scenario.spec.seed == seed:
-        return scenario
-    data = load_yaml(scenario.text, str(scenario.path))
-    data["seed"] = seed
-    return Scenario.from_data(data, scenario.path, str(scenario.path))
-
-
-def _run_single(mode: str, runs) -> tuple[list[dict[str, Any]], float]:
-    """``runs`` one by one as single runs (`run_scenario`) in ``mode``: their rows. A signal
-    (or a stop of the orchestration, `mjchain.jobs.stop_requested`) ends the run going and the
-    rest ``interrupted``."""
-    from .runner import run_scenario
-    from .signals import InterruptGate
-
-    t0 = time.perf_counter()
-    out = []
-    with InterruptGate() as gate:
-        results = []
-        for scenario, seed in runs:
-            s = _with_seed(scenario, seed)
-            stop = lambda: gate.received is not None or stop_requested()  # noqa: E731
-            results.append(run_scenario(s, (mode,), gate=gate, should_stop=stop))
-    for res in results:
-        m = res.summary["modes"][mode]
-        out.append(
-            {
-                "status": m["status"],
-                "end_time": m["end_time"],
-                "message": m.get("message", ""),
-                **flat_figures(m),
-            }
-        )
-    return out, time.perf_counter() - t0
-
-
-@dataclass
-class Chunk:
-    mode: str
-    items: list[tuple[int, SweepPoint, int]]  # (run, point, seed)
-
-    def payload(self) -> list[tuple[Scenario, int]]:
-        return [(p.scenario, seed) for _, p, seed in self.items]
-
-    @property
-    def single(self) -> bool:
-        """A chunk of one single run (ideal, or what no batched engine implements)."""
-        from .batch import not_batched
-
-        return not_batched(self.items[0][1].scenario, self.mode) is not None
-
-
 def plan_chunks(
     sweep: Sweep, todo: set[tuple[int, str]], chunk_runs: dict[str, int] | None = None
 ) -> list[Chunk]:
-    """The runs ``todo`` ((run, mode) pairs) grouped into batches of one key, in run order."""
-    from .batch import batch_key, not_batched
-
-    sizes = chunk_runs or CHUNK_RUNS
-    chunks: list[Chunk] = []
-    for mode in sweep.modes:
-        groups: dict[str, list] = {}
-        for item in sweep.runs():
-            if (item[0], mode) not in todo:
-                continue
-            if not_batched(item[1].scenario, mode) is None:
-                key = batch_key(item[1].scenario, mode)
-            else:  # a single run: a chunk of its own
-                key = f"single {item[0]}"
-            groups.setdefault(key, []).append(item)
-        for key, items in groups.items():
-            size = 1 if key.startswith("single ") else sizes[mode]
-            for i in range(0, len(items), size):
-                chunks.append(Chunk(mode, items[i : i + size]))
-    return chunks
+    """The runs ``todo`` ((run, mode) pairs) grouped into batches of one key, in run order
+    (`mjchain.jobs.plan_chunks`; a chunk's items are ``(run, point, seed)``)."""
+    entries = [
+        (item, mode, item[1].scenario, item[2])
+        for mode in sweep.modes
+        for item in sweep.runs()
+        if (item[0], mode) in todo
+    ]
+    return plan_jobs(entries, chunk_runs or CHUNK_RUNS)
 
 
 @dataclass
@@ -417,36 +347,8 @@ def _ordered(sweep: Sweep, rows: dict, final: bool) -> list[dict[str, Any]]:
 
 
 def _run_local(chunks, jobs, record, bar, finished, stop) -> None:
-    """The batched chunks in this process (the mujoco physics on ``jobs`` threads), then the
-    single runs (ideal, and what no batched engine implements) in a pool of ``jobs`` processes
-    (`mjchain.jobs.run_pool`), until done or ``stop`` receives a signal."""
-    from .batch import run_batch
-
-    for chunk in (c for c in chunks if not c.single):
-        if stop.received is not None:
-            return
-        base, n = finished[0], len(chunk.items)
-
-        def tick(done, total, base=base, n=n):
-            if bar:
-                bar.show(base + n * done / total)
-
-        try:
-            with stop.interruptible():  # a signal ends the batch's runs going interrupted
-                outcomes, wall = run_batch(chunk.mode, chunk.payload(), nthread=jobs, progress=tick)
-        except KeyboardInterrupt:  # received while the last rows were written
-            return
-        record(chunk, outcomes, wall)
-
-    def done(chunk: Chunk, value, error, wall: float) -> None:
-        if error is not None:
-            raise error
-        if value is not None:  # (None: not started)
-            record(chunk, *value)
-
-    single = [(c, run_chunk, (c.mode, c.payload())) for c in chunks if c.single]
-    if single and stop.received is None:
-        run_pool(single, done, jobs=jobs, stop=stop, progress=bar)
+    """The chunks here and in a pool of ``jobs`` processes (`mjchain.jobs.run_chunks`)."""
+    run_chunks(chunks, record, jobs=jobs, stop=stop, bar=bar, finished=finished)
 
 
 def _split_for_dask(chunks: list[Chunk], parts: int = 8) -> list[Chunk]:
@@ -461,7 +363,7 @@ def _split_for_dask(chunks: list[Chunk], parts: int = 8) -> list[Chunk]:
             out.append(c)
             continue
         for i in range(0, len(c.items), size):
-            out.append(Chunk(c.mode, c.items[i : i + size]))
+            out.append(Chunk(c.mode, c.items[i : i + size], c.runs[i : i + size]))
     return out
 
 
@@ -563,7 +465,7 @@ def write_logs(sweep: Sweep, rows: list[dict], out_dir: Path, n: int) -> list[st
             return (r["status"] != "diverged", -(e if e not in (None, "") else math.inf))
 
         for r in sorted(mine, key=badness)[:n]:
-            s = _with_seed(points[int(r["point"])].scenario, int(r["seed"]))
+            s = with_seed(points[int(r["point"])].scenario, int(r["seed"]))
             run_dir = out_dir / "logs" / f"run{int(r['run']):05d}-{mode}"
             execute(s, (mode,), run_dir, force=True)
             written.append(str(run_dir.relative_to(out_dir)))
@@ -573,4 +475,4 @@ def write_logs(sweep: Sweep, rows: list[dict], out_dir: Path, n: int) -> list[st
 def scenario_of(sweep: Sweep, run: int) -> Scenario:
     """The single-run scenario of sweep run ``run`` (its point's scenario with its seed)."""
     _, point, seed = sweep.runs()[run]
-    return _with_seed(point.scenario, seed)
+    return with_seed(point.scenario, seed)
