@@ -298,7 +298,6 @@ def cmd_peaking(args) -> int:
 def cmd_leaderboard(args) -> int:
     """The leaderboard (scenarios/leaderboard/leaderboard.yaml: tasks × the roster, and the
     controllers ``--controller`` adds) as a suite, then its tables."""
-    from .outputs import output_lock
     from .studies.leaderboard import (
         LEADERBOARD_FILE,
         LeaderboardError,
@@ -306,7 +305,6 @@ def cmd_leaderboard(args) -> int:
         load_leaderboard,
         robot_scales,
         write_leaderboard,
-        write_scenarios,
     )
 
     robots: dict[str, str] = {}
@@ -318,11 +316,18 @@ def cmd_leaderboard(args) -> int:
 
     args.no_plots = True  # the per-task figures stand for the per-run ones
     if args.scenarios:  # a folder of complete scenario files with leaderboard: blocks
-        for flag, given in (("--controller", args.controller), ("--robot", args.robot)):
+        for flag, given in (
+            ("--controller", args.controller),
+            ("--robot", args.robot),
+            ("--instances", args.instances),
+            ("--seed", args.seed),
+            ("--holdout", args.holdout),
+            ("--task", args.task),
+            ("--write-instances", args.write_instances),
+            ("--check", args.check),
+        ):
             if given:
-                raise LeaderboardError(
-                    f"{flag} scales or adds to a leaderboard file, not --scenarios"
-                )
+                raise LeaderboardError(f"{flag} applies to a leaderboard file, not to --scenarios")
         paths = [Path(args.scenarios)]
         found, deprecated = check_entries(paths)
         robots.update(found)
@@ -335,13 +340,69 @@ def cmd_leaderboard(args) -> int:
             )
         return _suite(args, paths, report)
     board = load_leaderboard(Path(args.leaderboard) if args.leaderboard else LEADERBOARD_FILE)
+    if args.check:
+        return _check_board(args, board)
     board = board.with_controllers(list(dict.fromkeys(args.controller or [])))
-    scales = robot_scales(args.robot)
+    return _board(args, board, robot_scales(args.robot))
+
+
+def _board_seed(args, board) -> tuple[int, int | str]:
+    """The seed the instances are drawn from and the one submission.json records."""
+    if args.holdout is not None:
+        return args.holdout, "holdout"
+    seed = board.seed if args.seed is None else args.seed
+    return seed, seed
+
+
+def _board(args, board, robots) -> int:
+    """The leaderboard over task families (``--instances`` of each task drawn from the seed)."""
+    import os
+
+    from .outputs import OutputError, output_lock
+    from .studies.board import board_runs, run_board, submission, write_board, write_instances
+
+    seed, recorded = _board_seed(args, board)
+    instances = board.instances if args.instances is None else args.instances
+    modes = tuple(dict.fromkeys(args.mode)) if args.mode else None
+    runs = board_runs(board, robots, seed, instances, args.task, modes)
+    if args.write_instances:
+        files = write_instances(runs, Path(args.write_instances))
+        print(f"wrote {len(files)} scenario file(s) under {args.write_instances}")
+        return EXIT_OK
+    if args.resume:
+        raise OutputError(
+            "--resume: a leaderboard over task families runs whole (pass --force to replace "
+            "its files); --resume applies to --scenarios"
+        )
     out = Path(args.out)
-    with output_lock(out):  # from the expanded scenarios to the tables
-        _check_out(out, args, "runs")
-        files = write_scenarios(board, out / "scenarios", scales)
-        return _suite(args, files, report, checked=True)
+    jobs = args.jobs or os.cpu_count() or 1
+    with output_lock(out):
+        _check_out(out, args, "files")
+        result = run_board(board, runs, jobs=jobs)
+        tasks = list(dict.fromkeys(r.task for r in runs))
+        used = [m for m in ("ideal", "sampled", "mujoco") if any(m in r.modes for r in runs)]
+        wall = None if result.interrupted else result.wall_time
+        sub = submission(board, runs, robots, recorded, instances, used, tasks, wall, jobs)
+        files = write_board(out, board, result.rows, sub)
+    if not getattr(args, "quiet", False):
+        print(files["leaderboard.md"].read_text(), end="")
+    print(f"wrote {', '.join(str(p) for p in files.values())} ({result.wall_time:.1f} s)")
+    if result.interrupted:
+        print("mjchain: interrupted: the board is incomplete (interrupted rows)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return EXIT_OK
+
+
+def _check_board(args, board) -> int:
+    """``--check DIR``: exit 0, or a one-line reason and exit 1."""
+    from .studies.board import check_board
+
+    why = check_board(Path(args.check), board, args.holdout)
+    if why is not None:
+        print(f"mjchain: check failed: {why}", file=sys.stderr)
+        return EXIT_ERROR
+    print(f"{args.check}: the board checks (versions, seed, instances, every score)")
+    return EXIT_OK
 
 
 def cmd_claims(args) -> int:
@@ -736,6 +797,36 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--out", default="results/leaderboard", help="default results/leaderboard")
     lb.add_argument(
         "--mode", action="append", choices=MODE_NAMES, help="mode to run (default: all three)"
+    )
+    lb.add_argument(
+        "--instances",
+        type=_count(1),
+        metavar="N",
+        help="instances of each task (default: the file's, 50 for the bundled board)",
+    )
+    seeds = lb.add_mutually_exclusive_group()
+    seeds.add_argument(
+        "--seed", type=_count(0), metavar="S", help="instance seed (default: the file's public one)"
+    )
+    seeds.add_argument(
+        "--holdout",
+        type=_count(0),
+        metavar="SEED",
+        help="draw the instances from this seed and record it as 'holdout' (never committed)",
+    )
+    lb.add_argument(
+        "--task", action="append", metavar="NAME", help="run this task only (repeatable)"
+    )
+    lb.add_argument(
+        "--write-instances",
+        metavar="DIR",
+        help="write each instance as a scenario file DIR/<task>/<controller>/<instance>.yaml "
+        "and stop",
+    )
+    lb.add_argument(
+        "--check",
+        metavar="DIR",
+        help="check the board in DIR (versions, seed, instances, every score) and stop",
     )
     _suite_options(lb)
     lb.set_defaults(func=cmd_leaderboard)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import copy
 import json
 import re
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +23,7 @@ import numpy as np
 
 from ..assets import DEFAULT_ROBOT, bundled_robots, bundled_scenarios
 from ..errors import MjchainError
+from .families import parse_family
 
 __all__ = [
     "ALL_ROBOTS",
@@ -42,6 +43,7 @@ __all__ = [
 LEADERBOARD_FILE = (
     bundled_scenarios("leaderboard") / "leaderboard.yaml"
 )  # wherever mjchain is installed
+DEFAULT_SUCCESS = {"position": 0.25, "heading": 0.1}  # tracks, rad: a task without success:
 ORDER_FILE = "leaderboard.json"  # the tasks and controllers of an expanded leaderboard, in order
 
 
@@ -58,6 +60,37 @@ class Leaderboard:
     path: Path
     tasks: dict[str, dict[str, Any]]
     controllers: dict[str, dict[str, Any]]
+    version: int = 1  # the tasks' version: bumped when a task or its family changes
+    seed: int = 0  # the public instance seed
+    instances: int = 1  # instances per task of the committed board
+    families: dict[str, dict[str, Any]] = field(default_factory=dict)  # task → key → Distribution
+    success: dict[str, dict[str, float]] = field(default_factory=dict)  # task → tolerances
+
+    def tolerances(self, task: str, robot: RobotScale) -> tuple[float, float]:
+        """``(position m, heading rad)`` tolerances of ``task`` on ``robot``: the position
+        tolerance is written in tracks (× the robot's track)."""
+        s = {**DEFAULT_SUCCESS, **self.success.get(task, {})}
+        return s["position"] * robot.track, s["heading"]
+
+    def instance_data(
+        self, task: str, controller: str, seed: int, instance: int, robot: RobotScale
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Instance ``instance`` of ``task`` under ``seed`` with ``controller`` on ``robot``:
+        ``(scenario mapping, drawn values by key)``. Drawn on the task as written, then scaled
+        to the robot (`scale_task`); named ``bench-<task>-<controller>-<instance>`` (and
+        ``-<robot>`` for a robot other than the default)."""
+        from .families import draw, set_key
+
+        drawn = draw(self.families.get(task, {}), seed, task, instance)
+        t = copy.deepcopy(self.tasks[task])
+        for key, value in drawn.items():
+            set_key(t, key, value)
+        board = Leaderboard(self.path, {**self.tasks, task: t}, self.controllers)
+        data = board.scenario_data(task, controller, robot)
+        base = f"bench-{task}-{controller.replace('_', '-')}"
+        data["name"] = data["name"].replace(base, f"{base}-{instance}", 1)
+        data["description"] += f", instance {instance} of seed {seed}"
+        return data, drawn
 
     def with_controllers(self, kinds: list[str]) -> Leaderboard:
         """The leaderboard with a roster column per kind (its default parameters), named by
@@ -77,7 +110,16 @@ class Leaderboard:
                     f"{self.path}, got '{name}' (already a column)"
                 )
             roster[name] = {"description": f"{kind} (its defaults)", "controller": {"kind": kind}}
-        return Leaderboard(self.path, self.tasks, roster)
+        return Leaderboard(
+            self.path,
+            self.tasks,
+            roster,
+            self.version,
+            self.seed,
+            self.instances,
+            self.families,
+            self.success,
+        )
 
     def scenario_data(
         self, task: str, controller: str, robot: RobotScale | None = None
@@ -109,6 +151,8 @@ class Leaderboard:
 
 
 _NAME = re.compile(r"^[a-z0-9_-]{1,60}$")
+_OPTIONAL = {"version": 1, "seed": 0, "instances": 1}  # top-level integers and their minimum
+_SHARED = "shared"  # a top-level mapping of YAML anchors the tasks merge (not read otherwise)
 
 
 def load_leaderboard(path: Path | str = LEADERBOARD_FILE) -> Leaderboard:
@@ -125,9 +169,18 @@ def load_leaderboard(path: Path | str = LEADERBOARD_FILE) -> Leaderboard:
     def fail(field: str, expected: str, got: Any) -> LeaderboardError:
         return LeaderboardError(f"{path}: {field}: expected {expected}, got {got!r}")
 
-    if not isinstance(data, dict) or set(data) != {"tasks", "controllers"}:
+    top = {"tasks", "controllers"}
+    if not isinstance(data, dict) or not top <= set(data) <= top | {*_OPTIONAL, _SHARED}:
         got = sorted(data) if isinstance(data, dict) else type(data).__name__
-        raise fail("(top level)", "a mapping of 'tasks' and 'controllers'", got)
+        raise fail(
+            "(top level)",
+            "a mapping of 'tasks' and 'controllers' (and 'version', 'seed', 'instances', 'shared')",
+            got,
+        )
+    for key, minimum in _OPTIONAL.items():
+        v = data.get(key, minimum)
+        if not isinstance(v, int) or isinstance(v, bool) or v < minimum:
+            raise fail(key, f"an integer >= {minimum}", v)
     for key in ("tasks", "controllers"):
         if not isinstance(data[key], dict) or not data[key]:
             raise fail(key, "a non-empty mapping of names", data[key])
@@ -136,16 +189,41 @@ def load_leaderboard(path: Path | str = LEADERBOARD_FILE) -> Leaderboard:
                 raise fail(key, "names of [a-z0-9_-] (at most 60)", name)
             if not isinstance(value, dict):
                 raise fail(f"{key}.{name}", "a mapping", value)
+    families, success = {}, {}
     for name, task in data["tasks"].items():
         bad = sorted({"name", "controller", "leaderboard", "benchmark"} & set(task))
         if bad:
             raise fail(f"tasks.{name}", "a scenario without name, controller, leaderboard", bad)
+        block = task.pop("success", None)
+        if block is not None:
+            ok = isinstance(block, dict) and set(block) <= set(DEFAULT_SUCCESS)
+            ok = ok and all(
+                isinstance(v, int | float) and not isinstance(v, bool) and v > 0
+                for v in block.values()
+            )
+            if not ok:
+                raise fail(
+                    f"tasks.{name}.success",
+                    "{position: tracks, heading: rad}, positive numbers",
+                    block,
+                )
+            success[name] = dict(block)
+        families[name] = parse_family(task.pop("family", None), task, f"tasks.{name}.family", fail)
     for name, c in data["controllers"].items():
         if not isinstance(c.get("controller"), dict) or "kind" not in c["controller"]:
             raise fail(f"controllers.{name}.controller", "a controller block with kind", c)
         if set(c) - {"description", "controller"}:
             raise fail(f"controllers.{name}", "description and controller", sorted(c))
-    return Leaderboard(path, data["tasks"], data["controllers"])
+    return Leaderboard(
+        path,
+        data["tasks"],
+        data["controllers"],
+        version=data.get("version", 1),
+        seed=data.get("seed", 0),
+        instances=data.get("instances", 1),
+        families=families,
+        success=success,
+    )
 
 
 def write_scenarios(
@@ -232,6 +310,7 @@ class RobotScale:
     top_speed: float
     track: float
     grip: float
+    mass: float = 1.0  # the robot's total mass over the default's (a drawn mujoco.mass's factor)
 
     @property
     def turn(self) -> float:
@@ -239,10 +318,10 @@ class RobotScale:
         return self.speed / self.length
 
 
-def _figures(path: Path) -> tuple[float, float, float, float]:
-    """``(top speed m/s, track m, grip N, wheel friction)`` of the robot model ``path``: the
-    grip is the wheel friction times the normal force of the wheels' contacts at rest (the
-    weight the wheels carry; a caster carries the rest)."""
+def _figures(path: Path) -> tuple[float, float, float, float, float]:
+    """``(top speed m/s, track m, grip N, wheel friction, total mass kg)`` of the robot model
+    ``path``: the grip is the wheel friction times the normal force of the wheels' contacts at
+    rest (the weight the wheels carry; a caster carries the rest)."""
     import mujoco
 
     from ..robot import DiffDriveRobot, extra_wheels, wheel_geom_name
@@ -260,7 +339,8 @@ def _figures(path: Path) -> tuple[float, float, float, float]:
             mujoco.mj_contactForce(m, d, i, force)
             load += float(force[0])
     mu = float(np.mean(r.wheel_friction))
-    return g.wheel_speed_limit * g.wheel_radius, g.track_width, mu * load, mu
+    top = g.wheel_speed_limit * g.wheel_radius
+    return top, g.track_width, mu * load, mu, float(mujoco.mj_getTotalmass(m))
 
 
 def robot_scale(robot: str) -> RobotScale:
@@ -275,13 +355,22 @@ def robot_scale(robot: str) -> RobotScale:
         if bundled.get(path.stem) == path
         else re.sub(r"[^a-z0-9_-]", "-", path.stem.lower())
     )
-    top, track, grip, mu = _figures(path)
+    top, track, grip, mu, mass = _figures(path)
     if name == DEFAULT_ROBOT and bundled.get(name) == path:
         return RobotScale(name, None, 1.0, 1.0, 1.0, 1.0, top, track, grip)
-    top0, track0, grip0, mu0 = _figures(bundled[DEFAULT_ROBOT])
+    top0, track0, grip0, mu0, mass0 = _figures(bundled[DEFAULT_ROBOT])
     model = name if bundled.get(name) == path else str(path.resolve())
     return RobotScale(
-        name, model, top / top0, track / track0, grip / grip0, mu / mu0, top, track, grip
+        name,
+        model,
+        top / top0,
+        track / track0,
+        grip / grip0,
+        mu / mu0,
+        top,
+        track,
+        grip,
+        mass / mass0,
     )
 
 
@@ -358,6 +447,10 @@ def scale_task(task: dict[str, Any], s: RobotScale, where: str) -> dict[str, Any
     mj = t.setdefault("mujoco", {})
     if "model" in mj:
         raise fail("mujoco.model", "a task without a robot of its own", mj["model"])
+    if "friction" in mj:  # a task's own wheel friction: the same fraction of the robot's
+        mj["friction"] = mj["friction"] * s.friction
+    if "mass" in mj:
+        mj["mass"] = mj["mass"] * s.mass
     if "pose_noise" in mj and "position" in mj["pose_noise"]:
         mj["pose_noise"]["position"] = mj["pose_noise"]["position"] * s.length
     mj["model"] = s.model

@@ -1,13 +1,48 @@
 # The leaderboard of `mjchain leaderboard`: each task once (its reference, start, disturbances,
-# duration), the controllers in one roster with their parameters. Every task runs with every
-# controller of the roster (and those `mjchain leaderboard --controller KIND` adds): the
-# scenario `bench-<task>-<controller>` is the task's mapping with `leaderboard: {task,
-# controller}` and the roster entry's `controller:` block (docs/leaderboard.md).
+# duration), the family of instances it is drawn into (`family:`, the distributions of its
+# parameters), its success criteria (`success:`), and the controllers in one roster with their
+# parameters. Every instance of every task runs with every controller of the roster (and those
+# `mjchain leaderboard --controller KIND` adds): the scenario `bench-<task>-<controller>-<i>`
+# is the task's mapping with the instance's drawn values, `leaderboard: {task, controller}`
+# and the roster entry's `controller:` block (docs/leaderboard.md).
+version: 2      # the tasks' version: bumped when a task, its family or its criteria change
+seed: 2026      # the public instance seed (`--seed`; `--holdout SEED` draws other instances)
+instances: 50   # instances per task of the committed board (`--instances`)
+
+# YAML anchors the tasks merge (`<<: *name`; not read otherwise): what every task's family
+# shares, the start (±0.25 m, π/4 ± π/4) and, in the mujoco mode, the wheel friction (±20 %),
+# the mass (±10 % of 9 kg), a latency of 0–2 ticks, pose noise (std up to 3 mm and 3 mrad)
+# and its seed; and the nominal mujoco values the family draws
+shared:
+  start_family: &start_family
+    robot.start.x: {uniform: [-1.25, -0.75]}  # m
+    robot.start.y: {uniform: [-1.25, -0.75]}  # m
+    robot.start.theta: {uniform: [0.0, 1.5707963267948966]}  # rad
+  mujoco_family: &mujoco_family
+    mujoco.friction: {uniform: [0.8, 1.2]}
+    mujoco.mass: {uniform: [8.1, 9.9]}  # kg
+    mujoco.latency_ticks: {integers: [0, 2]}
+    mujoco.pose_noise.position: {uniform: [0.0, 0.003]}  # m
+    mujoco.pose_noise.heading: {uniform: [0.0, 0.003]}  # rad
+    seed: {integers: [0, 2147483647]}
+  mujoco: &mujoco
+    friction: 1.0
+    mass: 9.0  # kg
+    latency_ticks: 0
+    pose_noise: {position: 0.0, heading: 0.0}
+
 tasks:
   circle:
     description: the paper's circle (vr = 1 m/s, R = 1 m)
     duration: 30.0  # s
     control_rate: 100.0  # Hz
+    seed: 0
+    mujoco: *mujoco
+    family:
+      <<: [*start_family, *mujoco_family]
+      reference.speed: {uniform: [0.7, 1.0]}  # m/s
+      reference.radius: {uniform: [0.8, 1.25], either_sign: true}  # m, either direction
+    success: {position: 0.25, heading: 0.1}  # tracks, rad
     robot:
       start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}  # (−1 m, −1 m, π/4), the paper's
     reference:
@@ -22,6 +57,13 @@ tasks:
     description: the paper's point stabilization
     duration: 30.0  # s
     control_rate: 100.0  # Hz
+    seed: 0
+    mujoco: *mujoco
+    family:
+      <<: [*start_family, *mujoco_family]
+      robot.start.theta: {uniform: [-0.7853981633974483, 2.356194490192345]}  # π/4 ± π/2
+      reference.start.theta: {uniform: [-1.0471975511965976, 0.0]}  # the goal's heading
+    success: {position: 0.1, heading: 0.1}  # tracks, rad
     robot:
       start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}  # (−1 m, −1 m, π/4), the paper's
     reference:
@@ -34,6 +76,14 @@ tasks:
     description: stop-and-go (line, stop, arc, turn in place, backward line, then hold from 28 s)
     duration: 40.0  # s
     control_rate: 100.0  # Hz
+    seed: 0
+    mujoco: *mujoco
+    family:
+      <<: [*start_family, *mujoco_family]
+      reference.segments.0.speed: {uniform: [0.4, 0.6]}  # m/s
+      reference.segments.2.radius: {uniform: [0.8, 1.25], either_sign: true}  # m
+      reference.segments.3.rate: {uniform: [0.4, 0.6], either_sign: true}  # rad/s
+    success: {position: 0.1, heading: 0.1}  # tracks, rad
     robot:
       start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}  # (−1 m, −1 m, π/4), the paper's
     reference:
@@ -52,6 +102,15 @@ tasks:
     description: a lateral kidnap of 0.2 m at 30 s on the paper's line
     duration: 45.0  # s
     control_rate: 100.0  # Hz
+    seed: 0
+    mujoco: *mujoco
+    family:
+      <<: [*start_family, *mujoco_family]
+      reference.speed: {uniform: [0.7, 1.0]}  # m/s
+      disturbances.0.at: {uniform: [25.0, 35.0]}  # s
+      disturbances.0.dx: {uniform: [0.05, 0.15], either_sign: true}  # m
+      disturbances.0.dy: {uniform: [0.1, 0.2], either_sign: true}  # m
+    success: {position: 0.25, heading: 0.1}  # tracks, rad (at the end: 10–20 s after it)
     robot:
       start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}  # (−1 m, −1 m, π/4), the paper's
     reference:
@@ -67,6 +126,18 @@ tasks:
     description: an 80 N, 0.2 s lateral push at 20 s on the paper's circle (mujoco only)
     duration: 30.0  # s
     control_rate: 100.0  # Hz
+    modes: [mujoco]
+    seed: 0
+    mujoco: *mujoco
+    family:
+      <<: [*start_family, *mujoco_family]
+      reference.speed: {uniform: [0.7, 1.0]}  # m/s
+      reference.radius: {uniform: [0.8, 1.25], either_sign: true}  # m
+      disturbances.0.at: {uniform: [18.0, 22.0]}  # s
+      disturbances.0.duration: {uniform: [0.15, 0.25]}  # s
+      disturbances.0.force.x: {uniform: [0.0, 40.0], either_sign: true}  # N
+      disturbances.0.force.y: {uniform: [60.0, 100.0], either_sign: true}  # N
+    success: {position: 0.25, heading: 0.1}  # tracks, rad
     robot:
       start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}  # (−1 m, −1 m, π/4), the paper's
     reference:
@@ -89,6 +160,17 @@ tasks:
     description: a slip patch (wheel friction 0.2 from 10 to 14 s) on the paper's circle (mujoco only)
     duration: 30.0  # s
     control_rate: 100.0  # Hz
+    modes: [mujoco]
+    seed: 0
+    mujoco: *mujoco
+    family:
+      <<: [*start_family, *mujoco_family]
+      reference.speed: {uniform: [0.7, 1.0]}  # m/s
+      reference.radius: {uniform: [0.8, 1.25], either_sign: true}  # m
+      disturbances.0.start: {uniform: [8.0, 12.0]}  # s
+      disturbances.0.end: {uniform: [13.0, 16.0]}  # s
+      disturbances.0.friction: {uniform: [0.1, 0.3]}
+    success: {position: 0.25, heading: 0.1}  # tracks, rad
     robot:
       start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}  # (−1 m, −1 m, π/4), the paper's
     reference:
