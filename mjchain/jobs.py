@@ -329,6 +329,7 @@ class Chunk:
     mode: str
     items: list[Any]
     runs: list[tuple[Any, int]]
+    batched: bool = True  # False: single runs (`plan_chunks`' min_batch)
 
     def payload(self) -> list[tuple[Any, int]]:
         return self.runs
@@ -338,16 +339,20 @@ class Chunk:
         """A chunk of one single run (ideal, or what no batched engine implements)."""
         from .batch import not_batched
 
-        return not_batched(self.runs[0][0], self.mode) is not None
+        return not self.batched or not_batched(self.runs[0][0], self.mode) is not None
 
 
 def plan_chunks(
-    entries: Iterable[tuple[Any, str, Any, int]], chunk_runs: Mapping[str, int] | None = None
+    entries: Iterable[tuple[Any, str, Any, int]],
+    chunk_runs: Mapping[str, int] | None = None,
+    min_batch: int = 1,
 ) -> list[Chunk]:
     """``entries`` (``(item, mode, scenario, seed)``) grouped into chunks: the runs a batched
     engine takes (`mjchain.batch.not_batched`) by mode and `mjchain.batch.batch_key`, at most
-    ``chunk_runs[mode]`` (`CHUNK_RUNS`) a chunk, in the order first met; every other run a
-    chunk of its own."""
+    ``chunk_runs[mode]`` (`CHUNK_RUNS`) a chunk, in the order first met; every other run, and
+    every run of a key fewer than ``min_batch`` runs share, a chunk of its own (a single run:
+    a batch pays its per-tick Python once per controller class, which a few runs do not
+    amortise)."""
     from .batch import batch_key, not_batched
 
     sizes = chunk_runs or CHUNK_RUNS
@@ -360,10 +365,11 @@ def plan_chunks(
         groups.setdefault(key, []).append((item, scenario, seed))
     chunks: list[Chunk] = []
     for (mode, key), members in groups.items():
-        size = 1 if key.startswith("single ") else sizes[mode]
+        batched = not key.startswith("single ") and len(members) >= min_batch
+        size = sizes[mode] if batched else 1
         for i in range(0, len(members), size):
             part = members[i : i + size]
-            chunks.append(Chunk(mode, [m[0] for m in part], [(m[1], m[2]) for m in part]))
+            chunks.append(Chunk(mode, [m[0] for m in part], [(m[1], m[2]) for m in part], batched))
     return chunks
 
 
@@ -379,13 +385,13 @@ def with_seed(scenario, seed: int):
     return Scenario.from_data(data, scenario.path, str(scenario.path))
 
 
-def run_chunk(mode: str, runs: list[tuple[Any, int]], nthread: int = 1):
-    """Run one chunk (runs of one batch key, or one single run): the outcomes (``status``,
-    ``end_time``, ``message`` and `mjchain.summary.FLAT_FIGURES`) and the chunk's own wall
-    time (s). Picklable: what a process or a Dask worker executes."""
+def run_chunk(mode: str, runs: list[tuple[Any, int]], nthread: int = 1, single: bool = False):
+    """Run one chunk (runs of one batch key, or, ``single`` or not batched, single runs): the
+    outcomes (``status``, ``end_time``, ``message`` and `mjchain.summary.FLAT_FIGURES`) and
+    the chunk's own wall time (s). Picklable: what a process or a Dask worker executes."""
     from .batch import not_batched, run_batch
 
-    if any(not_batched(s, mode) for s, _ in runs):
+    if single or any(not_batched(s, mode) for s, _ in runs):
         return _run_single(mode, runs)
     return run_batch(mode, runs, nthread=nthread)
 
@@ -457,6 +463,6 @@ def run_chunks(
         if value is not None:  # (None: not started)
             record(chunk, *value)
 
-    single = [(c, run_chunk, (c.mode, c.payload())) for c in chunks if c.single]
+    single = [(c, run_chunk, (c.mode, c.payload(), 1, True)) for c in chunks if c.single]
     if single and stop.received is None:
         run_pool(single, done, jobs=jobs, stop=stop, progress=bar)

@@ -10,8 +10,8 @@
   a controller's task scores), each group resampled on its own, in order, from one generator.
 - `spread`: median, 5 % and 95 % of the finite values.
 - `paired_p`: the two-sided Wilcoxon signed-rank p-value (`scipy.stats.wilcoxon`, zero
-  differences dropped) of two controllers' scores on the *same* instances; 1 when every
-  difference is 0.
+  differences dropped, the normal approximation with its tie correction: deterministic and
+  fast) of two controllers' scores on the *same* instances; 1 when every difference is 0.
 - `ranks`: 1 + the number of others with a larger mean that the paired test separates at
   ``alpha`` (5 %): two controllers not separated share their rank, so ranks may tie.
 """
@@ -106,7 +106,7 @@ def paired_p(a: Sequence[float], b: Sequence[float]) -> float:
         raise ValueError(f"paired samples of equal length, got {x.size} and {y.size}")
     if not np.any(x != y):
         return 1.0
-    return float(wilcoxon(x, y, zero_method="wilcox").pvalue)
+    return float(wilcoxon(x, y, zero_method="wilcox", method="approx").pvalue)
 
 
 def ranks(

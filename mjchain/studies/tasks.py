@@ -87,6 +87,9 @@ class Leaderboard:
             set_key(t, key, value)
         board = Leaderboard(self.path, {**self.tasks, task: t}, self.controllers)
         data = board.scenario_data(task, controller, robot)
+        # an ordinary scenario: its cell is instances.csv's row (and runs of one instance
+        # with different controllers share a batch key)
+        del data["leaderboard"]
         base = f"bench-{task}-{controller.replace('_', '-')}"
         data["name"] = data["name"].replace(base, f"{base}-{instance}", 1)
         data["description"] += f", instance {instance} of seed {seed}"
