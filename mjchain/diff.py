@@ -16,6 +16,11 @@ Two sets of tolerances (docs/reproducibility.md gives the measurements behind th
   MuJoCo, numpy or scipy is upgraded: the science tests' 0.5 s for onsets and end times,
   relative 1e-6 for the rest), or as given (``--time-tol``, ``--rtol``, ``--atol``).
 
+A leaderboard board (``submission.json`` and ``instances.csv``, `mjchain.studies.board`) is
+compared row by row (each robot/task/controller/instance a scenario, its ``success`` and
+``score`` figures too) with another board only, and only when both record the same score
+version: scores of different versions are refused (`ResultsError`).
+
 A mode's ``status`` and whether an onset exists must agree under both. Wall times, messages and
 the mode's ``info`` (paths, warnings) are not figures and are not compared.
 """
@@ -331,10 +336,74 @@ def summary_paths(folder: Path) -> list[Path]:
     return summaries
 
 
+BOARD_FILES = (
+    "submission.json",
+    "instances.csv",
+)  # a leaderboard board's (`mjchain.studies.board`)
+
+
+def is_board(folder: Path) -> bool:
+    """Whether ``folder`` is a leaderboard board (its files, no run folders)."""
+    return all((folder / f).is_file() for f in BOARD_FILES)
+
+
+def score_version(folder: Path) -> Any:
+    """A board's score version (from its ``submission.json``)."""
+    sub = _read_json(folder / "submission.json", "a board's submission (submission.json)")
+    try:
+        return sub["benchmark"]["score_version"]
+    except (KeyError, TypeError):
+        raise ResultsError(
+            f"{folder}/submission.json: expected benchmark.score_version, got none"
+        ) from None
+
+
+def _cell(v: str) -> Any:
+    if v == "":
+        return None
+    if v in ("true", "false"):
+        return v == "true"
+    try:
+        return int(v)
+    except ValueError:
+        pass
+    try:
+        return float(v)
+    except ValueError:
+        return v
+
+
+def _load_board(folder: Path):
+    """`_load` of a leaderboard board: one "scenario" per robot/task/controller/instance, its
+    figures (``success`` and ``score`` among them) per mode from ``instances.csv``; the ideal
+    mode's tolerances those of the solver's defaults."""
+    import csv
+
+    from .schema import IdealSpec
+
+    sub = _read_json(folder / "submission.json", "a board's submission (submission.json)")
+    versions = sub.get("versions", {}) if isinstance(sub, dict) else {}
+    ideal = IdealSpec()
+    runs: dict[tuple[str, str], dict] = {}
+    meta: dict[str, dict] = {}
+    with open(folder / "instances.csv", newline="", encoding="utf-8") as f:
+        for r in csv.DictReader(f):
+            name = f"{r['robot']}/{r['task']}/{r['controller']}/{r['instance']}"
+            m = meta.setdefault(
+                name, {"status": {}, "rtol": ideal.rtol, "atol": ideal.atol, "period": 0.01}
+            )
+            m["status"][r["mode"]] = r["status"]
+            skip = {"task", "controller", "mode", "robot", "instance", "message"}
+            runs[(name, r["mode"])] = {k: _cell(v) for k, v in r.items() if k not in skip}
+    return versions, runs, meta
+
+
 def _load(folder: Path | str):
     """`load_folder`, and per scenario what its tolerances depend on: ``{name: {"status":
     {mode: status}, "rtol", "atol", "period"}}``."""
     folder = Path(folder)
+    if is_board(folder) and not any(folder.glob("runs/*/summary.json")):
+        return _load_board(folder)
     summaries = summary_paths(folder)
     versions_path = folder / "versions.json"
     versions: dict[str, str] = {}
@@ -402,6 +471,19 @@ def diff_folders(
 ) -> Diff:
     """Compare results folder ``b`` against ``a`` (tolerances: `default_tolerances` of their
     versions unless given)."""
+    boards = [is_board(Path(f)) for f in (a, b)]
+    if any(boards):
+        if not all(boards):
+            raise ResultsError(
+                f"{a if not boards[0] else b}: expected a leaderboard board (submission.json, "
+                "instances.csv) like the other folder, got a results folder"
+            )
+        va, vb = score_version(Path(a)), score_version(Path(b))
+        if va != vb:
+            raise ResultsError(
+                f"{a} has score version {va}, {b} score version {vb}: scores of different "
+                "versions are not compared"
+            )
     versions_a, runs_a, meta_a = _load(a)
     versions_b, runs_b, meta_b = _load(b)
     tol = tolerances or default_tolerances(versions_a, versions_b)

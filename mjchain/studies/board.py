@@ -112,7 +112,8 @@ def board_runs(
                     s = Scenario.from_data(data, board.path, label)
                     own = s.spec.modes or MODE_ORDER
                     ms = tuple(m for m in MODE_ORDER if m in own and (not modes or m in modes))
-                    out.append(BoardRun(robot, task, c, i, s, data, ms))
+                    if ms:  # (a mujoco-only task under --mode sampled: nothing to run)
+                        out.append(BoardRun(robot, task, c, i, s, data, ms))
     return out
 
 
