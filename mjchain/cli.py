@@ -364,8 +364,8 @@ def _board(args, board, robots) -> int:
     seed, recorded = _board_seed(args, board)
     instances = board.instances if args.instances is None else args.instances
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else None
-    runs = board_runs(board, robots, seed, instances, args.task, modes)
     if args.write_instances:
+        runs = board_runs(board, robots, seed, instances, args.task, modes)
         files = write_instances(runs, Path(args.write_instances))
         print(f"wrote {len(files)} scenario file(s) under {args.write_instances}")
         return EXIT_OK
@@ -378,6 +378,7 @@ def _board(args, board, robots) -> int:
     jobs = args.jobs or os.cpu_count() or 1
     with output_lock(out):
         _check_out(out, args, "files")
+        runs = board_runs(board, robots, seed, instances, args.task, modes)
         result = run_board(board, runs, jobs=jobs)
         tasks = list(dict.fromkeys(r.task for r in runs))
         used = [m for m in ("ideal", "sampled", "mujoco") if any(m in r.modes for r in runs)]

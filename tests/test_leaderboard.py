@@ -8,6 +8,8 @@ from pathlib import Path
 
 # mjchain.suite imported under the session's capture: its progress stream, bound at import,
 # must outlive each test's capsys
+import pytest
+
 import mjchain.suite  # noqa: F401
 from mjchain.cli import main
 from mjchain.studies.leaderboard import COLUMNS
@@ -261,14 +263,16 @@ def test_scaling_refuses_a_task_with_its_own_robot(tmp_path):
 
 
 def test_leaderboard_robot_all(tmp_path, capsys):
-    """``--robot all``: every bundled robot's rows, the robot column and the robots named in
-    the table; the default robot's runs keep their names and figures."""
+    """``--robot all``: every bundled robot's rows with the same instances, scaled to each
+    robot (its drawn start in units of its track), and the robots' sections in the table."""
     board = tmp_path / "board.yaml"
     board.write_text(
+        "instances: 2\n"
         "tasks:\n  circle:\n    duration: 3.0\n    control_rate: 100.0\n"
         "    robot: {start: {x: -1.0, y: -1.0, theta: 0.7853981633974483}}\n"
         "    reference: {kind: circle, start: {x: 0.0, y: 0.0, theta: -0.5235987755982988}, "
         "speed: 1.0, radius: 1.0}\n"
+        "    family: {robot.start.x: {uniform: [-1.2, -0.8]}}\n"
         "controllers:\n  kanayama: {controller: {kind: kanayama}}\n"
         "  polar: {controller: {kind: polar}}\n"
     )
@@ -276,28 +280,29 @@ def test_leaderboard_robot_all(tmp_path, capsys):
     args = ["leaderboard", "--file", str(board), "--out", str(out), "--robot", "all"]
     assert main([*args, "--mode", "sampled", "--jobs", "1"]) == 0
     capsys.readouterr()
-    with open(out / "leaderboard.csv", newline="") as f:
+    with open(out / "instances.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert list(rows[0])[:3] == ["robot", "task", "controller"]
-    assert [(r["robot"], r["controller"]) for r in rows] == [
-        (robot, c) for robot in ("diffdrive", "burger", "husky") for c in ("kanayama", "polar")
+    assert [(r["robot"], r["instance"], r["controller"]) for r in rows] == [
+        (robot, i, c)
+        for robot in ("diffdrive", "burger", "husky")
+        for i in ("0", "1")
+        for c in ("kanayama", "polar")
     ]
-    assert {r["scenario"] for r in rows if r["robot"] == "diffdrive"} == {
-        "bench-circle-kanayama",
-        "bench-circle-polar",
-    }
-    assert {r["scenario"] for r in rows if r["robot"] == "husky"} == {
-        "bench-circle-kanayama-husky",
-        "bench-circle-polar-husky",
-    }
+    x = {(r["robot"], r["instance"]): float(r["robot.start.x"]) for r in rows}
+    for i in ("0", "1"):
+        assert -1.2 <= x["diffdrive", i] < -0.8
+        assert x["husky", i] == pytest.approx(x["diffdrive", i] * 0.555 / 0.33, rel=1e-12)
+    # the position tolerance in units of each robot's track
+    tol = {r["robot"]: float(r["position_tolerance"]) for r in rows}
+    assert tol == pytest.approx({"diffdrive": 0.0825, "burger": 0.04, "husky": 0.13875})
     md = (out / "leaderboard.md").read_text()
     assert "## burger: sampled" in md and "## husky: sampled" in md
-    assert "`diffdrive` (the default robot: the tasks as written)" in md
-    assert "`husky` (top speed 1 m/s, track 0.555 m: speeds × 0.5698, lengths × 1.682" in md
-    for name in ("task-circle.png", "task-circle-burger.png", "task-circle-husky.png"):
-        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the saturated ticks differ (each robot's own limit), the kinematic tracking is similar
-    sat = {r["robot"]: int(r["over_limit_ticks"]) for r in rows if r["controller"] == "kanayama"}
+    sat = {
+        r["robot"]: int(r["over_limit_ticks"])
+        for r in rows
+        if r["controller"] == "kanayama" and r["instance"] == "0"
+    }
     assert sat["diffdrive"] < sat["burger"] and sat["diffdrive"] < sat["husky"]
 
 

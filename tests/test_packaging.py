@@ -157,8 +157,8 @@ def test_the_wheel_ships_the_robot_and_runs_it_from_any_folder(tmp_path):
     modules = json.loads(proc.stdout.splitlines()[-1])
     assert "mjchain.studies.leaderboard" in modules
     assert all(f.startswith(str(site)) for f in modules.values()), modules
-    rows = (work / "lb" / "leaderboard.csv").read_text().splitlines()
-    assert rows[1].startswith("husky,circle,kanayama,sampled,bench-circle-kanayama-husky,ok,")
+    rows = (work / "lb" / "instances.csv").read_text().splitlines()
+    assert rows[1].startswith("circle,kanayama,sampled,husky,0,0,ok,")
 
 
 def test_schema_and_validate_import_neither_mujoco_nor_mcap():

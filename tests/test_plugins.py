@@ -302,16 +302,16 @@ def test_leaderboard_controller_ranks_it_on_every_task(installed, tmp_path):
     args += ["--mode", "sampled", "--jobs", "1", "--controller", ENTRY]
     _run(*args, check=True)
     md = (tmp_path / "lb" / "leaderboard.md").read_text()
-    assert f"| task | kanayama | practical | {ENTRY} |" in md
-    with open(tmp_path / "lb" / "leaderboard.csv", newline="") as f:
+    for section in ("### overall", "### line: a line", "### kidnap: a kidnap on the line"):
+        table = md.split(section)[1].split("###")[0]
+        assert f"| {ENTRY} |" in table and "| kanayama |" in table and "| practical |" in table
+    with open(tmp_path / "lb" / "instances.csv", newline="") as f:
         rows = {(r["task"], r["controller"]): r for r in csv.DictReader(f)}
     for task in ("line", "kidnap"):
         r = rows[(task, ENTRY)]
         assert r["status"] == "ok" and float(r["final_position_error"]) < 0.2
-        assert r["scenario"] == f"bench-{task}-regulated-pure-pursuit"
-        line = next(x for x in md.split("### onset")[1].splitlines() if x.startswith(f"| {task}"))
-        assert line.rstrip().endswith("| n/a |")  # no oscillator rate: not ranked on onsets
-    assert rows[("kidnap", ENTRY)]["disturbances"]
+        assert 0.0 <= float(r["score"]) <= 1.0
+        assert r["peaking_onset"] == ""  # no oscillator rate: no onset
     # a kind already in the roster, or one that is not registered: exit 2, nothing run
     for kind in ("kanayama", "no_such_law"):
         p = _run(*args[:-1], kind, "--force")

@@ -21,7 +21,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import LOCKED, NUMERICAL, PAPER, ROOT, exact, leaderboard_scenario
+from conftest import LOCKED, NUMERICAL, PAPER, ROOT, exact
 
 from mjchain.diff import Reproduction, diff_folders
 from mjchain.runner import run_scenario
@@ -34,10 +34,9 @@ SUBSET = ("fig1-line-kexp", "fig4-circle-practical", "point-practical")
 # two of the peaking study's 90 s runs (the sampled loop's and the noisy MuJoCo one's onsets
 # are the README's headline figures)
 PEAKING_RUNS = (("circle-dynamics", "sampled"), ("circle-full", "mujoco"))
-# the leaderboard's disturbance rows the README shows: a baseline through a kidnap (all three
-# modes) and a push (mujoco), and the universal law peaking at the kidnap (its ideal run ends
-# at the solver's work bound)
-LEADERBOARD_RUNS = ("kidnap/switching", "push/switching", "kidnap/k_exponential")
+# instance 0 of the leaderboard's disturbance cells: a baseline through a kidnap (all three
+# modes) and a push (mujoco), and the universal law through the kidnap
+LEADERBOARD_RUNS = (("kidnap", "switching"), ("push", "switching"), ("kidnap", "k_exponential"))
 
 
 def _restrict(summary: dict, modes) -> dict:
@@ -65,7 +64,10 @@ def _diff(tmp_path, pairs) -> None:
 
 @pytest.mark.parametrize("folder", ["paper", "peaking", "leaderboard"])
 def test_committed_results_were_made_with_the_locked_versions(folder):
-    made = json.loads((ROOT / "results" / folder / "versions.json").read_text())
+    if folder == "leaderboard":  # a board: its versions are in its submission
+        made = json.loads((ROOT / "results" / folder / "submission.json").read_text())["versions"]
+    else:
+        made = json.loads((ROOT / "results" / folder / "versions.json").read_text())
     for lib in NUMERICAL:
         assert made[lib] == LOCKED[lib], (
             f"results/{folder} was made with {lib} {made[lib]}, constraints.txt locks "
@@ -97,14 +99,36 @@ def test_rerun_matches_committed_peaking_study(tmp_path, name, mode):
 
 @exact
 def test_rerun_matches_committed_leaderboard(tmp_path):
-    """Three runs of results/leaderboard, every figure; the kidnapped K-exponential run's ideal
-    mode ends ``stalled``, so only its status, onsets and end time are compared."""
-    pairs = []
-    for task_controller in LEADERBOARD_RUNS:
-        s = leaderboard_scenario(*task_controller.split("/"))
-        pairs.append((LEADERBOARD / "runs" / s.name / "summary.json", run_scenario(s).summary))
-    d = _diff(tmp_path, pairs)
-    assert d.compared > 300 and d.not_compared > 0
+    """Instance 0 of three cells of results/leaderboard rerun: every figure of their rows, as
+    two boards diffed (`mjchain diff`'s reproduction tolerances; an ideal run that ends at the
+    solver's work bound by its status, onsets and end time)."""
+    import shutil
+
+    from mjchain.studies.board import board_runs, read_instances, run_board
+    from mjchain.studies.rankings import csv_text
+    from mjchain.studies.tasks import load_leaderboard, robot_scales
+
+    board = load_leaderboard()
+    runs = [
+        r
+        for r in board_runs(board, robot_scales(None), board.seed, 1, ["kidnap", "push"])
+        if (r.task, r.controller) in LEADERBOARD_RUNS
+    ]
+    rerun = run_board(board, runs, jobs=1, progress=False).rows
+    keys = {(r["task"], r["controller"], r["mode"], str(r["instance"])) for r in rerun}
+    committed = [
+        r
+        for r in read_instances(LEADERBOARD / "instances.csv")
+        if (r["task"], r["controller"], r["mode"], r["instance"]) in keys
+    ]
+    columns = list(committed[0])
+    for side, rows in (("a", committed), ("b", rerun)):
+        (tmp_path / side).mkdir()
+        shutil.copy(LEADERBOARD / "submission.json", tmp_path / side / "submission.json")
+        (tmp_path / side / "instances.csv").write_text(csv_text(columns, rows))
+    assert len(committed) == len(rerun) == 5
+    d = diff_folders(tmp_path / "a", tmp_path / "b", Reproduction())
+    assert d.compared > 100 and d.agree, d.report()
 
 
 def _above_baseline() -> list[str]:
