@@ -2,8 +2,12 @@
 (package data, `mjchain.assets.bundled_scenarios`) or from files given explicitly, in any
 folder (nothing is found relative to a checkout or the working folder).
 
-* `mjchain.studies.leaderboard`: the leaderboard (tasks once, the roster), its expansion per
-  robot and its leaderboard (``mjchain leaderboard``);
+* `mjchain.studies.tasks`: the leaderboard's file (tasks once, their families and criteria,
+  the roster) and its scaling per robot; `mjchain.studies.families`: the draws of a task's
+  instances from a seed; `mjchain.studies.board`: the board over those instances, its files
+  and its check, `mjchain.studies.rankings` its statistics table (``mjchain leaderboard``);
+  `mjchain.studies.leaderboard`: the single-run tables of a folder of scenario files with
+  ``leaderboard:`` blocks (``mjchain leaderboard --scenarios DIR``);
 * `mjchain.studies.peaking`: the peaking ablation and k1 sweep (``mjchain peaking``);
 * `mjchain.studies.claims`: the paper's claims checked from a paper suite's logs
   (``mjchain claims``);

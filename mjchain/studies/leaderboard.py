@@ -1,19 +1,17 @@
-"""The leaderboard: tasks × controllers (one table per mode, one figure per task).
+"""The single-run leaderboard tables: tasks × controllers (one table per mode, one figure per
+task) of a folder of complete scenario files with ``leaderboard:`` blocks
+(``mjchain leaderboard --scenarios DIR``), run as a suite (`mjchain.suite`).
 
-The leaderboard is one file, ``scenarios/leaderboard/leaderboard.yaml`` (`LEADERBOARD_FILE`):
-each task once (a scenario without its controller) and the controllers in one roster with their
-parameters (`load_leaderboard`). ``mjchain leaderboard`` expands it (and the controllers
-``--controller KIND`` adds, with their defaults) into one scenario per task × controller,
-``bench-<task>-<controller>`` with a ``leaderboard: {task, controller}`` block
-(`write_scenarios`, into ``OUT/scenarios/``), runs them as a suite (`mjchain.suite`), and then
 `write_leaderboard` reads the run folders' ``summary.json`` (whose figures every run gets:
 `mjchain.summary.run_figures`) and logs and writes ``leaderboard.md``, ``leaderboard.csv``
-and ``task-<task>.png``. A folder of complete scenario files with ``leaderboard:`` blocks
-(``--scenarios DIR``) is a leaderboard too. (The run names keep their ``bench-`` prefix and a
-run's ``summary.json`` its ``benchmark`` entry: they name the runs and the summary format.)
+and ``task-<task>.png``; `write_scenarios` expands a leaderboard file into such a folder
+(one scenario per task × controller, its nominal task). The run names keep their ``bench-``
+prefix and a run's ``summary.json`` its ``benchmark`` entry: they name the runs and the
+summary format.
 
-This module makes the tables and figures; the file, its expansion and the robot scaling are
-`mjchain.studies.tasks` (re-exported here).
+The leaderboard over task families (``mjchain leaderboard``: instances drawn from a seed,
+scored, with intervals) is `mjchain.studies.board`; the file, its expansion and the robot
+scaling are `mjchain.studies.tasks` (re-exported here).
 """
 
 from __future__ import annotations
