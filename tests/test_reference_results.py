@@ -126,7 +126,7 @@ def test_rerun_matches_committed_leaderboard(tmp_path):
         (tmp_path / side).mkdir()
         shutil.copy(LEADERBOARD / "submission.json", tmp_path / side / "submission.json")
         (tmp_path / side / "instances.csv").write_text(csv_text(columns, rows))
-    assert len(committed) == len(rerun) == 5
+    assert len(committed) == len(rerun) == 7  # kidnap: 3 modes each; push: mujoco
     d = diff_folders(tmp_path / "a", tmp_path / "b", Reproduction())
     assert d.compared > 100 and d.agree, d.report()
 

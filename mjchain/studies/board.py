@@ -340,6 +340,7 @@ def check_board(folder: Path, board: Leaderboard, holdout: int | None = None) ->
     or ``holdout``); that every row's drawn values are those its seed draws and that the rows
     are every instance of every cell; that every row's tolerances, ``success`` and ``score``
     recompute from it; that ``scores.csv`` recomputes from ``instances.csv``."""
+    from ..outputs import csv_cell
     from .tasks import robot_scale
 
     try:
@@ -391,7 +392,7 @@ def check_board(folder: Path, board: Leaderboard, holdout: int | None = None) ->
         ticks = round(data["duration"] * data["control_rate"])
         expected.update(position_tolerance=pos, heading_tolerance=head, ticks=ticks)
         for key, value in expected.items():
-            if r.get(key) != str(value):
+            if r.get(key) != str(csv_cell(value)):
                 return f"{where}: {key} is {r.get(key)!r}, the seed draws {value!r}"
         if r["success"] != str(run_success(r)).lower():
             return f"{where}: success {r['success']!r} does not recompute from the row"
