@@ -599,13 +599,20 @@ def test_the_removed_names_are_errors(tmp_path):
     record(REMOVED, "mjchain.RunData", not hasattr(mjchain, "RunData"))
 
 
-def test_diff_reads_the_committed_older_summaries():
-    """The summaries of results/leaderboard (made before 0.3.0; the cell under ``benchmark``)
-    are read by ``mjchain diff`` as before: a folder agrees with itself."""
+def test_diff_reads_the_committed_older_summaries(tmp_path):
+    """A summary made before 0.3.0 (the leaderboard cell under ``benchmark``, as the single-run
+    results/leaderboard had them) is read by ``mjchain diff`` as before: a folder agrees with
+    itself."""
+    import shutil
+
     from mjchain.diff import diff_folders
 
-    folder = ROOT / "results" / "leaderboard"
-    first = next((folder / "runs").glob("*/summary.json"))
-    assert "benchmark" in json.loads(first.read_text())
+    folder = tmp_path / "old"
+    run = ROOT / "results" / "paper" / "runs" / "paper-fig2-circle-kexp"
+    shutil.copytree(run, folder / "runs" / run.name, ignore=shutil.ignore_patterns("*.mcap"))
+    first = folder / "runs" / run.name / "summary.json"
+    data = json.loads(first.read_text())
+    data["benchmark"] = {"task": "circle", "controller": "k_exponential"}
+    first.write_text(json.dumps(data))
     result = diff_folders(folder, folder)
     record(REMOVED, "diff of a 0.2.0 folder", result.agree)

@@ -130,44 +130,42 @@ def test_every_committed_folder_makes_a_page(folder, kind, tmp_path):
     assert kind in page.title
 
 
-def test_the_committed_leaderboard_ranks_by_final_error_with_ties(tmp_path):
+def test_the_committed_leaderboard_shows_its_scores_intervals_and_tied_ranks(tmp_path):
+    """The committed board over task families (results/leaderboard: scores.csv)."""
     page = parse(make_report(RESULTS / "leaderboard", tmp_path / "lb.html"))
-    board = page.tables["board"]
-    rows = {
-        (r[0][0], r[1][0], r[2][0]): r for r in board["rows"]
-    }  # (task, controller, mode) -> cells
-    i_rank = board["headers"].index("rank by final error")
-    i_err = board["headers"].index("final error (m)")
-    # circle, mujoco (leaderboard.csv): kanayama and switching 0.00598 m each (tied first),
-    # k_exponential 0.0584 (third), practical 0.47, polar 1.46
-    assert rows["circle", "kanayama", "mujoco"][i_rank][0] == "1 (tie)"
-    assert rows["circle", "switching", "mujoco"][i_rank][0] == "1 (tie)"
-    assert rows["circle", "k_exponential", "mujoco"][i_rank][0] == "3"
-    assert rows["circle", "polar", "mujoco"][i_rank][0] == "5"
-    assert float(rows["circle", "kanayama", "mujoco"][i_err][1]) == pytest.approx(
-        0.005979, rel=1e-3
-    )
-    # a run that did not end ok is not ranked: the ideal kidnap of k_exponential stalled
-    assert rows["kidnap", "k_exponential", "ideal"][i_rank] == ("not ranked", "")
-    assert len(board["rows"]) == 6 * 5 * 3  # every task × controller × mode
-    # each task's section: its strip figure and its committed picture
-    assert page.svgs == 6
-    assert len([a for a in page.alts if a.startswith("stop-and-go:")]) == 1
+    cells = {(r[0][0], r[1][0], r[2][0]): r for r in page.tables["board"]["rows"]}
+    # circle, mujoco: kanayama and switching identical (tied first), k_exponential third
+    assert cells["circle", "kanayama", "mujoco"][7][0] == "1 (tie)"
+    assert cells["circle", "switching", "mujoco"][7][0] == "1 (tie)"
+    assert cells["circle", "k_exponential", "mujoco"][7][0] == "3 (tie)"
+    assert cells["circle", "kanayama", "mujoco"][4][0] == "50"
+    assert float(cells["circle", "kanayama", "mujoco"][5][1]) == pytest.approx(0.988, abs=5e-4)
+    # push and slip run in mujoco only: 4 tasks × 5 controllers × 3 modes + 2 × 5
+    assert len(page.tables["board"]["rows"]) == 4 * 5 * 3 + 2 * 5
+    overall = {(r[1][0], r[2][0]): r for r in page.tables["overall"]["rows"]}
+    assert overall["kanayama", "mujoco"][5][0] == "0.638 [0.624, 0.649]"
+    assert overall["polar", "mujoco"][7][0] == "5"
 
 
-def test_a_leaderboard_draws_its_chosen_runs_from_their_logs(tmp_path, capsys):
+def test_a_single_run_leaderboard_draws_its_chosen_runs_from_their_logs(tmp_path, capsys):
+    """A leaderboard of single runs (``mjchain leaderboard --scenarios``: ``runs/`` and
+    ``leaderboard.csv``) draws the runs that have a log; ``--run`` chooses."""
     board = tmp_path / "lb"
-    shutil.copytree(RESULTS / "leaderboard", board)
-    (board / "report.html").unlink(missing_ok=True)
-    # the circle's universal-law run, with a log (a 5 s sampled run of the same law)
-    shutil.rmtree(board / "runs" / "bench-circle-k-exponential")
-    logged_run(board / "runs" / "bench-circle-k-exponential")
+    cells = tmp_path / "cells"
+    cells.mkdir()
+    for c in ("kanayama", "polar"):
+        (cells / f"{c}.yaml").write_text(
+            f"name: bench-line-{c}\nduration: 2.0\ncontrol_rate: 100.0\n"
+            f"leaderboard: {{task: line, controller: {c}}}\n"
+            "robot: {start: {x: -0.3, y: -0.3, theta: 0.3}}\n"
+            "reference: {kind: line, start: {x: 0.0, y: 0.0, theta: 0.0}, speed: 0.5}\n"
+            f"controller: {{kind: {c}}}\nmodes: [sampled]\n"
+        )
+    assert main(["leaderboard", "--scenarios", str(cells), "--out", str(board), "--quiet"]) == 0
+    capsys.readouterr()
     page = parse(make_report(board, tmp_path / "lb.html"))
-    # the default: per task the roster's first controller (k_exponential) and the best in
-    # mujoco; only the circle's k_exponential run has its log
-    assert page.svgs == 6 + 1
-    assert "lb/runs/bench-circle-k-exponential/run.mcap" in page.links
-    # --run chooses; a name that is not a run of the board is refused in one line
+    assert "lb/runs/bench-line-kanayama/run.mcap" in page.links
+    # a name that is not a run of the board is refused in one line
     assert main(["report", str(board), "-o", str(tmp_path / "x.html"), "--run", "nope"]) == 2
     err = capsys.readouterr().err
     assert (
@@ -177,8 +175,6 @@ def test_a_leaderboard_draws_its_chosen_runs_from_their_logs(tmp_path, capsys):
         + "\n"
     )
     assert not (tmp_path / "x.html").exists()
-    page = parse(make_report(board, tmp_path / "y.html", runs=["bench-point-kanayama"]))
-    assert page.svgs == 6  # that run has no log: nothing drawn
 
 
 def test_competition_ranks_share_ties_and_skip():
