@@ -443,7 +443,7 @@ def _board(args, board, robots) -> int:
     with output_lock(out):
         _check_out(out, args, "files")
         runs = board_runs(board, robots, seed, instances, args.task, modes)
-        result = run_board(board, runs, jobs=jobs)
+        result = run_board(board, runs, jobs=jobs, progress=not args.quiet)
         tasks = list(dict.fromkeys(r.task for r in runs))
         used = [m for m in ("ideal", "sampled", "mujoco") if any(m in r.modes for r in runs)]
         wall = None if result.interrupted else result.wall_time
