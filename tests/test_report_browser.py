@@ -138,10 +138,11 @@ def _check_page(page, seen, name: str) -> None:
 def test_committed_leaderboard_page(browser, pages):
     page, seen = _open(browser, pages["leaderboard"])
     _check_page(page, seen, "leaderboard")
-    assert page.locator("figure.picture img").count() == 6  # task-<task>.png, one per task
-    assert page.locator("figure.svg svg").count() == 6  # a strip figure per task
-    _check_sorts(page, "board", "final error (m)")
-    _check_sorts(page, "board", "rank by final error")
+    # a board over task families: a strip figure per task over its instances, no pictures
+    assert page.locator("figure.picture img").count() == 0
+    assert page.locator("figure.svg svg").count() == 6
+    _check_sorts(page, "board", "score [95 % interval]")
+    _check_sorts(page, "overall", "rank")
     page.close()
 
 
