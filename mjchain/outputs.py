@@ -66,15 +66,16 @@ MSG_UNWRITABLE = "{path}: cannot be written: {reason}"
 MSG_NOT_OURS = (
     "{path}: not replaced: expected an empty folder or one mjchain made (holding "
     + LOCK_NAME
-    + ", or a run's summary.json or run.mcap, a suite's versions.json, a sweep's sweep.json "
-    "or runs.csv), "
-    "got a folder holding other files ({example}); give another --out"
+    + ", or a run's summary.json or run.mcap, a suite's versions.json, a board's "
+    "submission.json, a sweep's sweep.json or runs.csv), got a folder holding other files "
+    "({example}); give another --out"
 )
 SUMMARY_NAME = "summary.json"
 LOG_FILE = "run.mcap"  # `mjchain.log.LOG_NAME` (not imported: mcap is a heavy import)
 LOG_PROFILE = b"mjchain"  # `mjchain.log.PROFILE`
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 ROBOTS_GAP_HEADER = "robot,task,controller,gap_position_rms,"  # `mjchain.studies.robots`'
+BOARD_ID = "mjchain-leaderboard:"  # a leaderboard's submission.json: its benchmark.id
 # a sweep's runs.csv header (`mjchain.sweep.RUN_COLUMNS`, the grid's axes after "point")
 SWEEP_ROWS_HEADER = ("run,point,", ",seed,mode,status,end_time,")
 
@@ -155,6 +156,7 @@ def made_by_mjchain(folder: Path | str) -> bool:
     - a run folder's ``summary.json`` (a JSON object with an integer ``format`` and a ``modes``
       object) or ``run.mcap`` (an mjchain log, `_mjchain_log`: a run whose summary was lost);
     - a suite's (peaking's, leaderboard's) ``versions.json`` (a JSON object with ``mjchain``);
+    - a leaderboard's ``submission.json`` (its ``benchmark.id``, `BOARD_ID`...);
     - a sweep's ``sweep.json`` (a JSON object with an integer ``format``, ``sha256`` and
       ``base_sha256``);
     - a sweep's ``runs.csv`` (its header, `SWEEP_ROWS_HEADER`: a sweep killed before its
@@ -168,6 +170,9 @@ def made_by_mjchain(folder: Path | str) -> bool:
     if _integer(run.get("format")) and isinstance(run.get("modes"), dict):
         return True
     if isinstance(_json_object(folder / "versions.json").get("mjchain"), str):
+        return True
+    board = _json_object(folder / "submission.json").get("benchmark")
+    if isinstance(board, dict) and str(board.get("id", "")).startswith(BOARD_ID):
         return True
     sweep = _json_object(folder / "sweep.json")
     if _integer(sweep.get("format")) and {"sha256", "base_sha256"} <= set(sweep):
