@@ -479,7 +479,7 @@ def stranger(tmp_path) -> Path:
 @pytest.mark.parametrize("option", ["--force", "--resume"])
 def test_force_never_replaces_a_strangers_folder(tmp_path, stranger, args, option):
     if args[0] in ("run", "leaderboard") and option == "--resume":
-        pytest.skip(f"{args[0]} has no --resume (a board runs whole)")
+        pytest.skip(f"{args[0]} has no --resume")
     p = _mjchain(tmp_path, *args, "--out", str(stranger), option)
     _one_line_error(p, str(stranger), "not replaced")
     assert sorted(p.name for p in stranger.iterdir()) == ["precious.txt"]
