@@ -61,6 +61,15 @@ def _select(cond, a, b):
     return np.where(cond, a, b)
 
 
+def _hypot(x, y):
+    """``math.hypot``, elementwise for arrays (numpy's own differs in the last bit)."""
+    if not isinstance(x, np.ndarray) and not isinstance(y, np.ndarray):
+        return math.hypot(x, y)
+    x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+    values = map(math.hypot, x.ravel().tolist(), y.ravel().tolist())
+    return np.fromiter(values, float, x.size).reshape(x.shape)
+
+
 def _atan2(y, x):
     return math.atan2(y, x) if isinstance(y, float) and isinstance(x, float) else np.arctan2(y, x)
 
@@ -80,7 +89,7 @@ def polar(x, y, theta, xg, yg, thetag, k_rho, k_alpha, k_beta, reverse=True):
     """The polar-coordinate point-stabilization law: ``(v m/s, ω rad/s)`` at pose ``(x, y, θ)``
     towards goal ``(xg, yg, θg)``; backward when the goal is behind and ``reverse``."""
     dx, dy = xg - x, yg - y
-    rho = np.hypot(dx, dy) if isinstance(dx, np.ndarray) else math.hypot(dx, dy)
+    rho = _hypot(dx, dy)
     bearing = _atan2(dy, dx)
     alpha = wrap_angle(bearing - theta)
     if reverse:

@@ -16,19 +16,28 @@ same wheel mapping and curvature-preserving saturation (`mjchain.wheels.wheel_sp
 (``default_rng([seed, NOISE_STREAM])``, three draws per tick) as the single modes.
 
 The engines implement the ``sampled`` and ``mujoco`` modes of any controller of the plugin API
-(`mjchain.plugin`) on the closed-form references: the runs of one controller class (and one
-value of each parameter that is not a float) share one instance of a vectorized controller,
-which gets arrays over them for the pose and for every float parameter that differs (floats
-where they agree); a controller that is not vectorized gets one instance per run, called with
-floats. `not_batched` says why any other run cannot go through them (`run_batch` refuses it; a
+(`mjchain.plugin`) on every reference kind (``segments`` included), with the scenario's
+disturbances: the runs of a batch share them (`batch_key`), and kidnap, push and slip are
+events on every run still going (`mjchain.disturbances.Schedule.fire_mujoco` on the batch's
+`mjchain.physics.Physics`). The runs of one controller class (and one value of each parameter
+that is not a float) share one instance of a vectorized controller, which gets arrays over
+them for the pose and for every float parameter that differs (floats where they agree); a
+controller that is not vectorized gets one instance per run, called with floats. `not_batched`
+says why any other run (the ``ideal`` mode) cannot go through them (`run_batch` refuses it; a
 sweep runs it as a single run in a worker process).
 
-No full series is kept: six per-tick quantities are (those of `mjchain.metrics.Ticks`: ``V``,
-the oscillator rate, the control deviation, the command ``(v, ω)`` and the position error), so
-memory is ``6 × 8 bytes × ticks × runs``, with each run's final pose. At the end the figures are
-made by the functions that make a single run's (`mjchain.metrics.tracking_figures`,
-`motion_figures`, `final_figures`), on the rows of the runs that ended on one tick at a time:
-a run's figures are its single run's wherever its per-tick values are.
+A batched run's row holds what its single run's summary entry holds (bit for bit over the
+whole leaderboard: ``tests/test_batch_leaderboard.py``): the flat figures, the last tick's
+chained error, the disturbances' figures (`mjchain.disturbances.disturbance_figures` on its
+rows) and its controller's own (`mjchain.summary.controller_figures`, on the series of the
+channels `_series` keeps). No full series is kept: six per-tick quantities are (those of
+`mjchain.metrics.Ticks`: ``V``, the oscillator rate, the control deviation, the command
+``(v, ω)`` and the position error), so memory is ``6 × 8 bytes × ticks × runs``, with each
+run's final pose (and its poses per tick when a controller has its own figures). At the end
+the figures are made by the functions that make a single run's
+(`mjchain.metrics.tracking_figures`, `motion_figures`, `final_figures`), on the rows of the
+runs that ended on one tick at a time: a run's figures are its single run's wherever its
+per-tick values are.
 
 The ``mujoco`` batch steps its physics through one interface, `mjchain.physics.Physics`
 (`mjchain.physics.make_physics`):
@@ -50,6 +59,7 @@ from typing import Any
 
 import numpy as np
 
+from .disturbances import Schedule, disturbance_figures
 from .kinematics import arc_step
 from .metrics import (
     Ticks,
@@ -61,13 +71,20 @@ from .metrics import (
     runaway_message,
     tracking_figures,
 )
-from .physics import collect_warnings, make_physics, state_spec
+from .physics import (
+    NOISE_STREAM,
+    CommandDelay,
+    collect_warnings,
+    load_robot,
+    make_physics,
+    state_spec,
+)
 from .plugin import Controller, ControllerFailure, Pose, Robot
 from .references import ReferenceSample
 from .registry import dump_params
-from .result import BLOCK_TICKS
+from .result import BLOCK_TICKS, TimeSeries
 from .scenario import Scenario
-from .summary import FLAT_FIGURES, wheel_geometry
+from .summary import FLAT_FIGURES, controller_figures, wheel_geometry
 from .transform import chained_inputs, nearest_angle, to_chained, unwrap_step
 from .wheels import saturate, wheel_speeds
 
@@ -84,7 +101,7 @@ __all__ = [
 ROBOT_PARAMETERS = ("friction", "force_limit", "mass", "motor_gain")
 # what the batched engines implement; a run of anything else goes as a single run
 BATCH_MODES = ("sampled", "mujoco")
-BATCH_REFERENCES = ("line", "circle", "point")
+BATCH_REFERENCES = ("line", "circle", "point", "segments")
 BLOCK = BLOCK_TICKS  # ticks of reference table and noise prepared at a time (the modes')
 
 
@@ -100,17 +117,14 @@ def not_batched(scenario: Scenario, mode: str) -> str | None:
     as a single run, `mjchain.runner.run_scenario`, in a worker process), or None if it can.
 
     The engines implement the ``sampled`` and ``mujoco`` modes of any controller (one instance
-    per batch for a vectorized one, one per run otherwise: `_groups`) on the closed-form
-    references, without disturbances; anything else (another mode or reference kind, a
-    ``disturbances`` block) is refused here, so a sweep stays correct for any scenario.
+    per batch for a vectorized one, one per run otherwise: `_groups`) on every reference kind,
+    with the scenario's disturbances (the runs of a batch share them, `batch_key`); the
+    ``ideal`` mode (an ODE solver per run) is refused here.
     """
-    spec = scenario.spec
     if mode not in BATCH_MODES:
         return f"mode {mode!r}"
-    if spec.reference.kind not in BATCH_REFERENCES:
-        return f"reference kind {spec.reference.kind!r}"
-    if getattr(spec, "disturbances", None):
-        return "disturbances"
+    if scenario.spec.reference.kind not in BATCH_REFERENCES:  # (a kind added without it)
+        return f"reference kind {scenario.spec.reference.kind!r}"
     return None
 
 
@@ -120,6 +134,7 @@ def batch_key(scenario: Scenario, mode: str) -> str:
     d = scenario.spec.model_dump(mode="json")
     for k in ("name", "description", "seed", "controller", "robot", "modes", "ideal"):
         d.pop(k, None)
+    d.pop("leaderboard", None)  # (a leaderboard cell's name: its task and controller)
     d["mujoco"].pop("pose_noise")
     for k in ROBOT_PARAMETERS:  # each run steps its own model
         d["mujoco"].pop(k)
@@ -155,6 +170,11 @@ class _Figures:
         self.status = ["ok"] * n
         self.message = [""] * n
         self.final = np.full((n, 6), np.nan)  # x, y, theta, xr, yr, thetar at the last tick
+        self.chained: list[list] = [[None] * 3 for _ in range(n)]  # the last tick's x1e … x3e
+        self.trace: np.ndarray | None = None  # the true pose per tick (3, ticks, n)
+        self.traced = False  # the outcomes hold it (``run_batch(trace=True)``)
+        self.seen: np.ndarray | None = None  # the pose the controllers saw (mujoco: measured)
+        self.schedule: Schedule | None = None  # the batch's disturbances (what it applied)
 
 
 def run_batch(
@@ -227,7 +247,16 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
     settle, rate_thr, peak_thr = a.settle_time, a.rate_threshold, a.peak_threshold
     N = len(runs)
     fig = _Figures(N, n + 1)
+    # the poses kept: to compare with a single run (``trace``), for a controller's own figures
+    # (`mjchain.summary.controller_figures`: the series it reads holds them)
+    hooks = any(getattr(s.entry.cls, "figures", None) is not None for s, _ in runs)
+    fig.traced = trace
+    trace = trace or hooks
     fig.trace = np.full((3, n + 1, N), np.nan) if trace else None
+    if hooks:  # (sampled: the true pose)
+        fig.seen = np.full((3, n + 1, N), np.nan) if mode == "mujoco" else fig.trace
+    schedule = fig.schedule = Schedule(s0, mode) if s0.spec.disturbances else None
+    events = schedule.events if schedule is not None else {}
     r0 = ref.at(0.0)
     starts = [s.spec.robot.start for s, _ in runs]
     theta0 = np.array([nearest_angle(p.theta, r0.theta) for p in starts])
@@ -248,8 +277,6 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
         theta_m = np.full(N, r0.theta)
         sp = np.array([s.spec.mujoco.pose_noise.position for s, _ in runs])
         sh = np.array([s.spec.mujoco.pose_noise.heading for s, _ in runs])
-        from .modes.mujoco_mode import NOISE_STREAM, CommandDelay
-
         noisy = (sp > 0) | (sh > 0)
         rngs = [
             np.random.default_rng([seed, NOISE_STREAM]) if noisy[i] else None
@@ -284,6 +311,11 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
                             noise[j] = rngs[i].standard_normal((BLOCK, 3))
             sample = refs[k - k0]
             xr, yr, thetar, vr, _omegar, _x1r, _x2r, _x3r, u1r, u2r = sample
+            if k in events:  # kidnap, push, slip on every run going, before the pose is read
+                if mj:
+                    schedule.fire_mujoco(k, phys)
+                else:
+                    x, y, theta = schedule.kidnap(k, x, y, theta)
             if mj:
                 q = phys.qpos
                 x, y, yaw = robot.poses(q)
@@ -309,6 +341,9 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
             fig.vr[k] = vr
             if trace:
                 fig.trace[0, k, cols], fig.trace[1, k, cols], fig.trace[2, k, cols] = x, y, th
+                if mj and hooks:
+                    fig.seen[0, k, cols], fig.seen[1, k, cols] = xm, ym
+                    fig.seen[2, k, cols] = theta_m
             if mj:
                 wl, wr = wheel_speeds(v, omega, r_w, b_w)
                 state = q.sum(1) + phys.qvel.sum(1) + (wl + wr + x + y)
@@ -341,6 +376,7 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
                     i = int(live[j])
                     fig.end[i] = k
                     fig.final[i] = (x[j], y[j], th[j], xr, yr, thetar)
+                    fig.chained[i] = _chained_error(xm[j], ym[j], theta_m[j], sample)
                     if runaway[j]:
                         fig.status[i] = "diverged"
                         fig.message[i] = runaway_message(
@@ -399,6 +435,15 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
 
 
 _new = tuple.__new__
+
+
+def _chained_error(x, y, theta, ref: ReferenceSample) -> list[float | None]:
+    """The chained error ``(x1e, x2e, x3e)`` of the pose a controller saw (m, rad: the
+    channels a single run records, `mjchain.digital.DigitalController.tick`), None where not
+    finite: a summary's ``final_chained_error``."""
+    x1, x2, x3 = to_chained(float(x), float(y), float(theta))
+    e = (x1 - ref.x1, x2 - ref.x2, x3 - ref.x3)
+    return [v if v - v == 0.0 else None for v in e]
 
 
 def _float_leaves(dump: Any, path: tuple = ()) -> Any:
@@ -573,7 +618,6 @@ def _runs(a, n: int) -> np.ndarray:
 def _mujoco_setup(runs, nthread):
     import mujoco
 
-    from .modes.mujoco_mode import load_robot
     from .robot import WHEEL_MOTORS
     from .scenario import steps_per_tick
 
@@ -587,12 +631,13 @@ def _mujoco_setup(runs, nthread):
     states = np.empty((len(runs), mujoco.mj_stateSize(model, spec)))
     # each run's robot, its parameters (ROBOT_PARAMETERS) its own; one per set
     robots = {_robot_parameters(s0): robot}
-    models = []
+    models, of = [], []
     for i, (s, _) in enumerate(runs):
         key = _robot_parameters(s)
         if key not in robots:
             robots[key] = load_robot(s)
         r = robots[key]
+        of.append(list(robots).index(key))
         p = s.spec.robot.start
         r.reset(p.x, p.y, p.theta)
         mujoco.mj_getState(r.model, r.data, states[i], spec)
@@ -601,12 +646,47 @@ def _mujoco_setup(runs, nthread):
     order = [int(model.actuator(j).id) for j in WHEEL_MOTORS]
     if order != [0, 1] or model.nu != 2:
         raise ValueError("the batched mujoco mode needs the two wheel motors as controls 0, 1")
-    return make_physics(models, states, nstep, nthread), robot
+    return make_physics(models, states, nstep, nthread, list(robots.values()), of), robot
 
 
 def _robot_parameters(scenario: Scenario) -> tuple:
     cfg = scenario.spec.mujoco
     return tuple(getattr(cfg, k) for k in ROBOT_PARAMETERS)
+
+
+def _run_figures(scenario: Scenario, fig: _Figures, i: int, e: int, mode: str) -> dict[str, Any]:
+    """Run ``i``'s figures beyond the flat ones, as its single run's summary has them: the
+    controller's own (`mjchain.summary.controller_figures`, on the series of its ticks
+    ``0 … e`` that `_series` makes) and ``disturbances``
+    (`mjchain.disturbances.disturbance_figures`)."""
+    out: dict[str, Any] = {"final_chained_error": fig.chained[i]}
+    if fig.seen is not None and getattr(scenario.entry.cls, "figures", None) is not None:
+        out.update(controller_figures(scenario, _series(scenario, fig, i, e, mode)))
+    if fig.schedule is not None:
+        t = np.arange(e + 1, dtype=np.int64) * fig.dt
+        rows = (a[: e + 1, i] for a in (fig.err, fig.rate, fig.v, fig.omega))
+        out["disturbances"] = disturbance_figures(scenario, fig.schedule.info(e), t, *rows)
+    return out
+
+
+def _series(scenario: Scenario, fig: _Figures, i: int, e: int, mode: str) -> TimeSeries:
+    """What a batch keeps of run ``i``'s ticks ``0 … e`` as a series for a controller's own
+    figures: ``t``, the reference's channels (``xr`` … ``u2r``), the true pose ``x, y, theta``,
+    in the mujoco mode the measured one (``x_meas``, ``y_meas``, ``theta_meas``), the command
+    ``v, omega`` and ``V`` (the channels of `mjchain.result.CHANNELS` a hook reads from a
+    batched run; the others are not kept)."""
+    t = np.arange(e + 1, dtype=np.int64) * fig.dt
+    names = ("xr", "yr", "thetar", "vr", "omegar", "x1r", "x2r", "x3r", "u1r", "u2r")
+    ref = scenario.reference.at(t)
+    data = {"t": t}
+    data.update({c: np.broadcast_to(a, t.shape).copy() for c, a in zip(names, ref, strict=True)})
+    for c, name in enumerate(("x", "y", "theta")):
+        data[name] = fig.trace[c, : e + 1, i].copy()
+        if mode == "mujoco":
+            data[f"{name}_meas"] = fig.seen[c, : e + 1, i].copy()
+    data.update(v=fig.v[: e + 1, i].copy(), omega=fig.omega[: e + 1, i].copy())
+    data["V"] = fig.V[: e + 1, i].copy()
+    return TimeSeries(data)
 
 
 def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
@@ -635,13 +715,15 @@ def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
             figures[i] = {k: v[j] for k, v in block_figures.items()}
             figures[i].update(final_figures(*fig.final[i].tolist()))
             figures[i]["saturated_ticks"] = int(fig.sat[i]) if mode == "mujoco" else None
+            figures[i]["_more"] = _run_figures(runs[i][0], fig, i, e, mode)
     out = []
     for i, f in enumerate(figures):
         e = int(fig.end[i])
         row = {"status": fig.status[i], "end_time": float(t[max(e, 0)]), "message": fig.message[i]}
         if e >= 0:
             row.update({k: f[k] for k in FIGURES})
-            if fig.trace is not None:
+            row.update(f.get("_more", {}))
+            if fig.traced:
                 row["trace"] = {"t": t[: e + 1]}
                 for c, name in enumerate(("x", "y", "theta")):
                     row["trace"][name] = fig.trace[c, : e + 1, i].copy()

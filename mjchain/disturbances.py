@@ -31,11 +31,13 @@ if TYPE_CHECKING:
     from .scenario import Scenario
 
 __all__ = [
+    "DISTURBANCE_FIGURES",
     "NOT_PHYSICS",
     "NOT_REACHED",
     "PHYSICS_ONLY",
     "RECOVERY_HOLD",
     "Schedule",
+    "disturbance_figures",
     "disturbance_summary",
     "first_tick_at",
     "recovery_time",
@@ -71,6 +73,7 @@ class Schedule:
         self.dt = scenario.dt
         self.specs = scenario.spec.disturbances
         self.applied: dict[int, float] = {}
+        self.ticks: dict[int, int] = {}  # index → the tick it was applied at
         self.events: dict[int, list[tuple[int, str]]] = {}
         physics = mode == "mujoco"
         for i, d in enumerate(self.specs):
@@ -102,13 +105,14 @@ class Schedule:
             if action == "kidnap":
                 d = self.specs[i]
                 x, y, theta = x + d.dx, y + d.dy, theta + d.dtheta
-                self.applied[i] = k * self.dt
+                self.applied[i], self.ticks[i] = k * self.dt, k
         return x, y, theta
 
     def fire_mujoco(self, k: int, robot) -> None:
-        """Apply the events of tick ``k`` to a `mjchain.robot.DiffDriveRobot`, before its state
-        is read (kidnap: `DiffDriveRobot.displace`; push: `DiffDriveRobot.push`, the sum of the
-        active pushes; slip: `DiffDriveRobot.set_wheel_friction`)."""
+        """Apply the events of tick ``k`` to a plant, before its state is read: a
+        `mjchain.robot.DiffDriveRobot`, or the runs of a batch (`mjchain.physics.Physics`: the
+        same events on each run still going). Kidnap: ``displace``; push: ``push``, the sum of
+        the active pushes; slip: ``set_wheel_friction``."""
         for i, action in self.events.get(k, ()):
             d = self.specs[i]
             if action == "kidnap":
@@ -137,16 +141,18 @@ class Schedule:
                 robot.set_wheel_friction(*(self._friction if latest is None else (latest, latest)))
                 if action == "slip_off":
                     continue
-            self.applied[i] = k * self.dt
+            self.applied[i], self.ticks[i] = k * self.dt, k
 
-    def info(self) -> list[dict[str, Any]]:
+    def info(self, last_tick: int | None = None) -> list[dict[str, Any]]:
         """What was applied: one record per disturbance (``index``, ``kind``, ``applied``,
-        ``time`` s or None, ``note`` when not applied): the mode's ``info["disturbances"]``."""
+        ``time`` s or None, ``note`` when not applied): the mode's ``info["disturbances"]``.
+        ``last_tick``: what was applied up to that tick (a run of a batch that ended there)."""
         out = []
         for i, d in enumerate(self.specs):
-            rec: dict[str, Any] = {"index": i, "kind": d.kind, "applied": i in self.applied}
-            rec["time"] = self.applied.get(i)
-            if i not in self.applied:
+            done = i in self.applied and (last_tick is None or self.ticks[i] <= last_tick)
+            rec: dict[str, Any] = {"index": i, "kind": d.kind, "applied": done}
+            rec["time"] = self.applied[i] if done else None
+            if not done:
                 physics_only = d.kind in PHYSICS_ONLY and self.mode != "mujoco"
                 rec["note"] = NOT_PHYSICS if physics_only else NOT_REACHED
             out.append(rec)
@@ -211,35 +217,53 @@ def disturbance_summary(scenario: Scenario, result: ModeResult) -> list[dict[str
       minus its time;
     - ``max_speed`` |v| (m/s) and ``max_turn_rate`` |ω| (rad/s) of the command in the window.
     """
-    specs = scenario.spec.disturbances
-    if not specs:
+    if not scenario.spec.disturbances:
         return []
     records = result.info.get("disturbances") or Schedule(scenario, result.mode).info()
-    a = scenario.spec.analysis
     s = result.series
+    if not s.n:
+        return disturbance_figures(scenario, records, *([np.empty(0)] * 5))
+    return disturbance_figures(
+        scenario, records, s["t"], position_error(s), np.abs(s["rate"]), s["v"], s["omega"]
+    )
+
+
+DISTURBANCE_FIGURES = (
+    "error_before",
+    "settled_before",
+    "peak_position_error",
+    "recovery_band",
+    "recovery_time",
+    "left_band",
+    "peaking_onset",
+    "peaking_delay",
+    "max_speed",
+    "max_turn_rate",
+)
+
+
+def disturbance_figures(
+    scenario: Scenario,
+    records: list[dict[str, Any]],
+    t: np.ndarray,
+    err: np.ndarray,
+    rate: np.ndarray,
+    v: np.ndarray,
+    omega: np.ndarray,
+) -> list[dict[str, Any]]:
+    """`disturbance_summary` of a run's ticks: ``records`` (`Schedule.info`) and per tick
+    ``t`` (s), the position error ``err`` (m), the oscillator rate ``|k3 z / W|`` (rad/s), the
+    command ``v`` (m/s), ``omega`` (rad/s): a single run's series and a batched run's rows."""
+    a = scenario.spec.analysis
     out = []
     times = sorted(r["time"] for r in records if r["applied"])
-    keys = (
-        "error_before",
-        "settled_before",
-        "peak_position_error",
-        "recovery_band",
-        "recovery_time",
-        "left_band",
-        "peaking_onset",
-        "peaking_delay",
-        "max_speed",
-        "max_turn_rate",
-    )
     for rec in records:
         entry = dict(rec)
-        entry.update(dict.fromkeys(keys))
-        if rec["applied"] and s.n:
+        entry.update(dict.fromkeys(DISTURBANCE_FIGURES))
+        if rec["applied"] and len(t):
             t0 = rec["time"]
             t1 = next((u for u in times if u > t0), math.inf)
-            t = s["t"]
             win = (t >= t0 - 1e-12) & (t < t1)
-            err = position_error(s)
             before = np.flatnonzero(t < t0 - 1e-12)
             e0 = float(err[before[-1]]) if before.size else None
             if e0 is not None and not math.isfinite(e0):
@@ -253,10 +277,10 @@ def disturbance_summary(scenario: Scenario, result: ModeResult) -> list[dict[str
             entry["recovery_time"] = rt
             inside = np.isfinite(err[win]) & (err[win] < band)
             entry["left_band"] = bool(not np.all(inside))
-            onset = first_exceedance(t[win], np.abs(s["rate"][win]), a.rate_threshold)
+            onset = first_exceedance(t[win], rate[win], a.rate_threshold)
             entry["peaking_onset"] = onset
             entry["peaking_delay"] = onset - t0 if onset is not None else None
-            entry["max_speed"] = _max(np.abs(s["v"][win]))
-            entry["max_turn_rate"] = _max(np.abs(s["omega"][win]))
+            entry["max_speed"] = _max(np.abs(v[win]))
+            entry["max_turn_rate"] = _max(np.abs(omega[win]))
         out.append(entry)
     return out

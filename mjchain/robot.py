@@ -511,9 +511,14 @@ class DiffDriveRobot:
         """Move the robot by ``(dx m, dy m)`` in the world frame and turn it by ``dtheta`` rad
         about the world z axis (a kidnap): its world-frame linear velocity turns with it, the
         wheels and the rest of the state are untouched; then ``mj_forward``."""
-        m, d = self.model, self.data
+        self.displace_state(self._qpos, self._qvel, dx, dy, dtheta)
+        mujoco.mj_forward(self.model, self.data)
+
+    def displace_state(self, q: np.ndarray, qd: np.ndarray, dx: float, dy: float, dtheta: float):
+        """`displace` on a state of this robot's model: ``q`` (nq,) and ``qd`` (nv,), changed in
+        place (a run of a batch: its rows of ``qpos`` and ``qvel``); the caller runs the
+        forward stages after."""
         a, dof = self._qadr, self._dadr
-        q, qd = self._qpos, self._qvel
         q[a] += dx
         q[a + 1] += dy
         if dtheta:
@@ -525,7 +530,11 @@ class DiffDriveRobot:
             c, s = math.cos(dtheta), math.sin(dtheta)
             vx, vy = float(qd[dof]), float(qd[dof + 1])
             qd[dof], qd[dof + 1] = c * vx - s * vy, s * vx + c * vy
-        mujoco.mj_forward(m, d)
+
+    @property
+    def chassis(self) -> int:
+        """The chassis' body id (the row of ``xfrc_applied`` a push acts on)."""
+        return self._chassis
 
     def push(self, fx: float, fy: float) -> None:
         """Apply the world-frame force ``(fx N, fy N)`` at the chassis' centre of mass from now

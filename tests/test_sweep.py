@@ -444,9 +444,10 @@ def test_what_no_batched_engine_implements_is_refused_and_goes_as_single_runs(
         return types.SimpleNamespace(spec=spec)
 
     assert batch.not_batched(fake("kanayama"), "sampled") is None  # any controller batches
-    assert batch.not_batched(fake(reference="segments"), "mujoco") == "reference kind 'segments'"
-    assert batch.not_batched(fake(disturbances=[{"at": 1.0}]), "mujoco") == "disturbances"
-    assert batch.not_batched(fake(disturbances=None), "mujoco") is None
+    # every reference kind and every disturbance batches (tests/test_batch_leaderboard.py)
+    assert batch.not_batched(fake(reference="segments"), "mujoco") is None
+    assert batch.not_batched(fake(disturbances=[{"at": 1.0}]), "mujoco") is None
+    assert batch.not_batched(fake(reference="spline"), "mujoco") == "reference kind 'spline'"
 
     batched = run_sweep(sweep, tmp_path / "batched", jobs=1, progress=False).rows
     # as if circles had no batched engine: refused by run_batch, routed to single runs
