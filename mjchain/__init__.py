@@ -4,10 +4,6 @@ The public API is small; modules are named by concept (`mjchain.transform`,
 `mjchain.references`, `mjchain.controllers`, `mjchain.scenario`, `mjchain.modes`, …).
 """
 
-from importlib.metadata import version as _version
-
-__version__ = _version("mjchain")  # the one source is pyproject.toml
-
 from .api import RunData as RunData
 from .api import load_run as load_run
 from .api import run as run
@@ -31,6 +27,7 @@ from .result import TimeSeries as TimeSeries
 from .run_result import RunResult as RunResult
 from .scenario import Scenario as Scenario
 from .scenario import load_scenario as load_scenario
+from .version import __version__ as __version__  # the one source is pyproject.toml
 from .yamlsafe import ScenarioError as ScenarioError
 
 __all__ = [

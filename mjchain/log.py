@@ -52,9 +52,9 @@ from mcap.records import Channel, Chunk, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
-from . import __version__
 from .errors import MjchainError, check_path
 from .result import CHANNEL_UNITS, ModeResult, TimeSeries
+from .version import __version__
 
 __all__ = ["FORMAT", "LOG_NAME", "LogError", "LoggedRun", "RunLog", "iter_messages", "read_run"]
 

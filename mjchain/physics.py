@@ -1,4 +1,7 @@
-"""The batch physics step: many robots stepped together behind one interface, `Physics`.
+"""The plant of the digital modes: the robot a scenario describes (`load_robot`), what the
+single and batched mujoco modes share of its stepping (the command delay `CommandDelay`, the
+pose-noise stream `NOISE_STREAM`, the instability warnings, `collect_warnings`), and many robots
+stepped together behind one interface, `Physics`.
 
 `make_physics` gives the engine of the batched ``mujoco`` mode (`mjchain.batch`): MuJoCo's own
 `mujoco.batch.Batch`, each run on its own model, from its whole integration state, so that a
@@ -8,12 +11,76 @@ batched run is its single run bit for bit. A GPU backend (MuJoCo Warp) would be 
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import TYPE_CHECKING
 
+import mujoco
 import numpy as np
 
-__all__ = ["BatchPhysics", "Physics", "collect_warnings", "make_physics", "state_spec"]
+from .robot import DEFAULT_MODEL, DiffDriveRobot
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+__all__ = [
+    "INSTABILITY_WARNINGS",
+    "NOISE_STREAM",
+    "BatchPhysics",
+    "CommandDelay",
+    "Physics",
+    "collect_warnings",
+    "load_robot",
+    "make_physics",
+    "state_spec",
+]
+
+NOISE_STREAM = 1  # the pose-noise generator is default_rng([seed, NOISE_STREAM])
+# the MuJoCo warnings that end a run as unstable (MuJoCo resets the state when it raises them),
+# read from the robot's MjData by the single mode, from `mujoco.batch.Batch.warning` by the batch
+INSTABILITY_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+)
+
+
+class CommandDelay:
+    """The wheel commands delayed by ``ticks`` control ticks (``latency_ticks``; zero until
+    the first arrives): ``delay(command)`` returns the command sent ``ticks`` ticks before. A
+    command is a pair of floats (a single run) or an (n, 2) array over the runs of a batch,
+    whose `keep` drops the rows of the runs that stopped. The one queue of both."""
+
+    __slots__ = ("queue",)
+
+    def __init__(self, ticks: int, zero) -> None:
+        self.queue = deque([zero] * ticks)
+
+    def __call__(self, command):
+        queue = self.queue
+        if not queue:
+            return command
+        queue.append(command)
+        return queue.popleft()
+
+    def keep(self, rows) -> None:
+        """Keep the runs ``rows`` (an index array) of each queued batch command."""
+        self.queue = deque(c[rows] for c in self.queue)
+
+
+def load_robot(scenario: Scenario) -> DiffDriveRobot:
+    """The robot the scenario's ``mujoco`` block describes (raises `RobotModelError`)."""
+    cfg = scenario.spec.mujoco
+    return DiffDriveRobot(
+        scenario.model_path() or DEFAULT_MODEL,
+        timestep=cfg.timestep,
+        friction=cfg.friction,
+        force_limit=cfg.force_limit,
+        wheel_speed_limit=cfg.wheel_speed_limit,
+        mass=cfg.mass,
+        motor_gain=cfg.motor_gain,
+    )
 
 
 @contextmanager
@@ -22,8 +89,6 @@ def collect_warnings() -> Iterator[list[str]]:
     batch alike: MuJoCo's default handler would append them to ``MUJOCO_LOG.TXT`` in the
     working folder. The handler is MuJoCo's one process-wide callback; a `mujoco.batch.Batch`
     takes the one installed when it is made (measured), so a batch is made inside."""
-    import mujoco
-
     messages: list[str] = []
     mujoco.set_mju_user_warning(messages.append)
     try:
@@ -52,11 +117,24 @@ class Physics:
     def close(self) -> None:
         pass
 
+    # the plant events of the disturbances (`mjchain.disturbances.Schedule.fire`), on every
+    # run still going, as `mjchain.robot.DiffDriveRobot` has them for one
+    def displace(self, dx: float, dy: float, dtheta: float = 0.0) -> None:
+        raise NotImplementedError
+
+    def push(self, fx: float, fy: float) -> None:
+        raise NotImplementedError
+
+    @property
+    def wheel_friction(self):
+        raise NotImplementedError
+
+    def set_wheel_friction(self, left, right) -> None:
+        raise NotImplementedError
+
 
 def state_spec() -> int:
     """The MuJoCo state a batch starts from: ``mjSTATE_INTEGRATION`` (all a step reads)."""
-    import mujoco
-
     return int(mujoco.mjtState.mjSTATE_INTEGRATION)
 
 
@@ -67,14 +145,18 @@ class BatchPhysics(Physics):
     ``ctrl`` and the state bound as live (runs × …) arrays, ``step(ids, nstep)`` on
     ``nthread`` threads over the runs still going (an MjData per thread, not per run: the
     state rows are all a step needs). A run is unstable when MuJoCo counted one of
-    `mjchain.modes.mujoco_mode.INSTABILITY_WARNINGS` (bad qpos, qvel, qacc) in it
+    `INSTABILITY_WARNINGS` (bad qpos, qvel, qacc) in it
     (``Batch.warning``; MuJoCo then reset its state), as the single mujoco mode reads them."""
 
-    def __init__(self, models, states: np.ndarray, nstep: int, nthread: int) -> None:
-        import mujoco
+    def __init__(
+        self, models, states: np.ndarray, nstep: int, nthread: int, robots=None, of=None
+    ) -> None:
         import mujoco.batch
 
         self.models, self.nstep = list(models), nstep
+        # the robots the models are of (`mjchain.robot.DiffDriveRobot`, one per distinct model)
+        # and the robot of each run (indices into them): the disturbances' plant events
+        self.robots, self.of = list(robots or ()), np.asarray(of if of is not None else ())
         b = mujoco.batch.Batch(self.models[0], len(self.models), max(1, nthread))
         b.set_models(self.models)
         if states.shape != b.state.shape:
@@ -86,8 +168,6 @@ class BatchPhysics(Physics):
         b.forward()
         self.batch = b
         self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
-        from .modes.mujoco_mode import INSTABILITY_WARNINGS
-
         self._bad = [int(w) for w in INSTABILITY_WARNINGS]
         self.ids: np.ndarray | None = None  # the runs still going (None: all of them)
         self._read()
@@ -114,9 +194,39 @@ class BatchPhysics(Physics):
         self.ids = rows if self.ids is None else self.ids[rows]
         self._read()
 
+    def _going(self) -> list[int]:
+        return list(range(len(self.models))) if self.ids is None else self.ids.tolist()
 
-def make_physics(models, states: np.ndarray, nstep: int, nthread: int) -> Physics:
+    def displace(self, dx: float, dy: float, dtheta: float = 0.0) -> None:
+        going = self._going()
+        for i in going:  # (each run's state rows, as `DiffDriveRobot.displace` moves one)
+            self.robots[self.of[i]].displace_state(self._qpos[i], self._qvel[i], dx, dy, dtheta)
+        self.batch.forward(None if self.ids is None else self.ids)
+        self._read()
+
+    def push(self, fx: float, fy: float) -> None:
+        xfrc = self.batch.bind("xfrc_applied")
+        for i in self._going():
+            xfrc[i, self.robots[self.of[i]].chassis, 0:3] = (fx, fy, 0.0)
+
+    @property
+    def wheel_friction(self) -> tuple[list[float], list[float]]:
+        """Per robot (`robots`), its (left, right) wheels' sliding friction."""
+        pairs = [r.wheel_friction for r in self.robots]
+        return [p[0] for p in pairs], [p[1] for p in pairs]
+
+    def set_wheel_friction(self, left, right) -> None:
+        """Each robot's wheels' friction: floats for all, or lists per robot (`wheel_friction`);
+        the batch then reads the edited models (``set_models``)."""
+        for j, r in enumerate(self.robots):
+            r.set_wheel_friction(*(v[j] if isinstance(v, list) else v for v in (left, right)))
+        self.batch.set_models(self.models)
+
+
+def make_physics(
+    models, states: np.ndarray, nstep: int, nthread: int, robots=None, of=None
+) -> Physics:
     """The batch's physics: robots on ``models`` (one per run, `mujoco.MjModel` of one layout)
-    starting from ``states`` (runs × ``mjSTATE_INTEGRATION``), on ``nthread``
-    threads."""
-    return BatchPhysics(models, states, nstep, nthread)
+    starting from ``states`` (runs × ``mjSTATE_INTEGRATION``), on ``nthread`` threads;
+    ``robots`` the distinct robots of the models, ``of`` each run's (index into them)."""
+    return BatchPhysics(models, states, nstep, nthread, robots, of)

@@ -19,7 +19,6 @@ from collections.abc import Callable, Iterable
 from contextlib import nullcontext
 from pathlib import Path
 
-from . import __version__
 from .log import LOG_NAME, RunLog
 from .metrics import initial_error, runaway, runaway_message
 from .modes import STREAMING_MODES, get_mode
@@ -29,6 +28,7 @@ from .run_result import RunResult
 from .scenario import Scenario
 from .signals import InterruptGate
 from .summary import SUMMARY_FORMAT, build_summary
+from .version import __version__
 
 __all__ = [
     "SUMMARY_FORMAT",

@@ -174,9 +174,11 @@ def test_schema_and_validate_import_neither_mujoco_nor_mcap():
     assert proc.stdout.strip() == "[]"
 
 
-def import_cycles(package: Path) -> list[tuple[str, ...]]:
-    """The module-level import cycles among a package's modules (imports inside functions
-    and ``if TYPE_CHECKING:`` blocks do not run at import, so they are not counted)."""
+def import_cycles(package: Path, functions: bool = True) -> list[tuple[str, ...]]:
+    """The import circles among a package's modules: each set of modules that import one
+    another round (a strongly connected component of the import graph, sorted), counting the
+    imports inside functions (``functions``; they run when called) or only the module-level
+    ones. Imports in ``if TYPE_CHECKING:`` blocks never run and are not counted."""
     import ast
 
     mods = {}
@@ -186,8 +188,17 @@ def import_cycles(package: Path) -> list[tuple[str, ...]]:
     graph: dict[str, set[str]] = {}
     for name, f in mods.items():
         pkg = name if f.name == "__init__.py" else name.rpartition(".")[0]
+        tree = ast.parse(f.read_text())
+        typing_only = {
+            id(n)
+            for node in ast.walk(tree)
+            if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test)
+            for b in node.body
+            for n in ast.walk(b)
+        }
+        nodes = [n for n in ast.walk(tree) if id(n) not in typing_only] if functions else tree.body
         deps = set()
-        for node in ast.parse(f.read_text()).body:
+        for node in nodes:
             if isinstance(node, ast.ImportFrom):
                 base = pkg.split(".")[: len(pkg.split(".")) - max(node.level - 1, 0)]
                 target = ".".join([*base, node.module] if node.module else base)
@@ -199,25 +210,49 @@ def import_cycles(package: Path) -> list[tuple[str, ...]]:
             elif isinstance(node, ast.Import):
                 deps.update(a.name for a in node.names)
         graph[name] = {d for d in deps if d in mods and d != name}
-    cycles: set[tuple[str, ...]] = set()
-
-    def walk(stack: list[str]) -> None:
-        for nxt in graph[stack[-1]]:
-            if nxt in stack:
-                c = stack[stack.index(nxt) :]
-                i = c.index(min(c))
-                cycles.add(tuple(c[i:] + c[:i]))
-            else:
-                walk([*stack, nxt])
-
-    for m in graph:
-        walk([m])
-    return sorted(cycles)
+    # Tarjan's strongly connected components, iteratively
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    out: list[tuple[str, ...]] = []
+    for root in sorted(graph):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on.add(root)
+        while work:
+            v, it = work[-1]
+            w = next(it, None)
+            if w is None:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[v])
+                if low[v] == index[v]:
+                    comp = []
+                    while True:
+                        u = stack.pop()
+                        on.discard(u)
+                        comp.append(u)
+                        if u == v:
+                            break
+                    if len(comp) > 1:
+                        out.append(tuple(sorted(comp)))
+            elif w not in index:
+                index[w] = low[w] = len(index)
+                stack.append(w)
+                on.add(w)
+                work.append((w, iter(sorted(graph[w]))))
+            elif w in on:
+                low[v] = min(low[v], index[w])
+    return sorted(out)
 
 
 def test_no_import_cycle(tmp_path):
-    """No module of mjchain imports, at import time, one that imports it back (the check
-    finds a planted cycle)."""
+    """No module of mjchain imports one that imports it back, at import time or inside a
+    function (the check finds a planted circle of each kind)."""
     planted = tmp_path / "pkg"
     (planted / "sub").mkdir(parents=True)
     (planted / "__init__.py").write_text("from .a import x\n")
@@ -227,5 +262,8 @@ def test_no_import_cycle(tmp_path):
         "from .. import a\ny = 2\n\ndef f():\n    from ..c import z\n"
     )
     (planted / "c.py").write_text("from .sub import b\nz = 3\n")
-    assert import_cycles(planted) == [("pkg.a", "pkg.sub.b")]
+    (planted / "d.py").write_text("if TYPE_CHECKING:\n    from .e import w\n")
+    (planted / "e.py").write_text("from .d import v\n")  # (d's import never runs)
+    assert import_cycles(planted, functions=False) == [("pkg.a", "pkg.sub.b")]
+    assert import_cycles(planted) == [("pkg.a", "pkg.c", "pkg.sub.b")]  # b's f() imports c
     assert import_cycles(ROOT / "mjchain") == []

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 
 import mujoco
 import numpy as np
@@ -32,10 +31,10 @@ import numpy as np
 from ..assets import model_label
 from ..digital import digital_controller
 from ..disturbances import Schedule
-from ..physics import collect_warnings
+from ..physics import INSTABILITY_WARNINGS, NOISE_STREAM, CommandDelay, collect_warnings, load_robot
 from ..plugin import ControllerFailure, Robot
 from ..result import CHANNELS, MUJOCO_CHANNELS, ModeResult, Recorder, Sink, empty_series, next_flush
-from ..robot import DEFAULT_MODEL, DiffDriveRobot
+from ..robot import DiffDriveRobot
 from ..scenario import Scenario, steps_per_tick
 from ..transform import unwrap_step
 from ..wheels import saturate, wheel_speeds
@@ -43,56 +42,10 @@ from ..yamlsafe import MSG_FIELD, ScenarioError
 
 __all__ = ["NOISE_STREAM", "CommandDelay", "load_robot", "run"]
 
-NOISE_STREAM = 1  # the pose-noise generator is default_rng([seed, NOISE_STREAM])
-# the MuJoCo warnings that end a run as unstable (MuJoCo resets the state when it raises them),
-# read from the robot's MjData here and from `mujoco.batch.Batch.warning` by the mujoco batch
-INSTABILITY_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-)
-
-
-class CommandDelay:
-    """The wheel commands delayed by ``ticks`` control ticks (``latency_ticks``; zero until
-    the first arrives): ``delay(command)`` returns the command sent ``ticks`` ticks before. A
-    command is a pair of floats (a single run) or an (n, 2) array over the runs of a batch,
-    whose `keep` drops the rows of the runs that stopped. The one queue of both."""
-
-    __slots__ = ("queue",)
-
-    def __init__(self, ticks: int, zero) -> None:
-        self.queue = deque([zero] * ticks)
-
-    def __call__(self, command):
-        queue = self.queue
-        if not queue:
-            return command
-        queue.append(command)
-        return queue.popleft()
-
-    def keep(self, rows) -> None:
-        """Keep the runs ``rows`` (an index array) of each queued batch command."""
-        self.queue = deque(c[rows] for c in self.queue)
-
 
 def _unstable(robot: DiffDriveRobot) -> bool:
     counters = robot.data.warning
     return any(counters[w].number for w in INSTABILITY_WARNINGS)
-
-
-def load_robot(scenario: Scenario) -> DiffDriveRobot:
-    """The robot the scenario's ``mujoco`` block describes (raises `RobotModelError`)."""
-    cfg = scenario.spec.mujoco
-    return DiffDriveRobot(
-        scenario.model_path() or DEFAULT_MODEL,
-        timestep=cfg.timestep,
-        friction=cfg.friction,
-        force_limit=cfg.force_limit,
-        wheel_speed_limit=cfg.wheel_speed_limit,
-        mass=cfg.mass,
-        motor_gain=cfg.motor_gain,
-    )
 
 
 def run(scenario: Scenario, sink: Sink | None = None) -> ModeResult:
