@@ -21,6 +21,7 @@ __all__ = [
     "controller_summary",
     "flat_figures",
     "run_figures",
+    "run_row",
     "scenario_extras",
     "wheel_geometry",
 ]
@@ -131,6 +132,22 @@ def flat_figures(mode_summary: dict[str, Any]) -> dict[str, Any]:
         decay_rate=lyap.get("decay_rate"),
     )
     return out
+
+
+# a mode's entry of summary.json beyond its row (`run_row`): the sources of the flat figures,
+# its wall time, its info and a unit
+_NOT_IN_ROW = frozenset({"lyapunov", "final_pose", "wall_time", "info", "control_effort_units"})
+
+
+def run_row(mode_summary: dict[str, Any]) -> dict[str, Any]:
+    """A run of one mode as a row: ``status``, ``end_time``, ``message`` (empty for none), the
+    `flat_figures` and its other figures (``final_chained_error``, ``disturbances``, the
+    controller's own): what a batched run reports (`mjchain.batch.run_batch`)."""
+    m = mode_summary
+    row = {"status": m["status"], "end_time": m["end_time"], "message": m.get("message", "")}
+    row.update(flat_figures(m))
+    row.update({k: v for k, v in m.items() if k not in row and k not in _NOT_IN_ROW})
+    return row
 
 
 def scenario_extras(scenario) -> dict[str, Any]:

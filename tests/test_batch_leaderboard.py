@@ -16,22 +16,11 @@ from mjchain.assets import DEFAULT_ROBOT, bundled_robots
 from mjchain.batch import not_batched, run_batch
 from mjchain.runner import run_scenario
 from mjchain.studies.tasks import leaderboard_scenario, load_leaderboard
-from mjchain.summary import FLAT_FIGURES, flat_figures
+from mjchain.summary import FLAT_FIGURES, run_row
 
 BOARD = load_leaderboard()
 ROBOTS = [None, *sorted(n for n in bundled_robots() if n != DEFAULT_ROBOT)]  # None: the default
 CELLS = [(t, r, m) for r in ROBOTS for t in BOARD.tasks for m in ("sampled", "mujoco")]
-
-
-def _single_row(scenario, mode: str) -> dict:
-    """The single run's row: what a batch reports of a run, from its summary's mode entry."""
-    m = run_scenario(scenario, (mode,)).summary["modes"][mode]
-    row = {"status": m["status"], "end_time": m["end_time"], "message": m.get("message", "")}
-    row.update(flat_figures(m))
-    extra = set(m) - set(row) - {"lyapunov", "final_pose", "wall_time", "info"}
-    extra -= {"control_effort_units"}  # (a unit, not a figure)
-    row.update({k: m[k] for k in extra})
-    return row
 
 
 @pytest.mark.slow
@@ -42,7 +31,7 @@ def test_leaderboard_cell_batched_is_its_single_run(task, robot, mode):
     outcomes, _ = run_batch(mode, [(s, s.spec.seed) for s in scenarios])
     kinds = set()
     for s, o in zip(scenarios, outcomes, strict=True):
-        want = _single_row(s, mode)
+        want = run_row(run_scenario(s, (mode,)).summary["modes"][mode])
         assert set(o) == set(want), (s.name, set(o) ^ set(want))
         for key in want:
             assert o[key] == want[key], (s.name, key, o[key], want[key])
