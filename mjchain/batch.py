@@ -1,8 +1,8 @@
 """Batched engines: many runs of the ``sampled`` or ``mujoco`` mode advanced together (design §9).
 
-One module (about 640 lines): the batch's loop, how its runs share controller instances
-(`_groups`, `_Control`) and how its outcomes are made are one engine; the physics it steps is
-`mjchain.physics` and every figure is `mjchain.metrics`'.
+The batch's one loop (`_loop`), over a plant (`mjchain.plants`: exact arcs, or MuJoCo through
+`mjchain.physics.Physics`), how its runs share controller instances (`_groups`, `_Control`)
+and how its outcomes are made; every figure is `mjchain.metrics`'.
 
 A batch is a list of runs ``(scenario, seed)`` that share the control period, the horizon, the
 reference, the analysis settings and (``mujoco``) the physics model, latency included
@@ -39,11 +39,12 @@ the figures are made by the functions that make a single run's
 runs that ended on one tick at a time: a run's figures are its single run's wherever its
 per-tick values are.
 
-The ``mujoco`` batch steps its physics through one interface, `mjchain.physics.Physics`
-(`mjchain.physics.make_physics`):
-MuJoCo's own `mujoco.batch.Batch`, each run on its own model, from its whole integration state
-(bit for bit the single run's physics). A GPU backend (MuJoCo Warp) would be another
-`Physics`; nothing else changes.
+The loop is written once for both modes: what differs (reading the pose and its noise, the
+disturbances' events, the command's checks, saturation and delay, the step) is the plant's
+(`mjchain.plants.ArcPlant`, `mjchain.plants.MujocoPlant`). The ``mujoco`` plant steps MuJoCo's
+own `mujoco.batch.Batch`, each run on its own model, from its whole integration state (bit for
+bit the single run's physics); a GPU backend (MuJoCo Warp) would be another
+`mjchain.physics.Physics`; nothing else changes.
 """
 
 from __future__ import annotations
@@ -60,7 +61,6 @@ from typing import Any
 import numpy as np
 
 from .disturbances import Schedule, disturbance_figures
-from .kinematics import arc_step
 from .metrics import (
     Ticks,
     control_deviation,
@@ -71,22 +71,15 @@ from .metrics import (
     runaway_message,
     tracking_figures,
 )
-from .physics import (
-    NOISE_STREAM,
-    CommandDelay,
-    collect_warnings,
-    load_robot,
-    make_physics,
-    state_spec,
-)
+from .physics import collect_warnings
+from .plants import ROBOT_PARAMETERS, make_plant
 from .plugin import Controller, ControllerFailure, Pose, Robot
 from .references import ReferenceSample
 from .registry import dump_params
 from .result import BLOCK_TICKS, TimeSeries
 from .scenario import Scenario
 from .summary import FLAT_FIGURES, controller_figures, wheel_geometry
-from .transform import chained_inputs, nearest_angle, to_chained, unwrap_step
-from .wheels import saturate, wheel_speeds
+from .transform import chained_inputs, nearest_angle, to_chained
 
 __all__ = [
     "BATCH_MODES",
@@ -97,8 +90,6 @@ __all__ = [
     "run_batch",
 ]
 
-# the robot parameters runs of one mujoco batch may differ in (each run has its own model)
-ROBOT_PARAMETERS = ("friction", "force_limit", "mass", "motor_gain")
 # what the batched engines implement; a run of anything else goes as a single run
 BATCH_MODES = ("sampled", "mujoco")
 BATCH_REFERENCES = ("line", "circle", "point", "segments")
@@ -175,6 +166,11 @@ class _Figures:
         self.traced = False  # the outcomes hold it (``run_batch(trace=True)``)
         self.seen: np.ndarray | None = None  # the pose the controllers saw (mujoco: measured)
         self.schedule: Schedule | None = None  # the batch's disturbances (what it applied)
+
+    def saturated(self, rows: np.ndarray, k: int) -> None:
+        """Runs ``rows`` (original indices) had their wheel commands saturated at tick ``k``."""
+        self.sat[rows] += 1
+        self.last_sat[rows] = k
 
 
 def run_batch(
@@ -258,36 +254,11 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
     schedule = fig.schedule = Schedule(s0, mode) if s0.spec.disturbances else None
     events = schedule.events if schedule is not None else {}
     r0 = ref.at(0.0)
-    starts = [s.spec.robot.start for s, _ in runs]
-    theta0 = np.array([nearest_angle(p.theta, r0.theta) for p in starts])
-    mj = mode == "mujoco"
-    geometry = None
-    if mj:
-        phys, robot = _mujoco_setup(runs, nthread)
-        geo = robot.geometry
-        r_w, b_w, limit = geo.wheel_radius, geo.track_width, geo.wheel_speed_limit
-        geometry = Robot(r_w, b_w, limit)
-    groups = _groups(runs, geometry)
-    control = _Control(groups, N)
+    theta0 = np.array([nearest_angle(s.spec.robot.start.theta, r0.theta) for s, _ in runs])
+    plant = make_plant(mode, runs, theta0, r0.theta, nthread)
+    control = _Control(_groups(runs, plant.geometry), N)
     live = np.arange(N)  # original indices of the runs still going
     cols: slice | np.ndarray = slice(None)  # the same, as a slice while no run has stopped
-
-    if mj:
-        true_theta = theta0.copy()
-        theta_m = np.full(N, r0.theta)
-        sp = np.array([s.spec.mujoco.pose_noise.position for s, _ in runs])
-        sh = np.array([s.spec.mujoco.pose_noise.heading for s, _ in runs])
-        noisy = (sp > 0) | (sh > 0)
-        rngs = [
-            np.random.default_rng([seed, NOISE_STREAM]) if noisy[i] else None
-            for i, (_, seed) in enumerate(runs)
-        ]
-        delay = CommandDelay(s0.spec.mujoco.latency_ticks, np.zeros((N, 2)))
-        noise = np.zeros((N, 0, 3))
-    else:
-        x = np.array([p.x for p in starts])
-        y = np.array([p.y for p in starts])
-        theta = theta0.copy()
     bound = None
     k0 = k1 = 0
     refs: list = []
@@ -304,30 +275,12 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
                 # modes' `DigitalController.tick` reads them)
                 columns = (np.broadcast_to(a, (BLOCK,)).tolist() for a in ref.at(times))
                 refs = [_new(ReferenceSample, row) for row in zip(*columns, strict=True)]
-                if mj:
-                    noise = np.zeros((len(live), BLOCK, 3))
-                    for j, i in enumerate(live.tolist()):
-                        if rngs[i] is not None:
-                            noise[j] = rngs[i].standard_normal((BLOCK, 3))
+                plant.block(live, BLOCK)
             sample = refs[k - k0]
             xr, yr, thetar, vr, _omegar, _x1r, _x2r, _x3r, u1r, u2r = sample
             if k in events:  # kidnap, push, slip on every run going, before the pose is read
-                if mj:
-                    schedule.fire_mujoco(k, phys)
-                else:
-                    x, y, theta = schedule.kidnap(k, x, y, theta)
-            if mj:
-                q = phys.qpos
-                x, y, yaw = robot.poses(q)
-                true_theta = unwrap_step(true_theta, yaw)
-                e = noise[:, k - k0]
-                xm = x + sp * e[:, 0]
-                ym = y + sp * e[:, 1]
-                theta_m = unwrap_step(theta_m, yaw + sh * e[:, 2])
-                th = true_theta
-            else:
-                xm, ym, theta_m = x, y, theta
-                th = theta
+                plant.fire(schedule, k)
+            x, y, th, xm, ym, theta_m = plant.read(k - k0)
             # every controller's command at the pose it sees (`_Control`)
             v, omega, x2d, V, rate, u1, u2, failed = control(t, xm, ym, theta_m, sample, cols)
             if u1 is None:  # the chained inputs of the command (no controller records them)
@@ -341,29 +294,10 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
             fig.vr[k] = vr
             if trace:
                 fig.trace[0, k, cols], fig.trace[1, k, cols], fig.trace[2, k, cols] = x, y, th
-                if mj and hooks:
+                if fig.seen is not None and fig.seen is not fig.trace:
                     fig.seen[0, k, cols], fig.seen[1, k, cols] = xm, ym
                     fig.seen[2, k, cols] = theta_m
-            if mj:
-                wl, wr = wheel_speeds(v, omega, r_w, b_w)
-                state = q.sum(1) + phys.qvel.sum(1) + (wl + wr + x + y)
-                finite = np.isfinite(state)
-                if not finite.all():
-                    finite = np.isfinite(wl) & np.isfinite(wr) & np.isfinite(x) & np.isfinite(y)
-                    finite &= np.isfinite(q).all(1) & np.isfinite(phys.qvel).all(1)
-                wl, wr, sat = saturate(wl, wr, limit)
-                if sat.any():
-                    si = live[sat & finite]
-                    fig.sat[si] += 1
-                    fig.last_sat[si] = k
-                bad_control = ~finite | phys.unstable
-            else:
-                # (an x2d that is NaN counts as 0: a controller that does not record one)
-                if np.isfinite((v + omega + x2d).sum()):  # (finite: so is each term)
-                    bad_control = np.zeros(len(v), bool)
-                else:
-                    x2d = _zero_nan(x2d, len(v))
-                    bad_control = ~(np.isfinite(v) & np.isfinite(omega) & np.isfinite(x2d))
+            bad_control = plant.check(v, omega, x2d, live, k, fig.saturated)
             if failed is not None:  # a controller that raised: its runs end 'error'
                 bad_control = bad_control | failed
             fig.rate[k, cols] = np.abs(rate)
@@ -387,35 +321,16 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
                         fig.message[i] = control.errors[i]
                     elif bad_control[j]:
                         fig.status[i] = "diverged"
-                        why = (
-                            "MuJoCo instability (the state was reset)"
-                            if mj and phys.unstable[j]
-                            else "non-finite state or command"
-                            if mj
-                            else "non-finite control"
-                        )
-                        fig.message[i] = f"{why} at t = {t:.6g} s"
+                        fig.message[i] = f"{plant.why(j)} at t = {t:.6g} s"
                 if k == n:
                     break
                 keep = np.flatnonzero(~stop)
                 if keep.size == 0:
                     break
                 live = cols = live[keep]
-                x, y = x[keep], y[keep]
                 v, omega = v[keep], omega[keep]
-                if mj:
-                    true_theta, theta_m = true_theta[keep], theta_m[keep]
-                    sp, sh, noise = sp[keep], sh[keep], noise[keep]
-                    wl, wr = wl[keep], wr[keep]
-                    delay.keep(keep)
-                    phys.keep(keep)
-                else:
-                    theta = theta[keep]
-            if mj:
-                cmd = np.stack([wl, wr], axis=1)
-                phys.step(delay(cmd))
-            else:
-                x, y, theta = arc_step(x, y, theta, v, omega, dt)
+                plant.keep(keep)
+            plant.step(v, omega)
             if progress is not None and k % BLOCK == BLOCK - 1:
                 progress(k + 1, n + 1)
     except KeyboardInterrupt:
@@ -425,8 +340,7 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
                 fig.message[i] = f"interrupted at t = {k * dt:.6g} s"
                 fig.end[i] = max(k - 1, 0)
     finally:
-        if mj:
-            phys.close()
+        plant.close()
     if progress is not None:
         progress(n + 1, n + 1)
     fig.dt = dt
@@ -613,45 +527,6 @@ def _runs(a, n: int) -> np.ndarray:
     if type(a) is np.ndarray and a.shape == (n,) and a.dtype == np.float64:
         return a
     return np.broadcast_to(np.asarray(a, dtype=float), (n,))
-
-
-def _mujoco_setup(runs, nthread):
-    import mujoco
-
-    from .robot import WHEEL_MOTORS
-    from .scenario import steps_per_tick
-
-    s0 = runs[0][0]
-    robot = load_robot(s0)
-    model = robot.model
-    nstep = steps_per_tick(s0.dt, robot.timestep)
-    if nstep is None:  # (a validated scenario's control period is whole physics steps)
-        raise ValueError(f"{s0.dt:g} s is not a whole number of {robot.timestep:g} s steps")
-    spec = state_spec()
-    states = np.empty((len(runs), mujoco.mj_stateSize(model, spec)))
-    # each run's robot, its parameters (ROBOT_PARAMETERS) its own; one per set
-    robots = {_robot_parameters(s0): robot}
-    models, of = [], []
-    for i, (s, _) in enumerate(runs):
-        key = _robot_parameters(s)
-        if key not in robots:
-            robots[key] = load_robot(s)
-        r = robots[key]
-        of.append(list(robots).index(key))
-        p = s.spec.robot.start
-        r.reset(p.x, p.y, p.theta)
-        mujoco.mj_getState(r.model, r.data, states[i], spec)
-        models.append(r.model)
-    robot.poses(states[:1, 1 : 1 + model.nq])  # (raises for a base site off the chassis origin)
-    order = [int(model.actuator(j).id) for j in WHEEL_MOTORS]
-    if order != [0, 1] or model.nu != 2:
-        raise ValueError("the batched mujoco mode needs the two wheel motors as controls 0, 1")
-    return make_physics(models, states, nstep, nthread, list(robots.values()), of), robot
-
-
-def _robot_parameters(scenario: Scenario) -> tuple:
-    cfg = scenario.spec.mujoco
-    return tuple(getattr(cfg, k) for k in ROBOT_PARAMETERS)
 
 
 def _run_figures(scenario: Scenario, fig: _Figures, i: int, e: int, mode: str) -> dict[str, Any]:

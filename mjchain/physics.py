@@ -1,7 +1,6 @@
-"""The plant of the digital modes: the robot a scenario describes (`load_robot`), what the
-single and batched mujoco modes share of its stepping (the command delay `CommandDelay`, the
-pose-noise stream `NOISE_STREAM`, the instability warnings, `collect_warnings`), and many robots
-stepped together behind one interface, `Physics`.
+"""MuJoCo as the digital modes step it: what the single and batched mujoco modes share (the
+command delay `CommandDelay`, the pose-noise stream `NOISE_STREAM`, the instability warnings,
+`collect_warnings`), and many robots stepped together behind one interface, `Physics`.
 
 `make_physics` gives the engine of the batched ``mujoco`` mode (`mjchain.batch`): MuJoCo's own
 `mujoco.batch.Batch`, each run on its own model, from its whole integration state, so that a
@@ -14,15 +13,9 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
-
-from .robot import DEFAULT_MODEL, DiffDriveRobot
-
-if TYPE_CHECKING:
-    from .scenario import Scenario
 
 __all__ = [
     "INSTABILITY_WARNINGS",
@@ -31,7 +24,6 @@ __all__ = [
     "CommandDelay",
     "Physics",
     "collect_warnings",
-    "load_robot",
     "make_physics",
     "state_spec",
 ]
@@ -67,20 +59,6 @@ class CommandDelay:
     def keep(self, rows) -> None:
         """Keep the runs ``rows`` (an index array) of each queued batch command."""
         self.queue = deque(c[rows] for c in self.queue)
-
-
-def load_robot(scenario: Scenario) -> DiffDriveRobot:
-    """The robot the scenario's ``mujoco`` block describes (raises `RobotModelError`)."""
-    cfg = scenario.spec.mujoco
-    return DiffDriveRobot(
-        scenario.model_path() or DEFAULT_MODEL,
-        timestep=cfg.timestep,
-        friction=cfg.friction,
-        force_limit=cfg.force_limit,
-        wheel_speed_limit=cfg.wheel_speed_limit,
-        mass=cfg.mass,
-        motor_gain=cfg.motor_gain,
-    )
 
 
 @contextmanager

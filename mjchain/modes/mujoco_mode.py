@@ -31,7 +31,8 @@ import numpy as np
 from ..assets import model_label
 from ..digital import digital_controller
 from ..disturbances import Schedule
-from ..physics import INSTABILITY_WARNINGS, NOISE_STREAM, CommandDelay, collect_warnings, load_robot
+from ..physics import INSTABILITY_WARNINGS, NOISE_STREAM, CommandDelay, collect_warnings
+from ..plants import load_robot
 from ..plugin import ControllerFailure, Robot
 from ..result import CHANNELS, MUJOCO_CHANNELS, ModeResult, Recorder, Sink, empty_series, next_flush
 from ..robot import DiffDriveRobot
