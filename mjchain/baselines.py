@@ -52,6 +52,7 @@ __all__ = [
 ]
 
 NAN = math.nan
+_TWO_PI = 2.0 * math.pi
 
 
 def _select(cond, a, b):
@@ -59,6 +60,34 @@ def _select(cond, a, b):
     if isinstance(cond, bool | np.bool_):
         return a if cond else b
     return np.where(cond, a, b)
+
+
+def _wrap(a):
+    """`mjchain.transform.wrap_angle`, on arrays elementwise its float case's doubles."""
+    if isinstance(a, float | int):
+        return wrap_angle(a)
+    return _wrap_array(np.asarray(a, dtype=float))
+
+
+def _wrap_array(a: np.ndarray) -> np.ndarray:
+    """`wrap_angle` of an array, elementwise the doubles of its float case (numpy's own
+    formula differs in the last bit), so that a vectorized baseline in a batch is its single
+    run bit for bit: ``math.remainder``
+    (the exact IEEE remainder by 2π) is ``a − n 2π`` with ``n`` the nearest integer to
+    ``a / 2π`` (ties to even); for ``|n| ≤ 2`` both the product and the difference are exact
+    in floating point (Sterbenz), so numpy computes the same value; other angles (beyond
+    ±5π) go through ``math.remainder`` one by one."""
+    n = np.rint(a / _TWO_PI)  # (a NaN angle wraps to NaN; an infinite one too, with a warning)
+    w = a - n * _TWO_PI  # exact for |n| ≤ 2
+    over, under = w > math.pi, w < -math.pi  # n one off (a / 2π rounded near a half)
+    w = np.where(over, w - _TWO_PI, np.where(under, w + _TWO_PI, w))
+    n = n + over - under
+    tie = (np.abs(w) == math.pi) & (np.remainder(n, 2.0) != 0.0)  # ±π: n even (IEEE)
+    w = np.where(tie, w - np.copysign(_TWO_PI, w), w)
+    far = ~(np.abs(n) <= 2.0)  # (NaN, infinities and large angles too)
+    if far.any():
+        w[far] = [math.remainder(v, _TWO_PI) if math.isfinite(v) else math.nan for v in a[far]]
+    return np.where(w == -math.pi, math.pi, w)
 
 
 def _hypot(x, y):
@@ -81,7 +110,7 @@ def kanayama(x, y, theta, xr, yr, thetar, vr, omegar, kx, ky, ktheta):
     dx, dy = xr - x, yr - y
     xe = c * dx + s * dy
     ye = -s * dx + c * dy
-    cos_the, sin_the = cos_sin(wrap_angle(thetar - theta))
+    cos_the, sin_the = cos_sin(_wrap(thetar - theta))
     return vr * cos_the + kx * xe, omegar + vr * (ky * ye + ktheta * sin_the)
 
 
@@ -91,15 +120,15 @@ def polar(x, y, theta, xg, yg, thetag, k_rho, k_alpha, k_beta, reverse=True):
     dx, dy = xg - x, yg - y
     rho = _hypot(dx, dy)
     bearing = _atan2(dy, dx)
-    alpha = wrap_angle(bearing - theta)
+    alpha = _wrap(bearing - theta)
     if reverse:
         back = np.abs(alpha) > 0.5 * math.pi
         back = bool(back) if isinstance(alpha, float) else back
-        alpha = _select(back, wrap_angle(bearing - theta - math.pi), alpha)
+        alpha = _select(back, _wrap(bearing - theta - math.pi), alpha)
         sign = _select(back, -1.0, 1.0)
     else:
         sign = 1.0
-    beta = wrap_angle(thetag - theta - alpha)
+    beta = _wrap(thetag - theta - alpha)
     return sign * k_rho * rho, k_alpha * alpha + k_beta * beta
 
 

@@ -438,18 +438,30 @@ class _Control:
         self.has_u = np.zeros(n, bool)
 
     def __call__(self, t, x, y, theta, ref, cols):
-        if self.one and isinstance(cols, slice):  # one instance, every run going: as is
-            ctrl = self.groups[0][1]
-            try:
-                v, w = ctrl.command(t, _new(Pose, (x, y, theta)), ref)
-                x2d, V, _W, _z, _e2, rate, u1, u2 = ctrl.internals()
-            except ControllerFailure as exc:
-                return self._fail_all(str(exc), len(x))
-            v, w, V, rate = _full(v, w, V, rate, n=len(x))
+        if not self.one:
+            return self._grouped(t, x, y, theta, ref, cols)
+        # one vectorized instance: every run going as is; once some stopped, all its rows,
+        # the stopped runs' at their last pose (0 where not finite), as `_grouped` gives them
+        ctrl = self.groups[0][1]
+        every = isinstance(cols, slice)
+        if not every:
+            pose = self.pose
+            pose[0, cols], pose[1, cols], pose[2, cols] = x, y, theta
+            x, y, theta = np.where(np.isfinite(pose), pose, 0.0)
+        try:
+            v, w = ctrl.command(t, _new(Pose, (x, y, theta)), ref)
+            x2d, V, _W, _z, _e2, rate, u1, u2 = ctrl.internals()
+        except ControllerFailure as exc:
+            return self._fail_all(str(exc), len(x) if every else len(cols))
+        v, w, V, rate = _full(v, w, V, rate, n=len(x))
+        if every:
             if type(x2d) is float and x2d != x2d:  # (none recorded)
                 x2d = 0.0
             return v, w, x2d, V, rate, u1, u2, None
-        return self._grouped(t, x, y, theta, ref, cols)
+        x2d = _zero_nan(x2d, len(x))[cols]
+        if u1 is not None:
+            u1, u2 = _runs(u1, len(x))[cols], _runs(u2, len(x))[cols]
+        return v[cols], w[cols], x2d, V[cols], rate[cols], u1, u2, None
 
     def _fail_all(self, why: str, m: int):
         nan = np.full(m, np.nan)

@@ -36,11 +36,13 @@ def arc_step(x, y, theta, v, omega, h: float):
 
 def _arc_step_arrays(x, y, theta, v, omega: np.ndarray, h: float):
     half = 0.5 * omega * h
-    with np.errstate(divide="ignore", invalid="ignore"):
-        chord = h * np.sin(half) / half
     small = np.abs(half) <= 1e-6
-    if small.any():
+    if small.any():  # (sin(a)/a where |a| > 1e-6, its series elsewhere: no 0/0 computed)
+        safe = np.where(small, 1.0, half)
+        chord = h * np.sin(safe) / safe
         hs = half[small]
         chord[small] = h * (1.0 - hs * hs / 6.0)
+    else:
+        chord = h * np.sin(half) / half
     mid = theta + half
     return x + v * chord * np.cos(mid), y + v * chord * np.sin(mid), theta + omega * h

@@ -71,27 +71,8 @@ def wrap_angle(a):
     if isinstance(a, float | int):
         w = math.remainder(a, _TWO_PI)  # in [−π, π]
         return math.pi if w == -math.pi else w
-    return _wrap_array(np.asarray(a, dtype=float))
-
-
-def _wrap_array(a: np.ndarray) -> np.ndarray:
-    """`wrap_angle` of an array, elementwise the doubles of its float case: ``math.remainder``
-    (the exact IEEE remainder by 2π) is ``a − n 2π`` with ``n`` the nearest integer to
-    ``a / 2π`` (ties to even); for ``|n| ≤ 2`` both the product and the difference are exact
-    in floating point (Sterbenz), so numpy computes the same value; other angles (beyond
-    ±5π) go through ``math.remainder`` one by one."""
-    with np.errstate(invalid="ignore"):  # (a NaN or infinite angle wraps to NaN)
-        n = np.rint(a / _TWO_PI)
-        w = a - n * _TWO_PI  # exact for |n| ≤ 2
-        over, under = w > math.pi, w < -math.pi  # n one off (a / 2π rounded near a half)
-        w = np.where(over, w - _TWO_PI, np.where(under, w + _TWO_PI, w))
-        n = n + over - under
-        tie = (np.abs(w) == math.pi) & (np.remainder(n, 2.0) != 0.0)  # ±π: n even (IEEE)
-    w = np.where(tie, w - np.copysign(_TWO_PI, w), w)
-    far = ~(np.abs(n) <= 2.0)  # (NaN, infinities and large angles too)
-    if far.any():
-        w[far] = [math.remainder(v, _TWO_PI) if math.isfinite(v) else math.nan for v in a[far]]
-    return np.where(w == -math.pi, math.pi, w)
+    w = np.remainder(np.asarray(a, dtype=float) + np.pi, _TWO_PI) - np.pi  # in [−π, π)
+    return np.where(w == -np.pi, np.pi, w)
 
 
 def nearest_angle(a: float, target: float) -> float:
