@@ -4,7 +4,6 @@ The public API is small; modules are named by concept (`mjchain.transform`,
 `mjchain.references`, `mjchain.controllers`, `mjchain.scenario`, `mjchain.modes`, …).
 """
 
-from .api import RunData as RunData
 from .api import load_run as load_run
 from .api import run as run
 from .baselines import Kanayama as Kanayama
@@ -43,7 +42,6 @@ __all__ = [
     "Polar",
     "Pose",
     "Robot",
-    "RunData",
     "RunResult",
     "Scenario",
     "ScenarioError",
