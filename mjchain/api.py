@@ -21,11 +21,14 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .errors import MSG_ARGUMENT, ArgumentError, check_path
 from .run_result import RunResult
 from .scenario import MODE_NAMES, Scenario, load_scenario
+
+if TYPE_CHECKING:
+    from .live import Live
 
 __all__ = ["RunResult", "load_run", "run"]
 
@@ -57,6 +60,7 @@ def run(
     robot: str | Path | None = None,
     controller: str | None = None,
     sets: Mapping[str, Any] | None = None,
+    live: Live | bool | None = None,
 ) -> RunResult:
     """Run a scenario in its modes and return its `RunResult`: the arrays (``run["mujoco"]``),
     the modes' results and the summary.
@@ -72,10 +76,15 @@ def run(
             ``--robot``, ``--controller`` and ``--set`` (`mjchain.overrides.with_overrides`):
             a robot's name or MJCF file, a controller kind, dotted field paths to values
             (``{"duration": 10, "controller.k1": 0.3}``).
+        live: show the run in Foxglove as it runs (``mjchain run --live``): True (on
+            ``ws://127.0.0.1:8765``, at real time) or a `mjchain.live.Live` (``host``, ``port``,
+            ``speed``: simulated seconds per real second, 0 as fast as it runs). The server is
+            started before any work and stopped when the call returns.
 
     Raises:
         ScenarioError: a bad scenario file (or a mujoco model it names).
         OutputError: ``log_dir`` exists (without ``force``) or cannot be written.
+        LiveError: the live view cannot listen (its port is in use).
         ArgumentError: an argument of the wrong type, an unknown mode (also a `TypeError` and
             a `ValueError`).
 
@@ -93,6 +102,11 @@ def run(
     if not isinstance(force, bool):
         raise ArgumentError(MSG_ARGUMENT.format(name="force", expected="a bool", got=repr(force)))
     log_dir = check_path("log_dir", log_dir) if log_dir is not None else None
+    shown = None
+    if live is not None and live is not False:  # foxglove's server imported only then
+        from .live import Live
+
+        shown = Live.of(live)
     if robot is not None or controller is not None or sets:
         from .overrides import with_overrides
 
@@ -102,9 +116,16 @@ def run(
     # the runner's two entry points: in memory, or the run folder (the CLI's `run`)
     from .runner import execute, run_scenario
 
-    if log_dir is None:
-        return run_scenario(scenario, names)
-    return execute(scenario, names, Path(log_dir), force=force)
+    if shown is None:
+        if log_dir is None:
+            return run_scenario(scenario, names)
+        return execute(scenario, names, Path(log_dir), force=force)
+    from .live import LiveView
+
+    with LiveView(scenario, shown) as view:
+        if log_dir is None:
+            return run_scenario(scenario, names, live=view)
+        return execute(scenario, names, Path(log_dir), force=force, live=view)
 
 
 def load_run(path: Path | str) -> RunResult:

@@ -45,7 +45,7 @@ def bundled_scenarios(folder: str) -> Path:
 def foxglove_layout() -> Path:
     """The Foxglove layout for a run's log (panels for the pose, the reference, the command and
     the peaking figures; docs/log.md), wherever mjchain is installed."""
-    return Path(str(files("mjchain.foxglove").joinpath("mjchain-layout.json")))
+    return Path(str(files("mjchain").joinpath("foxglove", "mjchain-layout.json")))
 
 
 def model_label(path: Path | str, given: str | None = None) -> str:

@@ -303,7 +303,7 @@ def test_layout_prints_the_installed_foxglove_layout(capsys):
     path = Path(capsys.readouterr().out.strip())
     record(COMMANDS, "layout", code == 0 and path == foxglove_layout() and path.is_file())
     assert json.loads(path.read_text()) == json.loads(
-        (ROOT / "foxglove" / "mjchain-layout.json").read_text()
+        (ROOT / "mjchain" / "foxglove" / "mjchain-layout.json").read_text()
     )
 
 

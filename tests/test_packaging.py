@@ -113,7 +113,8 @@ def test_the_wheel_ships_the_robot_and_runs_it_from_any_folder(tmp_path):
     )  # fmt: skip
     layout = Path(proc.stdout.splitlines()[0])
     assert proc.returncode == 0 and layout.is_relative_to(site), proc.stderr
-    assert layout.read_bytes() == (ROOT / "foxglove" / "mjchain-layout.json").read_bytes()
+    checkout = ROOT / "mjchain" / "foxglove" / "mjchain-layout.json"
+    assert layout.read_bytes() == checkout.read_bytes()
     # the robots from the wheel, and a user's own MJCF (written by the docs'
     # conventions: a copy of the Burger class under another name) checked and run by path
     proc = subprocess.run(
