@@ -12,7 +12,8 @@
 - tasks: ``--instances`` instances (starts spread around the task's) of the leaderboard's
   kidnap and stop-and-go tasks (sampled) and push and slip (mujoco), K-exponential controller,
   batched against their single runs (`mjchain.runner.run_scenario`, summary included): the
-  per-run throughput ratio (targets ≥ 10× sampled, ≥ 1.5× mujoco).
+  per-run throughput ratio (targets ≥ 10× sampled, ≥ 1.5× mujoco; ``--threads``: the mujoco
+  batch's threads, the single runs on one).
 
 Each line prints the 1-minute load average seen while it was measured (the machine is shared).
 """
@@ -155,7 +156,7 @@ def instances(task: str, count: int, robot=None):
     return out
 
 
-def tasks(reps: int, count: int) -> None:
+def tasks(reps: int, count: int, threads: int = 1) -> None:
     from mjchain.batch import run_batch
     from mjchain.runner import run_scenario
 
@@ -173,13 +174,14 @@ def tasks(reps: int, count: int) -> None:
                 run_scenario(s, (mode,))
             one.append(((time.perf_counter() - t0) / singles, load()))
             t0 = time.perf_counter()
-            run_batch(mode, [(s, s.spec.seed) for s in scen])
+            run_batch(mode, [(s, s.spec.seed) for s in scen], nthread=threads)
             many.append(((time.perf_counter() - t0) / count, load()))
         a = statistics.median(t for t, _ in one)
         b = statistics.median(t for t, _ in many)
         target = 10.0 if mode == "sampled" else 1.5
+        on = f", batch on {threads} threads" if mode == "mujoco" and threads > 1 else ""
         print(
-            f"{task} ({mode}, {count} instances): single {a * 1e3:.1f} ms per run, batched "
+            f"{task} ({mode}, {count} instances{on}): single {a * 1e3:.1f} ms per run, batched "
             f"{b * 1e3:.2f} ms per run: {a / b:.1f}× (target ≥ {target:g}×)  [{many[-1][1]}]"
         )
 
@@ -189,12 +191,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--runs", type=int, default=1000)
     ap.add_argument("--instances", type=int, default=64)
+    ap.add_argument("--threads", type=int, default=1, help="the mujoco batches' threads")
     ap.add_argument("--only", choices=("floor", "tasks"))
     args = ap.parse_args(argv)
     if args.only != "tasks":
         floor_and_sampled(args.reps, args.runs)
     if args.only != "floor":
-        tasks(args.reps, args.instances)
+        tasks(args.reps, args.instances, args.threads)
     return 0
 
 
