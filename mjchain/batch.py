@@ -77,7 +77,7 @@ from .plants import ROBOT_PARAMETERS, make_plant
 from .references import ReferenceSample
 from .result import BLOCK_TICKS, TimeSeries
 from .scenario import Scenario
-from .summary import FLAT_FIGURES, controller_figures, wheel_geometry
+from .summary import CONTROLLER_FIGURES, FLAT_FIGURES, controller_figures, wheel_geometry
 from .transform import chained_inputs, nearest_angle, to_chained
 
 __all__ = [
@@ -366,7 +366,9 @@ def _run_figures(scenario: Scenario, fig: _Figures, i: int, e: int, mode: str) -
     (`mjchain.disturbances.disturbance_figures`)."""
     out: dict[str, Any] = {"final_chained_error": fig.chained[i]}
     if fig.seen is not None and getattr(scenario.entry.cls, "figures", None) is not None:
-        out.update(controller_figures(scenario, _series(scenario, fig, i, e, mode)))
+        own = controller_figures(scenario, _series(scenario, fig, i, e, mode))
+        if own is not None:  # in their own namespace, as the single run's summary keeps them
+            out[CONTROLLER_FIGURES] = own
     if fig.schedule is not None:
         t = np.arange(e + 1, dtype=np.int64) * fig.dt
         rows = (a[: e + 1, i] for a in (fig.err, fig.rate, fig.v, fig.omega))

@@ -35,7 +35,8 @@ def test_leaderboard_cell_batched_is_its_single_run(task, robot, mode):
         assert set(o) == set(want), (s.name, set(o) ^ set(want))
         for key in want:
             assert o[key] == want[key], (s.name, key, o[key], want[key])
-        kinds.update(k for k in ("disturbances", "switches") if k in o)
+        kinds.update(k for k in ("disturbances",) if k in o)
+        kinds.update(k for k in ("switches",) if k in o.get("controller_figures", {}))
         assert len(FLAT_FIGURES) <= len(o)
     if s.spec.disturbances:  # (the disturbances' figures are compared, not absent)
         assert "disturbances" in kinds
