@@ -123,8 +123,11 @@ def run(
     from .live import LiveView
 
     with LiveView(scenario, shown) as view:
-        if log_dir is None:
-            return run_scenario(scenario, names, live=view)
+        if log_dir is None:  # a signal stops the run as it stops one with log_dir
+            from .signals import InterruptGate
+
+            with InterruptGate() as gate:
+                return run_scenario(scenario, names, live=view, gate=gate)
         return execute(scenario, names, Path(log_dir), force=force, live=view)
 
 

@@ -196,8 +196,11 @@ def cmd_run(args) -> int:
             )
             if args.out:
                 run = execute(scenario, modes, Path(args.out), force=args.force, live=view)
-            else:
-                run = run_scenario(scenario, modes, live=view)
+            else:  # SIGINT and SIGTERM stop the run as they stop one with --out
+                from .signals import InterruptGate
+
+                with InterruptGate() as gate:
+                    run = run_scenario(scenario, modes, live=view, gate=gate)
     print_summary(run.summary)
     if run.path is not None:
         print(f"  wrote {run.path}/")
@@ -650,6 +653,20 @@ def _count(minimum: int):
     return parse
 
 
+def _port(text: str) -> int:
+    """An argparse type: a TCP port, 1 … 65535, or 0 (any free one)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port 0 … 65535 (0: any), got {text!r}")
+    return value
+
+
+_port.__name__ = "port"
+
+
 def _real(nonneg: bool = False):
     """An argparse type: a finite number (≥ 0 with ``nonneg``)."""
     import math
@@ -761,7 +778,7 @@ def build_parser() -> argparse.ArgumentParser:
         "written only with --out",
     )
     r.add_argument("--host", help="--live: address to listen on (default 127.0.0.1)")
-    r.add_argument("--port", type=_count(0), help="--live: TCP port (default 8765; 0: any)")
+    r.add_argument("--port", type=_port, help="--live: TCP port (default 8765; 0: any)")
     r.add_argument(
         "--speed",
         type=_real(nonneg=True),
@@ -774,7 +791,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sv.add_argument("log", type=Path, help="RUN.mcap, or a run folder holding run.mcap")
     sv.add_argument("--host", default="127.0.0.1", help="address to listen on (127.0.0.1)")
-    sv.add_argument("--port", type=_count(0), default=8765, help="TCP port (8765; 0: any)")
+    sv.add_argument("--port", type=_port, default=8765, help="TCP port (8765; 0: any)")
     sv.set_defaults(func=cmd_serve)
 
     ve = sub.add_parser(

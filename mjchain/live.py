@@ -18,7 +18,7 @@ import math
 import threading
 import time
 from bisect import bisect_left
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import foxglove
@@ -110,6 +110,9 @@ def start_server(where: str, host: str, port: int, context, **options):
             message_backlog_size=_BACKLOG,
             **options,
         )
+    except OverflowError:  # a port beyond 16 bits (`Live` and the CLI refuse one before)
+        message = MSG_SERVE.format(where=where, host=host, port=port, reason="no such port")
+        raise LiveError(message) from None
     except RuntimeError as exc:
         reason = str(exc).removeprefix("FoxgloveError: ").removeprefix("Failed to bind port: ")
         reason = reason.split(" (os error")[0].lower()
@@ -142,6 +145,7 @@ class LiveView:
         self._held: dict[str, np.ndarray] | None = None  # the last tick, shown with the next
         self._clock: tuple[float, int] | None = None  # (wall s, log time ns) of the pace
         self._modes = 0
+        self._spent = 0.0  # wall s this mode's blocks took to show (while the mode ran)
 
     def __enter__(self) -> LiveView:
         return self
@@ -165,10 +169,25 @@ class LiveView:
         self._mode = mode
         self._topics = ModeTopics(self.scenario, mode, channels)
         self._channels = open_channels(self.context, self._topics)
-        self._held, self._clock = None, None
+        self._held, self._clock, self._spent = None, None, 0.0
 
     def block(self, mode: str, channels: tuple[str, ...], table: np.ndarray) -> None:
         """Show a recorded block (a float table, one row per tick, columns ``channels``)."""
+        start = time.perf_counter()  # the modes' wall clock
+        try:
+            self._block(mode, channels, table)
+        finally:
+            self._spent += time.perf_counter() - start
+
+    def unshown(self, result: ModeResult) -> ModeResult:
+        """``result`` with the wall time its blocks took to show (`block`, called while the
+        mode ran) taken out: a mode's recorded ``wall_time`` is its own, as without a view,
+        for every mode (the ideal mode, shown after it is solved, spent none)."""
+        if result.mode != self._mode or self._spent == 0.0:
+            return result
+        return replace(result, wall_time=max(result.wall_time - self._spent, 0.0))
+
+    def _block(self, mode: str, channels: tuple[str, ...], table: np.ndarray) -> None:
         if mode != self._mode:
             self._start_mode(mode, channels)
         if len(table) == 0:

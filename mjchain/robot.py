@@ -208,6 +208,9 @@ class DiffDriveRobot:
             for a in self._motors:
                 model.actuator_ctrllimited[a] = 1
                 model.actuator_ctrlrange[a] = (-limit, limit)
+        problems = physics_problems(model)  # on the model as it runs: overrides applied
+        if problems:
+            raise RobotModelError(model_path, "; ".join(problems))
         self.geometry = self._read_geometry()
         self.data = mujoco.MjData(model)
         # Cached views into MjData (valid for the lifetime of self.data).
@@ -222,7 +225,7 @@ class DiffDriveRobot:
     # ------------------------------------------------------------------ setup
     def _resolve_elements(self) -> None:
         m, path = self.model, self.model_path
-        problems = convention_problems(m) or physics_problems(m)  # names, then physics
+        problems = convention_problems(m)  # names here, physics once overrides are applied
         if problems:
             raise RobotModelError(path, "; ".join(problems))
         obj = mujoco.mjtObj

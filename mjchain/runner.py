@@ -149,12 +149,15 @@ def run_scenario(
     mode ``interrupted`` and the run after it; so does ``should_stop()``, checked before each
     mode. With ``live`` (`mjchain.live.LiveView`) each mode is shown as it records its ticks,
     and what it did not show while running (the ideal mode's ticks) when it ends; an interrupt
-    while it shows a finished mode keeps that mode's result and ends the run after it. The
+    while it shows a finished mode keeps that mode's result and ends the run after it (the next
+    mode, if any, is recorded ``interrupted`` with no tick); a mode's ``wall_time`` excludes the
+    time its view took (`mjchain.live.LiveView.unshown`). The
     `RunResult` holds the modes' results and the summary (`build_summary`; nothing is written:
     its ``path`` is None).
     """
     results: dict[str, ModeResult] = {}
-    for name in modes if modes is not None else scenario.modes:
+    names = tuple(modes if modes is not None else scenario.modes)
+    for i, name in enumerate(names):
         check = RunawayCheck(scenario, partial(live.block, name) if live is not None else None)
         ran, stop = None, False
         try:
@@ -164,6 +167,7 @@ def run_scenario(
                 mode = get_mode(name)
                 ran = mode(scenario, sink=check) if name in STREAMING_MODES else mode(scenario)
                 if live is not None:
+                    ran = live.unshown(ran)
                     live.end_mode(bound_runaway(scenario, ran))
         except KeyboardInterrupt:
             stop = True
@@ -173,6 +177,15 @@ def run_scenario(
         results[name] = result
         if log is not None:
             log.add_mode(result)
+        if stop and result.status != "interrupted" and i + 1 < len(names):
+            # stopped while the view showed a finished mode: the next one is recorded as
+            # stopped before it started (as by ``should_stop``), so the run reads interrupted
+            skipped = ModeResult(
+                names[i + 1], "interrupted", 0.0, empty_series(), message="interrupted"
+            )
+            results[skipped.mode] = skipped
+            if log is not None:
+                log.add_mode(skipped)
         if stop or result.status == "interrupted":
             break
     return RunResult(scenario, results, build_summary(scenario, results))

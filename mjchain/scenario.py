@@ -230,8 +230,9 @@ class Scenario:
         names = ("timestep", "friction", "force_limit", "wheel_speed_limit", "mass", "motor_gain")
         overrides = {n: getattr(cfg, n) for n in names if getattr(cfg, n) is not None}
         # The default robot is loaded (and MuJoCo imported) only for overrides bounded by it
-        # or by its physics; a timestep, torque or speed limit alone is checked without it.
-        if cfg.model is None and not {"mass", "motor_gain", "friction"} & set(overrides):
+        # or by its physics (the torque, the speed limit too); a timestep alone is checked
+        # without it.
+        if cfg.model is None and not set(overrides) - {"timestep"}:
             _check_timestep(self.spec, cfg.timestep, fail)
             return
         path = self.model_path() or DEFAULT_MODEL
