@@ -289,37 +289,47 @@ class _Player(ServerListener):
             self.position, self._wall = min(self.position + ahead, self.end), now
 
     def step(self, server) -> float:
-        """Publish what is due; returns how long to sleep (s) before the next step."""
+        """Publish what is due; returns how long to sleep (s) before the next step. What is due
+        is gathered under the lock and published after it is released (the server's thread
+        takes the lock for a playback request)."""
         with self.lock:
             if self.status != PlaybackStatus.Playing:
                 return 0.02
             self._advance()
+            first = self.next
             while self.next < len(self.times) and self.times[self.next] <= self.position:
-                channel, log_time, data = self.messages[self.next]
-                channel.log(data, log_time=log_time)
                 self.next += 1
-            server.broadcast_time(self.position)
+            due, position = self.messages[first : self.next], self.position
+            ended = None
             if self.next >= len(self.times):
                 self.status, self._wall = PlaybackStatus.Ended, None
-                server.broadcast_playback_state(self.state())
-                return 0.02
-            wait = (self.times[self.next] - self.position) * 1e-9 / self.speed
-            return min(max(wait, 0.0), 0.05)
+                ended = self.state()
+                wait = 0.02
+            else:
+                wait = min(max((self.times[self.next] - position) * 1e-9 / self.speed, 0.0), 0.05)
+        for channel, log_time, data in due:
+            channel.log(data, log_time=log_time)
+        server.broadcast_time(position)
+        if ended is not None:
+            server.broadcast_playback_state(ended)
+        return wait
 
 
 def _load(path: Path, context) -> tuple[list[int], list[tuple[object, int, bytes]]]:
     """A log's messages in log-time order (file order among equal times), on channels of
     ``context`` named as in the file (topic, schema, encoding, metadata); a file cut off
-    mid-write is read up to its last complete chunk."""
-    from mcap.records import Channel, Message, Schema
+    mid-write is read up to its last complete chunk. One pass over the file
+    (`mjchain.log.iter_records`); its ``mjchain.run`` record must say it is an mjchain run log
+    (`mjchain.log.check_run_record`)."""
+    from mcap.records import Channel, Message, Metadata, Schema
 
-    from .log import _records, read_run
+    from .log import check_run_record, iter_records
 
-    read_run(path)  # an mjchain run log (or a LogError naming what it is not)
     schemas: dict[int, Schema] = {}
     channels: dict[int, foxglove.Channel] = {}
     out: list[tuple[int, int, object, bytes]] = []
-    for rec in _records(path):
+    run_record: dict[str, str] | None = None
+    for rec in iter_records(path):
         if isinstance(rec, Schema):
             schemas[rec.id] = rec
         elif isinstance(rec, Channel) and rec.id not in channels:
@@ -335,6 +345,9 @@ def _load(path: Path, context) -> tuple[list[int], list[tuple[object, int, bytes
             )
         elif isinstance(rec, Message) and rec.channel_id in channels:
             out.append((rec.log_time, len(out), channels[rec.channel_id], rec.data))
+        elif isinstance(rec, Metadata) and rec.name == "mjchain.run" and run_record is None:
+            run_record = dict(rec.metadata)
+    check_run_record(path, run_record)
     out.sort(key=lambda m: (m[0], m[1]))
     return [m[0] for m in out], [(m[2], m[0], m[3]) for m in out]
 

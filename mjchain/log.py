@@ -34,10 +34,10 @@ Reading::
 
 from __future__ import annotations
 
+import errno
 import json
 import logging
 import os
-import re
 import struct
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -74,9 +74,21 @@ from .topics import (  # noqa: F401 - the log's layout, named here as before
     tick_schema,
 )
 
-__all__ = ["FORMAT", "LOG_NAME", "LogError", "LoggedRun", "RunLog", "iter_messages", "read_run"]
+__all__ = [
+    "FORMAT",
+    "LOG_NAME",
+    "READ_FORMATS",
+    "LogError",
+    "LoggedRun",
+    "RunLog",
+    "check_run_record",
+    "iter_messages",
+    "iter_records",
+    "read_run",
+]
 
-FORMAT = "mjchain-log/2"
+FORMAT = "mjchain-log/3"  # 3: ``sequence`` counts from 1, ``library`` foxglove-sdk (docs/log.md)
+READ_FORMATS = ("mjchain-log/2", FORMAT)  # the formats `read_run` reads (the same channels)
 PROFILE = "mjchain"  # the MCAP header's profile: JSON messages with jsonschema, simulated time
 LOG_NAME = "run.mcap"
 PART_SUFFIX = ".part"
@@ -114,29 +126,48 @@ def open_channels(context: foxglove.Context, topics: ModeTopics) -> dict[str, fo
     }
 
 
-_SINK_LOGGER = "foxglove.log_sink_set"  # where foxglove-sdk reports a message it could not write
+# foxglove-sdk forwards its own messages to Python's logging, under the package's name
+# (`foxglove.set_log_level`): a write that failed (a full disk) is one warning per message
+# logged after it, and the writer raises (RuntimeError) only at the next metadata record or at
+# close. While a log is open those warnings are held below ERROR; the one `LogError` says why.
+_SDK_LOGGER = logging.getLogger("foxglove")
+_open_logs: list[int] = []  # the level before the first open log, while logs are open
 
 
-class _WriteErrors(logging.Filter):
-    """foxglove-sdk reports a write that failed (a full disk) as one warning per message, and
-    raises only at the next metadata record or at close: keep the first warning, the cause, for
-    the one-line `LogError`, and drop them all from the output."""
+def _hush_sdk() -> None:
+    if not _open_logs:
+        _open_logs.append(_SDK_LOGGER.level)
+        _SDK_LOGGER.setLevel(max(_SDK_LOGGER.getEffectiveLevel(), logging.ERROR))
+    else:
+        _open_logs.append(_open_logs[0])
 
-    def __init__(self) -> None:
-        super().__init__()
-        self.first: str | None = None
 
-    def filter(self, record: logging.LogRecord) -> bool:
-        text = record.getMessage()
-        if "error logging message" not in text:
-            return True
-        self.first = self.first or text
-        return False
+def _unhush_sdk() -> None:
+    if _open_logs:
+        level = _open_logs.pop()
+        if not _open_logs:
+            _SDK_LOGGER.setLevel(level)
 
-    def cause(self, exc: BaseException) -> str:
-        """What went wrong: the OS's words for the first failed write, else ``exc``."""
-        found = re.search(r'message: "([^"]+)"', self.first or "")
-        return found.group(1) if found else str(exc).removeprefix("FoxgloveError: ")
+
+def _why_not_written(part: Path, exc: RuntimeError, margin: int) -> str:
+    """Why the writer failed: the disk is full (`os.statvfs`), the file reached the process's
+    file-size limit (``RLIMIT_FSIZE``), or else the writer's own words. ``margin``: bytes the
+    writer may have held back (a chunk)."""
+    try:
+        disk = os.statvfs(part.parent)
+        if disk.f_bavail * disk.f_frsize < 2 * margin:
+            return os.strerror(errno.ENOSPC)
+    except OSError:
+        pass
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+        if soft != resource.RLIM_INFINITY and part.stat().st_size + 2 * margin >= soft:
+            return os.strerror(errno.EFBIG)
+    except (ImportError, OSError):
+        pass
+    return str(exc).removeprefix("FoxgloveError: ")
 
 
 class RunLog:
@@ -169,20 +200,21 @@ class RunLog:
         self.scenario = scenario
         self._done = False
         self._context = foxglove.Context()  # the log's own: no other sink sees its channels
-        self._errors = _WriteErrors()
+        self._margin = chunk_size
         options = MCAPWriteOptions(
             compression=COMPRESSIONS[compression or COMPRESSION],
             profile=PROFILE,
             chunk_size=chunk_size,
             compression_threads=0,  # no thread of its own (zstd): the process may fork
         )
+        _hush_sdk()
         try:
             self._writer = foxglove.open_mcap(
                 self.part, allow_overwrite=True, context=self._context, writer_options=options
             )
         except OSError as exc:
+            _unhush_sdk()
             raise LogError(f"{self.part}: cannot be written: {exc.strerror or exc}") from None
-        logging.getLogger(_SINK_LOGGER).addFilter(self._errors)
         try:
             spec = scenario.spec
             self._meta(
@@ -207,7 +239,8 @@ class RunLog:
         try:
             self._writer.write_metadata(name, text)
         except RuntimeError as exc:  # a write failed (disk full): the writer says so here
-            raise LogError(f"{self.part}: cannot be written: {self._errors.cause(exc)}") from None
+            why = _why_not_written(self.part, exc, self._margin)
+            raise LogError(f"{self.part}: cannot be written: {why}") from None
 
     def add_mode(self, result: ModeResult) -> None:
         """Log one finished mode: every tick of its series, its views and its outcome record."""
@@ -238,9 +271,10 @@ class RunLog:
         try:
             self._writer.close()
         except RuntimeError as exc:
-            raise LogError(f"{self.part}: cannot be written: {self._errors.cause(exc)}") from None
+            why = _why_not_written(self.part, exc, self._margin)
+            raise LogError(f"{self.part}: cannot be written: {why}") from None
         finally:
-            logging.getLogger(_SINK_LOGGER).removeFilter(self._errors)
+            _unhush_sdk()
 
     def finish(self, summary: dict[str, Any] | None = None) -> Path:
         """Write ``summary`` (if given), finalize the file and rename it to ``path``."""
@@ -300,6 +334,33 @@ def _records(path: Path) -> Iterator[Any]:
             yield _Truncated(f"{type(exc).__name__}: {exc}".rstrip(": "))
         except Exception as exc:  # a decompression error in a chunk cut short
             yield _Truncated(f"{type(exc).__name__}: {exc}")
+
+
+def iter_records(path: Path | str) -> Iterator[Any]:
+    """The file's MCAP records in file order (the `mcap` package's ``mcap.records`` types:
+    ``Header``, ``Schema``, ``Channel``, ``Message``, ``Metadata``, …, ``Footer``), chunks opened
+    and CRC-checked; a file cut off mid-write is read up to its last complete chunk."""
+    for rec in _records(Path(path)):
+        if not isinstance(rec, _Truncated):
+            yield rec
+
+
+def check_run_record(path: Path, values: dict[str, str] | None, error: str = "") -> dict[str, Any]:
+    """The decoded ``mjchain.run`` record of the log ``path`` (its raw ``values``, None if the
+    file holds none), or a `LogError`: no such record (``error``: why reading stopped), or a
+    format this version does not read (`READ_FORMATS`)."""
+    if values is None:
+        raise LogError(
+            f"{path}: not an mjchain run log (no mjchain.run metadata)"
+            + (f"; reading stopped: {error}" if error else "")
+        )
+    record = _decode_meta(values)
+    if record.get("format") not in READ_FORMATS:
+        raise LogError(
+            f"{path}: log format {record.get('format')!r}, expected {FORMAT!r} (written by "
+            "another version of mjchain: run the scenario again)"
+        )
+    return record
 
 
 def iter_messages(path: Path | str) -> Iterator[LogMessage]:
@@ -413,17 +474,7 @@ def read_run(path: Path | str) -> LoggedRun:
             complete = True
         elif isinstance(rec, _Truncated):
             error = rec.reason
-    if "mjchain.run" not in metadata:
-        raise LogError(
-            f"{path}: not an mjchain run log (no mjchain.run metadata)"
-            + (f"; reading stopped: {error}" if error else "")
-        )
-    metadata_run = _decode_meta(metadata["mjchain.run"])
-    if metadata_run.get("format") != FORMAT:
-        raise LogError(
-            f"{path}: log format {metadata_run.get('format')!r}, expected {FORMAT!r} (written by "
-            "another version of mjchain: run the scenario again)"
-        )
+    metadata_run = check_run_record(path, metadata.get("mjchain.run"), error)
     mode_info = {
         name.removeprefix("mjchain.mode."): _decode_meta(v)
         for name, v in metadata.items()

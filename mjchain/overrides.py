@@ -5,12 +5,17 @@ arguments of `mjchain.run`).
 The changes are made to the scenario's mapping and the result is validated as a file is
 (`mjchain.scenario.Scenario.from_data`), so a bad key or value is the usual one-line error
 naming the file, the field, what was expected and what came. The run's summary records the
-changed scenario (its text is the changed mapping), so ``mjchain reproduce`` reruns what ran.
+changed scenario (its text is the changed mapping), so ``mjchain reproduce`` reruns what ran;
+the changed scenario is named apart (`overridden_name`: ``NAME-o`` and a hash of the changes),
+so its default run folder is not the unchanged run's.
 """
 
 from __future__ import annotations
 
 import copy
+import hashlib
+import json
+import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -21,7 +26,7 @@ from .errors import MSG_ARGUMENT, ArgumentError
 from .scenario import Scenario
 from .yamlsafe import compose, construct, load_yaml
 
-__all__ = ["MSG_SET", "parse_sets", "with_overrides"]
+__all__ = ["MSG_SET", "overridden_name", "parse_sets", "with_overrides"]
 
 MSG_SET = (
     "--set: expected KEY=VALUE (a dotted field path of the scenario, e.g. duration=10), got {got!r}"
@@ -96,8 +101,8 @@ def with_overrides(
         from .assets import bundled_robots
         from .robots import resolve
 
-        path = resolve(robot)  # a name or a file, or a RobotModelError
-        name = str(robot) if str(robot) in bundled_robots() else str(path.resolve())
+        resolve(robot)  # a name or a file, or a RobotModelError
+        name = str(robot) if str(robot) in bundled_robots() else _as_given(robot, scenario)
         data.setdefault("mujoco", {})
         if not isinstance(data["mujoco"], dict):
             data["mujoco"] = {}
@@ -124,4 +129,29 @@ def with_overrides(
             if not all(keys):
                 raise ArgumentError(MSG_SET.format(got=f"{key}={value}"))
             _set_path(data, keys, value, label)
+    if not (sets and "name" in sets):  # its own name: its run folder is not the base run's
+        data["name"] = overridden_name(scenario.name, robot, controller, sets)
     return Scenario.from_data(data, scenario.path, label)
+
+
+def overridden_name(name: str, robot, controller, sets) -> str:
+    """The name of ``name`` changed by ``robot``, ``controller`` and ``sets``: ``NAME-o`` and 8
+    hex digits of the changes' sha256 (the same changes, the same name), so a changed run's
+    default folder (``results/runs/NAME-o…/``) never replaces the unchanged run's."""
+    changes = json.dumps(
+        {"robot": None if robot is None else str(robot), "controller": controller,
+         "sets": dict(sets or {})},
+        sort_keys=True, default=str,
+    )  # fmt: skip
+    digest = hashlib.sha256(changes.encode()).hexdigest()[:8]
+    return f"{name[:90]}-o{digest}"
+
+
+def _as_given(robot: str | Path, scenario: Scenario) -> str:
+    """An MJCF path as the user gave it (relative to the working folder), written as the
+    scenario's ``mujoco.model`` names a file: as given when absolute or when the scenario has
+    no file, else the same file relative to the scenario's folder."""
+    given = Path(robot)
+    if given.is_absolute() or scenario.path is None:
+        return str(robot)
+    return os.path.relpath(given.resolve(), Path(scenario.path).resolve().parent)

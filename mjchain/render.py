@@ -491,8 +491,8 @@ def check_extra(out: Path) -> None:
 
 def rate_text(rate: float) -> str:
     """The overlay's rate: ``rate +0.123 rad/s``, or `NO_RATE` where the log holds none (a
-    controller that records no oscillator rate logs NaN)."""
-    return f"rate {rate:+.3g} rad/s" if math.isfinite(rate) else f"rate {NO_RATE}"
+    controller that records no oscillator rate logs NaN); ±inf (a diverged rate) as ``+inf``."""
+    return f"rate {NO_RATE}" if math.isnan(rate) else f"rate {rate:+.3g} rad/s"
 
 
 def _open_output(out: Path) -> Path:

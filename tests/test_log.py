@@ -516,7 +516,7 @@ def test_not_a_log(tmp_path, capsys):
         w.start()
         w.add_metadata("mjchain.run", {"format": "mjchain-log/1"})
         w.finish()
-    with pytest.raises(LogError, match=r"log format 'mjchain-log/1', expected 'mjchain-log/2'"):
+    with pytest.raises(LogError, match=r"log format 'mjchain-log/1', expected 'mjchain-log/3'"):
         read_run(tmp_path / "old.mcap")
     assert main(["verify", str(tmp_path / "old.mcap")]) == 2
     err = capsys.readouterr().err
@@ -680,3 +680,34 @@ def test_a_write_that_fails_is_one_line_and_leaves_nothing(tmp_path):
         done.stderr,
     ), done.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_log_of_format_2_is_still_read(run, tmp_path, monkeypatch):
+    """Format 3 changed only two header fields (``sequence`` from 1, ``library``): a log of
+    format 2 reads to the same series and summary."""
+    result, summary, _ = run
+    assert mlog.FORMAT == "mjchain-log/3" and mlog.READ_FORMATS == (
+        "mjchain-log/2",
+        "mjchain-log/3",
+    )
+    monkeypatch.setattr(mlog, "FORMAT", "mjchain-log/2")
+    path = write_log(tmp_path / LOG_NAME, result.scenario, dict(result.results), summary)
+    logged = read_run(path)
+    assert logged.metadata["format"] == "mjchain-log/2" and logged.complete
+    for m in ("ideal", "sampled"):
+        for c in result[m]:
+            assert np.array_equal(logged.modes[m][c], result[m][c], equal_nan=True), (m, c)
+    assert logged.summary == summary
+
+
+def test_iter_records_reads_the_file_in_order(run):
+    """The public record iterator: the header first, the ``mjchain.run`` record before any
+    message, the footer last."""
+    from mcap.records import Footer, Header, Message, Metadata
+
+    records = list(mlog.iter_records(run[2] / LOG_NAME))
+    assert isinstance(records[0], Header) and isinstance(records[-1], Footer)
+    kinds = [type(r) for r in records]
+    first_meta = next(i for i, r in enumerate(records) if isinstance(r, Metadata))
+    assert records[first_meta].name == "mjchain.run" and first_meta < kinds.index(Message)
+    assert records[0].library.startswith("foxglove-sdk")
