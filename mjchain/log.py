@@ -485,6 +485,11 @@ def read_run(path: Path | str) -> LoggedRun:
         m, names = channels[cid].metadata["mode"], json.loads(channels[cid].metadata["channels"])
         decoded = orjson.loads(b"[" + b",".join(datas) + b"]")
         modes[m] = _series(names, mode_info.get(m, {}).get("dtypes", {}), decoded)
+    for m, info in mode_info.items():  # a mode of no tick (stopped before it started) has no
+        if m not in modes:  # channel in the file: its series is empty, named by its record
+            modes[m] = _series(info.get("channels", []), info.get("dtypes", {}), [])
+    order = [*mode_info, *(m for m in modes if m not in mode_info)]  # the order they ran
+    modes = {m: modes[m] for m in order}
     summary = None
     if "mjchain.summary" in metadata:
         summary = json.loads(metadata["mjchain.summary"]["summary"])

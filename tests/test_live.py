@@ -4,6 +4,7 @@ WebSocket client speaking Foxglove's protocol (subprotocol ``foxglove.sdk.v1``).
 from __future__ import annotations
 
 import json
+import re
 import signal
 import socket
 import struct
@@ -189,6 +190,8 @@ def test_a_live_run_streams_every_tick_with_its_schemas_and_its_log(tmp_path, mo
         assert logged[(topic, log_time)] == data  # the log holds the very bytes streamed
     run = read_run(out / LOG_NAME)
     assert run.complete and run.modes["sampled"].n == 401
+    # the recorded wall time is the mode's own: the 2.7 s of pacing (4 s at 1.5x) not in it
+    assert run.mode_info["sampled"]["wall_time"] < 1.5 < simulated / 1.5
     monkeypatch.chdir(tmp_path)  # where the run was (the summary names the scenario from there)
     assert main(["verify", str(out)]) == 0
 
@@ -235,9 +238,12 @@ def test_the_api_runs_live_with_the_same_result(tmp_path):
     for m in ("sampled", "ideal"):
         for c in plain[m]:
             assert np.array_equal(live[m][c], plain[m][c]), (m, c)
-    assert live.summary["modes"]["sampled"] == plain.summary["modes"]["sampled"] | {
-        "wall_time": live.summary["modes"]["sampled"]["wall_time"]
-    }
+        assert live.summary["modes"][m] == plain.summary["modes"][m] | {
+            "wall_time": live.summary["modes"][m]["wall_time"]
+        }
+    walls = {m: live.summary["modes"][m]["wall_time"] for m in ("sampled", "ideal")}
+    assert live.summary | {"modes": None} == plain.summary | {"modes": None}
+    assert all(0.0 < w < 30.0 for w in walls.values()), walls
 
 
 def test_sigint_ends_the_server_and_keeps_the_log_complete(tmp_path, monkeypatch):
@@ -266,6 +272,120 @@ def test_sigint_ends_the_server_and_keeps_the_log_complete(tmp_path, monkeypatch
     assert json.loads((out / "summary.json").read_text()) == run.summary
     monkeypatch.chdir(tmp_path)
     assert main(["verify", str(out)]) == 0
+
+
+def test_sigint_while_the_ideal_mode_is_shown_stops_the_run_with_130(tmp_path, monkeypatch):
+    """The ideal mode is solved, then shown at real time; a Ctrl-C while it is shown keeps its
+    result, records the next mode stopped before it started, and exits 130."""
+    out = tmp_path / "run"
+    scen = scenario_file(tmp_path, 60.0)
+    args = ["run", str(scen), "--mode", "ideal", "--mode", "sampled", "--live", "--out", str(out)]
+    proc, port = start(args, tmp_path)
+    try:
+        client = Client(port)
+        client.subscribe("/ideal/tick")
+        client.pump(lambda: len(client.received("/ideal/tick")) >= 50)
+        assert len(client.received("/ideal/tick")) >= 50
+        proc.send_signal(signal.SIGINT)
+        client.pump(timeout=30)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["modes"]["ideal"]["status"] == "ok"
+    assert summary["modes"]["ideal"]["end_time"] == pytest.approx(60.0, abs=1e-9)
+    assert summary["modes"]["sampled"]["status"] == "interrupted"
+    assert summary["modes"]["sampled"]["end_time"] == 0.0
+    assert re.search(r"^  sampled +interrupted ", stdout, re.M), stdout
+    run = read_run(out / LOG_NAME)
+    assert run.complete and run.mode_info["sampled"]["ticks"] == 0
+    assert run.modes["ideal"].n == 6001
+    monkeypatch.chdir(tmp_path)
+    assert main(["verify", str(out)]) == 0
+
+
+def test_sigterm_stops_a_live_run_without_a_folder_with_130(tmp_path):
+    """Without --out the run is inside the same gate: SIGTERM ends the mode interrupted, the
+    summary is printed, exit 130 (not killed by the signal)."""
+    scen = scenario_file(tmp_path, 60.0)
+    proc, port = start(["run", str(scen), "--mode", "sampled", "--live"], tmp_path)
+    try:
+        client = Client(port)
+        client.subscribe("/sampled/tick")
+        client.pump(lambda: len(client.received("/sampled/tick")) >= 50)
+        proc.send_signal(signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, (proc.returncode, stderr)
+    assert re.search(r"^  sampled +interrupted ", stdout, re.M), stdout
+    assert list(tmp_path.iterdir()) == [scen]  # nothing written
+
+
+def _listening_addresses(port: int) -> set[str]:
+    """The local addresses of the TCP sockets listening on ``port`` (Linux: /proc/net/tcp*)."""
+    found = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            lines = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            local, state = line.split()[1], line.split()[3]
+            address, hex_port = local.split(":")
+            if state == "0A" and int(hex_port, 16) == port:  # 0A: LISTEN
+                raw = bytes.fromhex(address)
+                words = b"".join(raw[i : i + 4][::-1] for i in range(0, len(raw), 4))
+                family = socket.AF_INET if len(raw) == 4 else socket.AF_INET6
+                found.add(socket.inet_ntop(family, words))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads Linux's socket table")
+def test_the_live_view_and_serve_listen_on_loopback_only(tmp_path, run_log):
+    scenario = variant("fig2-circle-kexp", duration=1.0)
+    from mjchain.live import LiveView
+
+    with LiveView(scenario, Live(port=0, speed=0)) as view:
+        assert _listening_addresses(view.port) == {"127.0.0.1"}
+    proc, port = start(["serve", str(run_log)], tmp_path)
+    try:
+        deadline = time.monotonic() + 20
+        while not _listening_addresses(port) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert _listening_addresses(port) == {"127.0.0.1"}
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=30)
+    assert proc.returncode == 0
+
+
+def test_a_port_beyond_16_bits_is_one_line_and_exit_2(tmp_path, capsys, run_log):
+    scen = scenario_file(tmp_path, 1.0)
+    for args in (["serve", str(run_log)], ["run", str(scen), "--live"]):
+        for port in ("70000", "-1", "x"):
+            assert main([*args, "--port", port]) == 2
+            err = capsys.readouterr().err
+            assert err.startswith(f"mjchain {args[0]}: error: argument --port: expected a port ")
+            assert err.count("\n") == 1 and "Traceback" not in err
+    import foxglove
+
+    from mjchain.live import start_server
+
+    with pytest.raises(LiveError, match=r"^serve: cannot serve on 127.0.0.1:70000: no such port$"):
+        start_server("serve", "127.0.0.1", 70000, foxglove.Context())
+    assert list(tmp_path.iterdir()) == [scen]
+
+
+@pytest.fixture(scope="module")
+def run_log(tmp_path_factory) -> Path:
+    """A short sampled run's log."""
+    out = tmp_path_factory.mktemp("logged") / "run"
+    execute(variant("fig2-circle-kexp", duration=0.5), ("sampled",), out)
+    return out / LOG_NAME
 
 
 @pytest.mark.parametrize("mode", ["sampled", "mujoco"])
