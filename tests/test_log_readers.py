@@ -1,13 +1,15 @@
 """Third-party readers accept every run log: the python `mcap` reader and `@mcap/core` (node).
 
 The @mcap/core check needs node and the readers of ``tests/node`` (``npm ci --prefix
-tests/node``, which ``.ci/run`` does); without them it is skipped, and says so in the summary.
+tests/node``, which ``.ci/run`` does); without them it is skipped, and says so in the summary,
+except in CI (``CI`` set), where it fails.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
 import subprocess
 
@@ -75,9 +77,10 @@ def test_mcap_core_reads_what_the_python_reader_reads(logged):
     every record with CRCs validated, to the end."""
     node = shutil.which("node")
     if node is None or not (NODE_DIR / "node_modules" / "@mcap" / "core").is_dir():
-        pytest.skip(
-            "@mcap/core NOT CHECKED: needs node and `npm ci --prefix tests/node` (.ci/run does it)"
-        )
+        what = "needs node and `npm ci --prefix tests/node` (.ci/run does it)"
+        if os.environ.get("CI"):
+            pytest.fail(f"@mcap/core: the reader check must run in CI: {what}")
+        pytest.skip(f"@mcap/core NOT CHECKED: {what}")
     done = subprocess.run(
         [node, str(NODE_DIR / "read_mcap.mjs"), str(logged)],
         capture_output=True,
