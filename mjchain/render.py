@@ -16,7 +16,7 @@ text overlay gives the time, the position error ``|(x, y) − (xr, yr)|`` and th
 
 Headless by default: ``MUJOCO_GL`` is ``egl`` unless set otherwise before mujoco is imported
 (``osmesa`` also works headless; both need Mesa: ``libegl1 libgl1-mesa-dri`` or
-``libosmesa6``). MP4 is encoded with imageio (H.264, imageio-ffmpeg's ffmpeg), GIF with pillow.
+``libosmesa6``). The frames are encoded by `mjchain.video` (MP4: imageio, H.264; GIF: pillow).
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ from .errors import MjchainError, check_path
 from .modes.mujoco_mode import load_robot
 from .robot import BASE_SITE, ROOT_JOINT, WHEEL_JOINTS
 from .scenario import Scenario
+from .video import encode_frames, gif_delay
 
 __all__ = [
     "CAMERA_LAG",
@@ -551,7 +552,7 @@ def render_run(
     try:
         with ReplayRenderer(replay, width, height) as rr:
             first, last = rr.tick_at(start), rr.tick_at(start + (n - 1) * step)
-            _encode(tmp, lambda i: rr.frame(rr.tick_at(start + i * step)), n, fps)
+            encode_frames(tmp, lambda i: rr.frame(rr.tick_at(start + i * step)), n, fps)
         os.replace(tmp, out)
     except OSError as exc:  # e.g. the disk filled up while encoding
         raise RenderError(
@@ -561,56 +562,3 @@ def render_run(
         tmp.unlink(missing_ok=True)
     wall = time.perf_counter() - wall0
     return RenderReport(out, n, width, height, float(replay.t[first]), float(replay.t[last]), wall)
-
-
-GIF_COLORS = 64  # one palette for the whole GIF (a following camera moves every pixel)
-GIF_PALETTE_FRAMES = 16  # the frames the palette is taken from, evenly spaced
-
-
-def gif_delay(fps: float) -> int:
-    """A GIF frame's delay, ms: the format counts 10 ms units, and viewers slow delays under
-    20 ms down, so ``fps`` is approximated (15 → 70 ms, 14.3 frames/s)."""
-    return 10 * max(2, math.floor(100.0 / fps + 0.5))
-
-
-def _encode(path: Path, frame, n: int, fps: float) -> None:
-    """Write frames ``frame(0)`` … ``frame(n - 1)`` (each (h, w, 3) uint8), drawn one at a time:
-    MP4 (imageio-ffmpeg, streamed) or GIF (pillow: one palette without dithering, taken from a
-    few frames first; the frames are then held quantized, one byte per pixel)."""
-    if path.suffix.lower() == ".gif":
-        from PIL import Image
-
-        picks = range(0, n, max(1, math.ceil(n / GIF_PALETTE_FRAMES)))
-        sample = {i: frame(i) for i in picks}
-        # one max-coverage palette: a third of pillow's per-frame adaptive palettes' bytes
-        # (measured: 0.96 MB against 3.0 MB for 50 frames at 480x360) and no flicker
-        palette = Image.fromarray(np.concatenate(list(sample.values()), axis=0)).quantize(
-            colors=GIF_COLORS, method=Image.Quantize.MAXCOVERAGE, dither=Image.Dither.NONE
-        )
-        images = []
-        for i in range(n):
-            f = sample.pop(i) if i in sample else frame(i)
-            images.append(Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE))
-        images[0].save(
-            path,
-            format="GIF",
-            save_all=True,
-            append_images=images[1:],
-            duration=gif_delay(fps),
-            loop=0,
-        )
-        return
-    import imageio.v2 as imageio
-
-    with imageio.get_writer(
-        path,
-        format="FFMPEG",
-        fps=fps,
-        codec="libx264",
-        pixelformat="yuv420p",
-        quality=7,
-        macro_block_size=1,  # sizes are even: no rescaling
-        ffmpeg_log_level="error",
-    ) as writer:
-        for i in range(n):
-            writer.append_data(frame(i))
