@@ -1,8 +1,9 @@
 """The ``mjchain`` command line. Thin: parse, call the library, print.
 
-One module on purpose: a subcommand is its ``cmd_*`` function (a few lines: call the library,
-print) and its block of `build_parser`; a separate parser module would make every new command
-an edit of two files, and no other module imports either half.
+A subcommand is its ``cmd_*`` function (a few lines: call the library, print) and its block
+of `build_parser`, side by side, so a new command is an edit of one place. A family of
+commands with options of its own lives with them in a module of its own: ``run`` and
+``serve`` (a scenario changed for one run, the live view, the replay) in `mjchain.cli_run`.
 
 Exit codes: 0 done; 1 internal error (``suite``: a scenario that raised while running, or a
 figure that failed; ``verify``: the log's recomputed figures differ); 2 bad input (an option,
@@ -19,7 +20,7 @@ import json
 import sys
 from pathlib import Path
 
-from .errors import ArgumentError, MjchainError
+from .errors import MjchainError
 from .scenario import MODE_NAMES
 from .yamlsafe import ScenarioError
 
@@ -165,81 +166,6 @@ def cmd_schema(args) -> int:
     from .schema import scenario_json_schema
 
     print(json.dumps(scenario_json_schema(), indent=2))
-    return EXIT_OK
-
-
-def cmd_run(args) -> int:
-    from .runner import default_out_dir, execute, run_scenario
-    from .scenario import load_scenario
-
-    live = _live_option(args)
-    scenario = load_scenario(args.file)
-    if args.robot or args.controller or args.set:
-        from .overrides import parse_sets, with_overrides
-
-        sets = parse_sets(args.set or ())
-        scenario = with_overrides(scenario, robot=args.robot, controller=args.controller, sets=sets)
-    modes = tuple(dict.fromkeys(args.mode)) if args.mode else scenario.modes
-    scenario.check_mujoco(modes)
-    if live is None:
-        out = Path(args.out) if args.out else default_out_dir(scenario)
-        run = execute(scenario, modes, out, force=args.force)
-    else:  # the server first: a port in use is refused before any work
-        from .live import LiveView
-
-        with LiveView(scenario, live) as view:
-            print(
-                f"mjchain: live on ws://{live.host}:{view.port} at {live.speed:g}x "
-                "(Foxglove: Open connection)",
-                file=sys.stderr,
-                flush=True,
-            )
-            if args.out:
-                run = execute(scenario, modes, Path(args.out), force=args.force, live=view)
-            else:  # SIGINT and SIGTERM stop the run as they stop one with --out
-                from .signals import InterruptGate
-
-                with InterruptGate() as gate:
-                    run = run_scenario(scenario, modes, live=view, gate=gate)
-    print_summary(run.summary)
-    if run.path is not None:
-        print(f"  wrote {run.path}/")
-    return EXIT_INTERRUPTED if run.interrupted else EXIT_OK
-
-
-def _live_option(args):
-    """The `mjchain.live.Live` that ``--live`` (with ``--host``, ``--port``, ``--speed``) asks
-    for, or None."""
-    given = [o for o, v in (("--host", args.host), ("--port", args.port), ("--speed", args.speed))
-             if v is not None]  # fmt: skip
-    if not args.live:
-        if given:
-            raise ArgumentError(f"{given[0]}: expected with --live, got it without")
-        return None
-    from .live import DEFAULT_HOST, DEFAULT_PORT, Live
-
-    return Live(
-        host=args.host if args.host is not None else DEFAULT_HOST,
-        port=args.port if args.port is not None else DEFAULT_PORT,
-        speed=args.speed if args.speed is not None else 1.0,
-    )
-
-
-def cmd_serve(args) -> int:
-    """Replay a logged run to Foxglove with playback control, until Ctrl-C."""
-    from .live import serve
-
-    path = log_path(args.log)
-
-    def ready(port: int) -> None:
-        print(
-            f"mjchain: serving {path} on ws://{args.host}:{port} (Foxglove: Open connection; "
-            "Ctrl-C ends)",
-            file=sys.stderr,
-            flush=True,
-        )
-
-    serve(path, args.host, args.port, ready=ready)
     return EXIT_OK
 
 
@@ -653,20 +579,6 @@ def _count(minimum: int):
     return parse
 
 
-def _port(text: str) -> int:
-    """An argparse type: a TCP port, 1 … 65535, or 0 (any free one)."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = None
-    if value is None or not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a port 0 … 65535 (0: any), got {text!r}")
-    return value
-
-
-_port.__name__ = "port"
-
-
 def _real(nonneg: bool = False):
     """An argparse type: a finite number (≥ 0 with ``nonneg``)."""
     import math
@@ -742,57 +654,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("files", nargs="+", type=Path)
     v.set_defaults(func=cmd_validate)
 
-    r = sub.add_parser("run", help="run one scenario and write its run folder")
-    r.add_argument("file", type=Path)
-    r.add_argument(
-        "--mode",
-        action="append",
-        choices=MODE_NAMES,
-        help="mode to run (repeatable; default: the scenario's modes)",
-    )
-    r.add_argument("--out", help="run folder (default results/runs/<name>/)")
-    r.add_argument("--force", action="store_true", help="replace an existing run folder")
-    r.add_argument(
-        "--robot",
-        metavar="NAME|FILE.xml",
-        help="run on this robot instead (a bundled robot's name, `mjchain robots`, or an MJCF "
-        "file): the scenario's mujoco.model",
-    )
-    r.add_argument(
-        "--controller",
-        metavar="KIND",
-        help="run this controller instead, with its default parameters (set others with "
-        "--set controller.NAME=VALUE)",
-    )
-    r.add_argument(
-        "--set",
-        action="append",
-        metavar="KEY=VALUE",
-        help="set a field of the scenario by its dotted path, e.g. duration=10 or "
-        "controller.k1=0.3 (repeatable; validated as the file is)",
-    )
-    r.add_argument(
-        "--live",
-        action="store_true",
-        help="serve the run to Foxglove as it runs (ws://HOST:PORT); the run folder is "
-        "written only with --out",
-    )
-    r.add_argument("--host", help="--live: address to listen on (default 127.0.0.1)")
-    r.add_argument("--port", type=_port, help="--live: TCP port (default 8765; 0: any)")
-    r.add_argument(
-        "--speed",
-        type=_real(nonneg=True),
-        help="--live: simulated seconds per real second (default 1; 0: as fast as it runs)",
-    )
-    r.set_defaults(func=cmd_run)
+    from .cli_run import add_run_parsers
 
-    sv = sub.add_parser(
-        "serve", help="replay a logged run to Foxglove with playback control (until Ctrl-C)"
-    )
-    sv.add_argument("log", type=Path, help="RUN.mcap, or a run folder holding run.mcap")
-    sv.add_argument("--host", default="127.0.0.1", help="address to listen on (127.0.0.1)")
-    sv.add_argument("--port", type=_port, default=8765, help="TCP port (8765; 0: any)")
-    sv.set_defaults(func=cmd_serve)
+    add_run_parsers(sub)
 
     ve = sub.add_parser(
         "verify",
