@@ -67,14 +67,14 @@ def _tick(cls) -> None:
     [
         (
             Three,
-            "test_newuser:Three.command at t = 0 s: expected (v, omega) (plugin API 1), got 3 "
-            "values (0.1, 0.0, ()): a command that returns (v, omega, internals) is written to "
-            "plugin API 2; say so in the class: plugin_api = 2",
+            "test_newuser_messages:Three.command at t = 0 s: expected (v, omega) (plugin API 1), "
+            "got 3 values (0.1, 0.0, ()): a command that returns (v, omega, internals) is written "
+            "to plugin API 2; say so in the class: plugin_api = 2",
         ),
         (
             Nothing,
-            "test_newuser:Nothing.command at t = 0 s returned None: expected (v, omega) (does "
-            "the method end without its return?)",
+            "test_newuser_messages:Nothing.command at t = 0 s returned None: expected (v, omega) "
+            "(does the method end without its return?)",
         ),
         (Mutate, "(the pose and the reference sample are read-only named tuples: make a new "),
     ],
@@ -83,7 +83,7 @@ def test_a_controllers_likely_mistakes_say_what_to_change(cls, expected):
     from mjchain.plugin import ControllerFailure
 
     text = raises(MESSAGES, cls.__name__, lambda: _tick(cls), ControllerFailure, match=expected)
-    assert text.startswith(f"test_newuser:{cls.__name__}.command")
+    assert text.startswith(f"test_newuser_messages:{cls.__name__}.command")
 
 
 def test_a_mistyped_kind_names_the_closest_registered_one():
