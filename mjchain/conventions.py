@@ -287,7 +287,7 @@ def _which(what: str, names: list[str], one: str = "is", more: str = "are") -> s
     return f"{what} {listed} {one}" if len(names) == 1 else f"{what}s {listed} {more}"
 
 
-def physics_problems(model: mujoco.MjModel) -> list[str]:
+def physics_problems(model: mujoco.MjModel, top_limit: float | None = None) -> list[str]:
     """The static physics part of the conventions on a model that names every element right
     (`convention_problems` empty), one message each (the `MSG_*` templates); empty if it passes.
     Nothing is stepped: the model at its spawn pose (``qpos0``) is read.
@@ -302,6 +302,10 @@ def physics_problems(model: mujoco.MjModel) -> list[str]:
       robot: the centre of mass inside its support polygon (the wheels' and caster's lowest
       points), with ``g d / h`` at least that acceleration (``d`` the distance to the nearest
       edge, ``h`` the height above the floor).
+
+    ``top_limit`` (rad/s): the wheel speed whose top speed the torque must reach, when lower
+    than the model's own limit (a model whose speed limit an override raised is judged by the
+    limit of its file: a limit raised so that it never binds asks for no faster robot).
     """
     m, obj = model, mujoco.mjtObj
     out: list[str] = []
@@ -354,11 +358,13 @@ def physics_problems(model: mujoco.MjModel) -> list[str]:
             )
     if out:
         return out
-    out.extend(_drive_problems(m, d, chassis, geoms, caster, -float(gravity[2])))
+    out.extend(_drive_problems(m, d, chassis, geoms, caster, -float(gravity[2]), top_limit))
     return out
 
 
-def _drive_problems(m, d, chassis: int, geoms: list[int], caster: int, g: float) -> list[str]:
+def _drive_problems(
+    m, d, chassis: int, geoms: list[int], caster: int, g: float, top_limit: float | None = None
+) -> list[str]:
     """The torque and tipping part of `physics_problems` (a floor and gravity given)."""
     a = m.actuator(WHEEL_MOTORS[0]).id
     r = float(m.geom_size[geoms[0], 0])
@@ -370,7 +376,7 @@ def _drive_problems(m, d, chassis: int, geoms: list[int], caster: int, g: float)
         tau = min(tau, abs(float(m.actuator_forcerange[a, 1])))
     mass = float(m.body_subtreemass[chassis])
     a_motor = len(WHEEL_MOTORS) * tau / (r * mass)
-    top = limit * r
+    top = min(limit, top_limit if top_limit is not None else math.inf) * r
     if a_motor * TOP_SPEED_RAMP < top:
         return [
             MSG_NO_TORQUE.format(

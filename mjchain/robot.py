@@ -44,6 +44,7 @@ from .conventions import (
     CASTER_GEOM,
     CHASSIS_BODY,
     FOLLOWS_TEXT,
+    MSG_TIPS,
     MSG_WHEEL_SHAPE,
     ROOT_JOINT,
     WHEEL_BODIES,
@@ -80,6 +81,9 @@ _WARNING_NAMES = tuple(
     for name, value in mujoco.mjtWarning.__members__.items()
     if name != "mjNWARNING"
 )
+
+
+_TIPS = MSG_TIPS.split("{")[0]  # "the robot tips over: its centre of mass, "
 
 
 class RobotModelError(MjchainError, ValueError):
@@ -199,6 +203,9 @@ class DiffDriveRobot:
             raise RobotModelError(model_path, str(exc)) from exc
         self.model = model
         self._resolve_elements()
+        a = self._motors[0]  # the file's wheel speed limit (rad/s), before any override
+        limited = model.actuator_ctrllimited[a]
+        file_limit = float(model.actuator_ctrlrange[a, 1]) if limited else None
         self._apply_overrides(timestep, friction, force_limit)
         self._apply_mass_and_gain(mass, motor_gain)
         if wheel_speed_limit is not None:
@@ -208,9 +215,12 @@ class DiffDriveRobot:
             for a in self._motors:
                 model.actuator_ctrllimited[a] = 1
                 model.actuator_ctrlrange[a] = (-limit, limit)
-        problems = physics_problems(model)  # on the model as it runs: overrides applied
-        if problems:
-            raise RobotModelError(model_path, "; ".join(problems))
+        given = (timestep, friction, force_limit, wheel_speed_limit, mass, motor_gain)
+        if any(v is not None for v in given):  # the model as it runs, overrides applied
+            problems = physics_problems(model, top_limit=file_limit)
+            problems = [p for p in problems if not p.startswith(_TIPS)]
+            if problems:  # (stronger motors than the robot can hold: the experiment asked for)
+                raise RobotModelError(model_path, "; ".join(problems))
         self.geometry = self._read_geometry()
         self.data = mujoco.MjData(model)
         # Cached views into MjData (valid for the lifetime of self.data).
@@ -225,7 +235,7 @@ class DiffDriveRobot:
     # ------------------------------------------------------------------ setup
     def _resolve_elements(self) -> None:
         m, path = self.model, self.model_path
-        problems = convention_problems(m)  # names here, physics once overrides are applied
+        problems = convention_problems(m) or physics_problems(m)  # names, then physics
         if problems:
             raise RobotModelError(path, "; ".join(problems))
         obj = mujoco.mjtObj
