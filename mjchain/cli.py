@@ -72,7 +72,7 @@ def cmd_validate(args) -> int:
     for path in find_scenarios(args.files):
         try:
             s = load_scenario(path)
-            s.check_mujoco()
+            s.check_mujoco(light=True)  # no mujoco import for the default robot's limits
         except ScenarioError as exc:
             print(exc, file=sys.stderr)
             failed += 1

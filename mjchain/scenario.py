@@ -203,12 +203,15 @@ class Scenario:
         digest = hashlib.sha256(text.encode()).hexdigest()
         return cls(spec, path, text, digest, ref, entry, params, tuple(warnings))
 
-    def check_mujoco(self, modes: tuple[str, ...] | None = None) -> None:
+    def check_mujoco(self, modes: tuple[str, ...] | None = None, *, light: bool = False) -> None:
         """Check what the ``mujoco`` mode needs before anything runs (if it is in ``modes``).
 
         The MJCF model the ``mujoco`` block names is loaded (it must exist and hold the robot's
-        named elements) and the control period must be a whole number of physics timesteps.
-        Raises `ScenarioError` naming ``mujoco.model`` or ``mujoco.timestep``.
+        named elements, and pass the physics part with the block's overrides applied) and the
+        control period must be a whole number of physics timesteps. With ``light``
+        (``mjchain validate``) the default robot with only a timestep, a torque or a speed
+        limit set is not loaded (mujoco is not imported; the mode checks it when it runs).
+        Raises `ScenarioError` naming ``mujoco.model``, the override or ``mujoco.timestep``.
         """
         if "mujoco" not in (modes if modes is not None else self.modes):
             return
@@ -230,9 +233,10 @@ class Scenario:
         names = ("timestep", "friction", "force_limit", "wheel_speed_limit", "mass", "motor_gain")
         overrides = {n: getattr(cfg, n) for n in names if getattr(cfg, n) is not None}
         # The default robot is loaded (and MuJoCo imported) only for overrides bounded by it
-        # or by its physics (the torque, the speed limit too); a timestep alone is checked
-        # without it.
-        if cfg.model is None and not set(overrides) - {"timestep"}:
+        # or by its physics (the torque and the speed limit too, unless ``light``); a timestep
+        # alone is checked without it.
+        unloaded = {"timestep", "force_limit", "wheel_speed_limit"} if light else {"timestep"}
+        if cfg.model is None and not set(overrides) - unloaded:
             _check_timestep(self.spec, cfg.timestep, fail)
             return
         path = self.model_path() or DEFAULT_MODEL
