@@ -1,8 +1,8 @@
 """Batched engines: many runs of the ``sampled`` or ``mujoco`` mode advanced together (design §9).
 
-One module (about 640 lines): the batch's loop, how its runs share controller instances
-(`_groups`, `_Control`) and how its outcomes are made are one engine; the physics it steps is
-`mjchain.physics` and every figure is `mjchain.metrics`'.
+The batch's one loop (`_loop`), over a plant (`mjchain.plants`: exact arcs, or MuJoCo through
+`mjchain.physics.Physics`), how its runs share controller instances (`mjchain.instances`)
+and how its outcomes are made; every figure is `mjchain.metrics`'.
 
 A batch is a list of runs ``(scenario, seed)`` that share the control period, the horizon, the
 reference, the analysis settings and (``mujoco``) the physics model, latency included
@@ -16,25 +16,35 @@ same wheel mapping and curvature-preserving saturation (`mjchain.wheels.wheel_sp
 (``default_rng([seed, NOISE_STREAM])``, three draws per tick) as the single modes.
 
 The engines implement the ``sampled`` and ``mujoco`` modes of any controller of the plugin API
-(`mjchain.plugin`) on the closed-form references: the runs of one controller class (and one
-value of each parameter that is not a float) share one instance of a vectorized controller,
-which gets arrays over them for the pose and for every float parameter that differs (floats
-where they agree); a controller that is not vectorized gets one instance per run, called with
-floats. `not_batched` says why any other run cannot go through them (`run_batch` refuses it; a
+(`mjchain.plugin`) on every reference kind (``segments`` included), with the scenario's
+disturbances: the runs of a batch share them (`batch_key`), and kidnap, push and slip are
+events on every run still going (`mjchain.disturbances.Schedule.fire_mujoco` on the batch's
+`mjchain.physics.Physics`). The runs of one controller class (and one value of each parameter
+that is not a float) share one instance of a vectorized controller, which gets arrays over
+them for the pose and for every float parameter that differs (floats where they agree); a
+controller that is not vectorized gets one instance per run, called with floats. `not_batched`
+says why any other run (the ``ideal`` mode) cannot go through them (`run_batch` refuses it; a
 sweep runs it as a single run in a worker process).
 
-No full series is kept: six per-tick quantities are (those of `mjchain.metrics.Ticks`: ``V``,
-the oscillator rate, the control deviation, the command ``(v, ω)`` and the position error), so
-memory is ``6 × 8 bytes × ticks × runs``, with each run's final pose. At the end the figures are
-made by the functions that make a single run's (`mjchain.metrics.tracking_figures`,
-`motion_figures`, `final_figures`), on the rows of the runs that ended on one tick at a time:
-a run's figures are its single run's wherever its per-tick values are.
+A batched run's row holds what its single run's summary entry holds (bit for bit over the
+whole leaderboard: ``tests/test_batch_leaderboard.py``): the flat figures, the last tick's
+chained error, the disturbances' figures (`mjchain.disturbances.disturbance_figures` on its
+rows) and its controller's own (`mjchain.summary.controller_figures`, on the series of the
+channels `_series` keeps). No full series is kept: six per-tick quantities are (those of
+`mjchain.metrics.Ticks`: ``V``, the oscillator rate, the control deviation, the command
+``(v, ω)`` and the position error), so memory is ``6 × 8 bytes × ticks × runs``, with each
+run's final pose (and its poses per tick when a controller has its own figures). At the end
+the figures are made by the functions that make a single run's
+(`mjchain.metrics.tracking_figures`, `motion_figures`, `final_figures`), on the rows of the
+runs that ended on one tick at a time: a run's figures are its single run's wherever its
+per-tick values are.
 
-The ``mujoco`` batch steps its physics through one interface, `mjchain.physics.Physics`
-(`mjchain.physics.make_physics`):
-MuJoCo's own `mujoco.batch.Batch`, each run on its own model, from its whole integration state
-(bit for bit the single run's physics). A GPU backend (MuJoCo Warp) would be another
-`Physics`; nothing else changes.
+The loop is written once for both modes: what differs (reading the pose and its noise, the
+disturbances' events, the command's checks, saturation and delay, the step) is the plant's
+(`mjchain.plants.ArcPlant`, `mjchain.plants.MujocoPlant`). The ``mujoco`` plant steps MuJoCo's
+own `mujoco.batch.Batch`, each run on its own model, from its whole integration state (bit for
+bit the single run's physics); a GPU backend (MuJoCo Warp) would be another
+`mjchain.physics.Physics`; nothing else changes.
 """
 
 from __future__ import annotations
@@ -50,7 +60,8 @@ from typing import Any
 
 import numpy as np
 
-from .kinematics import arc_step
+from .disturbances import Schedule, disturbance_figures
+from .instances import BatchControl, groups
 from .metrics import (
     Ticks,
     control_deviation,
@@ -61,15 +72,13 @@ from .metrics import (
     runaway_message,
     tracking_figures,
 )
-from .physics import collect_warnings, make_physics, state_spec
-from .plugin import Controller, ControllerFailure, Pose, Robot
+from .physics import collect_warnings
+from .plants import ROBOT_PARAMETERS, make_plant
 from .references import ReferenceSample
-from .registry import dump_params
-from .result import BLOCK_TICKS
+from .result import BLOCK_TICKS, TimeSeries
 from .scenario import Scenario
-from .summary import FLAT_FIGURES, wheel_geometry
-from .transform import chained_inputs, nearest_angle, to_chained, unwrap_step
-from .wheels import saturate, wheel_speeds
+from .summary import FLAT_FIGURES, controller_figures, wheel_geometry
+from .transform import chained_inputs, nearest_angle, to_chained
 
 __all__ = [
     "BATCH_MODES",
@@ -80,11 +89,9 @@ __all__ = [
     "run_batch",
 ]
 
-# the robot parameters runs of one mujoco batch may differ in (each run has its own model)
-ROBOT_PARAMETERS = ("friction", "force_limit", "mass", "motor_gain")
 # what the batched engines implement; a run of anything else goes as a single run
 BATCH_MODES = ("sampled", "mujoco")
-BATCH_REFERENCES = ("line", "circle", "point")
+BATCH_REFERENCES = ("line", "circle", "point", "segments")
 BLOCK = BLOCK_TICKS  # ticks of reference table and noise prepared at a time (the modes')
 
 
@@ -100,17 +107,14 @@ def not_batched(scenario: Scenario, mode: str) -> str | None:
     as a single run, `mjchain.runner.run_scenario`, in a worker process), or None if it can.
 
     The engines implement the ``sampled`` and ``mujoco`` modes of any controller (one instance
-    per batch for a vectorized one, one per run otherwise: `_groups`) on the closed-form
-    references, without disturbances; anything else (another mode or reference kind, a
-    ``disturbances`` block) is refused here, so a sweep stays correct for any scenario.
+    per batch for a vectorized one, one per run otherwise: `mjchain.instances.groups`) on
+    every reference kind, with the scenario's disturbances (the runs of a batch share them,
+    `batch_key`); the ``ideal`` mode (an ODE solver per run) is refused here.
     """
-    spec = scenario.spec
     if mode not in BATCH_MODES:
         return f"mode {mode!r}"
-    if spec.reference.kind not in BATCH_REFERENCES:
-        return f"reference kind {spec.reference.kind!r}"
-    if getattr(spec, "disturbances", None):
-        return "disturbances"
+    if scenario.spec.reference.kind not in BATCH_REFERENCES:  # (a kind added without it)
+        return f"reference kind {scenario.spec.reference.kind!r}"
     return None
 
 
@@ -120,6 +124,7 @@ def batch_key(scenario: Scenario, mode: str) -> str:
     d = scenario.spec.model_dump(mode="json")
     for k in ("name", "description", "seed", "controller", "robot", "modes", "ideal"):
         d.pop(k, None)
+    d.pop("leaderboard", None)  # (a leaderboard cell's name: its task and controller)
     d["mujoco"].pop("pose_noise")
     for k in ROBOT_PARAMETERS:  # each run steps its own model
         d["mujoco"].pop(k)
@@ -155,6 +160,16 @@ class _Figures:
         self.status = ["ok"] * n
         self.message = [""] * n
         self.final = np.full((n, 6), np.nan)  # x, y, theta, xr, yr, thetar at the last tick
+        self.chained: list[list] = [[None] * 3 for _ in range(n)]  # the last tick's x1e … x3e
+        self.trace: np.ndarray | None = None  # the true pose per tick (3, ticks, n)
+        self.traced = False  # the outcomes hold it (``run_batch(trace=True)``)
+        self.seen: np.ndarray | None = None  # the pose the controllers saw (mujoco: measured)
+        self.schedule: Schedule | None = None  # the batch's disturbances (what it applied)
+
+    def saturated(self, rows: np.ndarray, k: int) -> None:
+        """Runs ``rows`` (original indices) had their wheel commands saturated at tick ``k``."""
+        self.sat[rows] += 1
+        self.last_sat[rows] = k
 
 
 def run_batch(
@@ -227,40 +242,22 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
     settle, rate_thr, peak_thr = a.settle_time, a.rate_threshold, a.peak_threshold
     N = len(runs)
     fig = _Figures(N, n + 1)
+    # the poses kept: to compare with a single run (``trace``), for a controller's own figures
+    # (`mjchain.summary.controller_figures`: the series it reads holds them)
+    hooks = any(getattr(s.entry.cls, "figures", None) is not None for s, _ in runs)
+    fig.traced = trace
+    trace = trace or hooks
     fig.trace = np.full((3, n + 1, N), np.nan) if trace else None
+    if hooks:  # (sampled: the true pose)
+        fig.seen = np.full((3, n + 1, N), np.nan) if mode == "mujoco" else fig.trace
+    schedule = fig.schedule = Schedule(s0, mode) if s0.spec.disturbances else None
+    events = schedule.events if schedule is not None else {}
     r0 = ref.at(0.0)
-    starts = [s.spec.robot.start for s, _ in runs]
-    theta0 = np.array([nearest_angle(p.theta, r0.theta) for p in starts])
-    mj = mode == "mujoco"
-    geometry = None
-    if mj:
-        phys, robot = _mujoco_setup(runs, nthread)
-        geo = robot.geometry
-        r_w, b_w, limit = geo.wheel_radius, geo.track_width, geo.wheel_speed_limit
-        geometry = Robot(r_w, b_w, limit)
-    groups = _groups(runs, geometry)
-    control = _Control(groups, N)
+    theta0 = np.array([nearest_angle(s.spec.robot.start.theta, r0.theta) for s, _ in runs])
+    plant = make_plant(mode, runs, theta0, r0.theta, nthread)
+    control = BatchControl(groups(runs, plant.geometry), N)
     live = np.arange(N)  # original indices of the runs still going
     cols: slice | np.ndarray = slice(None)  # the same, as a slice while no run has stopped
-
-    if mj:
-        true_theta = theta0.copy()
-        theta_m = np.full(N, r0.theta)
-        sp = np.array([s.spec.mujoco.pose_noise.position for s, _ in runs])
-        sh = np.array([s.spec.mujoco.pose_noise.heading for s, _ in runs])
-        from .modes.mujoco_mode import NOISE_STREAM, CommandDelay
-
-        noisy = (sp > 0) | (sh > 0)
-        rngs = [
-            np.random.default_rng([seed, NOISE_STREAM]) if noisy[i] else None
-            for i, (_, seed) in enumerate(runs)
-        ]
-        delay = CommandDelay(s0.spec.mujoco.latency_ticks, np.zeros((N, 2)))
-        noise = np.zeros((N, 0, 3))
-    else:
-        x = np.array([p.x for p in starts])
-        y = np.array([p.y for p in starts])
-        theta = theta0.copy()
     bound = None
     k0 = k1 = 0
     refs: list = []
@@ -277,26 +274,13 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
                 # modes' `DigitalController.tick` reads them)
                 columns = (np.broadcast_to(a, (BLOCK,)).tolist() for a in ref.at(times))
                 refs = [_new(ReferenceSample, row) for row in zip(*columns, strict=True)]
-                if mj:
-                    noise = np.zeros((len(live), BLOCK, 3))
-                    for j, i in enumerate(live.tolist()):
-                        if rngs[i] is not None:
-                            noise[j] = rngs[i].standard_normal((BLOCK, 3))
+                plant.block(live, BLOCK)
             sample = refs[k - k0]
             xr, yr, thetar, vr, _omegar, _x1r, _x2r, _x3r, u1r, u2r = sample
-            if mj:
-                q = phys.qpos
-                x, y, yaw = robot.poses(q)
-                true_theta = unwrap_step(true_theta, yaw)
-                e = noise[:, k - k0]
-                xm = x + sp * e[:, 0]
-                ym = y + sp * e[:, 1]
-                theta_m = unwrap_step(theta_m, yaw + sh * e[:, 2])
-                th = true_theta
-            else:
-                xm, ym, theta_m = x, y, theta
-                th = theta
-            # every controller's command at the pose it sees (`_Control`)
+            if k in events:  # kidnap, push, slip on every run going, before the pose is read
+                plant.fire(schedule, k)
+            x, y, th, xm, ym, theta_m = plant.read(k - k0)
+            # every controller's command at the pose it sees (`mjchain.instances.BatchControl`)
             v, omega, x2d, V, rate, u1, u2, failed = control(t, xm, ym, theta_m, sample, cols)
             if u1 is None:  # the chained inputs of the command (no controller records them)
                 u1, u2 = chained_inputs(v, omega, to_chained(xm, ym, theta_m)[2])
@@ -309,26 +293,10 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
             fig.vr[k] = vr
             if trace:
                 fig.trace[0, k, cols], fig.trace[1, k, cols], fig.trace[2, k, cols] = x, y, th
-            if mj:
-                wl, wr = wheel_speeds(v, omega, r_w, b_w)
-                state = q.sum(1) + phys.qvel.sum(1) + (wl + wr + x + y)
-                finite = np.isfinite(state)
-                if not finite.all():
-                    finite = np.isfinite(wl) & np.isfinite(wr) & np.isfinite(x) & np.isfinite(y)
-                    finite &= np.isfinite(q).all(1) & np.isfinite(phys.qvel).all(1)
-                wl, wr, sat = saturate(wl, wr, limit)
-                if sat.any():
-                    si = live[sat & finite]
-                    fig.sat[si] += 1
-                    fig.last_sat[si] = k
-                bad_control = ~finite | phys.unstable
-            else:
-                # (an x2d that is NaN counts as 0: a controller that does not record one)
-                if np.isfinite((v + omega + x2d).sum()):  # (finite: so is each term)
-                    bad_control = np.zeros(len(v), bool)
-                else:
-                    x2d = _zero_nan(x2d, len(v))
-                    bad_control = ~(np.isfinite(v) & np.isfinite(omega) & np.isfinite(x2d))
+                if fig.seen is not None and fig.seen is not fig.trace:
+                    fig.seen[0, k, cols], fig.seen[1, k, cols] = xm, ym
+                    fig.seen[2, k, cols] = theta_m
+            bad_control = plant.check(v, omega, x2d, live, k, fig.saturated)
             if failed is not None:  # a controller that raised: its runs end 'error'
                 bad_control = bad_control | failed
             fig.rate[k, cols] = np.abs(rate)
@@ -341,6 +309,7 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
                     i = int(live[j])
                     fig.end[i] = k
                     fig.final[i] = (x[j], y[j], th[j], xr, yr, thetar)
+                    fig.chained[i] = _chained_error(xm[j], ym[j], theta_m[j], sample)
                     if runaway[j]:
                         fig.status[i] = "diverged"
                         fig.message[i] = runaway_message(
@@ -351,35 +320,16 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
                         fig.message[i] = control.errors[i]
                     elif bad_control[j]:
                         fig.status[i] = "diverged"
-                        why = (
-                            "MuJoCo instability (the state was reset)"
-                            if mj and phys.unstable[j]
-                            else "non-finite state or command"
-                            if mj
-                            else "non-finite control"
-                        )
-                        fig.message[i] = f"{why} at t = {t:.6g} s"
+                        fig.message[i] = f"{plant.why(j)} at t = {t:.6g} s"
                 if k == n:
                     break
                 keep = np.flatnonzero(~stop)
                 if keep.size == 0:
                     break
                 live = cols = live[keep]
-                x, y = x[keep], y[keep]
                 v, omega = v[keep], omega[keep]
-                if mj:
-                    true_theta, theta_m = true_theta[keep], theta_m[keep]
-                    sp, sh, noise = sp[keep], sh[keep], noise[keep]
-                    wl, wr = wl[keep], wr[keep]
-                    delay.keep(keep)
-                    phys.keep(keep)
-                else:
-                    theta = theta[keep]
-            if mj:
-                cmd = np.stack([wl, wr], axis=1)
-                phys.step(delay(cmd))
-            else:
-                x, y, theta = arc_step(x, y, theta, v, omega, dt)
+                plant.keep(keep)
+            plant.step(v, omega)
             if progress is not None and k % BLOCK == BLOCK - 1:
                 progress(k + 1, n + 1)
     except KeyboardInterrupt:
@@ -389,8 +339,7 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
                 fig.message[i] = f"interrupted at t = {k * dt:.6g} s"
                 fig.end[i] = max(k - 1, 0)
     finally:
-        if mj:
-            phys.close()
+        plant.close()
     if progress is not None:
         progress(n + 1, n + 1)
     fig.dt = dt
@@ -401,212 +350,48 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
 _new = tuple.__new__
 
 
-def _float_leaves(dump: Any, path: tuple = ()) -> Any:
-    """``dump`` (validated parameters as JSON) with every float replaced by a marker: what
-    the runs of one vectorized instance must share (ints, booleans, strings, nulls)."""
-    if isinstance(dump, dict):
-        return {k: _float_leaves(v, (*path, k)) for k, v in dump.items()}
-    if isinstance(dump, list):
-        return [_float_leaves(v, (*path, i)) for i, v in enumerate(dump)]
-    return "<float>" if isinstance(dump, float) else dump
+def _chained_error(x, y, theta, ref: ReferenceSample) -> list[float | None]:
+    """The chained error ``(x1e, x2e, x3e)`` of the pose a controller saw (m, rad: the
+    channels a single run records, `mjchain.digital.DigitalController.tick`), None where not
+    finite: a summary's ``final_chained_error``."""
+    x1, x2, x3 = to_chained(float(x), float(y), float(theta))
+    e = (x1 - ref.x1, x2 - ref.x2, x3 - ref.x3)
+    return [v if v - v == 0.0 else None for v in e]
 
 
-def _merge(values: list) -> Any:
-    """One parameters object for the runs of a group: a float field that differs between them
-    becomes an array over the runs (the others keep their value), recursively."""
-    first = values[0]
-    if all(v == first for v in values[1:]):
-        return first
-    if isinstance(first, float):
-        return np.array(values, dtype=float)
-    from pydantic import BaseModel
-
-    if isinstance(first, BaseModel):
-        fields = type(first).model_fields
-        return first.model_copy(update={f: _merge([getattr(v, f) for v in values]) for f in fields})
-    if isinstance(first, dict):
-        return {k: _merge([v[k] for v in values]) for k in first}
-    import copy
-    import dataclasses
-
-    if dataclasses.is_dataclass(first):
-        out = copy.copy(first)
-        for f in dataclasses.fields(first):
-            object.__setattr__(out, f.name, _merge([getattr(v, f.name) for v in values]))
-        return out
-    raise ValueError(f"parameters {values!r} cannot share one instance")  # (grouped apart)
-
-
-def _groups(runs, geometry: Robot | None) -> list[tuple[np.ndarray, Controller]]:
-    """The controller instances of a batch: ``(rows, instance)`` per group of runs, one
-    instance per run for a controller that is not vectorized, one per class (robot geometry,
-    and value of every non-float parameter) for a vectorized one (`_merge`)."""
-    keyed: dict[str, list[int]] = {}
-    for i, (s, _) in enumerate(runs):
-        robot = geometry or Robot(*wheel_geometry(s))
-        if getattr(s.entry.cls, "vectorized", False):
-            shape = _float_leaves(dump_params(s.params))
-            key = json.dumps([s.spec.controller.kind, str(robot), shape], sort_keys=True)
-        else:
-            key = f"run {i}"
-        keyed.setdefault(key, []).append(i)
-    out = []
-    for rows in keyed.values():
-        s = runs[rows[0]][0]
-        params = _merge([runs[i][0].params for i in rows]) if len(rows) > 1 else s.params
-        robot = geometry or Robot(*wheel_geometry(s))
-        try:
-            ctrl = s.make_controller(params, robot)
-        except ControllerFailure as exc:
-            ctrl = exc
-        out.append((np.array(rows), ctrl))
+def _run_figures(scenario: Scenario, fig: _Figures, i: int, e: int, mode: str) -> dict[str, Any]:
+    """Run ``i``'s figures beyond the flat ones, as its single run's summary has them: the
+    controller's own (`mjchain.summary.controller_figures`, on the series of its ticks
+    ``0 … e`` that `_series` makes) and ``disturbances``
+    (`mjchain.disturbances.disturbance_figures`)."""
+    out: dict[str, Any] = {"final_chained_error": fig.chained[i]}
+    if fig.seen is not None and getattr(scenario.entry.cls, "figures", None) is not None:
+        out.update(controller_figures(scenario, _series(scenario, fig, i, e, mode)))
+    if fig.schedule is not None:
+        t = np.arange(e + 1, dtype=np.int64) * fig.dt
+        rows = (a[: e + 1, i] for a in (fig.err, fig.rate, fig.v, fig.omega))
+        out["disturbances"] = disturbance_figures(scenario, fig.schedule.info(e), t, *rows)
     return out
 
 
-class _Control:
-    """Every controller of a batch asked for its command at a tick: the runs' ``(v, ω)``, the
-    introduced state ``x2d`` (0 without one), ``V``, the oscillator rate, the chained inputs
-    (None where no controller records them) and which runs' controller raised (None: none),
-    over the runs still going (``cols``). A stopped run's instance keeps getting its last
-    pose (0 where not finite): its rows of a vectorized instance stay in place."""
-
-    def __init__(self, groups: list[tuple[np.ndarray, Any]], n: int) -> None:
-        self.groups, self.n = groups, n
-        self.errors = [""] * n
-        self.one = len(groups) == 1 and isinstance(groups[0][1], Controller)
-        self.one = self.one and groups[0][1].vectorized
-        self.pose = np.zeros((3, n))
-        self.has_u = np.zeros(n, bool)
-
-    def __call__(self, t, x, y, theta, ref, cols):
-        if self.one and isinstance(cols, slice):  # one instance, every run going: as is
-            ctrl = self.groups[0][1]
-            try:
-                v, w = ctrl.command(t, _new(Pose, (x, y, theta)), ref)
-                x2d, V, _W, _z, _e2, rate, u1, u2 = ctrl.internals()
-            except ControllerFailure as exc:
-                return self._fail_all(str(exc), len(x))
-            v, w, V, rate = _full(v, w, V, rate, n=len(x))
-            if type(x2d) is float and x2d != x2d:  # (none recorded)
-                x2d = 0.0
-            return v, w, x2d, V, rate, u1, u2, None
-        return self._grouped(t, x, y, theta, ref, cols)
-
-    def _fail_all(self, why: str, m: int):
-        nan = np.full(m, np.nan)
-        for i in range(self.n):
-            self.errors[i] = self.errors[i] or why
-        return nan, nan.copy(), np.zeros(m), nan.copy(), nan.copy(), None, None, np.ones(m, bool)
-
-    def _grouped(self, t, x, y, theta, ref, cols):
-        pose = self.pose
-        pose[0, cols], pose[1, cols], pose[2, cols] = x, y, theta
-        n = self.n
-        v, w, V, rate = (np.full(n, np.nan) for _ in range(4))
-        x2d = np.zeros(n)
-        u1, u2 = np.full(n, np.nan), np.full(n, np.nan)
-        failed = np.zeros(n, bool)
-        live = np.zeros(n, bool)
-        live[cols] = True
-        for rows, ctrl in self.groups:
-            if not live[rows].any():
-                continue
-            try:
-                if isinstance(ctrl, ControllerFailure):
-                    raise ctrl
-                p = np.where(np.isfinite(pose[:, rows]), pose[:, rows], 0.0)
-                if ctrl.vectorized:
-                    gv, gw = ctrl.command(t, _new(Pose, (p[0], p[1], p[2])), ref)
-                    inner = ctrl.internals()
-                    v[rows], w[rows] = gv, gw
-                    x2d[rows] = _zero_nan(inner[0], len(rows))
-                    V[rows], rate[rows] = inner[1], inner[5]
-                    if inner[6] is not None:
-                        u1[rows], u2[rows], self.has_u[rows] = inner[6], inner[7], True
-                    continue
-                i = int(rows[0])
-                if not live[i]:
-                    continue
-                fref = _new(ReferenceSample, tuple(float(a) for a in ref))
-                gv, gw = ctrl.command(t, _new(Pose, tuple(p[:, 0].tolist())), fref)
-                inner = ctrl.internals()
-                v[i], w[i] = gv, gw
-                x2d[i] = inner[0] if inner[0] == inner[0] else 0.0
-                V[i], rate[i] = inner[1], inner[5]
-                if inner[6] is not None:
-                    u1[i], u2[i], self.has_u[i] = inner[6], inner[7], True
-            except ControllerFailure as exc:
-                failed[rows] = True
-                for i in rows.tolist():
-                    self.errors[i] = self.errors[i] or str(exc)
-        v, w, has = v[cols], w[cols], self.has_u[cols]
-        if not has.any():
-            u1 = u2 = None
-        else:  # the controllers' own chained inputs, the command's for the others
-            u1, u2 = u1[cols], u2[cols]
-            if not has.all():
-                c1, c2 = chained_inputs(v, w, to_chained(x, y, theta)[2])
-                u1, u2 = np.where(has, u1, c1), np.where(has, u2, c2)
-        return (
-            v, w, x2d[cols], V[cols], rate[cols], u1, u2, failed[cols] if failed.any() else None
-        )  # fmt: skip
-
-
-def _zero_nan(a, m: int):
-    """``a`` (the recorded ``x2d``) with NaN as 0, over ``m`` runs."""
-    if isinstance(a, np.ndarray):
-        return np.where(a == a, a, 0.0)
-    return np.zeros(m) if a != a else np.full(m, float(a))
-
-
-def _full(v, w, V, rate, n: int):
-    """The command and ``V``, rate as arrays of ``n`` runs (as they are when they already are)."""
-    return tuple(_runs(a, n) for a in (v, w, V, rate))
-
-
-def _runs(a, n: int) -> np.ndarray:
-    if type(a) is np.ndarray and a.shape == (n,) and a.dtype == np.float64:
-        return a
-    return np.broadcast_to(np.asarray(a, dtype=float), (n,))
-
-
-def _mujoco_setup(runs, nthread):
-    import mujoco
-
-    from .modes.mujoco_mode import load_robot
-    from .robot import WHEEL_MOTORS
-    from .scenario import steps_per_tick
-
-    s0 = runs[0][0]
-    robot = load_robot(s0)
-    model = robot.model
-    nstep = steps_per_tick(s0.dt, robot.timestep)
-    if nstep is None:  # (a validated scenario's control period is whole physics steps)
-        raise ValueError(f"{s0.dt:g} s is not a whole number of {robot.timestep:g} s steps")
-    spec = state_spec()
-    states = np.empty((len(runs), mujoco.mj_stateSize(model, spec)))
-    # each run's robot, its parameters (ROBOT_PARAMETERS) its own; one per set
-    robots = {_robot_parameters(s0): robot}
-    models = []
-    for i, (s, _) in enumerate(runs):
-        key = _robot_parameters(s)
-        if key not in robots:
-            robots[key] = load_robot(s)
-        r = robots[key]
-        p = s.spec.robot.start
-        r.reset(p.x, p.y, p.theta)
-        mujoco.mj_getState(r.model, r.data, states[i], spec)
-        models.append(r.model)
-    robot.poses(states[:1, 1 : 1 + model.nq])  # (raises for a base site off the chassis origin)
-    order = [int(model.actuator(j).id) for j in WHEEL_MOTORS]
-    if order != [0, 1] or model.nu != 2:
-        raise ValueError("the batched mujoco mode needs the two wheel motors as controls 0, 1")
-    return make_physics(models, states, nstep, nthread), robot
-
-
-def _robot_parameters(scenario: Scenario) -> tuple:
-    cfg = scenario.spec.mujoco
-    return tuple(getattr(cfg, k) for k in ROBOT_PARAMETERS)
+def _series(scenario: Scenario, fig: _Figures, i: int, e: int, mode: str) -> TimeSeries:
+    """What a batch keeps of run ``i``'s ticks ``0 … e`` as a series for a controller's own
+    figures: ``t``, the reference's channels (``xr`` … ``u2r``), the true pose ``x, y, theta``,
+    in the mujoco mode the measured one (``x_meas``, ``y_meas``, ``theta_meas``), the command
+    ``v, omega`` and ``V`` (the channels of `mjchain.result.CHANNELS` a hook reads from a
+    batched run; the others are not kept)."""
+    t = np.arange(e + 1, dtype=np.int64) * fig.dt
+    names = ("xr", "yr", "thetar", "vr", "omegar", "x1r", "x2r", "x3r", "u1r", "u2r")
+    ref = scenario.reference.at(t)
+    data = {"t": t}
+    data.update({c: np.broadcast_to(a, t.shape).copy() for c, a in zip(names, ref, strict=True)})
+    for c, name in enumerate(("x", "y", "theta")):
+        data[name] = fig.trace[c, : e + 1, i].copy()
+        if mode == "mujoco":
+            data[f"{name}_meas"] = fig.seen[c, : e + 1, i].copy()
+    data.update(v=fig.v[: e + 1, i].copy(), omega=fig.omega[: e + 1, i].copy())
+    data["V"] = fig.V[: e + 1, i].copy()
+    return TimeSeries(data)
 
 
 def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
@@ -635,13 +420,15 @@ def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
             figures[i] = {k: v[j] for k, v in block_figures.items()}
             figures[i].update(final_figures(*fig.final[i].tolist()))
             figures[i]["saturated_ticks"] = int(fig.sat[i]) if mode == "mujoco" else None
+            figures[i]["_more"] = _run_figures(runs[i][0], fig, i, e, mode)
     out = []
     for i, f in enumerate(figures):
         e = int(fig.end[i])
         row = {"status": fig.status[i], "end_time": float(t[max(e, 0)]), "message": fig.message[i]}
         if e >= 0:
             row.update({k: f[k] for k in FIGURES})
-            if fig.trace is not None:
+            row.update(f.get("_more", {}))
+            if fig.traced:
                 row["trace"] = {"t": t[: e + 1]}
                 for c, name in enumerate(("x", "y", "theta")):
                     row["trace"][name] = fig.trace[c, : e + 1, i].copy()
