@@ -20,49 +20,10 @@ import json
 import sys
 from pathlib import Path
 
-from .errors import MjchainError
+from .cli_run import _real, add_run_parsers, log_path, print_summary
+from .errors import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, MjchainError
 from .scenario import MODE_NAMES
 from .yamlsafe import ScenarioError
-
-EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
-
-
-def _fmt(value, unit: str = "", spec: str = ".4g") -> str:
-    if value is None:
-        return "none"
-    return f"{value:{spec}}{(' ' + unit) if unit else ''}"
-
-
-def print_summary(summary: dict) -> None:
-    """A short human summary of one run."""
-    c = summary["controller"]
-    print(f"{summary['scenario']['name']}  ({c['kind']}, {summary['reference']['kind']})")
-    for w in summary["warnings"]:
-        print(f"  warning: {w}")
-    header = f"  {'mode':<8} {'status':<11} {'end':>7} {'pos err':>11} {'head err':>11} "
-    header += f"{'peak onset':>10} {'max|u-ur|':>10} {'wall':>7}"
-    print(header)
-    for name, m in summary["modes"].items():
-        print(
-            f"  {name:<8} {m['status']:<11} {m['end_time']:>6.2f}s "
-            f"{_fmt(m.get('final_position_error'), 'm', '.3e'):>11} "
-            f"{_fmt(m.get('final_heading_error'), 'rad', '.1e'):>11} "
-            f"{_fmt(m.get('peaking_onset'), 's', '.2f'):>10} "
-            f"{_fmt(m.get('max_control_deviation'), '', '.3g'):>10} "
-            f"{m['wall_time']:>6.2f}s"
-        )
-        if m.get("message"):
-            print(f"           {m['message']}")
-    for name, cmp in summary.get("comparison", {}).items():
-        if not cmp:
-            continue
-        print(
-            f"  {name}: position rms {_fmt(cmp['position_rms'], 'm', '.3e')}, "
-            f"max {_fmt(cmp['position_max'], 'm', '.3e')}, "
-            f"heading rms {_fmt(cmp['heading_rms'], 'rad', '.3e')}, > 1 cm at "
-            f"{_fmt(cmp['first_exceeds_1cm'], 's', '.2f')}, > 10 cm at "
-            f"{_fmt(cmp['first_exceeds_10cm'], 's', '.2f')}"
-        )
 
 
 def cmd_validate(args) -> int:
@@ -167,14 +128,6 @@ def cmd_schema(args) -> int:
 
     print(json.dumps(scenario_json_schema(), indent=2))
     return EXIT_OK
-
-
-def log_path(arg: Path | str) -> Path:
-    """The MCAP log a command names: ``RUN.mcap`` itself, or a run folder's ``run.mcap``."""
-    from .log import LOG_NAME
-
-    path = Path(arg)
-    return path / LOG_NAME if path.is_dir() else path
 
 
 def cmd_verify(args) -> int:
@@ -641,25 +594,6 @@ def _count(minimum: int):
     return parse
 
 
-def _real(nonneg: bool = False):
-    """An argparse type: a finite number (≥ 0 with ``nonneg``)."""
-    import math
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            value = math.nan
-        ok = math.isfinite(value) and (not nonneg or value >= 0)
-        if not ok:
-            bound = " ≥ 0" if nonneg else ""
-            raise argparse.ArgumentTypeError(f"expected a finite number{bound}, got {text!r}")
-        return value
-
-    parse.__name__ = "number"
-    return parse
-
-
 def _quiet_option(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--quiet",
@@ -715,8 +649,6 @@ def build_parser() -> argparse.ArgumentParser:
     v = sub.add_parser("validate", help="check scenario files (or folders of them)")
     v.add_argument("files", nargs="+", type=Path)
     v.set_defaults(func=cmd_validate)
-
-    from .cli_run import add_run_parsers
 
     add_run_parsers(sub)
 

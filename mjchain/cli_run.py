@@ -1,7 +1,8 @@
 """The ``run`` and ``serve`` commands of `mjchain.cli`: their options (a scenario changed for
 one run, ``--live`` with ``--host``, ``--port``, ``--speed``), and how they run: a run folder,
 or a run shown live in Foxglove (`mjchain.live`), or a logged run replayed. `mjchain.cli`
-dispatches to them and maps their errors, as for every command.
+dispatches to them and maps their errors, as for every command; it also uses the run summary's
+printout, the log a command names and the number type defined here.
 """
 
 from __future__ import annotations
@@ -10,12 +11,17 @@ import argparse
 import sys
 from pathlib import Path
 
-from .cli import EXIT_INTERRUPTED, EXIT_OK, log_path, print_summary
-from .cli import _real as real
-from .errors import ArgumentError
+from .errors import EXIT_INTERRUPTED, EXIT_OK, ArgumentError
 from .scenario import MODE_NAMES
 
-__all__ = ["add_run_parsers", "cmd_run", "cmd_serve", "port_number"]
+__all__ = [
+    "add_run_parsers",
+    "cmd_run",
+    "cmd_serve",
+    "log_path",
+    "port_number",
+    "print_summary",
+]
 
 
 def add_run_parsers(sub) -> None:
@@ -59,7 +65,7 @@ def add_run_parsers(sub) -> None:
     r.add_argument("--port", type=port_number, help="--live: TCP port (default 8765; 0: any)")
     r.add_argument(
         "--speed",
-        type=real(nonneg=True),
+        type=_real(nonneg=True),
         help="--live: simulated seconds per real second (default 1; 0: as fast as it runs)",
     )
     r.set_defaults(func=cmd_run)
@@ -160,3 +166,71 @@ def cmd_serve(args) -> int:
 
     serve(path, args.host, args.port, ready=ready)
     return EXIT_OK
+
+
+# ------------------------------------------------------- shared with the other commands
+
+
+def _fmt(value, unit: str = "", spec: str = ".4g") -> str:
+    if value is None:
+        return "none"
+    return f"{value:{spec}}{(' ' + unit) if unit else ''}"
+
+
+def print_summary(summary: dict) -> None:
+    """A short human summary of one run."""
+    c = summary["controller"]
+    print(f"{summary['scenario']['name']}  ({c['kind']}, {summary['reference']['kind']})")
+    for w in summary["warnings"]:
+        print(f"  warning: {w}")
+    header = f"  {'mode':<8} {'status':<11} {'end':>7} {'pos err':>11} {'head err':>11} "
+    header += f"{'peak onset':>10} {'max|u-ur|':>10} {'wall':>7}"
+    print(header)
+    for name, m in summary["modes"].items():
+        print(
+            f"  {name:<8} {m['status']:<11} {m['end_time']:>6.2f}s "
+            f"{_fmt(m.get('final_position_error'), 'm', '.3e'):>11} "
+            f"{_fmt(m.get('final_heading_error'), 'rad', '.1e'):>11} "
+            f"{_fmt(m.get('peaking_onset'), 's', '.2f'):>10} "
+            f"{_fmt(m.get('max_control_deviation'), '', '.3g'):>10} "
+            f"{m['wall_time']:>6.2f}s"
+        )
+        if m.get("message"):
+            print(f"           {m['message']}")
+    for name, cmp in summary.get("comparison", {}).items():
+        if not cmp:
+            continue
+        print(
+            f"  {name}: position rms {_fmt(cmp['position_rms'], 'm', '.3e')}, "
+            f"max {_fmt(cmp['position_max'], 'm', '.3e')}, "
+            f"heading rms {_fmt(cmp['heading_rms'], 'rad', '.3e')}, > 1 cm at "
+            f"{_fmt(cmp['first_exceeds_1cm'], 's', '.2f')}, > 10 cm at "
+            f"{_fmt(cmp['first_exceeds_10cm'], 's', '.2f')}"
+        )
+
+
+def log_path(arg: Path | str) -> Path:
+    """The MCAP log a command names: ``RUN.mcap`` itself, or a run folder's ``run.mcap``."""
+    from .log import LOG_NAME
+
+    path = Path(arg)
+    return path / LOG_NAME if path.is_dir() else path
+
+
+def _real(nonneg: bool = False):
+    """An argparse type: a finite number (≥ 0 with ``nonneg``)."""
+    import math
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        ok = math.isfinite(value) and (not nonneg or value >= 0)
+        if not ok:
+            bound = " ≥ 0" if nonneg else ""
+            raise argparse.ArgumentTypeError(f"expected a finite number{bound}, got {text!r}")
+        return value
+
+    parse.__name__ = "number"
+    return parse

@@ -22,6 +22,9 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "EXIT_ERROR",
+    "EXIT_INTERRUPTED",
+    "EXIT_OK",
     "EXIT_USAGE",
     "ArgumentError",
     "MjchainError",
@@ -29,7 +32,7 @@ __all__ = [
     "check_path",
 ]
 
-EXIT_USAGE = 2
+EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130  # the CLI's exit codes
 
 # Message template, reused by the tests.
 MSG_ARGUMENT = "{name}: expected {expected}, got {got}"
