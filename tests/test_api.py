@@ -113,6 +113,7 @@ def test_bad_input(tmp_path):
     assert e.value.exit_code == 2
 
 
+@pytest.mark.slow
 def test_import_mjchain_stays_light():
     code = (
         "import sys, mjchain; mjchain.run, mjchain.load_run; "
@@ -122,6 +123,7 @@ def test_import_mjchain_stays_light():
     assert p.stdout.strip() == "[]"
 
 
+@pytest.mark.slow
 def test_quickstart_example_runs(tmp_path):
     p = subprocess.run(
         [sys.executable, str(ROOT / "examples" / "quickstart.py")],

@@ -87,6 +87,7 @@ def test_variant_replaces_duration_and_ideal_block():
     assert again.spec.ideal.rtol == 1e-9 and again.spec.ideal.method == "DOP853"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["fig2-circle-kexp", "fig3-line-practical"])
 def test_peer_is_the_same_closed_loop(name):
     pytest.importorskip("control")

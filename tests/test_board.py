@@ -221,6 +221,7 @@ def made(tmp_path, board_file, capsys):
     return board_file, out, args
 
 
+@pytest.mark.slow
 def test_board_files_recompute_and_check(made, tmp_path, capsys):
     board_file, out, _ = made
     rows = _rows(out / "instances.csv")
@@ -275,6 +276,7 @@ def test_board_files_recompute_and_check(made, tmp_path, capsys):
     assert err.count("\n") == 1 and "check failed" in err
 
 
+@pytest.mark.slow
 def test_two_runs_identical_and_a_holdout_draws_others(made, tmp_path, capsys):
     board_file, out, args = made
     again = tmp_path / "again"
@@ -313,6 +315,7 @@ def test_two_runs_identical_and_a_holdout_draws_others(made, tmp_path, capsys):
     assert "scores of different versions are not compared" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_written_instances_run_to_their_rows_bit_for_bit(tmp_path, capsys):
     """``--write-instances``: ordinary scenario files; ``mjchain run`` of one gives its row's
     figures exactly, for the bundled board's circle (sampled, mujoco) and push (mujoco)."""
@@ -343,6 +346,7 @@ def test_written_instances_run_to_their_rows_bit_for_bit(tmp_path, capsys):
             assert row["status"] == m["status"]
 
 
+@pytest.mark.slow
 def test_a_plugin_is_ranked_on_the_same_instances(tmp_path, capsys):
     pytest.importorskip("mjchain_rpp")  # examples/regulated-pure-pursuit, installed with pip
     out = tmp_path / "lb"

@@ -378,6 +378,7 @@ def test_every_commands_outputs_unwritable_are_refused_before_work(
 # --------------------------------------------------------------------------- render
 
 
+@pytest.mark.slow
 def test_render_bounds_its_work_and_refuses_before_it(work, logged):
     fam = FAMILIES[2]
     out = work / "r.gif"
@@ -402,6 +403,7 @@ def test_render_bounds_its_work_and_refuses_before_it(work, logged):
 # --------------------------------------------------------------------------- logs, figures
 
 
+@pytest.mark.slow
 def test_non_finite_runs_record_every_mode_and_plot_what_is_finite(work):
     fam = FAMILIES[3]
     out = work / "diverging"
@@ -420,6 +422,7 @@ def test_non_finite_runs_record_every_mode_and_plot_what_is_finite(work):
     assert (work / "nf.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_logs_cut_garbage_and_folders(work, logged):
     fam = FAMILIES[3]
     cut = work / "cut.mcap"
@@ -504,6 +507,7 @@ seeds: 4
 """
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(sys.platform != "linux", reason="counts processes through /proc")
 def test_sweep_killed_at_random_points_resumes_to_the_uninterrupted_rows(work):
     fam = FAMILIES[1]
@@ -582,6 +586,7 @@ def _small_leaderboard(folder: Path) -> Path:
     return folder
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(sys.platform != "linux", reason="counts processes through /proc")
 def test_leaderboard_killed_leaves_no_orphan_and_resumes(work):
     fam = FAMILIES[5]
@@ -632,6 +637,7 @@ def test_leaderboard_killed_leaves_no_orphan_and_resumes(work):
     assert not (work / "board-missing-out").exists()
 
 
+@pytest.mark.slow
 def test_a_second_suite_on_a_folder_in_use_exits_2(work):
     from mjchain.outputs import output_lock
 
@@ -664,6 +670,7 @@ except s.SweepError as exc:
 """
 
 
+@pytest.mark.slow
 def test_dask_unreachable_is_one_line_in_bounded_time(work):
     """In a process of its own: dask.distributed leaves its event-loop thread running, and a
     process with threads spawns its workers instead of forking them."""

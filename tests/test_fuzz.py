@@ -106,6 +106,7 @@ def outcome(text: str) -> Scenario | ScenarioError:
     return s
 
 
+@pytest.mark.slow
 @FUZZ
 @given(trees)
 def test_random_yaml_structures(tree):
@@ -182,6 +183,7 @@ def _mutate(doc, data) -> dict:
     return doc
 
 
+@pytest.mark.slow
 @FUZZ
 @given(st.data())
 def test_mutations_of_the_bundled_scenarios(data):
@@ -189,6 +191,7 @@ def test_mutations_of_the_bundled_scenarios(data):
     outcome(yaml.safe_dump(doc, allow_unicode=True))
 
 
+@pytest.mark.slow
 @FUZZ
 @given(st.data())
 def test_text_edits_of_the_bundled_scenarios(data):

@@ -37,6 +37,7 @@ def write(folder, task: str, controller: str, block: str = "leaderboard") -> Non
     )
 
 
+@pytest.mark.slow
 def test_leaderboard_from_scenario_files(tmp_path, capsys):
     scen, out = tmp_path / "cells", tmp_path / "out"
     scen.mkdir()
@@ -181,6 +182,7 @@ def _rim_demand(scenario) -> float:
     return float(np.max(rim) / robot.max_speed)
 
 
+@pytest.mark.slow
 def test_tasks_scaled_to_every_robot_ask_the_same_fraction_of_its_limits():
     """Each bundled robot follows every task within its limits: the reference asks the same
     fraction of the wheel-speed limit as of the default robot's (within 1e-12 relative), and

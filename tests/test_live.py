@@ -133,6 +133,7 @@ def validator(client: Client, topic: str):
 # --------------------------------------------------------------------------- live
 
 
+@pytest.mark.slow
 def test_a_live_run_streams_every_tick_with_its_schemas_and_its_log(tmp_path, monkeypatch):
     """Two clients; the second leaves mid-run without closing. The first gets every tick from
     its subscription on, in order, decoding by the advertised schemas, time advancing at the
@@ -246,6 +247,7 @@ def test_the_api_runs_live_with_the_same_result(tmp_path):
     assert all(0.0 < w < 30.0 for w in walls.values()), walls
 
 
+@pytest.mark.slow
 def test_sigint_ends_the_server_and_keeps_the_log_complete(tmp_path, monkeypatch):
     out = tmp_path / "run"
     scen = scenario_file(tmp_path, 60.0)
@@ -274,6 +276,7 @@ def test_sigint_ends_the_server_and_keeps_the_log_complete(tmp_path, monkeypatch
     assert main(["verify", str(out)]) == 0
 
 
+@pytest.mark.slow
 def test_sigint_while_the_ideal_mode_is_shown_stops_the_run_with_130(tmp_path, monkeypatch):
     """The ideal mode is solved, then shown at real time; a Ctrl-C while it is shown keeps its
     result, records the next mode stopped before it started, and exits 130."""
@@ -306,6 +309,7 @@ def test_sigint_while_the_ideal_mode_is_shown_stops_the_run_with_130(tmp_path, m
     assert main(["verify", str(out)]) == 0
 
 
+@pytest.mark.slow
 def test_sigterm_stops_a_live_run_without_a_folder_with_130(tmp_path):
     """Without --out the run is inside the same gate: SIGTERM ends the mode interrupted, the
     summary is printed, exit 130 (not killed by the signal)."""
@@ -344,6 +348,7 @@ def _listening_addresses(port: int) -> set[str]:
     return found
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads Linux's socket table")
 def test_the_live_view_and_serve_listen_on_loopback_only(tmp_path, run_log):
     scenario = variant("fig2-circle-kexp", duration=1.0)
@@ -431,6 +436,7 @@ def playback_states(client: Client) -> list[tuple[int, int, float, bool, str]]:
     return out
 
 
+@pytest.mark.slow
 def test_serve_replays_a_run_with_play_pause_seek_and_speed(tmp_path):
     out = tmp_path / "run"
     execute(variant("fig2-circle-kexp", duration=3.0), ("sampled",), out)

@@ -295,6 +295,7 @@ def _special_result(n: int = 9) -> ModeResult:
     )
 
 
+@pytest.mark.slow
 def test_non_finite_and_extreme_values_round_trip_within_the_schema(tmp_path):
     """NaN, ±Infinity: ``null`` in the message, named in its ``nonfinite`` object, both allowed
     by the file's own schema; read back bit for bit (NaN as NaN), −0.0 and subnormals kept."""
@@ -327,6 +328,7 @@ def test_non_finite_and_extreme_values_round_trip_within_the_schema(tmp_path):
     assert read_run(path).mode_info["sampled"]["status"] == "diverged"
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=1, max_size=30))
 def test_any_double_round_trips(tmp_path_factory, values):
@@ -416,6 +418,7 @@ def _start_run(tmp_path: Path, out: Path) -> subprocess.Popen:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_interrupted_run_leaves_a_finalized_log(sig, tmp_path):
     out = tmp_path / "run"
@@ -578,6 +581,7 @@ def _round_trip(scenario: Scenario, out: Path) -> tuple[dict, object]:
     return summary, logged
 
 
+@pytest.mark.slow
 def test_a_baseline_run_round_trips_with_its_switches(tmp_path):
     """A switching baseline on the stop-and-go reference: its NaN universal-only channels, its
     switch events and motion figures come back from the log alone."""
@@ -592,6 +596,7 @@ def test_a_baseline_run_round_trips_with_its_switches(tmp_path):
     assert "K" not in summary["controller"]
 
 
+@pytest.mark.slow
 def test_a_disturbed_run_round_trips_with_its_disturbance_figures(tmp_path):
     """A kidnap, a push and a slip: what each mode applied (its logged info) and the
     per-disturbance figures come back from the log alone."""
@@ -652,6 +657,7 @@ def test_the_foxglove_layout_plots_fields_the_log_has(run):
     assert shown <= logged  # the run has no mujoco mode: its topics are named alike
 
 
+@pytest.mark.slow
 def test_a_write_that_fails_is_one_line_and_leaves_nothing(tmp_path):
     """The file-size limit hit mid-log (as a full disk would be): foxglove-sdk's writer reports
     each failed message as a warning and raises later; the run says it once, with the cause,

@@ -18,6 +18,7 @@ def ideal_runs(paper):
     return {k: get_mode("ideal")(s) for k, s in paper.items()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(PAPER))
 def test_ideal_identities_along_the_whole_run(name, paper, ideal_runs):
     """Every controller × every reference kind, 30 s, rtol 1e-10 / atol 1e-12:
@@ -39,6 +40,7 @@ def test_ideal_identities_along_the_whole_run(name, paper, ideal_runs):
     assert np.max(np.abs(ts.e2 - e2_exact)) < 1e-7 * abs(ts.e2[0])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["fig1-line-kexp", "fig2-circle-kexp"])
 def test_sampled_converges_to_ideal_at_least_linearly(name):
     """Max position deviation sampled vs ideal over 10 s, at 100 … 800 Hz, halves per doubling.

@@ -106,6 +106,7 @@ def test_closed_loop_converges_in_physics(name, bound):
 # ------------------------------------------------------------------------- physics vs kinematics
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "bound", "saturated"),
     [("fig1-line-kexp", 2.5, 324), ("fig3-line-practical", 3.0, 388)],
@@ -264,6 +265,7 @@ def _assert_same_series(a, b) -> None:
         assert np.array_equal(a[ch], b[ch]), ch
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("noise", [None, NOISE], ids=["no-noise", "pose-noise"])
 def test_same_scenario_and_seed_give_identical_runs(noise):
     """Two runs of one scenario (10 s, seed 7): identical summaries and bit-identical series."""
@@ -281,6 +283,7 @@ def test_same_scenario_and_seed_give_identical_runs(noise):
         }
 
 
+@pytest.mark.slow
 def test_pose_noise_is_seeded():
     """With pose noise the seed matters (and only then); the noise has the stated size.
 

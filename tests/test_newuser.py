@@ -157,6 +157,7 @@ def test_robots_describes_a_file(tmp_path, capsys):
     assert rows[0]["wheels"] == 2 and rows[0]["mass"] == pytest.approx(1.0)
 
 
+@pytest.mark.slow
 def test_suite_and_leaderboard_quiet_print_only_what_was_written(tmp_path):
     cells = tmp_path / "cells"
     cells.mkdir()
@@ -232,6 +233,7 @@ def package(tmp_path_factory):
     return root, written, env
 
 
+@pytest.mark.slow
 def test_new_controller_writes_a_package_that_conforms_and_passes_its_test(package):
     package, written, env = package
     assert written == [

@@ -181,6 +181,7 @@ def _grid_sweep(folder: Path, n0: int, n1: int):
     return sweep, rows
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("n0", "n1"), [(20, 10), (10, 20)])
 def test_heatmap_numbers_do_not_overlap_at_20_by_10(tmp_path, n0, n1):
     """Every cell of a 20 × 10 heatmap holds its number, sized to its cell (at least

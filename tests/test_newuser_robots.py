@@ -107,6 +107,7 @@ def test_the_bundled_robots_pass_the_static_physics_part():
         assert cv.physics_problems(model) == [], name
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(BAD))
 def test_a_robot_that_breaks_the_physics_part_is_refused_by_every_command(
     case, bad_robots, tmp_path

@@ -10,6 +10,7 @@ import sys
 import zipfile
 from pathlib import Path
 
+import pytest
 from conftest import ROOT
 
 
@@ -31,6 +32,7 @@ def _clean_tree(dest):
     return dest
 
 
+@pytest.mark.slow
 def test_the_wheel_ships_the_robot_and_runs_it_from_any_folder(tmp_path):
     """A non-editable build from a clean copy holds models/diffdrive.xml as mjchain/models;
     installed on its own (``--target``) and run from an unrelated folder by an interpreter that
@@ -176,6 +178,7 @@ def test_the_wheel_ships_the_robot_and_runs_it_from_any_folder(tmp_path):
     assert rows[1].startswith("circle,kanayama,sampled,husky,0,0,ok,")
 
 
+@pytest.mark.slow
 def test_schema_and_validate_import_neither_mujoco_nor_mcap():
     code = (
         "import sys, contextlib, io; from mjchain.cli import main\n"
@@ -265,6 +268,7 @@ def import_cycles(package: Path, functions: bool = True) -> list[tuple[str, ...]
     return sorted(out)
 
 
+@pytest.mark.slow
 def test_no_import_cycle(tmp_path):
     """No module of mjchain imports one that imports it back, at import time or inside a
     function (the check finds a planted circle of each kind)."""

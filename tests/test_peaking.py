@@ -33,6 +33,7 @@ def runs():
     }
 
 
+@pytest.mark.slow
 def test_k_exponential_peaks_in_mujoco(runs):
     m = runs["fig1-line-kexp"].summary["modes"]["mujoco"]
     assert m["status"] == "ok"

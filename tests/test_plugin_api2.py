@@ -188,12 +188,14 @@ def scenario(folder: Path, kind: str, name: str, reference: str = "circle", dura
     return path
 
 
+@pytest.mark.slow
 def test_the_package_is_registered_with_its_api(site):
     p = _run("controllers", env_path=[site], check=True)
     for name in ("chained_track", "seek_api1", "seek_api2"):
         assert name in p.stdout and "chainedlaws 0.1.0" in p.stdout, name
 
 
+@pytest.mark.slow
 def test_a_chained_controller_in_every_mode(site, tmp_path):
     """``chained_command`` gets the chained errors and reference, mjchain maps its ``(u1, u2)``
     to the command: it tracks the circle in every mode, the log's ``u1, u2`` are its own, the
@@ -229,6 +231,7 @@ def test_a_chained_controller_in_every_mode(site, tmp_path):
     assert float(lines["sampled"][1]) > 100 * float(lines["sampled"][2])  # V decays
 
 
+@pytest.mark.slow
 def test_an_api2_command_gives_its_api1_twins_doubles(site, tmp_path):
     """The same law written to API 1 (``command -> (v, omega)``) and to API 2 (``command ->
     (v, omega, internals)``): the same figures, bit for bit, in the three modes; only the
@@ -247,6 +250,7 @@ def test_an_api2_command_gives_its_api1_twins_doubles(site, tmp_path):
         assert a["lyapunov"]["initial"] is None and b["lyapunov"]["initial"] > 0, m
 
 
+@pytest.mark.slow
 def test_check_controller_checks_the_api2_forms(site):
     for kind, form in (
         ("chained_track", "plugin API 2: chained_command -> (u1, u2, internals); records V"),
@@ -271,6 +275,7 @@ def test_check_controller_checks_the_api2_forms(site):
         assert "FAIL" in p.stdout and why in p.stdout, (cls, p.stdout)
 
 
+@pytest.mark.slow
 def test_a_broken_api2_controller_ends_its_runs_with_one_message(site, tmp_path):
     path = scenario(tmp_path, "brokenapi2:Pair", "pair", duration=2.0)
     p = _run("run", str(path), "--out", str(tmp_path / "o"), env_path=[site])
@@ -289,6 +294,7 @@ def test_a_broken_api2_controller_ends_its_runs_with_one_message(site, tmp_path)
         ), m
 
 
+@pytest.mark.slow
 def test_a_sweep_of_a_chained_controller_equals_its_single_runs(site, tmp_path):
     """One vectorized instance over the batch (the errors arrays, the reference floats): the
     sweep's rows equal the single runs' figures."""

@@ -117,6 +117,7 @@ def scenario(folder: Path, kind: str, extra: str = "", name: str = "p", duration
     return path
 
 
+@pytest.mark.slow
 def test_by_entry_point_and_by_module_class_in_every_mode(installed, tmp_path):
     """The same law by its entry-point name and by ``module:Class``: the same figures, bit for
     bit, in the three modes; it tracks the circle in each (a few cm)."""
@@ -173,6 +174,7 @@ def test_by_entry_point_and_by_module_class_in_every_mode(installed, tmp_path):
         ),
     ],
 )
+@pytest.mark.slow
 def test_bad_parameters_exit_2_with_one_line(installed, tmp_path, extra, text):
     path = scenario(tmp_path, ENTRY, extra)
     p = _run("run", str(path), "--out", str(tmp_path / "o"))
@@ -181,6 +183,7 @@ def test_bad_parameters_exit_2_with_one_line(installed, tmp_path, extra, text):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_unknown_kind_and_unimportable_class_exit_2(tmp_path):
     p = _run("validate", str(scenario(tmp_path, "no_such_law")))
     assert p.returncode == 2 and "Traceback" not in p.stderr
@@ -198,6 +201,7 @@ def test_unknown_kind_and_unimportable_class_exit_2(tmp_path):
     assert p.returncode == 2 and "module 'nowhere.mod' cannot be imported" in p.stderr
 
 
+@pytest.mark.slow
 def test_check_controller_passes_the_example_and_fails_broken_ones(installed, broken):
     p = _run("check-controller", ENTRY, check=True)
     assert "conforms to the controller plugin API" in p.stdout
@@ -218,6 +222,7 @@ def test_check_controller_passes_the_example_and_fails_broken_ones(installed, br
         assert "FAIL" in p.stdout and why in p.stdout, (cls, p.stdout)
 
 
+@pytest.mark.slow
 def test_a_controller_that_raises_or_returns_nan_ends_its_run_not_the_suite(broken, tmp_path):
     (tmp_path / "s").mkdir()
     for name, kind in (("raises", "brokenctl:Raises"), ("nan", "brokenctl:NonFinite")):
@@ -252,6 +257,7 @@ def _sweep(folder: Path, kind: str, grid: str) -> Path:
         ("brokenctl:NotVectorized", "  robot.start.x: [-0.5, 0.2]\n", ("x", [-0.5, 0.2])),
     ],
 )
+@pytest.mark.slow
 def test_a_sweep_equals_its_single_runs(installed, broken, tmp_path, kind, grid, values):
     """A vectorized plugin (one instance over the batch, its parameter an array) and one that
     is not (one instance per run): the sweep's rows equal the single runs' figures."""
@@ -279,6 +285,7 @@ def test_a_sweep_equals_its_single_runs(installed, broken, tmp_path, kind, grid,
                 assert math.isclose(float(row[fig]), m[fig], rel_tol=1e-9), (mode, fig)
 
 
+@pytest.mark.slow
 def test_leaderboard_controller_ranks_it_on_every_task(installed, tmp_path):
     """``--controller`` adds a column to every task of a leaderboard file (two short tasks,
     two roster controllers here; CI ranks it on the real leaderboard)."""

@@ -68,6 +68,7 @@ def _plugin() -> str:
     return code
 
 
+@pytest.mark.slow
 def test_every_command_parses():
     """The setup, the tests, the plugin's and the report's commands: mjchain's by its own
     parser (the exact arguments, not only --help), pip's install by the files it names."""
@@ -99,6 +100,7 @@ def test_every_command_parses():
     assert {"mjchain", "pip", "python"} <= seen
 
 
+@pytest.mark.slow
 def test_the_cheap_commands_run(tmp_path):
     """The plugin block saved as mylaws.py conforms (check-controller), and the report is
     made (in a copy of results/, so the committed pages stay as they are)."""

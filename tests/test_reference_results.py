@@ -75,6 +75,7 @@ def test_committed_results_were_made_with_the_locked_versions(folder):
         )
 
 
+@pytest.mark.slow
 @exact
 def test_rerun_matches_committed_summary(tmp_path):
     """Three paper scenarios, three modes each, every figure."""
@@ -89,6 +90,7 @@ def test_rerun_matches_committed_summary(tmp_path):
     assert d.compared > 250
 
 
+@pytest.mark.slow
 @exact
 @pytest.mark.parametrize("name, mode", PEAKING_RUNS)
 def test_rerun_matches_committed_peaking_study(tmp_path, name, mode):
@@ -97,6 +99,7 @@ def test_rerun_matches_committed_peaking_study(tmp_path, name, mode):
     _diff(tmp_path, [(committed, run_scenario(s, [mode]).summary)])
 
 
+@pytest.mark.slow
 @exact
 def test_rerun_matches_committed_leaderboard(tmp_path):
     """Instance 0 of three cells of results/leaderboard rerun: every figure of their rows, as
@@ -141,6 +144,7 @@ def _above_baseline() -> list[str]:
 @pytest.mark.skipif(
     os.environ.get("OPENBLAS_CORETYPE") == "Nehalem", reason="this is the emulated run itself"
 )
+@pytest.mark.slow
 def test_the_exact_tier_holds_on_a_baseline_cpu():
     """The tests above, rerun with numpy's SIMD held to its baseline (x86-64-v2) and OpenBLAS's
     Nehalem kernels: a CPU of another kind than this one, whatever this one is. The ideal mode's

@@ -231,6 +231,7 @@ def test_a_bad_file_stops_a_suite_before_anything_runs(tmp_path, capsys, case_id
 # --------------------------------------------------------------------------- divergence
 
 
+@pytest.mark.slow
 def test_the_diverging_scenario_diverges_in_every_mode(tmp_path, capsys):
     """k1 < 0 (allowed as unproven): each mode ends 'diverged' early; the run folder is complete."""
     out = tmp_path / "run"
@@ -255,6 +256,7 @@ def test_the_diverging_scenario_diverges_in_every_mode(tmp_path, capsys):
     assert "matches" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_non_finite_controls_give_null_figures_not_a_lost_run(tmp_path):
     """The digital modes stop on a non-finite command, whose row is logged; the summary keeps
     only finite figures (non-finite ones are null) and is strict JSON (the NaN bug)."""
@@ -295,6 +297,7 @@ def runaway_run():
     return run_scenario(variant("fig1-line-kexp", **RUNAWAY), ["mujoco"]).summary["modes"]
 
 
+@pytest.mark.slow
 def test_a_runaway_after_peaking_is_diverged_not_ok(runaway_run):
     """Fig. 1 (K-exponential), mujoco, one tick of latency: the robot peaks and then runs away
     (45 m off the line by 120 s, measured); the bound max(10 × 1.41 m, 10 m) stops it after
@@ -392,6 +395,7 @@ def _assert_complete_run_folders(runs: Path) -> dict[str, dict]:
     [(signal.SIGINT, 2), (signal.SIGTERM, 2), (signal.SIGTERM, 1)],
     ids=["SIGINT", "SIGTERM", "SIGTERM-jobs1"],
 )
+@pytest.mark.slow
 def test_an_interrupted_suite_finalizes_and_resumes(sig, jobs, tmp_path):
     """Workers (``jobs=2``) or the suite's own process (``jobs=1``) stop at the signal."""
     scen, out = _suite_folder(tmp_path, long=True), tmp_path / "out"

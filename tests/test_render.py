@@ -53,6 +53,7 @@ def _frames_differ(frames) -> list[float]:
     return np.abs(np.diff(f, axis=0)).mean(axis=(1, 2, 3)).tolist()
 
 
+@pytest.mark.slow
 def test_mp4_of_two_seconds(logged, capsys):
     # no -o: mujoco.mp4 beside the log
     assert main(["render", str(logged), "--to", "2", "--fps", "10", "--size", "320x240"]) == 0
@@ -67,6 +68,7 @@ def test_mp4_of_two_seconds(logged, capsys):
     assert min(_frames_differ(frames)) > 0.25
 
 
+@pytest.mark.slow
 def test_gif_with_window_and_speed(logged, tmp_path):
     out = tmp_path / "a.gif"
     args = ["render", str(logged / "run.mcap"), "-o", str(out), "--from", "0.5", "--to", "2.5"]
@@ -206,6 +208,7 @@ def test_a_run_without_mujoco_mode(tmp_path, capsys):
     assert not (out / "mujoco.mp4").exists()
 
 
+@pytest.mark.slow
 def test_no_gl_backend_exits_2_in_one_line(logged, tmp_path):
     # glfw needs a display: without one there is no OpenGL context
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}

@@ -119,6 +119,7 @@ COMMITTED = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("folder", "kind"), COMMITTED)
 def test_every_committed_folder_makes_a_page(folder, kind, tmp_path):
     assert folder_kind(RESULTS / folder) == kind
@@ -130,6 +131,7 @@ def test_every_committed_folder_makes_a_page(folder, kind, tmp_path):
     assert kind in page.title
 
 
+@pytest.mark.slow
 def test_the_committed_leaderboard_shows_its_scores_intervals_and_tied_ranks(tmp_path):
     """The committed board over task families (results/leaderboard: scores.csv)."""
     page = parse(make_report(RESULTS / "leaderboard", tmp_path / "lb.html"))
@@ -147,6 +149,7 @@ def test_the_committed_leaderboard_shows_its_scores_intervals_and_tied_ranks(tmp
     assert overall["polar", "mujoco"][7][0] == "5"
 
 
+@pytest.mark.slow
 def test_a_single_run_leaderboard_draws_its_chosen_runs_from_their_logs(tmp_path, capsys):
     """A leaderboard of single runs (``mjchain leaderboard --scenarios``: ``runs/`` and
     ``leaderboard.csv``) draws the runs that have a log; ``--run`` chooses."""
@@ -185,6 +188,7 @@ def test_competition_ranks_share_ties_and_skip():
 # --------------------------------------------------------------------------- task families
 
 
+@pytest.mark.slow
 def test_a_families_board_shows_scores_intervals_ranks_and_ties(tmp_path):
     board = families_board(tmp_path / "board")
     page = parse(make_report(board))
@@ -262,6 +266,7 @@ def test_a_logged_run_is_drawn_from_its_log_and_linked(tmp_path):
     assert "Import from file" in text and "mjchain-layout.json" in text
 
 
+@pytest.mark.slow
 def test_a_sweep_draws_each_figure_against_its_parameters(tmp_path):
     out = make_report(RESULTS / "sweeps" / "onset-k1-rate", tmp_path / "s.html")
     page = parse(out)
@@ -328,6 +333,7 @@ def test_a_broken_file_names_itself(tmp_path, capsys):
     )
 
 
+@pytest.mark.slow
 def test_cli_writes_the_default_report_and_records_its_command(tmp_path, capsys, monkeypatch):
     board = families_board(tmp_path / "b")
     monkeypatch.setattr("sys.argv", ["mjchain", "report", str(board)])

@@ -20,6 +20,8 @@ from report_fixtures import families_board, logged_run
 
 from mjchain.report import make_report
 
+pytestmark = pytest.mark.slow  # a real Chromium per page
+
 ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = Path("/usr/bin/chromium")
 ARTIFACTS = ROOT / "test-artifacts"

@@ -46,6 +46,7 @@ def _copy(made, target, edit=None) -> None:
                 dest.write_bytes(p.read_bytes())
 
 
+@pytest.mark.slow
 def test_a_rerun_of_unchanged_code_is_reproduced(made, tmp_path):
     v = reproduce(made / "results", tmp_path / "again", jobs=1, progress=False)
     assert v.reproduced and v.diff.compared > 150 and not v.changed

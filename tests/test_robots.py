@@ -271,6 +271,7 @@ def _mjchain(cwd: Path, *argv: str) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("given", ["folder", ""])
 def test_check_robot_refuses_a_folder_and_an_empty_name_in_one_line(tmp_path, given):
     """No MuJoCo warning about a 'file over 2GB', no MUJOCO_LOG.TXT left in the folder."""
@@ -289,6 +290,7 @@ def test_check_robot_refuses_a_folder_and_an_empty_name_in_one_line(tmp_path, gi
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
 
+@pytest.mark.slow
 def test_an_absurd_mass_is_refused_naming_the_field_before_mujoco_sees_it(tmp_path):
     path = tmp_path / "s.yaml"
     path.write_text(CIRCLE.read_text() + "mujoco:\n  mass: 1.0e308\n")
@@ -363,6 +365,7 @@ CIRCLES = [("diffdrive", 0.3, 2.0, 0.0, 0.02), ("burger", 0.1, 1.0, 0.0, 0.02)]
 CIRCLES += [("husky", 0.3, 2.0, 0.95, 1.25)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("robot, speed, radius, low, high", CIRCLES)
 def test_the_validation_circle_ends_ok_on_every_robot_in_all_three_modes(
     robot, speed, radius, low, high

@@ -11,6 +11,8 @@ import yaml
 
 from mjchain.studies.robots import FULL_SETTING, run_study
 
+pytestmark = pytest.mark.slow  # the robots study on every bundled robot
+
 BOARD = """\
 tasks:
   circle:

@@ -34,6 +34,8 @@ from mjchain.scenario import load_scenario
 from mjchain.studies.claims import MODES, PAPER_HORIZON, claims_table
 from mjchain.suite import run_suite
 
+pytestmark = pytest.mark.slow  # the exact tier reruns committed scenarios
+
 ONSET_TOL = 0.5  # s
 TIME_TOL = 0.5  # s, end times of runs that never peak
 STUDY = sorted((ROOT / "scenarios" / "peaking").glob("*.yaml"))

@@ -127,6 +127,7 @@ def _one_line_error(p: subprocess.CompletedProcess, *needles: str) -> None:
 # --------------------------------------------------------------------------- imports
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", HOSTILE)
 @pytest.mark.parametrize("command", ["validate", "run", "verify"])
 def test_a_kind_naming_code_imports_nothing_exit_2(tmp_path, kind, command):
@@ -147,6 +148,7 @@ def test_a_kind_naming_code_imports_nothing_exit_2(tmp_path, kind, command):
         assert p.stderr.startswith(f"mjchain: error: {Path('run') / 'run.mcap'}: ")
 
 
+@pytest.mark.slow
 def test_python_m_mjchain_drops_the_working_folder_from_sys_path(tmp_path):
     """Even allowed (``--allow-import payload``), ``python -m mjchain`` does not find a module
     by the working folder: ``-m`` put it on ``sys.path`` and mjchain removed it."""
@@ -156,6 +158,7 @@ def test_python_m_mjchain_drops_the_working_folder_from_sys_path(tmp_path):
     assert not (here / MARKER).exists() and not (here / "o").exists()
 
 
+@pytest.mark.slow
 def test_the_api_with_the_working_folder_on_sys_path_imports_nothing(tmp_path):
     """A notebook (``''`` first on ``sys.path``): ``mjchain.run`` refuses the module found in
     the working folder, and loading or validating it imports nothing."""
@@ -175,6 +178,7 @@ def test_the_api_with_the_working_folder_on_sys_path_imports_nothing(tmp_path):
     assert not (here / MARKER).exists()
 
 
+@pytest.mark.slow
 def test_allow_import_opts_in_for_one_run(tmp_path):
     """``mjchain.run(..., allow_import=["payload"])`` imports it (a notebook, where the
     working folder is on ``sys.path``), and runs its controller."""
@@ -188,6 +192,7 @@ def test_allow_import_opts_in_for_one_run(tmp_path):
     assert (here / MARKER).read_text() == "imported"
 
 
+@pytest.mark.slow
 def test_a_module_shadowing_an_installed_package_is_refused(tmp_path):
     """A file of the working folder named like an installed plugin package: its name belongs
     to an installed distribution, but it would be imported from the working folder."""
@@ -222,6 +227,7 @@ def test_standard_library_and_main_modules_are_refused(tmp_path, kind, why):
     assert why in str(err.value) and "--allow-import" in str(err.value)
 
 
+@pytest.mark.slow
 def test_reading_schema_and_validating_import_no_plugin(tmp_path):
     """``mjchain schema``, loading a scenario of an installed plugin and listing the entry
     points import none of its modules (its parameters are checked when a run loads it)."""
@@ -247,6 +253,7 @@ def test_reading_schema_and_validating_import_no_plugin(tmp_path):
     assert p.returncode == 0 and MSG_PENDING.format(kind="regulated_pure_pursuit") in p.stdout
 
 
+@pytest.mark.slow
 def test_reading_a_log_resolves_no_kind(tmp_path):
     """``load_run``, ``plot`` and ``render``'s reading of a log naming ``payload:X`` (its
     module on ``sys.path``): nothing imported, the log read."""
@@ -267,6 +274,7 @@ def test_reading_a_log_resolves_no_kind(tmp_path):
     assert not (here / MARKER).exists()
 
 
+@pytest.mark.slow
 def test_report_of_a_folder_naming_code_imports_nothing(tmp_path):
     """``mjchain report`` of a results folder whose summary names ``payload:X`` (its module
     on ``sys.path``): the page is written, nothing imported. (A guard: the report has read
@@ -320,6 +328,7 @@ def _downloaded(results: Path, tmp_path: Path, file: str, sha: str | None = None
 SECRET = "SECRET-CONTENT-42"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["absolute", "relative", "link"])
 def test_reproduce_refuses_a_scenario_outside_the_results_folder(results, tmp_path, how):
     outside = tmp_path / "outside.yaml"
@@ -338,6 +347,7 @@ def test_reproduce_refuses_a_scenario_outside_the_results_folder(results, tmp_pa
     assert MSG_RESULTS_OUTSIDE.split("{")[0] == ""  # (the template starts with the summary)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "content",
     [
@@ -361,6 +371,7 @@ def test_reproduce_names_a_non_scenario_without_echoing_it(results, tmp_path, co
     assert SECRET not in p.stdout + p.stderr and not (tmp_path / "again").exists()
 
 
+@pytest.mark.slow
 def test_reproduce_still_runs_the_folders_own_scenarios(results, tmp_path):
     copy = _downloaded(results, tmp_path, "scenarios/point.yaml")
     p = _mjchain(tmp_path, "reproduce", "--against", str(copy), "--out", "again", "--jobs", "1")
@@ -389,6 +400,7 @@ def run_folder(tmp_path_factory) -> Path:
         (("scenario", "duration"), "scenario.duration: 15.0 != 30.0"),
     ],
 )
+@pytest.mark.slow
 def test_verify_catches_an_edited_summary_exit_1(run_folder, tmp_path, edit, line):
     copy = tmp_path / "run"
     shutil.copytree(run_folder, copy)
@@ -410,6 +422,7 @@ def test_verify_catches_an_edited_summary_exit_1(run_folder, tmp_path, edit, lin
     assert p.returncode == 1 and line in p.stdout
 
 
+@pytest.mark.slow
 def test_verify_passes_an_untouched_run(run_folder, tmp_path):
     p = _mjchain(tmp_path, "verify", str(run_folder))
     assert p.returncode == 0, p.stdout + p.stderr
@@ -476,6 +489,7 @@ def stranger(tmp_path) -> Path:
     ],
     ids=lambda a: a[0],
 )
+@pytest.mark.slow
 @pytest.mark.parametrize("option", ["--force", "--resume"])
 def test_force_never_replaces_a_strangers_folder(tmp_path, stranger, args, option):
     if args[0] in ("run", "leaderboard") and option == "--resume":
@@ -532,6 +546,7 @@ def _model(tmp_path: Path, include: str) -> Path:
     return path
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["fifo", "absolute", "up", "link"])
 def test_an_mjcf_include_reads_only_regular_files_inside_its_folder(tmp_path, how):
     outside = tmp_path / "outside.xml"

@@ -95,6 +95,7 @@ SYNTHETIC = [
 ]
 
 
+@pytest.mark.slow
 def test_start_statistics_on_a_synthetic_runs_csv(tmp_path):
     _write_runs(tmp_path / "starts-point", SYNTHETIC)
     rows = read_rows(tmp_path / "starts-point")

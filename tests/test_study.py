@@ -148,6 +148,7 @@ def test_a_diverged_run_never_makes_a_claim_hold(tmp_path):
     assert all(not r[mode][1] for r in rows.values() for mode in ("ideal", "sampled", "mujoco"))
 
 
+@pytest.mark.slow
 def test_peaking_command_on_a_short_study(tmp_path, capsys):
     """`mjchain peaking --scenarios DIR` runs the folder and writes its table and figure."""
     from mjchain.cli import main

@@ -33,6 +33,7 @@ def _rows(out):
     return rows
 
 
+@pytest.mark.slow
 def test_parallel_equals_serial_and_failures_are_isolated(suite_dir, tmp_path):
     serial = run_suite([suite_dir], tmp_path / "serial", jobs=1, plot=False, progress=False)
     parallel = run_suite([suite_dir], tmp_path / "parallel", jobs=2, plot=False, progress=False)
@@ -68,6 +69,7 @@ def test_duplicate_names_are_reported(tmp_path):
     assert "unique" in result.failed[0].error
 
 
+@pytest.mark.slow
 def test_figure_has_the_paper_panels(tmp_path):
     from conftest import variant
 

@@ -38,6 +38,7 @@ def write_sweep(tmp_path: Path, body: str, duration: float = 20.0, name="s") -> 
 # --------------------------------------------------------------------------- the file
 
 
+@pytest.mark.slow
 def test_bundled_sweeps_load():
     for path in sorted((ROOT / "scenarios" / "sweeps").glob("*.yaml")):
         sweep = load_sweep(path)
@@ -196,6 +197,7 @@ def test_sampled_batch_matches_single_runs(tmp_path):
             _same_row(o, single, 1e-9, ["lyapunov_initial", "peaking_onset"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("nthread", [1, 2])
 def test_mujoco_batch_matches_single_runs(tmp_path, nthread):
     """MuJoCo (noise, latency, saturation): each run of the batch is its single run bit for
@@ -210,6 +212,7 @@ def test_mujoco_batch_matches_single_runs(tmp_path, nthread):
     _compare(sweep, outcomes, "mujoco", 0.0, False, 14.0, 0.0)
 
 
+@pytest.mark.slow
 def test_robot_parameter_axes_batch_together_and_match_single_runs(tmp_path):
     """Mass, wheel friction, motor gain and torque limit as sweep axes: the runs of every
     robot variant form one batch (each stepping its own model) and each is its single run bit
@@ -271,6 +274,7 @@ def test_batch_physics_reads_instability_per_run_and_keeps_the_rest_exact(tmp_pa
         assert phys.qvel[j].tolist() == r.data.qvel.tolist()
 
 
+@pytest.mark.slow
 def test_mujoco_batch_rows_are_single_rows(tmp_path):
     """Every figure of a mujoco row, the motion figures included, is the single run's bit for
     bit: the physics is (`mujoco.batch.Batch`), and the figures are made by the same
@@ -290,6 +294,7 @@ def test_mujoco_batch_rows_are_single_rows(tmp_path):
     assert any(o["saturated_ticks"] > 0 for o in outcomes)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["sampled", "mujoco"])
 def test_runs_that_diverge_stop_as_their_single_runs_do(tmp_path, mode):
     """In one batch: runs that stay and runs that run away (position error bound, or none):
@@ -321,6 +326,7 @@ def _rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+@pytest.mark.slow
 def test_sweep_command_writes_rows_json_figure_and_resumes(tmp_path, capsys):
     path = write_sweep(
         tmp_path, "modes: [sampled, mujoco]\ngrid:\n  controller.k1: [0.2, 0.3]\nseeds: 2\n", 6.0
@@ -355,6 +361,7 @@ def test_sweep_command_writes_rows_json_figure_and_resumes(tmp_path, capsys):
         )
 
 
+@pytest.mark.slow
 def test_sigint_stops_a_sweep_and_resume_finishes_it(tmp_path):
     path = write_sweep(tmp_path, "modes: [mujoco]\nseeds: 8\n", 30.0)
     out = tmp_path / "out"
@@ -378,6 +385,7 @@ def test_sigint_stops_a_sweep_and_resume_finishes_it(tmp_path):
 # --------------------------------------------------------------------------- Dask
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_rows_of_a_local_run(tmp_path):
     pytest.importorskip("dask.distributed")
     path = write_sweep(
@@ -407,6 +415,7 @@ def test_dask_local_cluster_gives_the_rows_of_a_local_run(tmp_path):
                 assert a[key] is not None and math.isclose(a[key], b[key], rel_tol=1e-9), key
 
 
+@pytest.mark.slow
 def test_ideal_runs_go_one_per_worker_process_with_their_single_runs_figures(tmp_path):
     path = write_sweep(
         tmp_path,
@@ -422,6 +431,7 @@ def test_ideal_runs_go_one_per_worker_process_with_their_single_runs_figures(tmp
         assert row["max_oscillator_rate"] == single["max_oscillator_rate"]
 
 
+@pytest.mark.slow
 def test_what_no_batched_engine_implements_is_refused_and_goes_as_single_runs(
     tmp_path, monkeypatch
 ):
