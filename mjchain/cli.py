@@ -24,6 +24,7 @@ from .scenario import MODE_NAMES
 from .yamlsafe import ScenarioError
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+FAILED = ("error", "timeout", "crashed")  # a mode's statuses that are no result at all
 
 
 def _fmt(value, unit: str = "", spec: str = ".4g") -> str:
@@ -166,10 +167,18 @@ def cmd_run(args) -> int:
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else scenario.modes
     scenario.check_mujoco(modes)
     out = Path(args.out) if args.out else default_out_dir(scenario)
-    run = execute(scenario, modes, out, force=args.force)
+    run = execute(scenario, modes, out, force=args.force, run_timeout=args.run_timeout)
     print_summary(run.summary)
     print(f"  wrote {out}/")
-    return EXIT_INTERRUPTED if run.interrupted else EXIT_OK
+    if run.interrupted:
+        return EXIT_INTERRUPTED
+    statuses = [m["status"] for m in run.summary["modes"].values()]
+    if statuses and all(s in FAILED for s in statuses):
+        print(
+            f"mjchain: {out}: every mode ended {'/'.join(sorted(set(statuses)))}", file=sys.stderr
+        )
+        return EXIT_ERROR
+    return EXIT_OK
 
 
 def log_path(arg: Path | str) -> Path:
@@ -255,6 +264,7 @@ def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
             plot=not args.no_plots,
             resume=args.resume,
             strict=True,
+            run_timeout=args.run_timeout,
         )
         print((out / "summary.md").read_text(), end="")
         print(f"wrote {out}/summary.csv, {out}/summary.md and {out}/runs/")
@@ -597,9 +607,36 @@ def _real(nonneg: bool = False):
     return parse
 
 
+def _run_timeout(p: argparse.ArgumentParser) -> None:
+    """``--run-timeout SECONDS``: every command that runs scenarios has it."""
+    from .limits import DEFAULT_RUN_TIMEOUT
+
+    p.add_argument(
+        "--run-timeout",
+        type=_positive,
+        default=DEFAULT_RUN_TIMEOUT,
+        metavar="SECONDS",
+        help=f"wall-clock limit of each mode of a run; past it the run ends `timeout` and the "
+        f"others go on (default {DEFAULT_RUN_TIMEOUT:g})",
+    )
+
+
+def _positive(text: str) -> float:
+    """An argparse type: a number of seconds > 0 (``inf``: no limit)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds > 0, got {text!r}")
+    return value
+
+
 def _suite_options(p: argparse.ArgumentParser) -> None:
-    """``--jobs`` and ``--force | --resume``, shared by the commands that run a suite."""
+    """``--jobs``, ``--run-timeout`` and ``--force | --resume``, shared by the commands that
+    run a suite."""
     p.add_argument("--jobs", type=_count(1), default=None, help="worker processes (default: cores)")
+    _run_timeout(p)
     again = p.add_mutually_exclusive_group()
     again.add_argument("--force", action="store_true", help="replace runs in an existing folder")
     again.add_argument(
@@ -666,6 +703,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--out", help="run folder (default results/runs/<name>/)")
     r.add_argument("--force", action="store_true", help="replace an existing run folder")
+    _run_timeout(r)
     r.set_defaults(func=cmd_run)
 
     ve = sub.add_parser(
@@ -780,6 +818,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--peaking", default="results/peaking", help="peaking study the claims table reads"
     )
     rp.add_argument("--jobs", type=_count(1), help="worker processes (default: cores)")
+    _run_timeout(rp)
     rp.set_defaults(func=cmd_reproduce)
 
     rd = sub.add_parser(
@@ -880,6 +919,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--leaderboard",
         "leaderboard file (default: the bundled scenarios/leaderboard/leaderboard.yaml)",
     )
+    _run_timeout(cc)
     cc.set_defaults(func=cmd_check_controller)
 
     s = sub.add_parser("schema", help="print the scenario JSON Schema")

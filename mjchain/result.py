@@ -31,7 +31,7 @@ __all__ = [
     "series_of",
 ]
 
-Status = Literal["ok", "stalled", "diverged", "interrupted", "error"]
+Status = Literal["ok", "stalled", "diverged", "interrupted", "error", "timeout", "crashed"]
 
 # Channels every mode records at every control tick, with units.
 CHANNEL_UNITS: dict[str, str] = {
@@ -220,7 +220,9 @@ class ModeResult:
         mode: ``ideal`` | ``sampled`` | ``mujoco``.
         status: ``ok``, ``stalled`` (work bound reached), ``diverged`` (non-finite or unstable
             state, solver failure), ``interrupted`` or ``error`` (the controller raised or
-            returned something other than a pair of numbers; ``message`` says what).
+            returned something other than a pair of numbers; ``message`` says what),
+            ``timeout`` (past its wall-clock limit, `mjchain.limits.run_limit`) or, in a suite
+            or a sweep, ``crashed`` (its worker process died).
         end_time: simulated time reached (s).
         series: the per-tick time series up to ``end_time``.
         info: mode-specific facts (solver, tolerances, evaluations, saturated ticks, …).

@@ -20,6 +20,7 @@ from contextlib import nullcontext
 from pathlib import Path
 
 from . import __version__
+from .limits import DEFAULT_RUN_TIMEOUT, run_limit
 from .log import LOG_NAME, RunLog
 from .metrics import initial_error, runaway, runaway_message
 from .modes import STREAMING_MODES, get_mode
@@ -121,26 +122,40 @@ def run_scenario(
     log: RunLog | None = None,
     gate: InterruptGate | None = None,
     should_stop: Callable[[], bool] | None = None,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
 ) -> RunResult:
     """Run ``scenario`` in ``modes`` (default: the scenario's own list), in order.
 
     Each mode's result passes `bound_runaway` and goes to ``log`` as soon as the mode ends. A
     `KeyboardInterrupt` (inside ``gate.interruptible()`` when a gate is given: a signal) ends the
     mode ``interrupted`` and the run after it; so does ``should_stop()``, checked before each
-    mode. The `RunResult` holds the modes' results and the summary (`build_summary`; nothing
-    is written: its ``path`` is None).
+    mode. A mode running longer than ``run_timeout`` s (`mjchain.limits.run_limit`) ends
+    ``timeout``; anything else a plugin raises past the adapter (``SystemExit``, a
+    ``KeyboardInterrupt`` no signal caused, …) ends its mode ``error``; the next modes run.
+    The `RunResult` holds the modes' results and the summary (`build_summary`; nothing is
+    written: its ``path`` is None).
     """
     results: dict[str, ModeResult] = {}
     for name in modes if modes is not None else scenario.modes:
         check = RunawayCheck(scenario)
+        t0 = time.perf_counter()
         try:
             with gate.interruptible() if gate is not None else nullcontext():
                 if should_stop is not None and should_stop():
                     raise KeyboardInterrupt("stop requested")
                 mode = get_mode(name)
-                result = mode(scenario, sink=check) if name in STREAMING_MODES else mode(scenario)
-        except KeyboardInterrupt:
-            result = ModeResult(name, "interrupted", 0.0, check.series(), message="interrupted")
+                with run_limit(run_timeout):
+                    result = (
+                        mode(scenario, sink=check) if name in STREAMING_MODES else mode(scenario)
+                    )
+        except KeyboardInterrupt as exc:
+            status = "interrupted" if _stopped(gate, should_stop) else "error"
+            result = _failed(name, status, check, exc, t0)
+        except BaseException as exc:  # a plugin's SystemExit, GeneratorExit, …: this mode's
+            result = _failed(name, getattr(exc, "status", "error"), check, exc, t0)
+        if result.status == "interrupted" and not _stopped(gate, should_stop):
+            why = "KeyboardInterrupt raised with no signal received (by the controller?)"
+            result = dataclasses.replace(result, status="error", message=why)
         result = bound_runaway(scenario, result)
         results[name] = result
         if log is not None:
@@ -148,6 +163,28 @@ def run_scenario(
         if result.status == "interrupted":
             break
     return RunResult(scenario, results, build_summary(scenario, results))
+
+
+def _stopped(gate: InterruptGate | None, should_stop) -> bool:
+    """Whether a `KeyboardInterrupt` is a stop (a signal, or a stop request): without a gate
+    (a caller's own Ctrl-C) it is."""
+    if gate is None or gate.received is not None:
+        return True
+    return should_stop is not None and bool(should_stop())
+
+
+def _failed(name: str, status: str, check: RunawayCheck, exc: BaseException, t0: float):
+    """The result of mode ``name`` that ended by ``exc`` (a signal: ``interrupted``; its
+    `mjchain.limits.RunTimeout`: ``timeout``; anything else a plugin raised past the adapter,
+    ``error``): the ticks recorded before it, and its message."""
+    from .jobs import describe_error
+
+    series = check.series()
+    end = float(series["t"][-1]) if len(series["t"]) else 0.0
+    message = "interrupted" if status == "interrupted" else describe_error(exc)
+    return ModeResult(
+        name, status, end, series, message=message, wall_time=time.perf_counter() - t0
+    )
 
 
 def default_out_dir(scenario: Scenario) -> Path:
@@ -189,6 +226,7 @@ def execute(
     force: bool = False,
     log: bool = True,
     should_stop: Callable[[], bool] | None = None,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
 ) -> RunResult:
     """Run ``scenario`` (`run_scenario`) and write its run folder ``out_dir`` atomically; the
     `RunResult` has the summary written (with ``versions``) and ``path`` ``out_dir``.
@@ -201,7 +239,8 @@ def execute(
     series; one arriving while a mode's log is written stops the run before the next mode.
     Either way the run folder is completed (summary and finalized log of what ran). A real
     error removes the temporary folder (its log is finalized first) and propagates.
-    ``should_stop()`` (a suite's stop request) ends the run the same way.
+    ``should_stop()`` (a suite's stop request) ends the run the same way; ``run_timeout``:
+    each mode's wall-clock limit (s, `run_scenario`).
     """
     out_dir = Path(out_dir)
     modes = tuple(modes)
@@ -214,7 +253,14 @@ def execute(
                 get_mode(name)
             if log:
                 writer = RunLog(tmp / LOG_NAME, scenario, vers, modes)
-            run = run_scenario(scenario, modes, log=writer, gate=gate, should_stop=should_stop)
+            run = run_scenario(
+                scenario,
+                modes,
+                log=writer,
+                gate=gate,
+                should_stop=should_stop,
+                run_timeout=run_timeout,
+            )
             summary = {**run.summary, "versions": vers}
             write_json(tmp / "summary.json", summary)
             if writer is not None:

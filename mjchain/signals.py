@@ -1,5 +1,5 @@
-"""SIGINT and SIGTERM: the one path by which a signal stops work, and a run folder is always
-left complete.
+"""SIGINT, SIGTERM and SIGHUP (a closed terminal): the one path by which a signal stops work,
+and a run folder is always left complete.
 
 `InterruptGate` is what `mjchain.runner.execute` runs inside: a signal stops the mode that is
 running (it ends ``interrupted``) and is held while the log, the summary and the run folder are
@@ -21,11 +21,14 @@ __all__ = ["InterruptGate", "SignalRoute"]
 
 
 class SignalRoute:
-    """Within a ``with`` block, SIGINT and SIGTERM go to ``self._handler``; the previous handlers
-    are given back after. A signal whose handler was SIG_IGN stays ignored (e.g. under
-    ``nohup``); outside the main thread this does nothing (signals are not ours to handle)."""
+    """Within a ``with`` block, SIGINT, SIGTERM and SIGHUP (where it exists) go to
+    ``self._handler``; the previous handlers are given back after. A signal whose handler was
+    SIG_IGN stays ignored (e.g. under ``nohup``); outside the main thread this does nothing
+    (signals are not ours to handle)."""
 
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+    SIGNALS = tuple(
+        getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+    )
 
     def __init__(self) -> None:
         self._previous: dict[int, Any] = {}
@@ -52,9 +55,9 @@ class SignalRoute:
 
 
 class InterruptGate(SignalRoute):
-    """SIGINT/SIGTERM that arrive while a run is being written are deferred, not fatal.
+    """SIGINT/SIGTERM/SIGHUP that arrive while a run is being written are deferred, not fatal.
 
-    Within the ``with`` block the two signals raise `KeyboardInterrupt` only inside
+    Within the ``with`` block the signals raise `KeyboardInterrupt` only inside
     ``interruptible()`` (where a mode runs; modes turn it into status ``interrupted``). Elsewhere
     (logging, summary, finalization) the first signal is remembered in ``pending`` and the next
     ``interruptible()`` raises at once; with ``escape`` a second one while pending raises (an

@@ -24,8 +24,9 @@ from pathlib import Path
 from typing import Any
 
 from .errors import MSG_ARGUMENT, ArgumentError, check_int, check_path
-from .jobs import Progress, describe_error, keeps, not_run, run_pool, stopping
+from .jobs import Progress, describe_error, keeps, not_run, run_pool, status_of, stopping
 from .jobs import stop_requested as _stop_requested
+from .limits import DEFAULT_RUN_TIMEOUT, check_run_timeout
 from .outputs import md_cell, output_lock, write_atomic, write_csv, write_json
 from .scenario import MODE_NAMES, Scenario, find_scenarios, load_scenario
 from .summary import flat_figures
@@ -79,6 +80,7 @@ class ScenarioOutcome:
     scenario: Scenario | None = None
     modes: tuple[str, ...] = ()
     kept: bool = False
+    status: str = "error"  # the rows' status when ``error`` is set: error, crashed or timeout
     figure_error: str | None = None  # the run finished (its rows stand), its figure did not
 
     @property
@@ -116,7 +118,7 @@ class SuiteResult:
         for o in self.outcomes:
             if o.error is not None or (o.summary is None and o.scenario is None):
                 rows.append(
-                    {"scenario": o.name, "status": "error", "message": o.error, "run_dir": ""}
+                    {"scenario": o.name, "status": o.status, "message": o.error, "run_dir": ""}
                 )
                 continue
             s = o.summary
@@ -165,7 +167,7 @@ class SuiteResult:
 
 
 def _run_one(
-    file: str, out_dir: str, modes: tuple[str, ...] | None, plot: bool
+    file: str, out_dir: str, modes: tuple[str, ...] | None, plot: bool, run_timeout=None
 ) -> dict[str, Any] | None:
     """Run one scenario file into ``out_dir`` (replacing it), plot, return its summary (in a
     worker process, or in the suite's own).
@@ -184,6 +186,7 @@ def _run_one(
         Path(out_dir),
         force=True,
         should_stop=_stop_requested,
+        run_timeout=run_timeout,
     )
     summary = run.summary
     if plot and not run.interrupted:
@@ -313,6 +316,7 @@ def run_suite(
     progress: bool = True,
     resume: bool = False,
     strict: bool = False,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
 ) -> SuiteResult:
     """Run every scenario under ``paths`` into ``out_dir`` with ``jobs`` worker processes.
 
@@ -322,7 +326,9 @@ def run_suite(
     such message, one per line) before anything is written. ``resume`` keeps complete run
     folders (`is_complete`). SIGINT/SIGTERM stop the suite (see the module docstring):
     ``SuiteResult.interrupted`` is then True and the tables are still written. An output folder
-    that cannot be written raises `mjchain.runner.OutputError`.
+    that cannot be written raises `mjchain.runner.OutputError`. ``run_timeout`` (s): each
+    mode's wall-clock limit (`mjchain.limits`); a run past it ends ``timeout``, one whose
+    worker process dies ``crashed`` (the others go on; ``resume`` runs both again).
     """
     out_dir = check_path("out_dir", out_dir)
     if isinstance(paths, str | os.PathLike) or not isinstance(paths, list | tuple):
@@ -333,6 +339,7 @@ def run_suite(
         check_path("paths", p)
     if jobs is not None:
         check_int("jobs", jobs, minimum=1)
+    run_timeout = check_run_timeout(run_timeout)
     if modes is not None and (
         isinstance(modes, str) or not all(m in MODE_NAMES for m in modes) or not modes
     ):
@@ -342,10 +349,12 @@ def run_suite(
             )
         )
     with output_lock(out_dir):
-        return _run_suite(paths, out_dir, jobs, modes, plot, progress, resume, strict)
+        return _run_suite(paths, out_dir, jobs, modes, plot, progress, resume, strict, run_timeout)
 
 
-def _run_suite(paths, out_dir: Path, jobs, modes, plot, progress, resume, strict) -> SuiteResult:
+def _run_suite(
+    paths, out_dir: Path, jobs, modes, plot, progress, resume, strict, run_timeout
+) -> SuiteResult:
     """`run_suite`, its output folder locked."""
     outcomes = plan_suite(paths, modes)
     if strict and any(o.error for o in outcomes):
@@ -372,11 +381,12 @@ def _run_suite(paths, out_dir: Path, jobs, modes, plot, progress, resume, strict
             o.figure_error = summary.pop(FIGURE_ERROR)
         o.summary, o.wall_time = summary, wall
         o.error = describe_error(error) if error is not None else None
+        o.status = status_of(error) if error is not None else "error"
         if bar:  # one failing scenario does not stop the others
             status = (
                 _status_of(summary)
                 if summary
-                else f"error: {o.error}"
+                else (o.error if o.status != "error" else f"error: {o.error}")
                 if error
                 else "interrupted (not started)"
             )
@@ -385,12 +395,18 @@ def _run_suite(paths, out_dir: Path, jobs, modes, plot, progress, resume, strict
     calls = []
     for i in todo:
         o = outcomes[i]
-        args = (str(o.scenario.path), str(out_dir / RUNS / o.name), o.modes, plot)
+        args = (str(o.scenario.path), str(out_dir / RUNS / o.name), o.modes, plot, run_timeout)
         calls.append((i, _run_one, args))
     warm = ("mjchain.plots", "matplotlib.backends.backend_agg") if plot else ()
     jobs = jobs or os.cpu_count() or 1
+    # a worker's call: its modes and its figure (one limit more), each within run_timeout
+    limit = (
+        None
+        if run_timeout is None
+        else run_timeout * (1 + max((len(o.modes) for o in outcomes), default=0))
+    )
     with stopping() as stop:
-        run_pool(calls, finish, jobs=jobs, stop=stop, warm=warm, progress=bar)
+        run_pool(calls, finish, jobs=jobs, stop=stop, warm=warm, progress=bar, limit=limit)
     result.interrupted = stop.received is not None or bool(result.unfinished)
     write_tables(result, out_dir)
     from .runner import versions
@@ -429,7 +445,7 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
     body = ""
     errors = []
     for r in rows:
-        if r["status"] == "error":
+        if r["status"] in ("error", "crashed", "timeout"):
             errors.append(f"- `{r['scenario']}`: {r['message']}")
         cells = []
         for key, _ in MD_COLUMNS:
