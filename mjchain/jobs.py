@@ -428,7 +428,6 @@ def describe_error(exc: BaseException) -> str:
     """One line for an error a run raised: a user's mistake (an `mjchain.MjchainError`) by its
     message, anything else by its type, message and where it was raised."""
     from .errors import MjchainError
-
     from .limits import RunTimeout
 
     if isinstance(exc, MjchainError | WorkerLost | RemoteError | RunTimeout):
