@@ -439,6 +439,7 @@ def cmd_sweep(args) -> int:
             dask=args.dask,
             resume=args.resume,
             log_runs=args.log,
+            run_timeout=args.run_timeout,
         )
     info = result.info
     for mode, counts in info["counts"].items():
@@ -459,6 +460,10 @@ def cmd_sweep(args) -> int:
             file=sys.stderr,
         )
         return EXIT_INTERRUPTED
+    statuses = {r["status"] for r in result.rows}
+    if statuses and statuses <= set(FAILED):
+        print(f"mjchain: {out}: every run ended {'/'.join(sorted(statuses))}", file=sys.stderr)
+        return EXIT_ERROR
     return EXIT_OK
 
 

@@ -26,7 +26,8 @@ from pathlib import Path
 from typing import Any
 
 from .errors import MSG_ARGUMENT, ArgumentError, check_int, check_path
-from .jobs import Progress, keeps, not_run, run_pool, stop_requested, stopping
+from .jobs import Progress, WorkerLost, keeps, not_run, run_pool, stop_requested, stopping
+from .limits import DEFAULT_RUN_TIMEOUT, check_run_timeout, run_limit
 from .outputs import append_csv, csv_cell, write_csv, write_json
 from .scenario import Scenario
 from .summary import FLAT_FIGURES, flat_figures
@@ -66,16 +67,52 @@ _INT_COLUMNS = ("saturated_ticks", "over_limit_ticks")
 
 
 def run_chunk(
-    mode: str, runs: list[tuple[Scenario, int]], nthread: int = 1
+    mode: str,
+    runs: list[tuple[Scenario, int]],
+    nthread: int = 1,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
 ) -> tuple[list[dict[str, Any]], float]:
     """Run one chunk of a sweep (runs of one batch key, or one single run): the outcomes and
-    the chunk's own wall time (s). Picklable: what a process or a Dask worker executes."""
-    from .batch import not_batched, run_batch
+    the chunk's own wall time (s). Picklable: what a process or a Dask worker executes.
+
+    ``run_timeout`` (s): a single run's wall-clock limit, a batch's is that many times its
+    runs (`mjchain.limits`); past it the chunk's runs end ``timeout``. Whatever a plugin raises
+    out of a batch (``SystemExit`` included) ends the batch's runs ``error``."""
+    from .batch import not_batched
 
     if any(not_batched(s, mode) for s, _ in runs):
-        return _run_single(mode, runs)
+        return _run_single(mode, runs, run_timeout)
+    return _batch(mode, runs, nthread, run_timeout)
 
-    return run_batch(mode, runs, nthread=nthread)
+
+def _batch(mode: str, runs, nthread: int, run_timeout, progress=None):
+    """`run_batch` within the batch's wall-clock limit (``run_timeout`` times its runs),
+    whatever its plugin raises (``SystemExit`` included) being its runs' ``error``."""
+    from .batch import run_batch
+    from .jobs import describe_error, status_of
+    from .limits import RunTimeout
+
+    t0 = time.perf_counter()
+    try:
+        with run_limit(None if run_timeout is None else run_timeout * len(runs)):
+            return run_batch(mode, runs, nthread=nthread, progress=progress)
+    except KeyboardInterrupt:
+        raise
+    except RunTimeout:
+        why = (
+            f"timeout: its batch of {len(runs)} run(s) still running after {len(runs)} × "
+            f"{run_timeout:g} s (--run-timeout)"
+        )
+        return failed_rows(len(runs), "timeout", why), time.perf_counter() - t0
+    except BaseException as exc:  # a plugin's: the chunk's rows say it, the sweep goes on
+        rows = failed_rows(len(runs), status_of(exc), describe_error(exc))
+        return rows, time.perf_counter() - t0
+
+
+def failed_rows(n: int, status: str, message: str) -> list[dict[str, Any]]:
+    """The outcomes of ``n`` runs that ended ``status`` before any figure (None each)."""
+    row = {"status": status, "end_time": 0.0, "message": message, **flat_figures({})}
+    return [dict(row) for _ in range(n)]
 
 
 def _with_seed(scenario: Scenario, seed: int) -> Scenario:
@@ -86,7 +123,7 @@ def _with_seed(scenario: Scenario, seed: int) -> Scenario:
     return Scenario.from_data(data, scenario.path, str(scenario.path))
 
 
-def _run_single(mode: str, runs) -> tuple[list[dict[str, Any]], float]:
+def _run_single(mode: str, runs, run_timeout=DEFAULT_RUN_TIMEOUT) -> tuple[list, float]:
     """``runs`` one by one as single runs (`run_scenario`) in ``mode``: their rows. A signal
     (or a stop of the orchestration, `mjchain.jobs.stop_requested`) ends the run going and the
     rest ``interrupted``."""
@@ -100,7 +137,9 @@ def _run_single(mode: str, runs) -> tuple[list[dict[str, Any]], float]:
         for scenario, seed in runs:
             s = _with_seed(scenario, seed)
             stop = lambda: gate.received is not None or stop_requested()  # noqa: E731
-            results.append(run_scenario(s, (mode,), gate=gate, should_stop=stop))
+            results.append(
+                run_scenario(s, (mode,), gate=gate, should_stop=stop, run_timeout=run_timeout)
+            )
     for res in results:
         m = res.summary["modes"][mode]
         out.append(
@@ -246,11 +285,13 @@ def run_sweep(
     progress: bool = True,
     chunk_runs: dict[str, int] | None = None,
     log_runs: int = 0,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
 ) -> SweepResult:
     """Run ``sweep`` into ``out_dir`` (see the module docstring). ``jobs``: threads of the mujoco
     physics and processes of the single runs (default: cores); ``dask``: a scheduler address or
     ``"local"`` (a `LocalCluster` of ``jobs`` single-threaded workers); ``log_runs``: keep the
-    full logs (``logs/``) of that many runs per mode, the worst by final position error.
+    full logs (``logs/``) of that many runs per mode, the worst by final position error;
+    ``run_timeout`` (s): a run's wall-clock limit (`run_chunk`).
 
     The folder is locked while the sweep runs (`mjchain.outputs.output_lock`); ``runs.csv``
     gets each chunk's rows appended as they finish and is sorted once at the end; a sweep
@@ -259,6 +300,7 @@ def run_sweep(
     if jobs is not None:
         check_int("jobs", jobs, minimum=1)
     check_int("log_runs", log_runs, minimum=0)
+    run_timeout = check_run_timeout(run_timeout)
     if dask is not None and not isinstance(dask, str):
         raise ArgumentError(
             MSG_ARGUMENT.format(
@@ -274,7 +316,16 @@ def run_sweep(
         client = _dask_client(dask, jobs or os.cpu_count() or 1) if dask is not None else None
         try:
             return _run_sweep(
-                sweep, out_dir, jobs, dask, client, resume, progress, chunk_runs, log_runs
+                sweep,
+                out_dir,
+                jobs,
+                dask,
+                client,
+                resume,
+                progress,
+                chunk_runs,
+                log_runs,
+                run_timeout,
             )
         finally:
             if client is not None:
@@ -284,7 +335,7 @@ def run_sweep(
 
 
 def _run_sweep(
-    sweep, out_dir, jobs, dask, client, resume, progress, chunk_runs, log_runs
+    sweep, out_dir, jobs, dask, client, resume, progress, chunk_runs, log_runs, run_timeout
 ) -> SweepResult:
     """`run_sweep`, its folder locked (and its Dask client connected, if any)."""
     from .runner import versions
@@ -334,9 +385,9 @@ def _run_sweep(
     with stopping() as stop:  # SIGINT/SIGTERM: the runs going end interrupted, rows are kept
         try:
             if client is not None:
-                _run_dask(client, chunks, record, result, stop)
+                _run_dask(client, chunks, record, result, stop, run_timeout)
             else:
-                _run_local(chunks, jobs, record, bar, finished, stop)
+                _run_local(chunks, jobs, record, bar, finished, stop, run_timeout)
         except KeyboardInterrupt:  # a run's escape hatch: a second signal while it was written
             pass
         finally:
@@ -416,11 +467,10 @@ def _ordered(sweep: Sweep, rows: dict, final: bool) -> list[dict[str, Any]]:
     return out
 
 
-def _run_local(chunks, jobs, record, bar, finished, stop) -> None:
+def _run_local(chunks, jobs, record, bar, finished, stop, run_timeout) -> None:
     """The batched chunks in this process (the mujoco physics on ``jobs`` threads), then the
     single runs (ideal, and what no batched engine implements) in a pool of ``jobs`` processes
     (`mjchain.jobs.run_pool`), until done or ``stop`` receives a signal."""
-    from .batch import run_batch
 
     for chunk in (c for c in chunks if not c.single):
         if stop.received is not None:
@@ -433,20 +483,22 @@ def _run_local(chunks, jobs, record, bar, finished, stop) -> None:
 
         try:
             with stop.interruptible():  # a signal ends the batch's runs going interrupted
-                outcomes, wall = run_batch(chunk.mode, chunk.payload(), nthread=jobs, progress=tick)
+                outcomes, wall = _batch(chunk.mode, chunk.payload(), jobs, run_timeout, tick)
         except KeyboardInterrupt:  # received while the last rows were written
             return
         record(chunk, outcomes, wall)
 
     def done(chunk: Chunk, value, error, wall: float) -> None:
-        if error is not None:
+        if isinstance(error, WorkerLost):  # its worker died, or was killed past its limit
+            value = (failed_rows(len(chunk.items), error.status, str(error)), wall)
+        elif error is not None:
             raise error
         if value is not None:  # (None: not started)
             record(chunk, *value)
 
-    single = [(c, run_chunk, (c.mode, c.payload())) for c in chunks if c.single]
+    single = [(c, run_chunk, (c.mode, c.payload(), 1, run_timeout)) for c in chunks if c.single]
     if single and stop.received is None:
-        run_pool(single, done, jobs=jobs, stop=stop, progress=bar)
+        run_pool(single, done, jobs=jobs, stop=stop, progress=bar, limit=run_timeout)
 
 
 def _split_for_dask(chunks: list[Chunk], parts: int = 8) -> list[Chunk]:
@@ -520,7 +572,7 @@ def _dask_client(address: str, jobs: int):
         ) from None
 
 
-def _run_dask(client, chunks, record, result, stop) -> None:
+def _run_dask(client, chunks, record, result, stop, run_timeout) -> None:
     """Send the chunks to a connected dask.distributed ``client``, until done or ``stop``
     receives a signal (the chunks sent are cancelled)."""
     from dask.distributed import as_completed
@@ -530,7 +582,10 @@ def _run_dask(client, chunks, record, result, stop) -> None:
     futures = []
     t0 = time.perf_counter()
     try:
-        futures = [client.submit(run_chunk, c.mode, c.payload(), 1, pure=False) for c in chunks]
+        futures = [
+            client.submit(run_chunk, c.mode, c.payload(), 1, run_timeout, pure=False)
+            for c in chunks
+        ]
         index = {f.key: c for f, c in zip(futures, chunks, strict=True)}
         finished = as_completed(futures)
         while True:
