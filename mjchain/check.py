@@ -23,24 +23,37 @@ closed loop. It checks that:
 - a controller with a continuous state (``continuous_state``, ``continuous_command``) gives a
   state and a derivative of one length.
 
-Each check is a `Finding`; nothing the controller raises escapes as a traceback.
+- a new instance, after every other run of the check in the same process, gives the commands
+  the first instance of that process gave (state kept outside the instance, e.g. in its
+  module, would make a suite's rows depend on ``--jobs``);
+- ``command`` returns numbers (a string or a bool is not one, whatever ``float()`` makes of
+  it), and a tick takes less than the control period (the median tick; a tick that has not
+  returned after `TICK_LIMIT` s fails the check).
+
+Each check is a `Finding`; nothing the controller raises escapes as a traceback. The checks
+run in a process of their own (`mjchain.jobs.call_in_worker`): a controller that ends it
+(``os._exit``, a segfault) or keeps it past ``run_timeout`` fails the check, it does not
+end the command.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["AGREE_RTOL", "LANES", "TICKS", "Finding", "check_controller"]
+__all__ = ["AGREE_RTOL", "LANES", "TICKS", "TICK_LIMIT", "Finding", "check_controller"]
 
 TICKS = 50  # control ticks per task
 LANES = 4  # runs of the vectorized check
 AGREE_RTOL = 1e-9  # float against array results (numpy's and math's sin may differ in a bit)
+TICK_LIMIT = 5.0  # s, a tick that has not returned by then fails the check
+MSG_HUNG = "had not returned"
 
 
 @dataclass(frozen=True)
@@ -70,10 +83,25 @@ def _tasks(leaderboard: Path | str | None, kind: str) -> list[tuple[str, Any]]:
     return out
 
 
-def check_controller(kind: str, leaderboard: Path | str | None = None) -> list[Finding]:
+def check_controller(
+    kind: str, leaderboard: Path | str | None = None, run_timeout: float | None = None
+) -> list[Finding]:
     """The findings of every check on controller ``kind`` (see the module docstring);
     ``leaderboard``: the leaderboard file whose tasks it is ticked on (default
-    `mjchain.studies.leaderboard.LEADERBOARD_FILE`)."""
+    `mjchain.studies.leaderboard.LEADERBOARD_FILE`); ``run_timeout``: s the whole check may
+    take (default `mjchain.limits.DEFAULT_RUN_TIMEOUT`). Run in a process of its own."""
+    from .jobs import WorkerLost, call_in_worker
+    from .limits import DEFAULT_RUN_TIMEOUT, check_run_timeout
+
+    limit = check_run_timeout(DEFAULT_RUN_TIMEOUT if run_timeout is None else run_timeout)
+    try:
+        return call_in_worker(_findings, (kind, leaderboard), limit=limit)
+    except WorkerLost as exc:
+        return [Finding("runs in a process of its own", False, f"the check's process {exc}")]
+
+
+def _findings(kind: str, leaderboard) -> list[Finding]:
+    """`check_controller`, in the process it runs in."""
     from .registry import ParamsError, RegistryError, resolve, validate_params
 
     found: list[Finding] = []
@@ -101,14 +129,23 @@ def check_controller(kind: str, leaderboard: Path | str | None = None) -> list[F
         tasks = _tasks(leaderboard, kind)
     except Exception as exc:
         return [*found, Finding("builds on the leaderboard's tasks", False, _why(exc))]
+    # the first run of this process, before any other instance is made (`_check_again`)
+    first = _ticked(tasks[0][1]) if tasks else None
     api = _check_api(tasks[0][1]) if tasks else None
     if api is not None:
         found.append(api)
         if not api.passed:
             return found
     vectorized = bool(getattr(entry.cls, "vectorized", False))
-    for task, s in tasks:
-        found += _check_task(task, s, vectorized)
+    for i, (task, s) in enumerate(tasks):
+        found += _check_task(task, s, vectorized, first if i == 0 else None)
+        if MSG_HUNG in found[-1].detail:  # (every task would wait as long)
+            skipped = ", ".join(t for t, _ in tasks[i + 1 :])
+            if skipped:
+                found.append(Finding("not ticked after a tick that hung", False, skipped))
+            return found
+    if tasks and not isinstance(first, BaseException):
+        found.append(_check_again(tasks[0][0], tasks[0][1], first))
     return found
 
 
@@ -132,38 +169,93 @@ def _why(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
+def _ticked(s):
+    """`_closed_loop` of ``s``, or what it raised (a plugin's ``SystemExit`` included)."""
+    try:
+        return _closed_loop(s)
+    except Exception as exc:
+        return exc
+    except BaseException as exc:  # a plugin's SystemExit, GeneratorExit, …
+        return RuntimeError(_why(exc))
+
+
+def _check_again(task: str, s, first) -> Finding:
+    """The first task's closed loop once more, by a new instance after every other run of
+    the check in this process: the same commands as the process's first instance gave."""
+    what = f"{task}: the same commands after other runs in the process (no state outside it)"
+    again = _ticked(s)
+    if isinstance(again, BaseException):
+        return Finding(what, False, _why(again))
+    for (t, _, _, a), (_, _, _, b) in zip(first, again, strict=False):
+        if not (_close(a[-2], b[-2]) and _close(a[-1], b[-1])):
+            return Finding(
+                what,
+                False,
+                f"the process's first instance gave (v, omega) = ({a[-2]}, {a[-1]}) at t = "
+                f"{t:g} s, a new one after other runs ({b[-2]}, {b[-1]}): state kept outside "
+                "the instance (in its module?) makes a suite's rows depend on --jobs",
+            )
+    return Finding(what, True)
+
+
+def _numeric(value) -> bool:
+    """A real number or an array of them (not a bool, not a string)."""
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "fiu"
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
 def _closed_loop(s) -> list[tuple[float, tuple, Any, tuple]]:
     """The first `TICKS` ticks of ``s``'s sampled closed loop under its controller: ``(t,
     pose, ref, row)`` per tick, ``row`` the tick's of `mjchain.result.CHANNELS` (raises
     `mjchain.plugin.ControllerFailure`)."""
     from .digital import digital_controller
     from .kinematics import arc_step
+    from .limits import RunTimeout, run_limit
 
     ctrl = digital_controller(s)
     p = s.spec.robot.start
     x, y, theta = p.x, p.y, ctrl.initial_heading(p.theta)
     out = []
+    walls = []
     for k in range(min(TICKS, s.n_ticks + 1)):
         t = k * s.dt
         ref = s.reference.at(t)
-        row = ctrl.tick(k, x, y, theta)
+        t0 = time.perf_counter()
+        try:
+            with run_limit(TICK_LIMIT):
+                row = ctrl.tick(k, x, y, theta)
+        except RunTimeout:
+            raise TimeoutError(
+                f"the tick at t = {t:g} s {MSG_HUNG} after {TICK_LIMIT:g} s (control period "
+                f"{1e3 * s.dt:g} ms)"
+            ) from None
+        walls.append(time.perf_counter() - t0)
         out.append((t, (x, y, theta), ref, row))
         v, omega = row[-2], row[-1]
         if not (math.isfinite(v) and math.isfinite(omega)):
             raise ValueError(f"returned non-finite (v, omega) = ({v}, {omega}) at t = {t:g} s")
         x, y, theta = arc_step(x, y, theta, v, omega, s.dt)
+    median = sorted(walls)[len(walls) // 2] if walls else 0.0
+    if median > s.dt:
+        raise TimeoutError(
+            f"slower than its control period: a tick takes {1e3 * median:.3g} ms (median of "
+            f"{len(walls)}), the period is {1e3 * s.dt:g} ms ({1 / s.dt:g} Hz)"
+        )
     return out
 
 
-def _check_task(task: str, s, vectorized: bool) -> list[Finding]:
+def _check_task(task: str, s, vectorized: bool, ticks=None) -> list[Finding]:
     from .plugin import Pose
 
     name = f"{task}: "
-    try:
-        ticks = _closed_loop(s)
-    except Exception as exc:
-        return [Finding(name + "ticks with finite (v, omega)", False, _why(exc))]
-    out = [Finding(name + f"ticks with finite (v, omega) over {len(ticks)} ticks", True)]
+    ticks = _ticked(s) if ticks is None else ticks
+    if isinstance(ticks, BaseException):
+        what = "ticks with finite (v, omega) within its control period"
+        return [Finding(name + what, False, _why(ticks))]
+    what = f"ticks with finite (v, omega) within its control period over {len(ticks)} ticks"
+    out = [Finding(name + what, True)]
+    out.append(_check_numbers(name, s, ticks[0]))
     records = s.make_controller().records
     if records:
         out.append(_check_records(name, records, ticks))
@@ -184,11 +276,38 @@ def _check_task(task: str, s, vectorized: bool) -> list[Finding]:
         out.append(Finding(name + "deterministic", True))
     except Exception as exc:
         out.append(Finding(name + "deterministic", False, _why(exc)))
+    except BaseException as exc:  # a plugin's SystemExit, …
+        out.append(Finding(name + "deterministic", False, _why(exc)))
     if s.entry.cls is not None and getattr(s.make_controller(), "continuous", False):
         out.append(_check_continuous(name, s, ticks[0]))
     if vectorized:
         out.append(_check_arrays(name, s, ticks))
     return out
+
+
+def _check_numbers(name: str, s, tick) -> Finding:
+    """What ``command`` (or ``chained_command``) returns at the first tick, as returned: its
+    command is two numbers (or arrays of them), not strings or bools ``float()`` would take."""
+    from .plugin import Pose
+    from .transform import to_chained
+
+    what = name + "returns numbers (not strings, not bools)"
+    t, pose, ref, _ = tick
+    try:
+        c = s.make_controller()
+        if c.chained:
+            x1, x2, x3 = to_chained(*pose)
+            args = (x1 - ref.x1, x2 - ref.x2, x3 - ref.x3, ref.x1, ref.x2, ref.x3, ref.u1, ref.u2)
+            raw = tuple(c.method(t, *args))
+        else:
+            raw = tuple(c.method(t, Pose(*pose), ref))
+    except BaseException as exc:  # (it ticked before: anything now is its own finding)
+        return Finding(what, False, _why(exc))
+    bad = [v for v in raw[:2] if not _numeric(v)]
+    if bad:
+        got = ", ".join(f"{type(v).__name__} {v!r}" for v in raw[:2])
+        return Finding(what, False, f"returned ({got}) at t = {t:g} s")
+    return Finding(what, True)
 
 
 def _same(a, b) -> bool:

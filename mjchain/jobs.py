@@ -46,6 +46,7 @@ __all__ = [
     "MSG_NOT_RUN",
     "Progress",
     "WorkerLost",
+    "call_in_worker",
     "describe_error",
     "fork_is_safe",
     "keeps",
@@ -352,6 +353,25 @@ def run_pool(
         return
     if calls:
         _run_workers(calls, on_done, min(jobs, len(calls), MAX_WORKERS), stop, warm, limit)
+
+
+def call_in_worker(fn: Callable, args: tuple, *, limit: float | None) -> Any:
+    """``fn(*args)`` in a worker process of its own: its value, or what it raised (a
+    `RemoteError` for anything but an `mjchain.MjchainError`); a `WorkerLost` if the process
+    died or was still running after ``limit`` s (+ `mjchain.limits.GRACE`). A signal here
+    stops it and raises `KeyboardInterrupt`."""
+    got: dict[str, Any] = {}
+
+    def done(key, value, error, wall) -> None:
+        got.update(value=value, error=error)
+
+    with stopping() as stop:
+        _run_workers([(0, fn, args)], done, 1, stop, (), limit)
+    if stop.received is not None or not got:
+        raise KeyboardInterrupt(f"signal {stop.received}")
+    if got["error"] is not None:
+        raise got["error"]
+    return got["value"]
 
 
 def _run_workers(calls, on_done: Done, jobs: int, stop, warm, limit) -> None:
