@@ -14,6 +14,11 @@ missing folder, a file where a folder is expected, no permission) before anythin
 it, so a reader, or a kill mid-write, sees the old file or the new one, never half of one.
 `write_csv` and `append_csv` are the tables' writers (`csv_cell`: one cell's text; `md_cell`:
 one cell of a Markdown table).
+
+`clean_stale` removes what a killed mjchain left beside an output (a run folder's
+``.NAME.tmp-PID-N`` being built, a replaced one's ``.NAME.old-PID-N``, a video's
+``.NAME.tmp-PID.mp4``): only those names, only for a PID that is no longer a live process
+(a folder locked by `output_lock` is cleaned whole by its holder).
 """
 
 from __future__ import annotations
@@ -22,6 +27,8 @@ import csv
 import io
 import json
 import os
+import re
+import shutil
 import time
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -38,6 +45,7 @@ __all__ = [
     "atomic_path",
     "check_output_file",
     "check_output_folder",
+    "clean_stale",
     "csv_cell",
     "csv_text",
     "md_cell",
@@ -59,6 +67,58 @@ MSG_UNWRITABLE = "{path}: cannot be written: {reason}"
 
 class OutputError(MjchainError):
     """An output cannot be used: exists without --force, cannot be written, or is in use."""
+
+
+_TEMPORARY = re.compile(r"^\.(?P<name>.+)\.(?P<kind>tmp|old)-(?P<pid>\d+)(?:-\d+)?$")
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` is a live process (one of another user's included)."""
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True
+    return True
+
+
+def clean_stale(path: Path | str) -> list[Path]:
+    """Remove the temporaries a killed mjchain process left beside the output ``path`` (a run
+    folder, or a video file): ``.NAME.tmp-PID-N`` (a run folder it was building),
+    ``.STEM.tmp-PIDSUFFIX`` (a video it was encoding) and ``.NAME.old-PID-N`` (a run folder
+    it was replacing: put back as ``path`` if ``path`` is missing, the kill having come
+    between its two renames), of a PID no live process has. The paths removed."""
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    removed = []
+    try:
+        entries = list(folder.iterdir())
+    except OSError:
+        return removed
+    for p in entries:
+        name, suffix = p.name, ""
+        if path.suffix and name.endswith(path.suffix) and p.is_file():  # a video's
+            name, suffix = name[: -len(path.suffix)], path.suffix
+        m = _TEMPORARY.match(name)
+        if m is None or _alive(int(m["pid"])):
+            continue
+        if m["name"] != (path.stem if suffix else path.name):
+            continue
+        try:
+            if m["kind"] == "old" and not path.exists() and p.is_dir():
+                p.rename(path)
+                continue
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p)
+            else:
+                p.unlink()
+            removed.append(p)
+        except OSError:
+            pass
+    return removed
 
 
 def _reason(exc: OSError) -> str:

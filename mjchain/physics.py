@@ -13,7 +13,30 @@ from contextlib import contextmanager
 
 import numpy as np
 
-__all__ = ["BatchPhysics", "Physics", "collect_warnings", "make_physics", "state_spec"]
+__all__ = [
+    "BatchPhysics",
+    "Physics",
+    "collect_warnings",
+    "make_physics",
+    "route_warnings",
+    "state_spec",
+]
+
+
+def _log_warning(message: str) -> None:
+    import logging
+
+    logging.getLogger("mjchain.mujoco").warning("MuJoCo: %s", message.strip())
+
+
+def route_warnings() -> None:
+    """MuJoCo's warnings outside `collect_warnings` (a model's compile, a render, a check's
+    steps) go to the ``mjchain.mujoco`` logger (stderr by default), never to the
+    ``MUJOCO_LOG.TXT`` MuJoCo's own handler appends to in the working folder. Installed when
+    `mjchain.robot` is imported (every path of mjchain to MuJoCo)."""
+    import mujoco
+
+    mujoco.set_mju_user_warning(_log_warning)
 
 
 @contextmanager
@@ -29,7 +52,7 @@ def collect_warnings() -> Iterator[list[str]]:
     try:
         yield messages
     finally:
-        mujoco.set_mju_user_warning(None)
+        mujoco.set_mju_user_warning(_log_warning)
 
 
 class Physics:

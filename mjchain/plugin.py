@@ -150,6 +150,8 @@ class Controller:
         a vectorized controller returns."""
         if self.chained:
             return self._chained(t, pose, ref)
+        if self.vectorized and type(pose.x) is not float:
+            pose = _readonly(pose)
         try:
             out = self.method(t, pose, ref)
             if self.api == 1:
@@ -303,7 +305,10 @@ class Controller:
 
     def _why(self, call: str, t, exc: BaseException) -> str:
         at = f" at t = {_t(t)} s" if t is not None else ""
-        return f"{self.name}.{call} raised {type(exc).__name__}{at}: {exc}"
+        why = f"{self.name}.{call} raised {type(exc).__name__}{at}: {exc}"
+        if isinstance(exc, ValueError) and "read-only" in str(exc):
+            why += " (it wrote into the pose's arrays, which are read-only: copy them first)"
+        return why
 
 
 def _t(t) -> str:
@@ -316,6 +321,20 @@ def _t(t) -> str:
 def _short(v: Any) -> str:
     text = repr(v)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _readonly(p: Pose) -> Pose:
+    """``p`` with read-only views of its arrays: a vectorized controller that writes into them
+    raises (it would change the runs' state)."""
+    import numpy as np
+
+    out = []
+    for a in p:
+        if type(a) is np.ndarray and a.flags.writeable:
+            a = a.view()
+            a.flags.writeable = False
+        out.append(a)
+    return _new(Pose, tuple(out))
 
 
 def pose(x, y, theta) -> Pose:

@@ -469,6 +469,9 @@ def _output(run: Path, output: Path | str | None) -> Path:
 def _open_output(out: Path) -> Path:
     """Create the temporary file the video is encoded into (beside ``out``, renamed into place
     when complete): an output that cannot be written is refused before any frame is drawn."""
+    from .outputs import clean_stale
+
+    clean_stale(out)  # what a killed render of it left (its PID dead)
     tmp = out.with_name(f".{out.stem}.tmp-{os.getpid()}{out.suffix}")
     try:
         tmp.touch(exist_ok=False)

@@ -56,6 +56,9 @@ from .conventions import (
     wheel_geom_name,
 )
 from .errors import ArgumentError, MjchainError
+from .physics import route_warnings
+
+route_warnings()  # MuJoCo's warnings: never into ./MUJOCO_LOG.TXT
 
 __all__ = [
     "DEFAULT_MODEL",

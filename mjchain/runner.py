@@ -24,7 +24,7 @@ from .limits import DEFAULT_RUN_TIMEOUT, run_limit
 from .log import LOG_NAME, RunLog
 from .metrics import initial_error, runaway, runaway_message
 from .modes import STREAMING_MODES, get_mode
-from .outputs import OutputError, write_json
+from .outputs import OutputError, clean_stale, write_json
 from .result import ModeResult, TimeSeries, empty_series, series_of
 from .run_result import RunResult
 from .scenario import Scenario
@@ -195,6 +195,7 @@ def default_out_dir(scenario: Scenario) -> Path:
 def prepare_out_dir(out_dir: Path, force: bool) -> Path:
     """Check ``out_dir`` can be (re)placed and return a fresh temporary sibling to fill."""
     out_dir = Path(out_dir)
+    clean_stale(out_dir)  # what a killed run of it left (its PID dead)
     if out_dir.exists() and not force:
         raise OutputError(f"{out_dir}: output folder exists; pass --force to replace it")
     if out_dir.exists() and not out_dir.is_dir():
