@@ -273,7 +273,17 @@ def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
             and not result.interrupted
             and any(o.summary is not None for o in result.outcomes)
         ):
-            after(out)
+            from .signals import InterruptGate
+
+            with InterruptGate(escape=False) as gate:  # the tables are written whole
+                after(out)
+            if gate.received is not None:
+                print(
+                    f"mjchain: interrupted (signal {gate.received}) while the tables were "
+                    "written; the same command with --resume writes them again",
+                    file=sys.stderr,
+                )
+                return EXIT_INTERRUPTED
     for o in result.figure_failed:
         print(
             f"mjchain: {o.file}: the run finished, its figure failed: {o.figure_error}",
@@ -964,8 +974,11 @@ def _main(argv: list[str] | None) -> int:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:  # --help (0), or a usage mistake (2, its one line printed)
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    from .signals import RaiseInterrupt
+
     try:
-        return args.func(args)
+        with RaiseInterrupt():  # SIGTERM, SIGHUP as SIGINT, outside the gates of the work
+            return args.func(args)
     except KeyboardInterrupt:
         print("mjchain: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -17,7 +17,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["InterruptGate", "SignalRoute"]
+__all__ = ["InterruptGate", "RaiseInterrupt", "SignalRoute"]
 
 
 class SignalRoute:
@@ -98,3 +98,14 @@ class InterruptGate(SignalRoute):
             yield
         finally:
             self._live = False
+
+
+class RaiseInterrupt(SignalRoute):
+    """Within the block, SIGTERM and SIGHUP raise `KeyboardInterrupt` wherever they arrive, as
+    Python's own SIGINT does: a command's work outside every gate ends as Ctrl-C ends it (exit
+    130), not by the signal's default action. The gates within take them over."""
+
+    SIGNALS = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+    def _handler(self, signum, frame) -> None:
+        raise KeyboardInterrupt(f"signal {signum}")

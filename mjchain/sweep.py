@@ -26,7 +26,16 @@ from pathlib import Path
 from typing import Any
 
 from .errors import MSG_ARGUMENT, ArgumentError, check_int, check_path
-from .jobs import Progress, WorkerLost, keeps, not_run, run_pool, stop_requested, stopping
+from .jobs import (
+    MAX_WORKERS,
+    Progress,
+    WorkerLost,
+    keeps,
+    not_run,
+    run_pool,
+    stop_requested,
+    stopping,
+)
 from .limits import DEFAULT_RUN_TIMEOUT, check_run_timeout, run_limit
 from .outputs import append_csv, csv_cell, write_csv, write_json
 from .scenario import Scenario
@@ -347,7 +356,7 @@ def _run_sweep(
         for old in ("runs.csv", "sweep.json", "figure.png"):
             (out_dir / old).unlink(missing_ok=True)
         shutil.rmtree(out_dir / "logs", ignore_errors=True)
-    jobs = jobs or os.cpu_count() or 1
+    jobs = min(jobs or os.cpu_count() or 1, MAX_WORKERS)  # (threads and processes)
     columns = _columns(sweep)
     runs = sweep.runs()
     kept = _read_rows(out_dir, sweep) if resume else {}
