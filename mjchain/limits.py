@@ -8,6 +8,11 @@ and a suite's or sweep's other runs go on. In this process it is a `signal.setit
 repeated every `REPEAT` s until the mode has ended, so a plugin that catches the first
 `RunTimeout` gets another. A worker process (`mjchain.jobs.run_pool`) is also killed by its
 parent when a call outlives its limit by `GRACE` s (a plugin stuck where no signal reaches).
+
+`MAX_PHYSICS_STEPS` bounds the work of one mujoco run before it starts: control ticks × physics
+steps per tick (a robot with ``timestep 1e-7`` at 100 Hz takes 10⁵ steps a tick), and the same
+for ``check-robot``'s open-loop validation (`MAX_CHECK_STEPS`, a check is interactive);
+beyond it the run is refused with the count.
 """
 
 from __future__ import annotations
@@ -23,6 +28,8 @@ from .errors import MSG_ARGUMENT, ArgumentError
 __all__ = [
     "DEFAULT_RUN_TIMEOUT",
     "GRACE",
+    "MAX_CHECK_STEPS",
+    "MAX_PHYSICS_STEPS",
     "REPEAT",
     "RunTimeout",
     "check_run_timeout",
@@ -32,6 +39,8 @@ __all__ = [
 DEFAULT_RUN_TIMEOUT = 3600.0  # s per mode of a run: generous (a 10⁷-tick mujoco run is ~5 min)
 REPEAT = 1.0  # s between alarms once the limit is reached
 GRACE = 30.0  # s a worker gets beyond its calls' limits before its parent kills it
+MAX_PHYSICS_STEPS = 10**8  # per run: 10⁷ ticks of 10 steps (the default robot takes 5 at 100 Hz)
+MAX_CHECK_STEPS = 4 * 10**6  # check-robot's validation (the default robot takes 10⁴)
 
 MSG_TIMEOUT = (
     "timeout: still running after the run's wall-clock limit of {limit:g} s (--run-timeout)"

@@ -72,6 +72,7 @@ __all__ = [
 # Seconds of passive simulation used once in __init__ to find the resting height/tilt.
 _SETTLE_TIME = 1.0
 _SETTLE_CHUNK = 50  # steps between looks at the warnings (an unstable model warns each step)
+MAX_SETTLE_STEPS = 10**6  # a timestep below _SETTLE_TIME / this (1 µs) is refused at load
 # The rests already computed (`DiffDriveRobot._settle`): (compiled model bytes, (rest z, rest
 # tilt)), the most recently used last, at most _SETTLED_MODELS of them.
 _SETTLED: list[tuple[bytes, tuple[float, tuple[float, float, float, float]]]] = []
@@ -414,9 +415,16 @@ class DiffDriveRobot:
                 _SETTLED.append(_SETTLED.pop(i))  # most recently used last
                 self._rest_z, self._rest_tilt = rest
                 return
+        left = max(1, round(_SETTLE_TIME / m.opt.timestep))
+        if left > MAX_SETTLE_STEPS:  # the work bounded before any step
+            raise RobotModelError(
+                self.model_path,
+                f"timestep: expected at least {_SETTLE_TIME / MAX_SETTLE_STEPS:g} s (settling "
+                f"the robot for {_SETTLE_TIME:g} s takes at most {MAX_SETTLE_STEPS:.0e} physics "
+                f"steps), got {m.opt.timestep:g} s ({left:.3g} steps)",
+            )
         mujoco.mj_resetData(m, d)
         mujoco.mj_forward(m, d)
-        left = max(1, round(_SETTLE_TIME / m.opt.timestep))
         while left > 0 and not any(self.warnings().values()):  # stop at the first warning
             n = min(left, _SETTLE_CHUNK)
             mujoco.mj_step(m, d, n)

@@ -35,6 +35,7 @@ TICK = 0.01  # s, the command period of the open-loop drives (100 Hz, as the lea
 SPEED_TOL = 0.02  # relative: measured against commanded forward speed
 YAW_TOL = 0.05  # relative: measured against commanded spin rate (a differential drive)
 DRIFT_TOL = 0.01  # m: lateral drift of a straight drive, per metre driven
+VALIDATION_TIME = 20.0  # s simulated by `validate` (its drives, steady runs and spin)
 
 
 def resolve(robot: str | Path) -> Path:
@@ -205,8 +206,21 @@ def validate(robot: DiffDriveRobot) -> list[Check]:
       motors, not the contacts); every wheel on the floor at every tick;
     * effective track ``b ω_cmd / ω_measured`` of that spin (reported).
 
-    A run whose state turns non-finite or raises a MuJoCo instability fails its check.
+    A run whose state turns non-finite or raises a MuJoCo instability fails its check. A
+    timestep that would take more than `mjchain.limits.MAX_CHECK_STEPS` steps over the
+    `VALIDATION_TIME` s is refused first (`RobotModelError`, with the count).
     """
+    from .limits import MAX_CHECK_STEPS
+
+    steps = VALIDATION_TIME / robot.timestep
+    if steps > MAX_CHECK_STEPS:
+        raise RobotModelError(
+            robot.model_path,
+            f"timestep: expected at most {MAX_CHECK_STEPS:.0e} physics steps for the "
+            f"{VALIDATION_TIME:g} s of the validation (a timestep ≥ "
+            f"{VALIDATION_TIME / MAX_CHECK_STEPS:g} s), got {steps:.3g} steps of "
+            f"{robot.timestep:g} s",
+        )
     g = robot.geometry
     top = g.wheel_speed_limit * g.wheel_radius
     out: list[Check] = []

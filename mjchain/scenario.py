@@ -391,7 +391,8 @@ def _check_timestep(
             _DEFAULT_TIMESTEP.append(_model_timestep(DEFAULT_MODEL))
         timestep, model_timestep = _DEFAULT_TIMESTEP[0], True
     dt = 1.0 / spec.control_rate
-    if steps_per_tick(dt, timestep) is None:
+    nstep = steps_per_tick(dt, timestep)
+    if nstep is None:
         steps = f"{dt / timestep:.4g} steps per tick"
         if model_timestep:
             raise fail(
@@ -404,6 +405,15 @@ def _check_timestep(
             "mujoco.timestep",
             f"a physics timestep dividing the control period {dt:g} s (1 / control_rate)",
             f"{timestep:g} s ({steps})",
+        )
+    from .limits import MAX_PHYSICS_STEPS
+
+    ticks = round(spec.duration * spec.control_rate) + 1
+    if ticks * nstep > MAX_PHYSICS_STEPS:
+        raise fail(
+            "mujoco.model" if model_timestep and spec.mujoco.model else "mujoco.timestep",
+            f"at most {MAX_PHYSICS_STEPS:.0e} physics steps per run (ticks × steps per tick)",
+            f"{ticks * nstep:.3g} ({ticks} ticks × {nstep} steps of {timestep:g} s)",
         )
 
 
