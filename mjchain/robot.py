@@ -219,7 +219,10 @@ class DiffDriveRobot:
         self._qvel = d.qvel
         self._ctrl = d.ctrl
         self._warning = d.warning
-        self._settle()
+        try:
+            self._settle()
+        except mujoco.FatalError as exc:  # e.g. its arena too small for what the model holds
+            raise RobotModelError(model_path, f"MuJoCo cannot simulate it: {exc}") from None
         self.reset(0.0, 0.0, 0.0)
 
     # ------------------------------------------------------------------ setup
