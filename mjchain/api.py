@@ -23,6 +23,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from .errors import MSG_ARGUMENT, ArgumentError, check_path
+from .limits import DEFAULT_RUN_TIMEOUT, check_run_timeout
 from .run_result import RunResult
 from .scenario import MODE_NAMES, Scenario, load_scenario
 
@@ -57,6 +58,7 @@ def run(
     log_dir: Path | str | None = None,
     *,
     force: bool = False,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
 ) -> RunResult:
     """Run a scenario in its modes and return its `RunResult`: the arrays (``run["mujoco"]``),
     the modes' results and the summary.
@@ -68,6 +70,8 @@ def run(
         log_dir: if given, the run folder to write (``summary.json`` and ``run.mcap``, as
             ``mjchain run --out log_dir``); otherwise nothing is written.
         force: replace an existing ``log_dir``.
+        run_timeout: s, each mode's wall-clock limit (`mjchain.limits`; None: none): a mode
+            past it ends ``timeout`` (in the main thread only: the limit is an alarm signal).
 
     Raises:
         ScenarioError: a bad scenario file (or a mujoco model it names).
@@ -89,14 +93,15 @@ def run(
     if not isinstance(force, bool):
         raise ArgumentError(MSG_ARGUMENT.format(name="force", expected="a bool", got=repr(force)))
     log_dir = check_path("log_dir", log_dir) if log_dir is not None else None
+    run_timeout = check_run_timeout(run_timeout)
     names = _modes(modes, scenario)
     scenario.check_mujoco(names)
     # the runner's two entry points: in memory, or the run folder (the CLI's `run`)
     from .runner import execute, run_scenario
 
     if log_dir is None:
-        return run_scenario(scenario, names)
-    return execute(scenario, names, Path(log_dir), force=force)
+        return run_scenario(scenario, names, run_timeout=run_timeout)
+    return execute(scenario, names, Path(log_dir), force=force, run_timeout=run_timeout)
 
 
 def load_run(path: Path | str) -> RunResult:

@@ -20,7 +20,7 @@ from contextlib import nullcontext
 from pathlib import Path
 
 from . import __version__
-from .limits import DEFAULT_RUN_TIMEOUT, run_limit
+from .limits import DEFAULT_RUN_TIMEOUT, check_run_memory, run_limit
 from .log import LOG_NAME, RunLog
 from .metrics import initial_error, runaway, runaway_message
 from .modes import STREAMING_MODES, get_mode
@@ -135,8 +135,11 @@ def run_scenario(
     The `RunResult` holds the modes' results and the summary (`build_summary`; nothing is
     written: its ``path`` is None).
     """
+    modes = tuple(modes if modes is not None else scenario.modes)
+    label = str(scenario.path) if scenario.path is not None else scenario.name
+    check_run_memory(label, scenario.n_ticks + 1, len(modes))  # before anything is built
     results: dict[str, ModeResult] = {}
-    for name in modes if modes is not None else scenario.modes:
+    for name in modes:
         check = RunawayCheck(scenario)
         t0 = time.perf_counter()
         try:

@@ -36,7 +36,7 @@ from .jobs import (
     stop_requested,
     stopping,
 )
-from .limits import DEFAULT_RUN_TIMEOUT, check_run_timeout, run_limit
+from .limits import DEFAULT_RUN_TIMEOUT, batch_runs, check_run_timeout, run_limit
 from .outputs import append_csv, csv_cell, write_csv, write_json
 from .scenario import Scenario
 from .summary import FLAT_FIGURES, flat_figures
@@ -197,7 +197,9 @@ def plan_chunks(
                 key = f"single {item[0]}"
             groups.setdefault(key, []).append(item)
         for key, items in groups.items():
-            size = 1 if key.startswith("single ") else sizes[mode]
+            s = items[0][1].scenario
+            # a batch as large as fits in memory (`mjchain.limits.batch_runs`)
+            size = 1 if key.startswith("single ") else batch_runs(s.name, s.n_ticks, sizes[mode])
             for i in range(0, len(items), size):
                 chunks.append(Chunk(mode, items[i : i + size]))
     return chunks

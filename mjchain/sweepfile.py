@@ -219,6 +219,9 @@ def load_sweep(path: Path | str) -> Sweep:
         raise SweepError(
             MSG_FILE.format(file=label, problem=f"expected at most {MAX_RUNS} runs, got {total}")
         )
+    from .limits import check_sweep_memory
+
+    check_sweep_memory(label, npoints, total)  # before a point is built
 
     def point(values: dict[str, Any]) -> Scenario:
         d = copy.deepcopy(base_data)
