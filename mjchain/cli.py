@@ -25,6 +25,7 @@ from .yamlsafe import ScenarioError
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 FAILED = ("error", "timeout", "crashed")  # a mode's statuses that are no result at all
+DISK_ERRNOS = (28, 36, 27, 122)  # ENOSPC, ENAMETOOLONG, EFBIG, EDQUOT (Linux numbers)
 
 
 def _fmt(value, unit: str = "", spec: str = ".4g") -> str:
@@ -167,7 +168,12 @@ def cmd_run(args) -> int:
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else scenario.modes
     scenario.check_mujoco(modes)
     out = Path(args.out) if args.out else default_out_dir(scenario)
-    run = execute(scenario, modes, out, force=args.force, run_timeout=args.run_timeout)
+    try:
+        run = execute(scenario, modes, out, force=args.force, run_timeout=args.run_timeout)
+    except OSError as exc:  # (the log's writer does not say which file)
+        if exc.filename is not None:
+            raise
+        raise OSError(exc.errno, exc.strerror, str(out)) from None
     print_summary(run.summary)
     print(f"  wrote {out}/")
     if run.interrupted:
@@ -408,7 +414,10 @@ def cmd_plot(args) -> int:
         peak_threshold=a["peak_threshold"],
         rate_threshold=a.get("rate_threshold", RATE_THRESHOLD),
     )
-    save_run_figure(fig, out)
+    try:
+        save_run_figure(fig, out)
+    except OSError as exc:  # (matplotlib's writer does not say which file)
+        raise OSError(exc.errno, exc.strerror, exc.filename or str(out)) from None
     print(f"wrote {out}")
     return EXIT_OK
 
@@ -977,8 +986,11 @@ def _main(argv: list[str] | None) -> int:
     from .signals import RaiseInterrupt
 
     try:
+        _check_mplbackend()
         with RaiseInterrupt():  # SIGTERM, SIGHUP as SIGINT, outside the gates of the work
-            return args.func(args)
+            code = args.func(args)
+        sys.stdout.flush()  # (a full disk behind stdout: here, not at the interpreter's exit)
+        return code
     except KeyboardInterrupt:
         print("mjchain: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -987,12 +999,60 @@ def _main(argv: list[str] | None) -> int:
     except MjchainError as exc:  # a user's mistake: one line, its exit code, no traceback
         print(f"mjchain: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except OSError as exc:  # a full disk, a name too long for the file system
+        if exc.errno not in DISK_ERRNOS:
+            raise
+        return _disk_error(exc)
     except (RuntimeError, ImportError) as exc:
         gl = _bad_gl_setting(exc)
         if gl is None:
             raise
         print(f"mjchain: error: {gl}", file=sys.stderr)
         return EXIT_USAGE
+
+
+def _disk_error(exc: OSError) -> int:
+    """One line for an output the system would not take; exit 2 (stdout, or a name the file
+    system refuses: nothing was done for it), else 1 (the disk filled up during the work)."""
+    import errno
+    import os
+    import traceback
+
+    frames = traceback.extract_tb(exc.__traceback__) if exc.__traceback__ else []
+    line = frames[-1].line or "" if frames else ""
+    printing = exc.filename is None and (line.startswith("print(") or "sys.stdout" in line)
+    try:
+        if printing:
+            raise exc
+        sys.stdout.flush()
+        where, code = exc.filename, EXIT_USAGE if exc.errno == errno.ENAMETOOLONG else EXIT_ERROR
+    except OSError:  # stdout itself: what it could not hold is dropped (not at exit again)
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, sys.stdout.fileno())
+        os.close(fd)
+        where, code = "standard output", EXIT_USAGE
+    what = where if where else "an output"
+    if exc.errno == errno.ENAMETOOLONG and where:
+        what = f"{str(where)[:60]}... ({len(str(where))} characters)"
+    print(f"mjchain: error: {what}: cannot be written: {exc.strerror}", file=sys.stderr)
+    return code
+
+
+def _check_mplbackend() -> None:
+    """An ``MPLBACKEND`` matplotlib refuses: one line before any work (`MjchainError`)."""
+    import os
+
+    given = os.environ.get("MPLBACKEND")
+    if not given:
+        return
+    try:
+        import matplotlib
+    except ValueError as exc:
+        raise MjchainError(
+            f"MPLBACKEND={given!r}: matplotlib refuses it ({str(exc).split(';')[0]}); expected "
+            "a matplotlib backend, e.g. Agg (mjchain's figures are files), or unset it"
+        ) from None
+    del matplotlib
 
 
 def _bad_gl_setting(exc: BaseException) -> str | None:
