@@ -114,9 +114,13 @@ def load_run(path: Path | str) -> RunResult:
         LogError: the file is missing, or not an mjchain run log.
         ArgumentError: ``path`` is not a path.
     """
-    from .log import LOG_NAME, read_run
+    from .log import LOG_NAME, read_run, scenario_error
+    from .yamlsafe import ScenarioError
 
     path = check_path("path", path)
     logged = read_run(path / LOG_NAME if path.is_dir() else path)
-    scenario = Scenario.from_text(logged.scenario_text)
+    try:
+        scenario = Scenario.from_text(logged.scenario_text)
+    except ScenarioError as exc:
+        raise scenario_error(logged.path, exc) from None
     return RunResult(scenario, logged.results(), logged.summary, logged.path)

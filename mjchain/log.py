@@ -502,8 +502,12 @@ class LoggedRun:
     def scenario(self):
         """The `Scenario`, rebuilt from the logged text (and the original file name)."""
         from .scenario import Scenario
+        from .yamlsafe import ScenarioError
 
-        return Scenario.from_text(self.scenario_text, self.metadata.get("scenario_file"))
+        try:
+            return Scenario.from_text(self.scenario_text, self.metadata.get("scenario_file"))
+        except ScenarioError as exc:  # a log of another program, or an edited one
+            raise scenario_error(self.path, exc) from None
 
     def results(self) -> dict[str, ModeResult]:
         """`ModeResult`s of the modes, rebuilt from the logged series and per-mode records."""
@@ -535,6 +539,30 @@ class LoggedRun:
         return summary
 
 
+def scenario_error(path: Path, exc: Exception) -> LogError:
+    """A log's scenario that does not load (a log of another program, or an edited one): one
+    line naming the log, the first problem and how many there are."""
+    lines = str(exc).splitlines() or [""]
+    more = f" (and {len(lines) - 1} more)" if len(lines) > 1 else ""
+    return LogError(f"{path}: its scenario does not load: {lines[-1]}{more}")
+
+
+def _mode_record(info: dict[str, Any]) -> dict[str, Any]:
+    """A ``mjchain.mode.M`` record as read, checked for what the readers take from it."""
+    if not isinstance(info.get("status"), str):
+        raise ValueError(f"expected a status, got {info.get('status')!r:.60}")
+    for key in ("end_time", "wall_time"):
+        v = info.get(key, 0.0) if key == "wall_time" else info.get(key)
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise ValueError(f"expected {key} a number of seconds, got {v!r:.60}")
+    n = info.get("ticks")
+    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 0):
+        raise ValueError(f"expected ticks a count, got {n!r:.60}")
+    if not isinstance(info.get("info", {}), dict) or not isinstance(info.get("dtypes", {}), dict):
+        raise ValueError("expected info and dtypes, JSON objects")
+    return info
+
+
 def read_run(path: Path | str) -> LoggedRun:
     """Read a run's log; tolerates a file cut off mid-write (``complete`` is then False)."""
     path = check_path("path", path)
@@ -561,25 +589,46 @@ def read_run(path: Path | str) -> LoggedRun:
             f"{path}: not an mjchain run log (no mjchain.run metadata)"
             + (f"; reading stopped: {error}" if error else "")
         )
-    metadata_run = _decode_meta(metadata["mjchain.run"])
-    if metadata_run.get("format") != FORMAT:
+    where = "mjchain.run"
+    try:  # a log of another program with mjchain's names: what is not as written is an error
+        metadata_run = _decode_meta(metadata["mjchain.run"])
+        if metadata_run.get("format") != FORMAT:
+            raise LogError(
+                f"{path}: log format {metadata_run.get('format')!r}, expected {FORMAT!r} (written "
+                "by another version of mjchain: run the scenario again)"
+            )
+        if not isinstance(metadata_run.get("scenario_text"), str):
+            raise ValueError("expected scenario_text, the scenario's text, got none")
+        mode_info = {}
+        for name, v in metadata.items():
+            if name.startswith("mjchain.mode."):
+                where = name
+                mode_info[name.removeprefix("mjchain.mode.")] = _mode_record(_decode_meta(v))
+        modes: dict[str, TimeSeries] = {}
+        for cid, datas in ticks.items():
+            where = f"{channels[cid].topic} (channel {cid})"
+            m = channels[cid].metadata["mode"]
+            names = json.loads(channels[cid].metadata["channels"])
+            if not isinstance(names, list) or not all(isinstance(c, str) for c in names):
+                raise ValueError(f"expected channels, a list of names, got {names!r:.60}")
+            decoded = orjson.loads(b"[" + b",".join(datas) + b"]")
+            modes[m] = _series(names, mode_info.get(m, {}).get("dtypes", {}), decoded)
+            n = mode_info.get(m, {}).get("ticks")
+            if n is not None and n != modes[m].n:
+                raise ValueError(f"its record says {n} ticks, the log holds {modes[m].n}")
+        summary = None
+        if "mjchain.summary" in metadata:
+            where = "mjchain.summary"
+            summary = json.loads(metadata["mjchain.summary"]["summary"])
+            if not isinstance(summary, dict):
+                raise ValueError(f"expected a summary (a JSON object), got {summary!r:.60}")
+    except LogError:
+        raise
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+        what = f"{exc.args[0]!r} missing" if isinstance(exc, KeyError) else str(exc)
         raise LogError(
-            f"{path}: log format {metadata_run.get('format')!r}, expected {FORMAT!r} (written by "
-            "another version of mjchain: run the scenario again)"
-        )
-    mode_info = {
-        name.removeprefix("mjchain.mode."): _decode_meta(v)
-        for name, v in metadata.items()
-        if name.startswith("mjchain.mode.")
-    }
-    modes: dict[str, TimeSeries] = {}
-    for cid, datas in ticks.items():
-        m, names = channels[cid].metadata["mode"], json.loads(channels[cid].metadata["channels"])
-        decoded = orjson.loads(b"[" + b",".join(datas) + b"]")
-        modes[m] = _series(names, mode_info.get(m, {}).get("dtypes", {}), decoded)
-    summary = None
-    if "mjchain.summary" in metadata:
-        summary = json.loads(metadata["mjchain.summary"]["summary"])
+            f"{path}: not a run log mjchain can read: {where}: {what.splitlines()[0][:200]}"
+        ) from None
     return LoggedRun(
         path,
         metadata_run,
