@@ -212,7 +212,7 @@ def cmd_verify(args) -> int:
     if args.summary is not None:
         try:
             expected = json.loads(Path(args.summary).read_text())
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, RecursionError) as exc:
             print(f"mjchain: error: {args.summary}: cannot be read: {exc}", file=sys.stderr)
             return EXIT_USAGE
         against = str(args.summary)

@@ -357,7 +357,14 @@ def _load(folder: Path | str):
                 "atol": float(ideal.get("atol", 0.0)),
                 "period": 1.0 / float(summary["scenario"].get("control_rate", math.inf)),
             }
-        except (KeyError, TypeError, AttributeError, ValueError, ZeroDivisionError) as exc:
+        except (
+            KeyError,
+            TypeError,
+            AttributeError,
+            ValueError,
+            ZeroDivisionError,
+            RecursionError,
+        ) as exc:
             raise ResultsError(
                 f"{path}: expected a run summary with scenario.name and modes (an object of "
                 f"objects), got {type(exc).__name__}: {exc}"
@@ -393,7 +400,7 @@ def _facts(mode: str, a: dict, b: dict) -> RunFacts:
 def _read_json(path: Path, what: str) -> Any:
     try:
         return json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
         raise ResultsError(f"{path}: expected {what}, got {type(exc).__name__}: {exc}") from None
 
 

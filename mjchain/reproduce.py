@@ -77,7 +77,7 @@ def scenario_files(against: Path | str) -> tuple[list[Path], list[str]]:
         try:
             meta = json.loads(path.read_text())["scenario"]
             name, sha = meta["file"], meta["sha256"]
-        except (OSError, ValueError, KeyError, TypeError) as exc:
+        except (OSError, ValueError, KeyError, TypeError, RecursionError) as exc:
             raise ResultsError(
                 f"{path}: expected a run summary with scenario.file and scenario.sha256, got "
                 f"{type(exc).__name__}: {exc}"
