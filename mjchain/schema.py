@@ -244,9 +244,16 @@ class IdealSpec(StrictModel):
     )
 
 
+MAX_POSITION_NOISE = 1000.0  # m: beyond it a measured pose says nothing (and sums overflow)
+
+
 class PoseNoiseSpec(StrictModel):
-    position: NonNegReal = Field(0.0, description="m, std of Gaussian noise on x and y")
-    heading: NonNegReal = Field(0.0, description="rad, std of Gaussian noise on theta")
+    position: NonNegReal = Field(
+        0.0, le=MAX_POSITION_NOISE, description="m, std of Gaussian noise on x and y (≤ 1000)"
+    )
+    heading: NonNegReal = Field(
+        0.0, le=math.pi, description="rad, std of Gaussian noise on theta (≤ π)"
+    )
 
 
 class MujocoSpec(StrictModel):
