@@ -107,6 +107,9 @@ def reproduce(
 
     against, out = Path(against), Path(out)
     files, changed = scenario_files(against)
+    from .diff import load_folder
+
+    load_folder(against)  # its summaries read as the diff reads them: before any rerun
     if out.resolve() == against.resolve():
         raise OutputError(f"{out}: expected a folder other than the results it reproduces")
     with output_lock(out):  # one process at a time, from the clearing to the verdict
