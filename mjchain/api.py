@@ -21,17 +21,14 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from pathlib import Path
+from typing import Any
 
 from .errors import MSG_ARGUMENT, ArgumentError, check_path
 from .limits import DEFAULT_RUN_TIMEOUT, check_run_timeout
 from .run_result import RunResult
 from .scenario import MODE_NAMES, Scenario, load_scenario
 
-__all__ = ["RunData", "RunResult", "load_run", "run"]
-
-# the notebook API's type in 0.2.0 (then of its own: scenario, modes, summary, path), kept as a
-# name of the one type
-RunData = RunResult
+__all__ = ["RunResult", "load_run", "run"]
 
 
 def _modes(modes: Iterable[str] | str | None, scenario: Scenario) -> tuple[str, ...]:
@@ -59,6 +56,9 @@ def run(
     *,
     force: bool = False,
     run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
+    robot: str | Path | None = None,
+    controller: str | None = None,
+    sets: Mapping[str, Any] | None = None,
 ) -> RunResult:
     """Run a scenario in its modes and return its `RunResult`: the arrays (``run["mujoco"]``),
     the modes' results and the summary.
@@ -72,6 +72,10 @@ def run(
         force: replace an existing ``log_dir``.
         run_timeout: s, each mode's wall-clock limit (`mjchain.limits`; None: none): a mode
             past it ends ``timeout`` (in the main thread only: the limit is an alarm signal).
+        robot, controller, sets: the scenario changed for this run, as ``mjchain run``'s
+            ``--robot``, ``--controller`` and ``--set`` (`mjchain.overrides.with_overrides`):
+            a robot's name or MJCF file, a controller kind, dotted field paths to values
+            (``{"duration": 10, "controller.k1": 0.3}``).
 
     Raises:
         ScenarioError: a bad scenario file (or a mujoco model it names).
@@ -94,6 +98,10 @@ def run(
         raise ArgumentError(MSG_ARGUMENT.format(name="force", expected="a bool", got=repr(force)))
     log_dir = check_path("log_dir", log_dir) if log_dir is not None else None
     run_timeout = check_run_timeout(run_timeout)
+    if robot is not None or controller is not None or sets:
+        from .overrides import with_overrides
+
+        scenario = with_overrides(scenario, robot=robot, controller=controller, sets=sets)
     names = _modes(modes, scenario)
     scenario.check_mujoco(names)
     # the runner's two entry points: in memory, or the run folder (the CLI's `run`)

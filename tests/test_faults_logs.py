@@ -173,17 +173,17 @@ ODD = {
     "nested 100000 deep": (
         lambda t: t.replace('"modes": {', f'"deep": {_deep(100_000)}, "modes": {{', 1),
         "RecursionError",
-    ),  # noqa: E501
+    ),
     "nested 5000 deep": (
         lambda t: t.replace('"modes": {', f'"deep": {_deep(5000)}, "modes": {{', 1),
         "RecursionError",
-    ),  # noqa: E501
+    ),
     "a list": (lambda t: "[1, 2]", "expected a run summary"),
     "a string": (lambda t: '"x"', "expected a run summary"),
     "modes a number": (
         lambda t: json.dumps({**json.loads(t), "modes": 5}),
         "expected a run summary",
-    ),  # noqa: E501
+    ),
 }
 
 
