@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .chunks import failed_rows, run_chunk, with_seed
 from .errors import MSG_ARGUMENT, ArgumentError, check_int, check_path
 from .jobs import (
     MAX_WORKERS,
@@ -33,15 +34,13 @@ from .jobs import (
     keeps,
     not_run,
     run_pool,
-    stop_requested,
     stopping,
 )
-from .limits import DEFAULT_RUN_TIMEOUT, batch_runs, check_run_timeout, run_limit
+from .limits import DEFAULT_RUN_TIMEOUT, batch_runs, check_run_timeout
 from .outputs import append_csv, csv_cell, write_csv, write_json
 from .scenario import Scenario
-from .summary import FLAT_FIGURES, flat_figures
+from .summary import FLAT_FIGURES
 from .sweepfile import MAX_RUNS, Sweep, SweepError, SweepFile, SweepPoint, load_sweep
-from .yamlsafe import load_yaml
 
 __all__ = [
     "CHUNK_RUNS",
@@ -70,96 +69,6 @@ RUN_COLUMNS = ("run", "point", "seed", "mode", "status", "end_time", *FLAT_FIGUR
 
 
 _INT_COLUMNS = ("saturated_ticks", "over_limit_ticks")
-
-
-# --------------------------------------------------------------------------- running
-
-
-def run_chunk(
-    mode: str,
-    runs: list[tuple[Scenario, int]],
-    nthread: int = 1,
-    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
-) -> tuple[list[dict[str, Any]], float]:
-    """Run one chunk of a sweep (runs of one batch key, or one single run): the outcomes and
-    the chunk's own wall time (s). Picklable: what a process or a Dask worker executes.
-
-    ``run_timeout`` (s): a single run's wall-clock limit, a batch's is that many times its
-    runs (`mjchain.limits`); past it the chunk's runs end ``timeout``. Whatever a plugin raises
-    out of a batch (``SystemExit`` included) ends the batch's runs ``error``."""
-    from .batch import not_batched
-
-    if any(not_batched(s, mode) for s, _ in runs):
-        return _run_single(mode, runs, run_timeout)
-    return _batch(mode, runs, nthread, run_timeout)
-
-
-def _batch(mode: str, runs, nthread: int, run_timeout, progress=None):
-    """`run_batch` within the batch's wall-clock limit (``run_timeout`` times its runs),
-    whatever its plugin raises (``SystemExit`` included) being its runs' ``error``."""
-    from .batch import run_batch
-    from .jobs import describe_error, status_of
-    from .limits import RunTimeout
-
-    t0 = time.perf_counter()
-    try:
-        with run_limit(None if run_timeout is None else run_timeout * len(runs)):
-            return run_batch(mode, runs, nthread=nthread, progress=progress)
-    except KeyboardInterrupt:
-        raise
-    except RunTimeout:
-        why = (
-            f"timeout: its batch of {len(runs)} run(s) still running after {len(runs)} × "
-            f"{run_timeout:g} s (--run-timeout)"
-        )
-        return failed_rows(len(runs), "timeout", why), time.perf_counter() - t0
-    except BaseException as exc:  # a plugin's: the chunk's rows say it, the sweep goes on
-        rows = failed_rows(len(runs), status_of(exc), describe_error(exc))
-        return rows, time.perf_counter() - t0
-
-
-def failed_rows(n: int, status: str, message: str) -> list[dict[str, Any]]:
-    """The outcomes of ``n`` runs that ended ``status`` before any figure (None each)."""
-    row = {"status": status, "end_time": 0.0, "message": message, **flat_figures({})}
-    return [dict(row) for _ in range(n)]
-
-
-def _with_seed(scenario: Scenario, seed: int) -> Scenario:
-    if scenario.spec.seed == seed:
-        return scenario
-    data = load_yaml(scenario.text, str(scenario.path))
-    data["seed"] = seed
-    return Scenario.from_data(data, scenario.path, str(scenario.path))
-
-
-def _run_single(mode: str, runs, run_timeout=DEFAULT_RUN_TIMEOUT) -> tuple[list, float]:
-    """``runs`` one by one as single runs (`run_scenario`) in ``mode``: their rows. A signal
-    (or a stop of the orchestration, `mjchain.jobs.stop_requested`) ends the run going and the
-    rest ``interrupted``."""
-    from .runner import run_scenario
-    from .signals import InterruptGate
-
-    t0 = time.perf_counter()
-    out = []
-    with InterruptGate() as gate:
-        results = []
-        for scenario, seed in runs:
-            s = _with_seed(scenario, seed)
-            stop = lambda: gate.received is not None or stop_requested()  # noqa: E731
-            results.append(
-                run_scenario(s, (mode,), gate=gate, should_stop=stop, run_timeout=run_timeout)
-            )
-    for res in results:
-        m = res.summary["modes"][mode]
-        out.append(
-            {
-                "status": m["status"],
-                "end_time": m["end_time"],
-                "message": m.get("message", ""),
-                **flat_figures(m),
-            }
-        )
-    return out, time.perf_counter() - t0
 
 
 @dataclass
@@ -494,7 +403,7 @@ def _run_local(chunks, jobs, record, bar, finished, stop, run_timeout) -> None:
 
         try:
             with stop.interruptible():  # a signal ends the batch's runs going interrupted
-                outcomes, wall = _batch(chunk.mode, chunk.payload(), jobs, run_timeout, tick)
+                outcomes, wall = run_chunk(chunk.mode, chunk.payload(), jobs, run_timeout, tick)
         except KeyboardInterrupt:  # received while the last rows were written
             return
         record(chunk, outcomes, wall)
@@ -629,7 +538,7 @@ def write_logs(sweep: Sweep, rows: list[dict], out_dir: Path, n: int) -> list[st
             return (r["status"] != "diverged", -(e if e not in (None, "") else math.inf))
 
         for r in sorted(mine, key=badness)[:n]:
-            s = _with_seed(points[int(r["point"])].scenario, int(r["seed"]))
+            s = with_seed(points[int(r["point"])].scenario, int(r["seed"]))
             run_dir = out_dir / "logs" / f"run{int(r['run']):05d}-{mode}"
             execute(s, (mode,), run_dir, force=True)
             written.append(str(run_dir.relative_to(out_dir)))
@@ -639,4 +548,4 @@ def write_logs(sweep: Sweep, rows: list[dict], out_dir: Path, n: int) -> list[st
 def scenario_of(sweep: Sweep, run: int) -> Scenario:
     """The single-run scenario of sweep run ``run`` (its point's scenario with its seed)."""
     _, point, seed = sweep.runs()[run]
-    return _with_seed(point.scenario, seed)
+    return with_seed(point.scenario, seed)
