@@ -347,7 +347,7 @@ def _check_continuous(name: str, s, tick) -> Finding:
 def _check_arrays(name: str, s, ticks) -> Finding:
     """One instance on `LANES` poses as arrays against `LANES` instances on floats: the
     recorded poses, shifted by a few cm and degrees per lane."""
-    from .plugin import Pose
+    from .plugin import ControllerFailure, Pose
 
     what = name + f"arrays of {LANES} agree with floats (rtol {AGREE_RTOL:g})"
     try:
@@ -357,7 +357,15 @@ def _check_arrays(name: str, s, ticks) -> Finding:
         for t, (x, y, theta), ref, _ in ticks:
             xs, ys, ths = x + shift, y - shift, theta + 2 * shift
             keep = (xs.copy(), ys.copy(), ths.copy())
-            v, w = vec.command(t, Pose(xs, ys, ths), ref)
+            try:
+                v, w = vec.command(t, Pose(xs, ys, ths), ref)
+            except ControllerFailure as exc:
+                if "read-only" not in str(exc):
+                    raise
+                raise AssertionError(
+                    f"the pose arrays changed during command at t = {t:g} s (a write into "
+                    "them, refused: they are read-only)"
+                ) from None
             for arr, orig in zip((xs, ys, ths), keep, strict=True):
                 if not np.array_equal(arr, orig):
                     raise AssertionError(f"the pose arrays changed during command at t = {t:g} s")
