@@ -60,6 +60,11 @@ def _batch(mode: str, runs, nthread: int, run_timeout, progress=None):
             f"{run_timeout:g} s (--run-timeout)"
         )
         return failed_rows(len(runs), "timeout", why), time.perf_counter() - t0
+    except Exception as exc:
+        if not isinstance(exc, ArithmeticError | ValueError):  # mjchain's own error
+            raise
+        rows = failed_rows(len(runs), "error", describe_error(exc))
+        return rows, time.perf_counter() - t0
     except BaseException as exc:  # a plugin's: the chunk's rows say it, the sweep goes on
         rows = failed_rows(len(runs), status_of(exc), describe_error(exc))
         return rows, time.perf_counter() - t0

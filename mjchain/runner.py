@@ -130,8 +130,10 @@ def run_scenario(
     `KeyboardInterrupt` (inside ``gate.interruptible()`` when a gate is given: a signal) ends the
     mode ``interrupted`` and the run after it; so does ``should_stop()``, checked before each
     mode. A mode running longer than ``run_timeout`` s (`mjchain.limits.run_limit`) ends
-    ``timeout``; anything else a plugin raises past the adapter (``SystemExit``, a
-    ``KeyboardInterrupt`` no signal caused, …) ends its mode ``error``; the next modes run.
+    ``timeout``; what a plugin raises past the adapter (``SystemExit``, ``GeneratorExit``, a
+    ``KeyboardInterrupt`` no signal caused, …) and the arithmetic its numbers break
+    (``OverflowError``, ``math domain error``) end its mode ``error``; the next modes run.
+    Any other exception is mjchain's own and propagates.
     The `RunResult` holds the modes' results and the summary (`build_summary`; nothing is
     written: its ``path`` is None).
     """
@@ -154,6 +156,10 @@ def run_scenario(
         except KeyboardInterrupt as exc:
             status = "interrupted" if _stopped(gate, should_stop) else "error"
             result = _failed(name, status, check, exc, t0)
+        except (ArithmeticError, ValueError) as exc:  # a plugin's numbers (10**400, cos(inf))
+            result = _failed(name, "error", check, exc, t0)
+        except Exception:  # mjchain's own error: the run folder is not written
+            raise
         except BaseException as exc:  # a plugin's SystemExit, GeneratorExit, …: this mode's
             result = _failed(name, getattr(exc, "status", "error"), check, exc, t0)
         if result.status == "interrupted" and not _stopped(gate, should_stop):
