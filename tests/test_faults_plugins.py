@@ -222,6 +222,7 @@ def test_the_run_timeout_option_is_checked_at_the_door(plugins, tmp_path):
     for bad in ("0", "-1", "nan", "soon"):
         r = mj(plugins, "run", path, "--out", tmp_path / "out", "--run-timeout", bad)
         ok = r.code == 2 and "--run-timeout" in r.err and len(r.err.strip().splitlines()) == 1
+        ok = ok and "expected a number of seconds > 0" in r.err
         record(f"run --run-timeout {bad}", ok and not (tmp_path / "out").exists(), r)
 
 
