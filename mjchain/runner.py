@@ -17,7 +17,9 @@ import sys
 import time
 from collections.abc import Callable, Iterable
 from contextlib import nullcontext
+from functools import partial
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from . import __version__
 from .limits import DEFAULT_RUN_TIMEOUT, check_run_memory, run_limit
@@ -30,6 +32,9 @@ from .run_result import RunResult
 from .scenario import Scenario
 from .signals import InterruptGate
 from .summary import SUMMARY_FORMAT, build_summary
+
+if TYPE_CHECKING:
+    from .live import LiveView
 
 __all__ = [
     "SUMMARY_FORMAT",
@@ -44,7 +49,17 @@ __all__ = [
 ]
 
 
-RECORDED = ("numpy", "scipy", "mujoco", "mcap", "orjson", "matplotlib", "pydantic", "pyyaml")
+RECORDED = (
+    "numpy",
+    "scipy",
+    "mujoco",
+    "mcap",
+    "foxglove-sdk",
+    "orjson",
+    "matplotlib",
+    "pydantic",
+    "pyyaml",
+)
 
 
 def versions() -> dict[str, str]:
@@ -90,14 +105,16 @@ class RunawayCheck:
     Each block is checked for a runaway (`mjchain.metrics.runaway`, against the position error
     of the mode's first tick): the mode stops at the first runaway tick instead of simulating
     past it; `bound_runaway` then gives the result its status and message. The blocks kept are
-    the series of a mode interrupted between two blocks (``series()``).
+    the series of a mode interrupted between two blocks (``series()``). ``then(channels,
+    rows)``, if given, gets each block's rows kept (a live view).
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, then: Callable | None = None) -> None:
         self.diverge_error = scenario.spec.analysis.diverge_error
         self.e0: float | None = None
         self.channels: tuple[str, ...] = ()
         self.blocks: list = []
+        self.then = then
 
     def __call__(self, channels: tuple[str, ...], table) -> int:
         if len(table) == 0:
@@ -108,6 +125,8 @@ class RunawayCheck:
         hit = runaway(cols, self.diverge_error, self.e0)
         keep = len(table) if hit is None else hit[0] + 1
         self.blocks.append(table[:keep])
+        if self.then is not None:
+            self.then(channels, table[:keep])
         return keep
 
     def series(self) -> TimeSeries:
@@ -123,6 +142,7 @@ def run_scenario(
     gate: InterruptGate | None = None,
     should_stop: Callable[[], bool] | None = None,
     run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
+    live: LiveView | None = None,
 ) -> RunResult:
     """Run ``scenario`` in ``modes`` (default: the scenario's own list), in order.
 
@@ -133,16 +153,20 @@ def run_scenario(
     ``timeout``; what a plugin raises past the adapter (``SystemExit``, ``GeneratorExit``, a
     ``KeyboardInterrupt`` no signal caused, …) and the arithmetic its numbers break
     (``OverflowError``, ``math domain error``) end its mode ``error``; the next modes run.
-    Any other exception is mjchain's own and propagates.
-    The `RunResult` holds the modes' results and the summary (`build_summary`; nothing is
-    written: its ``path`` is None).
+    Any other exception is mjchain's own and propagates. With ``live``
+    (`mjchain.live.LiveView`) each mode is shown as it records its ticks, and what it did not
+    show while running (the ideal mode's ticks) when it ends; an interrupt while it shows a
+    finished mode keeps that mode's result and ends the run after it. The `RunResult` holds
+    the modes' results and the summary (`build_summary`; nothing is written: its ``path`` is
+    None).
     """
     modes = tuple(modes if modes is not None else scenario.modes)
     label = str(scenario.path) if scenario.path is not None else scenario.name
     check_run_memory(label, scenario.n_ticks + 1, len(modes))  # before anything is built
     results: dict[str, ModeResult] = {}
     for name in modes:
-        check = RunawayCheck(scenario)
+        check = RunawayCheck(scenario, partial(live.block, name) if live is not None else None)
+        ran, stop = None, False
         t0 = time.perf_counter()
         try:
             with gate.interruptible() if gate is not None else nullcontext():
@@ -150,26 +174,30 @@ def run_scenario(
                     raise KeyboardInterrupt("stop requested")
                 mode = get_mode(name)
                 with run_limit(run_timeout):
-                    result = (
-                        mode(scenario, sink=check) if name in STREAMING_MODES else mode(scenario)
-                    )
+                    ran = mode(scenario, sink=check) if name in STREAMING_MODES else mode(scenario)
+                if live is not None:
+                    live.end_mode(bound_runaway(scenario, ran))
         except KeyboardInterrupt as exc:
-            status = "interrupted" if _stopped(gate, should_stop) else "error"
-            result = _failed(name, status, check, exc, t0)
+            if _stopped(gate, should_stop):
+                stop = True
+            elif ran is None:  # the plugin's own
+                ran = _failed(name, "error", check, exc, t0)
         except (ArithmeticError, ValueError) as exc:  # a plugin's numbers (10**400, cos(inf))
-            result = _failed(name, "error", check, exc, t0)
+            ran = _failed(name, "error", check, exc, t0)
         except Exception:  # mjchain's own error: the run folder is not written
             raise
         except BaseException as exc:  # a plugin's SystemExit, GeneratorExit, …: this mode's
-            result = _failed(name, getattr(exc, "status", "error"), check, exc, t0)
-        if result.status == "interrupted" and not _stopped(gate, should_stop):
+            ran = _failed(name, getattr(exc, "status", "error"), check, exc, t0)
+        if ran is None:
+            ran = ModeResult(name, "interrupted", 0.0, check.series(), message="interrupted")
+        elif ran.status == "interrupted" and not _stopped(gate, should_stop):
             why = "KeyboardInterrupt raised with no signal received (by the controller?)"
-            result = dataclasses.replace(result, status="error", message=why)
-        result = bound_runaway(scenario, result)
+            ran = dataclasses.replace(ran, status="error", message=why)
+        result = bound_runaway(scenario, ran)
         results[name] = result
         if log is not None:
             log.add_mode(result)
-        if result.status == "interrupted":
+        if stop or result.status == "interrupted":
             break
     return RunResult(scenario, results, build_summary(scenario, results))
 
@@ -237,6 +265,7 @@ def execute(
     log: bool = True,
     should_stop: Callable[[], bool] | None = None,
     run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
+    live: LiveView | None = None,
 ) -> RunResult:
     """Run ``scenario`` (`run_scenario`) and write its run folder ``out_dir`` atomically; the
     `RunResult` has the summary written (with ``versions``) and ``path`` ``out_dir``.
@@ -250,7 +279,8 @@ def execute(
     Either way the run folder is completed (summary and finalized log of what ran). A real
     error removes the temporary folder (its log is finalized first) and propagates.
     ``should_stop()`` (a suite's stop request) ends the run the same way; ``run_timeout``:
-    each mode's wall-clock limit (s, `run_scenario`).
+    each mode's wall-clock limit (s, `run_scenario`). ``live``: the run is shown as it runs
+    (`run_scenario`), the log written all the same.
     """
     out_dir = Path(out_dir)
     modes = tuple(modes)
@@ -270,6 +300,7 @@ def execute(
                 gate=gate,
                 should_stop=should_stop,
                 run_timeout=run_timeout,
+                live=live,
             )
             summary = {**run.summary, "versions": vers}
             write_json(tmp / "summary.json", summary)
