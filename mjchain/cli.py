@@ -99,7 +99,13 @@ def cmd_reproduce(args) -> int:
 
     check_output_folder(args.out)  # before anything is removed or run
 
-    verdict = reproduce(args.against, args.out, jobs=args.jobs, peaking=args.peaking or None)
+    verdict = reproduce(
+        args.against,
+        args.out,
+        jobs=args.jobs,
+        peaking=args.peaking or None,
+        run_timeout=args.run_timeout,
+    )
     print(verdict.report())
     print(f"wrote {Path(args.out)}/ (the rerun, untracked) and its reproduce.md")
     return EXIT_OK if verdict.reproduced else EXIT_ERROR
@@ -133,7 +139,7 @@ def cmd_check_controller(args) -> int:
     """The conformance check of a controller (`mjchain.check.check_controller`)."""
     from .check import check_controller
 
-    findings = check_controller(args.kind, args.leaderboard)
+    findings = check_controller(args.kind, args.leaderboard, run_timeout=args.run_timeout)
     failed = [f for f in findings if not f.passed]
     for f in findings:
         mark = "ok  " if f.passed else "FAIL"
@@ -591,6 +597,7 @@ def cmd_robots_study(args) -> int:
         jobs=args.jobs,
         resume=args.resume,
         leaderboard=Path(args.leaderboard) if args.leaderboard else None,
+        run_timeout=args.run_timeout,
     )
     print(written["table"].read_text(), end="")
     print(f"wrote {', '.join(str(p) for p in written.values())}")

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .diff import Diff, ResultsError, diff_folders, summary_paths
+from .limits import DEFAULT_RUN_TIMEOUT
 from .studies.claims import MODES, claims_table
 
 __all__ = ["MARK", "Verdict", "reproduce", "scenario_files"]
@@ -98,6 +99,7 @@ def reproduce(
     jobs: int | None = None,
     peaking: Path | str | None = None,
     progress: bool = True,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
 ) -> Verdict:
     """Rerun the scenarios of results folder ``against`` into ``out`` (replaced if it is a
     previous rerun, refused if it holds anything else) and compare. ``peaking``: the peaking
@@ -125,7 +127,15 @@ def reproduce(
             else:
                 p.unlink()
         (out / MARK).write_text(f"rerun of {against} in progress\n")  # a rerun folder now
-        result = run_suite(files, out, jobs=jobs, plot=False, progress=progress, strict=True)
+        result = run_suite(
+            files,
+            out,
+            jobs=jobs,
+            plot=False,
+            progress=progress,
+            strict=True,
+            run_timeout=run_timeout,
+        )
         if result.interrupted:
             raise KeyboardInterrupt
         diff = diff_folders(against, out)

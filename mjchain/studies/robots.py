@@ -33,6 +33,7 @@ import numpy as np
 
 from ..assets import bundled_scenarios
 from ..errors import MjchainError
+from ..limits import DEFAULT_RUN_TIMEOUT
 from .leaderboard import (
     LEADERBOARD_FILE,
     ORDER_FILE,
@@ -118,11 +119,13 @@ def run_study(
     leaderboard: Path | None = None,
     full_setting: Path | None = None,
     progress: bool = True,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
 ) -> dict[str, Path]:
     """Run the study into ``out`` (``robot``: a name, a file or ``"all"``, as
     `mjchain.studies.leaderboard.robot_scales`; ``seeds`` per robot for the peaking onset) and write
     its tables (`write_study`). ``resume`` keeps what ``out/work/`` already holds; without it
-    the work folder is replaced. Returns the files written."""
+    the work folder is replaced; ``run_timeout``: a run's wall-clock limit (s, `mjchain.limits`).
+    Returns the files written."""
     from ..outputs import output_lock
     from ..suite import run_suite
     from ..sweep import load_sweep, run_sweep
@@ -151,6 +154,7 @@ def run_study(
             progress=progress,
             resume=resume,
             strict=True,
+            run_timeout=run_timeout,
         )
         if result.interrupted or result.failed:
             raise StudyError(
@@ -158,7 +162,12 @@ def run_study(
             )
         for name, f in sweeps.items():
             r = run_sweep(
-                load_sweep(f), work / "peaking" / name, jobs=jobs, resume=resume, progress=progress
+                load_sweep(f),
+                work / "peaking" / name,
+                jobs=jobs,
+                resume=resume,
+                progress=progress,
+                run_timeout=run_timeout,
             )
             if r.interrupted:
                 raise StudyError(f"{work / 'peaking' / name}: interrupted; --resume runs the rest")
