@@ -24,10 +24,19 @@ from pathlib import Path
 from typing import Any
 
 from .errors import MSG_ARGUMENT, ArgumentError, check_int, check_path
-from .jobs import Progress, describe_error, keeps, not_run, run_pool, status_of, stopping
+from .jobs import (
+    Progress,
+    WorkerLost,
+    describe_error,
+    keeps,
+    not_run,
+    run_pool,
+    status_of,
+    stopping,
+)
 from .jobs import stop_requested as _stop_requested
 from .limits import DEFAULT_RUN_TIMEOUT, check_run_timeout
-from .outputs import md_cell, output_lock, write_atomic, write_csv, write_json
+from .outputs import clean_stale, md_cell, output_lock, write_atomic, write_csv, write_json
 from .scenario import MODE_NAMES, Scenario, find_scenarios, load_scenario
 from .summary import flat_figures
 from .yamlsafe import MSG_FIELD, ScenarioError
@@ -382,6 +391,8 @@ def _run_suite(
         o.summary, o.wall_time = summary, wall
         o.error = describe_error(error) if error is not None else None
         o.status = status_of(error) if error is not None else "error"
+        if isinstance(error, WorkerLost):  # what its dead worker was building
+            clean_stale(out_dir / RUNS / o.name)
         if bar:  # one failing scenario does not stop the others
             status = (
                 _status_of(summary)

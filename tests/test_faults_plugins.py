@@ -251,13 +251,13 @@ def test_a_dead_worker_fails_its_own_run_only_and_resume_reruns_it(plugins, tmp_
     for name in ("exits", "segfault"):
         scenario(folder, "Good", name)
     before = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("good*")}
-    stale = list((out / "runs").glob(".exits.tmp-*"))  # what the dead worker was building
+    stale = list((out / "runs").glob(".*.tmp-*"))  # what the dead workers were building
     r = mj(plugins, "suite", folder, "--out", out, "--jobs", "2", "--no-plots", "--resume")
     after = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("good*")}
     statuses = {row["status"] for row in rows(out / "summary.csv")}
     ok = r.code == 0 and statuses == {"ok"} and "2 to run" in r.err
     ok = ok and after == before and len(before) == 4  # the good ones kept
-    ok = ok and len(stale) == 1 and not any(p.exists() for p in stale)  # cleaned
+    ok = ok and not stale  # (removed as their workers died)
     record("suite --resume reruns the crashed", ok, r)
 
 
