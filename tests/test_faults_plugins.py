@@ -133,8 +133,22 @@ def scenario(folder: Path, kind: str, name: str, duration: float = 2.0) -> Path:
     return path
 
 
+def _opt_in() -> bool:
+    """Whether this mjchain asks for ``--allow-import`` to import a module of no installed
+    distribution (the rule of docs/controllers.md)."""
+    p = subprocess.run([sys.executable, "-m", "mjchain", "run", "--help"],
+                       capture_output=True, text=True, timeout=TIMEOUT)  # fmt: skip
+    return "--allow-import" in p.stdout
+
+
+OPT_IN = _opt_in()
+IMPORTING = ("run", "suite", "sweep", "check-controller")
+
+
 def mj(plugins: Path, *args, cwd: Path | None = None, timeout: float = TIMEOUT) -> Result:
-    """``mjchain ARGS`` in a subprocess with the plugin module importable."""
+    """``mjchain ARGS`` in a subprocess with the plugin module importable (and allowed)."""
+    if OPT_IN and args[0] in IMPORTING:
+        args = (*args, "--allow-import", "hostile")
     env = dict(os.environ, MPLBACKEND="Agg")
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(plugins), env.get("PYTHONPATH")) if p)
     try:
