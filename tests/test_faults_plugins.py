@@ -142,7 +142,7 @@ def _opt_in() -> bool:
 
 
 OPT_IN = _opt_in()
-IMPORTING = ("run", "suite", "sweep", "check-controller")
+IMPORTING = ("run", "suite", "sweep")  # (check-controller: the kind typed is the opt-in)
 
 
 def mj(plugins: Path, *args, cwd: Path | None = None, timeout: float = TIMEOUT) -> Result:
