@@ -223,7 +223,10 @@ def test_a_full_disk_keeps_the_old_run_and_leaves_nothing_partial(small_disk, li
                  ("run", line, "--out", old, "--force")):  # fmt: skip
         r = mj(*args)
         left = [p.name for p in small_disk.iterdir() if p.name not in ("run", "filler")]
-        ok = one_line(r, 1, "cannot be written: No space left on device") and not left
+        # exit 2 when the disk is full before the run starts (its log cannot be opened), 1
+        # when it fills during the run
+        ok = one_line(r, r.code, "cannot be written")  # (the cause as the log's writer says it)
+        ok = ok and r.code in (1, 2) and not left
         ok = ok and (old / "summary.json").read_bytes() == before
         record(f"{' '.join(map(str, args[3:])) or 'run'} on a full disk", ok, r, lost=int(not ok))
     r = mj("plot", old, "-o", small_disk / "figure.png")
@@ -310,22 +313,24 @@ def _start(args, cwd=None) -> subprocess.Popen:
 def test_a_signal_ends_a_run_as_sigint_does(tmp_path, sig):
     """SIGHUP was fatal (exit -1): it ends the mode interrupted, the folder complete, 130."""
     path = tmp_path / "long.yaml"
-    path.write_text(
-        "name: long\nduration: 600.0\ncontrol_rate: 100.0\n"
+    path.write_text(  # a mujoco mode of about 30 s (10 Hz: 50 physics steps a tick)
+        "name: long\nduration: 3000.0\ncontrol_rate: 10.0\n"
         "robot: {start: {x: -0.5, y: -0.4, theta: 0.3}}\n"
         "reference: {kind: circle, start: {x: 0.0, y: 0.0, theta: 0.0}, speed: 0.5, "
         "radius: 1.0}\ncontroller: {kind: practical}\n"
     )
     out = tmp_path / "out"
     p = _start(["run", path, "--out", out, "--mode", "mujoco"])
-    time.sleep(4.0)
+    t0 = time.monotonic()
+    while not list(tmp_path.glob(".out.tmp-*")) and time.monotonic() - t0 < TIMEOUT:
+        time.sleep(0.05)  # the run folder is being built: the mode starts
+    time.sleep(1.5)
     p.send_signal(sig)
     _, err = p.communicate(timeout=TIMEOUT)
     r = Result(p.returncode, "", err)
     summary = json.loads((out / "summary.json").read_text()) if out.exists() else {}
-    ok = r.code == 130 and summary.get("modes", {}).get("mujoco", {}).get("status") == (
-        "interrupted"
-    )
+    mode = summary.get("modes", {}).get("mujoco", {})
+    ok = r.code == 130 and mode.get("status") == "interrupted" and mode["end_time"] < 3000.0
     record(f"run: {sig.name}", ok, r)
 
 
