@@ -20,6 +20,10 @@ work is done:
   new worker; there are never more workers than calls or `MAX_WORKERS`.
 - `Progress` is the one display: a bar with the work done and an ETA on a terminal, a line
   per finished piece (or per tenth of the work) elsewhere.
+- `plan_chunks` and `run_chunks` are the one way many runs are done: the runs a batched engine
+  takes (`mjchain.batch.not_batched`) grouped by batch key into chunks run in this process
+  (`mjchain.batch.run_batch`), every other run a chunk of its own in the pool (`run_chunk`).
+  A sweep's grid points and a leaderboard's instances go through them.
 - `FINISHED` and `keeps` are the one resume rule: a result on disk is kept when it was written
   in this version's format for the same input (its hashes) and every status in it is a finished
   one; anything else runs again. A piece never run reads `not_run` (`MSG_NOT_RUN`).
@@ -36,14 +40,26 @@ import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any
 
-from .processes import die_with_parent
+from .limits import DEFAULT_RUN_TIMEOUT, batch_runs
+from .processes import (
+    MAX_WORKERS,
+    RemoteError,
+    WorkerLost,
+    die_with_parent,
+    run_workers,
+    status_of,
+)
 from .signals import InterruptGate
 
 __all__ = [
+    "CHUNK_RUNS",
     "FINISHED",
+    "MAX_WORKERS",
     "MSG_NOT_RUN",
+    "Chunk",
     "Progress",
     "WorkerLost",
     "call_in_worker",
@@ -51,11 +67,15 @@ __all__ = [
     "fork_is_safe",
     "keeps",
     "not_run",
+    "plan_chunks",
     "pool_context",
+    "run_chunk",
+    "run_chunks",
     "run_pool",
     "status_of",
     "stop_requested",
     "stopping",
+    "with_seed",
 ]
 
 FINISHED = ("ok", "diverged", "stalled")  # a run's statuses that are results (not interrupted)
@@ -167,143 +187,6 @@ def _call(fn: Callable, args: tuple) -> tuple[bool, Any]:
     return True, fn(*args)
 
 
-class WorkerLost(Exception):
-    """The worker process running a call ended (``os._exit``, a signal, a segfault, the
-    kernel's out-of-memory killer: `status` ``crashed``) or was killed by its parent, the call
-    having outlived its wall-clock limit (``timeout``) before returning. Only that call fails:
-    the others go on in a new worker."""
-
-    def __init__(self, status: str, message: str) -> None:
-        super().__init__(message)
-        self.status = status
-
-    @classmethod
-    def died(cls, exitcode: int | None) -> WorkerLost:
-        if exitcode is not None and exitcode < 0:
-            try:
-                how = f"signal {-exitcode} ({signal.Signals(-exitcode).name})"
-            except ValueError:
-                how = f"signal {-exitcode}"
-        else:
-            how = f"exit code {exitcode}"
-        return cls("crashed", f"crashed: its worker process ended ({how}) while running it")
-
-    @classmethod
-    def killed(cls, limit: float) -> WorkerLost:
-        return cls(
-            "timeout",
-            f"timeout: its worker process was killed, the run still going {limit:g} s past "
-            "its wall-clock limit (--run-timeout)",
-        )
-
-
-class RemoteError(Exception):
-    """An error a worker's call raised, as described there (`describe_error`: its type,
-    message and where it was raised) and with its `status_of`."""
-
-    def __init__(self, message: str, status: str = "error") -> None:
-        super().__init__(message)
-        self.status = status
-
-
-def _described(exc: BaseException) -> BaseException:
-    """``exc`` to send to the parent: itself for a user's mistake (an `MjchainError`: the
-    parent raises or reports it as is), else a `RemoteError` describing it."""
-    from .errors import MjchainError
-
-    if isinstance(exc, MjchainError):
-        try:
-            import pickle
-
-            pickle.dumps(exc)
-            return exc
-        except Exception:
-            pass
-    return RemoteError(describe_error(exc), status_of(exc))
-
-
-def status_of(error: BaseException) -> str:
-    """The status of a run that ended in ``error``: ``crashed`` or ``timeout`` for a
-    `WorkerLost` (or a `mjchain.limits.RunTimeout`), else ``error``."""
-    return getattr(error, "status", None) or "error"
-
-
-def _worker_main(conn, stop, parent: int) -> None:
-    """A worker's life: calls ``(fn, args)`` received on ``conn`` one at a time, each answered
-    by ``(True, (ran, value))`` or ``(False, error)``, until None or the parent's end. It ends
-    by ``os._exit``: threads a plugin left running do not keep it alive."""
-    _worker_init(stop, parent)
-    code = 0
-    try:
-        while True:
-            try:
-                msg = conn.recv()
-            except (EOFError, OSError):
-                break
-            if msg is None:
-                break
-            fn, args = msg
-            try:
-                out: tuple = (True, _call(fn, args))
-            except BaseException as exc:  # whatever a plugin raises is its call's error only
-                out = (False, _described(exc))
-            try:
-                conn.send(out)
-            except Exception as exc:  # a value or an error that does not pickle
-                conn.send((False, _described(exc)))
-    except BaseException:
-        code = 1
-    finally:
-        for stream in (sys.stdout, sys.stderr):
-            try:
-                stream.flush()
-            except Exception:
-                pass
-        os._exit(code)
-
-
-MAX_WORKERS = 64  # worker processes at most, whatever --jobs asks (and never more than calls)
-STOP_GRACE = 10.0  # s a worker gets to end its run interrupted after a stop, before it is killed
-
-
-class _Worker:
-    """One worker process and the call it is running (``key`` None: idle)."""
-
-    def __init__(self, ctx, stop, parent: int) -> None:
-        self.conn, child = ctx.Pipe()
-        self.process = ctx.Process(
-            target=_worker_main, args=(child, stop, parent), name="mjchain-worker"
-        )
-        self.process.start()
-        child.close()
-        self.key: Any = None
-        self.t0 = 0.0
-
-    def give(self, key: Any, fn: Callable, args: tuple) -> bool:
-        """Send it a call; False if it is gone (it died idle)."""
-        self.key, self.t0 = key, time.perf_counter()
-        try:
-            self.conn.send((fn, args))
-        except (BrokenPipeError, ConnectionResetError):
-            self.key = None
-            return False
-        return True
-
-    def kill(self) -> None:
-        if self.process.is_alive():
-            self.process.kill()
-        self.process.join(5.0)
-        self.conn.close()
-
-    def close(self) -> None:
-        try:
-            self.conn.send(None)
-        except OSError:
-            pass
-        self.process.join(5.0)
-        self.kill()
-
-
 Done = Callable[..., None]  # on_done(key, value, error, wall): see `run_pool`
 
 
@@ -352,7 +235,8 @@ def run_pool(
             on_done(key, value, None, time.perf_counter() - t0)
         return
     if calls:
-        _run_workers(calls, on_done, min(jobs, len(calls), MAX_WORKERS), stop, warm, limit)
+        workers = min(jobs, len(calls), MAX_WORKERS)
+        run_workers(pool_context(warm), calls, on_done, workers, stop, limit)
 
 
 def call_in_worker(fn: Callable, args: tuple, *, limit: float | None) -> Any:
@@ -366,82 +250,12 @@ def call_in_worker(fn: Callable, args: tuple, *, limit: float | None) -> Any:
         got.update(value=value, error=error)
 
     with stopping() as stop:
-        _run_workers([(0, fn, args)], done, 1, stop, (), limit)
+        run_workers(pool_context(), [(0, fn, args)], done, 1, stop, limit)
     if stop.received is not None or not got:
         raise KeyboardInterrupt(f"signal {stop.received}")
     if got["error"] is not None:
         raise got["error"]
     return got["value"]
-
-
-def _run_workers(calls, on_done: Done, jobs: int, stop, warm, limit) -> None:
-    """`run_pool` in ``jobs`` worker processes."""
-    from multiprocessing.connection import wait as wait_for
-
-    from .limits import GRACE
-
-    ctx = pool_context(warm)
-    event = ctx.Event()
-    queue = list(reversed(calls))  # popped from the end: in order
-    workers: list[_Worker] = []
-    stopped_at: float | None = None
-    try:
-        while queue or any(w.key is not None for w in workers):
-            if stop.received is not None and stopped_at is None:
-                stopped_at = time.perf_counter()
-                event.set()  # workers: a running call stops, a queued one does not start
-                while queue:
-                    on_done(queue.pop()[0], None, None, 0.0)
-            busy = [w for w in workers if w.key is not None]
-            idle = [w for w in workers if w.key is None]
-            while queue and (idle or len(workers) < jobs):
-                w = idle.pop() if idle else _Worker(ctx, event, os.getpid())
-                if w not in workers:
-                    workers.append(w)
-                if not w.give(*queue[-1]):
-                    workers.remove(w)
-                    w.kill()
-                    continue
-                queue.pop()
-                busy.append(w)
-            for w in idle:  # nothing left for it
-                workers.remove(w)
-                w.close()
-            ready = set(wait_for([w.conn for w in busy] + [w.process.sentinel for w in busy], 0.1))
-            now = time.perf_counter()
-            for w in busy:
-                key, wall = w.key, now - w.t0
-                if w.conn in ready or w.process.sentinel in ready:
-                    try:
-                        answered, out = w.conn.recv() if w.conn.poll() else (None, None)
-                    except (EOFError, OSError):
-                        answered = None
-                    if answered is None:  # it died with the call
-                        w.process.join(5.0)
-                        workers.remove(w)
-                        w.kill()
-                        lost = None if stopped_at else WorkerLost.died(w.process.exitcode)
-                        on_done(key, None, lost, wall)
-                        continue
-                    w.key = None
-                    if answered:
-                        ran, value = out
-                        on_done(key, value if ran else None, None, wall)
-                    else:
-                        on_done(key, None, out, wall)
-                elif (limit is not None and wall > limit + GRACE) or (
-                    stopped_at is not None and now - stopped_at > STOP_GRACE
-                ):
-                    workers.remove(w)
-                    w.kill()
-                    on_done(key, None, None if stopped_at else WorkerLost.killed(GRACE), wall)
-    except BaseException:
-        event.set()
-        for w in workers:
-            w.kill()
-        raise
-    for w in workers:
-        w.close()
 
 
 def describe_error(exc: BaseException) -> str:
@@ -505,3 +319,209 @@ class Progress:
     def _line(self, text: str, end: bool) -> None:
         self.stream.write(("\r\x1b[2K" if self.tty else "") + text + ("\n" if end else ""))
         self.stream.flush()
+
+
+# --------------------------------------------------------------------------- runs, batched
+
+# Runs per batch: enough to amortise the per-tick Python over the array (sampled) or over the
+# physics (mujoco); bounded so that a batch's six per-tick quantities stay small
+# (6 × 8 bytes × ticks × runs: 288 MB for 2,000 runs of 30 s at 100 Hz).
+CHUNK_RUNS = {"sampled": 2000, "mujoco": 256, "ideal": 1}
+
+
+@dataclass
+class Chunk:
+    """Runs of one mode done together: ``runs`` (``(scenario, seed)`` pairs) of one batch key
+    (`mjchain.batch.batch_key`), or one single run; ``items`` says what each run is to the
+    caller (a sweep's ``(run, point, seed)``, a leaderboard's cell and instance)."""
+
+    mode: str
+    items: list[Any]
+    runs: list[tuple[Any, int]]
+    batched: bool = True  # False: single runs (`plan_chunks`' min_batch)
+
+    def payload(self) -> list[tuple[Any, int]]:
+        return self.runs
+
+    @property
+    def single(self) -> bool:
+        """A chunk of one single run (ideal, or what no batched engine implements)."""
+        from .batch import not_batched
+
+        return not self.batched or not_batched(self.runs[0][0], self.mode) is not None
+
+
+def plan_chunks(
+    entries: Iterable[tuple[Any, str, Any, int]],
+    chunk_runs: Mapping[str, int] | None = None,
+    min_batch: int = 1,
+) -> list[Chunk]:
+    """``entries`` (``(item, mode, scenario, seed)``) grouped into chunks: the runs a batched
+    engine takes (`mjchain.batch.not_batched`) by mode and `mjchain.batch.batch_key`, at most
+    ``chunk_runs[mode]`` (`CHUNK_RUNS`) a chunk, in the order first met; every other run, and
+    every run of a key fewer than ``min_batch`` runs share, a chunk of its own (a single run:
+    a batch pays its per-tick Python once per controller class, which a few runs do not
+    amortise)."""
+    from .batch import batch_key, not_batched
+
+    sizes = chunk_runs or CHUNK_RUNS
+    groups: dict[tuple[str, str], list] = {}
+    for n, (item, mode, scenario, seed) in enumerate(entries):
+        if not_batched(scenario, mode) is None:
+            key = (mode, batch_key(scenario, mode))
+        else:
+            key = (mode, f"single {n}")
+        groups.setdefault(key, []).append((item, scenario, seed))
+    chunks: list[Chunk] = []
+    for (mode, key), members in groups.items():
+        batched = not key.startswith("single ") and len(members) >= min_batch
+        s = members[0][1]  # a batch as large as fits in memory (`mjchain.limits.batch_runs`)
+        size = batch_runs(s.name, s.n_ticks, sizes[mode]) if batched else 1
+        for i in range(0, len(members), size):
+            part = members[i : i + size]
+            chunks.append(Chunk(mode, [m[0] for m in part], [(m[1], m[2]) for m in part], batched))
+    return chunks
+
+
+def with_seed(scenario, seed: int):
+    """``scenario`` with its ``seed`` set to ``seed`` (itself if it has it already)."""
+    if scenario.spec.seed == seed:
+        return scenario
+    from .scenario import Scenario
+    from .yamlsafe import load_yaml
+
+    data = load_yaml(scenario.text, str(scenario.path))
+    data["seed"] = seed
+    return Scenario.from_data(data, scenario.path, str(scenario.path))
+
+
+def run_chunk(
+    mode: str,
+    runs: list[tuple[Any, int]],
+    nthread: int = 1,
+    single: bool = False,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
+    progress=None,
+):
+    """Run one chunk (runs of one batch key, or, ``single`` or not batched, single runs): the
+    outcomes (``status``, ``end_time``, ``message`` and `mjchain.summary.FLAT_FIGURES`) and
+    the chunk's own wall time (s). Picklable: what a process or a Dask worker executes.
+
+    ``run_timeout`` (s): a single run's wall-clock limit, a batch's that many times its runs
+    (`mjchain.limits.run_limit`); past it the chunk's runs end ``timeout``. What a plugin
+    raises out of a batch (``SystemExit`` included) and the arithmetic its numbers break end
+    the batch's runs ``error``; ``progress(done, total)``: a batch's ticks so far."""
+    from .batch import not_batched, run_batch
+    from .limits import RunTimeout, run_limit
+
+    if single or any(not_batched(s, mode) for s, _ in runs):
+        return _run_single(mode, runs, run_timeout)
+    t0 = time.perf_counter()
+    try:
+        with run_limit(None if run_timeout is None else run_timeout * len(runs)):
+            return run_batch(mode, runs, nthread=nthread, progress=progress)
+    except KeyboardInterrupt:
+        raise
+    except RunTimeout:
+        why = (
+            f"timeout: its batch of {len(runs)} run(s) still running after {len(runs)} × "
+            f"{run_timeout:g} s (--run-timeout)"
+        )
+        return failed_rows(len(runs), "timeout", why), time.perf_counter() - t0
+    except Exception as exc:
+        if not isinstance(exc, ArithmeticError | ValueError):  # mjchain's own error
+            raise
+        return failed_rows(len(runs), "error", describe_error(exc)), time.perf_counter() - t0
+    except BaseException as exc:  # a plugin's: the chunk's rows say it, the others go on
+        rows = failed_rows(len(runs), status_of(exc), describe_error(exc))
+        return rows, time.perf_counter() - t0
+
+
+def failed_rows(n: int, status: str, message: str) -> list[dict[str, Any]]:
+    """The outcomes of ``n`` runs that ended ``status`` before any figure (None each)."""
+    from .summary import flat_figures
+
+    row = {"status": status, "end_time": 0.0, "message": message, **flat_figures({})}
+    return [dict(row) for _ in range(n)]
+
+
+def _run_single(mode: str, runs, run_timeout=None) -> tuple[list[dict[str, Any]], float]:
+    """``runs`` one by one as single runs (`run_scenario`) in ``mode``: their rows. A signal
+    (or a stop of the orchestration, `stop_requested`) ends the run going and the rest
+    ``interrupted``."""
+    from .runner import run_scenario
+    from .summary import flat_figures
+
+    t0 = time.perf_counter()
+    out = []
+    with InterruptGate() as gate:
+        results = []
+        for scenario, seed in runs:
+            s = with_seed(scenario, seed)
+            stop = lambda: gate.received is not None or stop_requested()  # noqa: E731
+            results.append(
+                run_scenario(s, (mode,), gate=gate, should_stop=stop, run_timeout=run_timeout)
+            )
+    for res in results:
+        m = res.summary["modes"][mode]
+        out.append(
+            {
+                "status": m["status"],
+                "end_time": m["end_time"],
+                "message": m.get("message", ""),
+                **flat_figures(m),
+            }
+        )
+    return out, time.perf_counter() - t0
+
+
+def run_chunks(
+    chunks: list[Chunk],
+    record: Callable[[Chunk, list[dict[str, Any]], float], None],
+    *,
+    jobs: int,
+    stop: InterruptGate,
+    bar: Progress | None = None,
+    finished: list[int] | None = None,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
+) -> None:
+    """The batched chunks in this process (the mujoco physics on ``jobs`` threads), then the
+    single runs (ideal, and what no batched engine implements) in a pool of ``jobs`` processes
+    (`run_pool`), until done or ``stop`` receives a signal; ``record(chunk, outcomes, wall)``
+    is called in this process as each chunk finishes. ``finished[0]`` counts the runs recorded
+    (the bar's progress within a batch is drawn from it). ``run_timeout``: a run's wall-clock
+    limit (`run_chunk`); a single run whose worker dies or is killed past it ends ``crashed``
+    or ``timeout`` (`WorkerLost`), the others go on."""
+
+    finished = finished if finished is not None else [0]
+    for chunk in (c for c in chunks if not c.single):
+        if stop.received is not None:
+            return
+        base, n = finished[0], len(chunk.items)
+
+        def tick(done, total, base=base, n=n):
+            if bar:
+                bar.show(base + n * done / total)
+
+        try:
+            with stop.interruptible():  # a signal ends the batch's runs going interrupted
+                outcomes, wall = run_chunk(
+                    chunk.mode, chunk.payload(), jobs, False, run_timeout, progress=tick
+                )
+        except KeyboardInterrupt:  # received while the last rows were written
+            return
+        record(chunk, outcomes, wall)
+
+    def done(chunk: Chunk, value, error, wall: float) -> None:
+        if isinstance(error, WorkerLost):  # its worker died, or was killed past its limit
+            value = (failed_rows(len(chunk.items), error.status, str(error)), wall)
+        elif error is not None:
+            raise error
+        if value is not None:  # (None: not started)
+            record(chunk, *value)
+
+    single = [
+        (c, run_chunk, (c.mode, c.payload(), 1, True, run_timeout)) for c in chunks if c.single
+    ]
+    if single and stop.received is None:
+        run_pool(single, done, jobs=jobs, stop=stop, progress=bar, limit=run_timeout)

@@ -25,18 +25,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .chunks import failed_rows, run_chunk, with_seed
 from .errors import MSG_ARGUMENT, ArgumentError, check_int, check_path
 from .jobs import (
+    CHUNK_RUNS,
     MAX_WORKERS,
+    Chunk,
     Progress,
-    WorkerLost,
     keeps,
     not_run,
-    run_pool,
+    run_chunk,
+    run_chunks,
     stopping,
+    with_seed,
 )
-from .limits import DEFAULT_RUN_TIMEOUT, batch_runs, check_run_timeout
+from .jobs import plan_chunks as plan_jobs
+from .limits import DEFAULT_RUN_TIMEOUT, check_run_timeout
 from .outputs import append_csv, csv_cell, write_csv, write_json
 from .scenario import Scenario
 from .summary import FLAT_FIGURES
@@ -58,10 +61,6 @@ __all__ = [
 ]
 
 SWEEP_FORMAT = 1
-# Runs per batch: enough to amortise the per-tick Python over the array (sampled) or over the
-# physics (mujoco); bounded so that a batch's six per-tick quantities stay small
-# (6 × 8 bytes × ticks × runs: 288 MB for 2,000 runs of 30 s at 100 Hz).
-CHUNK_RUNS = {"sampled": 2000, "mujoco": 256, "ideal": 1}
 
 # a row's columns: the run, its point (the axes' columns go after it), seed and mode, how it
 # ended, the figures every run gets (`mjchain.summary.FLAT_FIGURES`), its message
@@ -71,47 +70,21 @@ RUN_COLUMNS = ("run", "point", "seed", "mode", "status", "end_time", *FLAT_FIGUR
 _INT_COLUMNS = ("saturated_ticks", "over_limit_ticks")
 
 
-@dataclass
-class Chunk:
-    mode: str
-    items: list[tuple[int, SweepPoint, int]]  # (run, point, seed)
-
-    def payload(self) -> list[tuple[Scenario, int]]:
-        return [(p.scenario, seed) for _, p, seed in self.items]
-
-    @property
-    def single(self) -> bool:
-        """A chunk of one single run (ideal, or what no batched engine implements)."""
-        from .batch import not_batched
-
-        return not_batched(self.items[0][1].scenario, self.mode) is not None
+# --------------------------------------------------------------------------- running
 
 
 def plan_chunks(
     sweep: Sweep, todo: set[tuple[int, str]], chunk_runs: dict[str, int] | None = None
 ) -> list[Chunk]:
-    """The runs ``todo`` ((run, mode) pairs) grouped into batches of one key, in run order."""
-    from .batch import batch_key, not_batched
-
-    sizes = chunk_runs or CHUNK_RUNS
-    chunks: list[Chunk] = []
-    for mode in sweep.modes:
-        groups: dict[str, list] = {}
-        for item in sweep.runs():
-            if (item[0], mode) not in todo:
-                continue
-            if not_batched(item[1].scenario, mode) is None:
-                key = batch_key(item[1].scenario, mode)
-            else:  # a single run: a chunk of its own
-                key = f"single {item[0]}"
-            groups.setdefault(key, []).append(item)
-        for key, items in groups.items():
-            s = items[0][1].scenario
-            # a batch as large as fits in memory (`mjchain.limits.batch_runs`)
-            size = 1 if key.startswith("single ") else batch_runs(s.name, s.n_ticks, sizes[mode])
-            for i in range(0, len(items), size):
-                chunks.append(Chunk(mode, items[i : i + size]))
-    return chunks
+    """The runs ``todo`` ((run, mode) pairs) grouped into batches of one key, in run order
+    (`mjchain.jobs.plan_chunks`; a chunk's items are ``(run, point, seed)``)."""
+    entries = [
+        (item, mode, item[1].scenario, item[2])
+        for mode in sweep.modes
+        for item in sweep.runs()
+        if (item[0], mode) in todo
+    ]
+    return plan_jobs(entries, chunk_runs or CHUNK_RUNS)
 
 
 @dataclass
@@ -211,7 +184,7 @@ def run_sweep(
     physics and processes of the single runs (default: cores); ``dask``: a scheduler address or
     ``"local"`` (a `LocalCluster` of ``jobs`` single-threaded workers); ``log_runs``: keep the
     full logs (``logs/``) of that many runs per mode, the worst by final position error;
-    ``run_timeout`` (s): a run's wall-clock limit (`run_chunk`).
+    ``run_timeout`` (s): a run's wall-clock limit (`mjchain.jobs.run_chunk`).
 
     The folder is locked while the sweep runs (`mjchain.outputs.output_lock`); ``runs.csv``
     gets each chunk's rows appended as they finish and is sorted once at the end; a sweep
@@ -388,37 +361,10 @@ def _ordered(sweep: Sweep, rows: dict, final: bool) -> list[dict[str, Any]]:
 
 
 def _run_local(chunks, jobs, record, bar, finished, stop, run_timeout) -> None:
-    """The batched chunks in this process (the mujoco physics on ``jobs`` threads), then the
-    single runs (ideal, and what no batched engine implements) in a pool of ``jobs`` processes
-    (`mjchain.jobs.run_pool`), until done or ``stop`` receives a signal."""
-
-    for chunk in (c for c in chunks if not c.single):
-        if stop.received is not None:
-            return
-        base, n = finished[0], len(chunk.items)
-
-        def tick(done, total, base=base, n=n):
-            if bar:
-                bar.show(base + n * done / total)
-
-        try:
-            with stop.interruptible():  # a signal ends the batch's runs going interrupted
-                outcomes, wall = run_chunk(chunk.mode, chunk.payload(), jobs, run_timeout, tick)
-        except KeyboardInterrupt:  # received while the last rows were written
-            return
-        record(chunk, outcomes, wall)
-
-    def done(chunk: Chunk, value, error, wall: float) -> None:
-        if isinstance(error, WorkerLost):  # its worker died, or was killed past its limit
-            value = (failed_rows(len(chunk.items), error.status, str(error)), wall)
-        elif error is not None:
-            raise error
-        if value is not None:  # (None: not started)
-            record(chunk, *value)
-
-    single = [(c, run_chunk, (c.mode, c.payload(), 1, run_timeout)) for c in chunks if c.single]
-    if single and stop.received is None:
-        run_pool(single, done, jobs=jobs, stop=stop, progress=bar, limit=run_timeout)
+    """The chunks here and in a pool of ``jobs`` processes (`mjchain.jobs.run_chunks`)."""
+    run_chunks(
+        chunks, record, jobs=jobs, stop=stop, bar=bar, finished=finished, run_timeout=run_timeout
+    )
 
 
 def _split_for_dask(chunks: list[Chunk], parts: int = 8) -> list[Chunk]:
@@ -433,7 +379,7 @@ def _split_for_dask(chunks: list[Chunk], parts: int = 8) -> list[Chunk]:
             out.append(c)
             continue
         for i in range(0, len(c.items), size):
-            out.append(Chunk(c.mode, c.items[i : i + size]))
+            out.append(Chunk(c.mode, c.items[i : i + size], c.runs[i : i + size]))
     return out
 
 
@@ -503,7 +449,7 @@ def _run_dask(client, chunks, record, result, stop, run_timeout) -> None:
     t0 = time.perf_counter()
     try:
         futures = [
-            client.submit(run_chunk, c.mode, c.payload(), 1, run_timeout, pure=False)
+            client.submit(run_chunk, c.mode, c.payload(), 1, False, run_timeout, pure=False)
             for c in chunks
         ]
         index = {f.key: c for f, c in zip(futures, chunks, strict=True)}

@@ -293,17 +293,17 @@ def test_a_suite_run_that_never_returns_ends_timeout_the_others_go_on(plugins, t
 
 def test_jobs_never_start_more_workers_than_runs(tmp_path, monkeypatch):
     """--jobs 1000 for a 3-scenario suite: 3 worker processes."""
-    from mjchain import jobs
+    from mjchain import processes
     from mjchain.suite import run_suite
 
     started = []
-    real = jobs._Worker.__init__
+    real = processes._Worker.__init__
 
     def counted(self, *a, **k):
         started.append(1)
         real(self, *a, **k)
 
-    monkeypatch.setattr(jobs._Worker, "__init__", counted)
+    monkeypatch.setattr(processes._Worker, "__init__", counted)
     folder = tmp_path / "s"
     folder.mkdir()
     for i in range(3):

@@ -182,9 +182,9 @@ def test_every_number_is_a_committed_result():
 
 def test_the_number_check_catches_a_made_up_number():
     values = _committed_numbers()
-    assert _found("25.55", values) and _found("0.0584", values) and _found("8.27e-06", values)
+    assert _found("25.55", values) and _found("0.638", values) and _found("0.057", values)
     # each README figure's neighbour at the digits shown is in no committed table
-    for made_up in ("25.56", "0.0585", "0.00597", "1016", "0.867", "42.35", "8.26e-06"):
+    for made_up in ("25.56", "0.639", "2.49", "0.0585", "1016", "0.867", "42.35"):
         assert not _found(made_up, values), made_up
 
 
