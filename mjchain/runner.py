@@ -21,7 +21,6 @@ from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from . import __version__
 from .limits import DEFAULT_RUN_TIMEOUT, check_run_memory, run_limit
 from .log import LOG_NAME, RunLog
 from .metrics import initial_error, runaway, runaway_message
@@ -32,6 +31,7 @@ from .run_result import RunResult
 from .scenario import Scenario
 from .signals import InterruptGate
 from .summary import SUMMARY_FORMAT, build_summary
+from .version import __version__
 
 if TYPE_CHECKING:
     from .live import LiveView
