@@ -23,7 +23,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .errors import MSG_ARGUMENT, ArgumentError, check_path
+from .errors import MSG_ARGUMENT, ArgumentError, check_modules, check_path
 from .limits import DEFAULT_RUN_TIMEOUT, check_run_timeout
 from .run_result import RunResult
 from .scenario import MODE_NAMES, Scenario, load_scenario
@@ -63,6 +63,7 @@ def run(
     controller: str | None = None,
     sets: Mapping[str, Any] | None = None,
     live: Live | bool | None = None,
+    allow_import: Iterable[str] = (),
 ) -> RunResult:
     """Run a scenario in its modes and return its `RunResult`: the arrays (``run["mujoco"]``),
     the modes' results and the summary.
@@ -73,7 +74,7 @@ def run(
             the scenario's own list).
         log_dir: if given, the run folder to write (``summary.json`` and ``run.mcap``, as
             ``mjchain run --out log_dir``); otherwise nothing is written.
-        force: replace an existing ``log_dir``.
+        force: replace an existing ``log_dir`` (only a folder mjchain made, or an empty one).
         run_timeout: s, each mode's wall-clock limit (`mjchain.limits`; None: none): a mode
             past it ends ``timeout`` (in the main thread only: the limit is an alarm signal).
         robot, controller, sets: the scenario changed for this run, as ``mjchain run``'s
@@ -84,6 +85,9 @@ def run(
             ``ws://127.0.0.1:8765``, at real time) or a `mjchain.live.Live` (``host``, ``port``,
             ``speed``: simulated seconds per real second, 0 as fast as it runs). The server is
             started before any work and stopped when the call returns.
+        allow_import: modules whose controllers this run may import although the rule of
+            docs/controllers.md refuses them ("What a scenario file can make mjchain do":
+            a module of the working folder or the scenario's, say), as ``--allow-import``.
 
     Raises:
         ScenarioError: a bad scenario file (or a mujoco model it names).
@@ -97,7 +101,7 @@ def run(
     if isinstance(scenario_or_path, Scenario):
         scenario = scenario_or_path
     elif isinstance(scenario_or_path, str | Path):
-        scenario = load_scenario(scenario_or_path)
+        scenario = load_scenario(scenario_or_path, check_modules("allow_import", allow_import))
     else:
         raise ArgumentError(
             "scenario_or_path: expected a Scenario or a scenario file path, got "
@@ -117,6 +121,7 @@ def run(
 
         scenario = with_overrides(scenario, robot=robot, controller=controller, sets=sets)
     names = _modes(modes, scenario)
+    scenario = scenario.bind(check_modules("allow_import", allow_import) or None)
     scenario.check_mujoco(names)
     # the runner's two entry points: in memory, or the run folder (the CLI's `run`)
     from .runner import execute, run_scenario
@@ -152,8 +157,9 @@ def load_run(path: Path | str) -> RunResult:
 
     path = check_path("path", path)
     logged = read_run(path / LOG_NAME if path.is_dir() else path)
+    # reading imports no module (the rule is a run's: `Scenario.bind` applies it)
     try:
-        scenario = Scenario.from_text(logged.scenario_text)
+        scenario = Scenario.from_text(logged.scenario_text, allow_import=None)
     except ScenarioError as exc:
         raise scenario_error(logged.path, exc) from None
     return RunResult(scenario, logged.results(), logged.summary, logged.path)

@@ -65,7 +65,9 @@ class Finding:
     detail: str = ""
 
 
-def _tasks(leaderboard: Path | str | None, kind: str) -> list[tuple[str, Any]]:
+def _tasks(
+    leaderboard: Path | str | None, kind: str, allow_import: tuple[str, ...] = ()
+) -> list[tuple[str, Any]]:
     from .scenario import Scenario
     from .studies.leaderboard import LEADERBOARD_FILE, load_leaderboard
 
@@ -79,7 +81,8 @@ def _tasks(leaderboard: Path | str | None, kind: str) -> list[tuple[str, Any]]:
         data = board.scenario_data(task, column)
         data["controller"] = {"kind": kind}  # its defaults
         data["allow_unproven_gains"] = True  # (the defaults' conditions: their own finding)
-        out.append((task, Scenario.from_data(data, board.path, f"{board.path}#{task}")))
+        s = Scenario.from_data(data, board.path, f"{board.path}#{task}", allow_import)
+        out.append((task, s.bind()))
     return out
 
 
@@ -89,7 +92,9 @@ def check_controller(
     """The findings of every check on controller ``kind`` (see the module docstring);
     ``leaderboard``: the leaderboard file whose tasks it is ticked on (default
     `mjchain.studies.leaderboard.LEADERBOARD_FILE`); ``run_timeout``: s the whole check may
-    take (default `mjchain.limits.DEFAULT_RUN_TIMEOUT`). Run in a process of its own."""
+    take (default `mjchain.limits.DEFAULT_RUN_TIMEOUT`). Run in a process of its own. ``kind``
+    is the user's own choice (a command's argument, not a file's): its module may be imported
+    although the rule of `mjchain.registry.check_import` would refuse it in a scenario file."""
     from .jobs import WorkerLost, call_in_worker
     from .limits import DEFAULT_RUN_TIMEOUT, check_run_timeout
 
@@ -102,11 +107,12 @@ def check_controller(
 
 def _findings(kind: str, leaderboard) -> list[Finding]:
     """`check_controller`, in the process it runs in."""
-    from .registry import ParamsError, RegistryError, resolve, validate_params
+    from .registry import ParamsError, RegistryError, resolve, typed_modules, validate_params
 
     found: list[Finding] = []
     try:
-        entry = resolve(kind)
+        allowed = typed_modules([kind])
+        entry = resolve(kind, allowed)
     except RegistryError as exc:
         return [Finding("resolves", False, str(exc))]
     found.append(Finding("resolves", True, f"{entry.cls.__module__}:{entry.cls.__qualname__}"))
@@ -126,7 +132,7 @@ def _findings(kind: str, leaderboard) -> list[Finding]:
         Finding("defaults meet its conditions", not problems, "; ".join(map(str, problems)))
     )
     try:
-        tasks = _tasks(leaderboard, kind)
+        tasks = _tasks(leaderboard, kind, allowed)
     except Exception as exc:
         return [*found, Finding("builds on the leaderboard's tasks", False, _why(exc))]
     # the first run of this process, before any other instance is made (`_check_again`)

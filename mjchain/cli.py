@@ -20,7 +20,15 @@ import json
 import sys
 from pathlib import Path
 
-from .cli_run import FAILED, _real, _run_timeout, add_run_parsers, log_path, print_summary
+from .cli_run import (
+    FAILED,
+    _allow_option,
+    _real,
+    _run_timeout,
+    add_run_parsers,
+    log_path,
+    print_summary,
+)
 from .errors import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, MjchainError
 from .scenario import MODE_NAMES
 from .yamlsafe import ScenarioError
@@ -29,12 +37,12 @@ DISK_ERRNOS = (28, 36, 27, 122)  # ENOSPC, ENAMETOOLONG, EFBIG, EDQUOT (Linux nu
 
 
 def cmd_validate(args) -> int:
-    from .scenario import find_scenarios, load_scenario
+    from .scenario import MSG_PENDING, find_scenarios, load_scenario
 
     failed = 0
     for path in find_scenarios(args.files):
         try:
-            s = load_scenario(path)
+            s = load_scenario(path, args.allow_import)
             s.check_mujoco(light=True)  # no mujoco import for the default robot's limits
         except ScenarioError as exc:
             print(exc, file=sys.stderr)
@@ -42,6 +50,8 @@ def cmd_validate(args) -> int:
             continue
         warn = f" ({len(s.warnings)} warning(s))" if s.warnings else ""
         print(f"{path}: ok: {s.name}, {s.spec.controller.kind} on {s.reference.kind}{warn}")
+        if s.pending:
+            print(f"mjchain: {path}: note: {MSG_PENDING.format(kind=s.spec.controller.kind)}")
     return EXIT_USAGE if failed else EXIT_OK
 
 
@@ -67,6 +77,7 @@ def cmd_reproduce(args) -> int:
         jobs=args.jobs,
         peaking=args.peaking or None,
         run_timeout=args.run_timeout,
+        allow_import=tuple(args.allow_import),
     )
     print(verdict.report())
     print(f"wrote {Path(args.out)}/ (the rerun, untracked) and its reproduce.md")
@@ -139,40 +150,31 @@ def cmd_schema(args) -> int:
 
 
 def cmd_verify(args) -> int:
-    """Recompute a run's summary from its MCAP log alone and check it against the stored one."""
-    from .log import LogError, diff_summaries, read_run
+    """Recompute a run's summary from its MCAP log alone and check every figure of the
+    summaries that stand for it (`mjchain.verify.verify_run`)."""
+    from .verify import verify_run
 
-    path = log_path(args.log)
-    try:
-        run = read_run(path)
-        recomputed = run.recompute_summary()
-    except LogError as exc:
-        print(f"mjchain: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    print_summary(recomputed)
-    if not run.complete:
-        print(f"  {path}: the log was cut off ({run.error}); read what it holds")
-    if args.summary is not None:
-        try:
-            expected = json.loads(Path(args.summary).read_text())
-        except (OSError, ValueError, RecursionError) as exc:
-            print(f"mjchain: error: {args.summary}: cannot be read: {exc}", file=sys.stderr)
-            return EXIT_USAGE
-        against = str(args.summary)
-    elif run.summary is not None:
-        expected, against = run.summary, "the summary stored in the log"
-    else:
-        print(f"  {path}: no stored summary to verify against (the run did not finish)")
+    # LogError, ScenarioError (a refused controller kind): exit 2, one line
+    v = verify_run(log_path(args.log), args.summary, tuple(args.allow_import))
+    print_summary(v.recomputed)
+    if not v.complete:
+        print(f"  {v.path}: the log was cut off ({v.error}); read what it holds")
+    for note in v.unchecked:
+        print(f"  {note}")
+    if not v.checks:
+        print(f"  {v.path}: no stored summary to verify against (the run did not finish)")
         return EXIT_ERROR
-    # checked as JSON (tuples become lists), wall times aside
-    diff = diff_summaries(expected, json.loads(json.dumps(recomputed)))
-    if diff:
-        print(f"  differs from {against} ({len(diff)} field(s); stored != recomputed):")
-        for line in diff:
-            print(f"    {line}")
-        return EXIT_ERROR
-    print(f"  matches {against} (wall times aside)")
-    return EXIT_OK
+    for c in v.checks:
+        if c.differences:
+            print(
+                f"  differs from {c.against} ({len(c.differences)} figure(s); "
+                "name: summary != recomputed):"
+            )
+            for line in c.differences:
+                print(f"    {line}")
+        else:
+            print(f"  matches {c.against} (wall times aside)")
+    return EXIT_OK if v.matches else EXIT_ERROR
 
 
 def cmd_suite(args) -> int:
@@ -181,8 +183,9 @@ def cmd_suite(args) -> int:
 
 def _check_out(out: Path, args, what: str) -> None:
     """An output folder that holds something needs ``--force`` (replacing its ``what``) or
-    ``--resume`` (raises `OutputError`)."""
-    from .outputs import LOCK_NAME, OutputError
+    ``--resume``, and either only in a folder mjchain made (`mjchain.outputs.check_replaceable`;
+    raises `OutputError`). Checked before the folder's lock is taken (which leaves its file)."""
+    from .outputs import LOCK_NAME, OutputError, check_replaceable
 
     try:
         used = out.is_dir() and any(p.name != LOCK_NAME for p in out.iterdir())
@@ -193,6 +196,7 @@ def _check_out(out: Path, args, what: str) -> None:
             f"{out}: output folder exists; pass --force to replace its {what} or "
             "--resume to run only what is missing"
         )
+    check_replaceable(out)
 
 
 def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
@@ -203,9 +207,9 @@ def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
 
     out = Path(args.out)
     quiet = getattr(args, "quiet", False)  # --quiet: no progress, no tables; what was written
+    if not checked:
+        _check_out(out, args, "runs")
     with output_lock(out):  # one process at a time in a folder
-        if not checked:
-            _check_out(out, args, "runs")
         result = run_suite(
             paths,
             out,
@@ -216,6 +220,7 @@ def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
             resume=args.resume,
             strict=True,
             run_timeout=args.run_timeout,
+            allow_import=tuple(args.allow_import),
         )
         if not quiet:
             print((out / "summary.md").read_text(), end="")
@@ -302,12 +307,16 @@ def cmd_leaderboard(args) -> int:
             if given:
                 raise LeaderboardError(f"{flag} applies to a leaderboard file, not to --scenarios")
         paths = [Path(args.scenarios)]
-        robots.update(check_entries(paths))
+        robots.update(check_entries(paths, tuple(args.allow_import)))
         return _suite(args, paths, report)
     board = load_leaderboard(Path(args.leaderboard) if args.leaderboard else LEADERBOARD_FILE)
     if args.check:
         return _check_board(args, board)
-    board = board.with_controllers(list(dict.fromkeys(args.controller or [])))
+    typed = list(dict.fromkeys(args.controller or []))
+    board = board.with_controllers(typed)
+    from .registry import typed_modules
+
+    args.allow_import = [*args.allow_import, *typed_modules(typed)]  # the user's own choice
     return _board(args, board, robot_scales(args.robot))
 
 
@@ -330,7 +339,9 @@ def _board(args, board, robots) -> int:
     instances = board.instances if args.instances is None else args.instances
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else None
     if args.write_instances:
-        runs = board_runs(board, robots, seed, instances, args.task, modes)
+        runs = board_runs(
+            board, robots, seed, instances, args.task, modes, tuple(args.allow_import)
+        )
         files = write_instances(runs, Path(args.write_instances))
         print(f"wrote {len(files)} scenario file(s) under {args.write_instances}")
         return EXIT_OK
@@ -341,9 +352,11 @@ def _board(args, board, robots) -> int:
         )
     out = Path(args.out)
     jobs = args.jobs or os.cpu_count() or 1
+    _check_out(out, args, "files")  # before the lock, which leaves its file
     with output_lock(out):
-        _check_out(out, args, "files")
-        runs = board_runs(board, robots, seed, instances, args.task, modes)
+        runs = board_runs(
+            board, robots, seed, instances, args.task, modes, tuple(args.allow_import)
+        )
         result = run_board(board, runs, jobs=jobs, progress=not args.quiet)
         tasks = list(dict.fromkeys(r.task for r in runs))
         used = [m for m in ("ideal", "sampled", "mujoco") if any(m in r.modes for r in runs)]
@@ -448,10 +461,10 @@ def cmd_sweep(args) -> int:
 
     if args.dask is not None:
         check_dask_address(args.dask)
-    sweep = load_sweep(args.file)
+    sweep = load_sweep(args.file, args.allow_import)
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep.spec.name
+    _check_out(out, args, "rows")
     with output_lock(out):  # one process at a time in a folder
-        _check_out(out, args, "rows")
         result = run_sweep(
             sweep,
             out,
@@ -460,6 +473,7 @@ def cmd_sweep(args) -> int:
             resume=args.resume,
             log_runs=args.log,
             run_timeout=args.run_timeout,
+            allow_import=tuple(args.allow_import),
         )
     info = result.info
     for mode, counts in info["counts"].items():
@@ -508,15 +522,10 @@ def cmd_sweep_study(args) -> int:
 
 def cmd_robots_study(args) -> int:
     """The robots study (mjchain.studies.robots): the gap, peaking and saturation per robot."""
-    from .outputs import OutputError
     from .studies.robots import run_study
 
     out = Path(args.out)
-    if out.is_dir() and any(out.iterdir()) and not (args.force or args.resume):
-        raise OutputError(
-            f"{out}: output folder exists; pass --force to replace its work/ and tables or "
-            "--resume to run only what is missing"
-        )
+    _check_out(out, args, "work/ and tables")
     written = run_study(
         out,
         robot=args.robot,
@@ -525,6 +534,7 @@ def cmd_robots_study(args) -> int:
         resume=args.resume,
         leaderboard=Path(args.leaderboard) if args.leaderboard else None,
         run_timeout=args.run_timeout,
+        allow_import=tuple(args.allow_import),
     )
     print(written["table"].read_text(), end="")
     print(f"wrote {', '.join(str(p) for p in written.values())}")
@@ -632,8 +642,9 @@ def _quiet_option(p: argparse.ArgumentParser) -> None:
 
 
 def _suite_options(p: argparse.ArgumentParser) -> None:
-    """``--jobs``, ``--run-timeout`` and ``--force | --resume``, shared by the commands that
-    run a suite."""
+    """``--jobs``, ``--run-timeout``, ``--force | --resume`` and ``--allow-import``, shared by
+    the commands that run a suite."""
+    _allow_option(p)
     p.add_argument("--jobs", type=_count(1), default=None, help="worker processes (default: cores)")
     _run_timeout(p)
     again = p.add_mutually_exclusive_group()
@@ -651,6 +662,7 @@ def _leaderboard_file(p: argparse.ArgumentParser, name: str, what: str) -> None:
 
 
 def _verify_options(p: argparse.ArgumentParser) -> None:
+    _allow_option(p)
     p.add_argument("log", type=Path, help="RUN.mcap, or a run folder holding run.mcap")
     p.add_argument(
         "--summary",
@@ -678,6 +690,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     v = sub.add_parser("validate", help="check scenario files (or folders of them)")
     v.add_argument("files", nargs="+", type=Path)
+    _allow_option(v)
     v.set_defaults(func=cmd_validate)
 
     add_run_parsers(sub)
@@ -824,6 +837,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rp.add_argument("--jobs", type=_count(1), help="worker processes (default: cores)")
     _run_timeout(rp)
+    _allow_option(rp)
     rp.set_defaults(func=cmd_reproduce)
 
     rd = sub.add_parser(

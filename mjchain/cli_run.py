@@ -71,6 +71,7 @@ def add_run_parsers(sub) -> None:
         type=_real(nonneg=True),
         help="--live: simulated seconds per real second (default 1; 0: as fast as it runs)",
     )
+    _allow_option(r)
     r.set_defaults(func=cmd_run)
 
     sv = sub.add_parser(
@@ -101,12 +102,16 @@ def cmd_run(args) -> int:
     from .scenario import load_scenario
 
     live = _live_option(args)
-    scenario = load_scenario(args.file)
+    scenario = load_scenario(args.file, args.allow_import)
     if args.robot or args.controller or args.set:
         from .overrides import parse_sets, with_overrides
 
         sets = parse_sets(args.set or ())
         scenario = with_overrides(scenario, robot=args.robot, controller=args.controller, sets=sets)
+    from .registry import typed_modules
+
+    typed = typed_modules([args.controller]) if args.controller else ()  # the user's choice
+    scenario = scenario.bind([*args.allow_import, *typed])  # before anything is written
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else scenario.modes
     scenario.check_mujoco(modes)
     out = Path(args.out) if args.out else default_out_dir(scenario)
@@ -262,6 +267,29 @@ def log_path(arg: Path | str) -> Path:
 
     path = Path(arg)
     return path / LOG_NAME if path.is_dir() else path
+
+
+def _allow_option(p: argparse.ArgumentParser) -> None:
+    """``--allow-import MODULE``, on every command that runs scenarios."""
+    p.add_argument(
+        "--allow-import",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        type=_module_name,
+        help="let this run import controllers of MODULE (and its submodules) although the rule "
+        "refuses it: a module of the working or the scenario's folder, not installed "
+        "(docs/controllers.md; repeatable)",
+    )
+
+
+def _module_name(text: str) -> str:
+    """An argparse type: a dotted module name."""
+    import re
+
+    if not re.fullmatch(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*", text):
+        raise argparse.ArgumentTypeError(f"expected a module name (pkg.mod), got {text!r}")
+    return text
 
 
 def _real(nonneg: bool = False):

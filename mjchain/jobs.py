@@ -31,6 +31,7 @@ work is done:
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import os
 import signal
@@ -392,7 +393,13 @@ def with_seed(scenario, seed: int):
 
     data = load_yaml(scenario.text, str(scenario.path))
     data["seed"] = seed
-    return Scenario.from_data(data, scenario.path, str(scenario.path))
+    new = Scenario.from_data(data, scenario.path, str(scenario.path), scenario.allow_import)
+    if scenario.pending:
+        return new
+    # the same controller block: the controller already bound, not loaded again
+    return dataclasses.replace(
+        new, entry=scenario.entry, params=scenario.params, warnings=scenario.warnings
+    )
 
 
 def run_chunk(

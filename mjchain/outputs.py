@@ -8,6 +8,12 @@ exits (SIGKILL included), so a folder is never left locked.
 
 `check_output_file` and `check_output_folder` refuse an output that cannot be written (a
 missing folder, a file where a folder is expected, no permission) before anything runs.
+`check_replaceable` is the rule of ``--force`` (and ``--resume``): an existing folder is
+replaced or added to only if it is empty or mjchain made it (`made_by_mjchain`: it holds
+`LOCK_NAME`, which every suite, sweep, leaderboard, study and rerun leaves in its folder, or
+a file only mjchain writes: a run's ``summary.json`` or ``run.mcap``, a suite's
+``versions.json``, a sweep's ``sweep.json``, the robots study's ``gap.csv``); any other is
+refused (`MSG_NOT_OURS`), whatever the option.
 
 `write_atomic` (and `atomic_path`, for a writer that wants a file name, e.g. a figure's
 ``savefig``) writes a file whole or not at all: to ``NAME.part`` beside it, then renamed over
@@ -45,9 +51,11 @@ __all__ = [
     "atomic_path",
     "check_output_file",
     "check_output_folder",
+    "check_replaceable",
     "clean_stale",
     "csv_cell",
     "csv_text",
+    "made_by_mjchain",
     "md_cell",
     "output_lock",
     "write_atomic",
@@ -63,6 +71,21 @@ MSG_LOCKED = (
     "or give another --out"
 )
 MSG_UNWRITABLE = "{path}: cannot be written: {reason}"
+MSG_NOT_OURS = (
+    "{path}: not replaced: expected an empty folder or one mjchain made (holding "
+    + LOCK_NAME
+    + ", or a run's summary.json or run.mcap, a suite's versions.json, a board's "
+    "submission.json, a sweep's sweep.json or runs.csv), got a folder holding other files "
+    "({example}); give another --out"
+)
+SUMMARY_NAME = "summary.json"
+LOG_FILE = "run.mcap"  # `mjchain.log.LOG_NAME` (not imported: mcap is a heavy import)
+LOG_PROFILE = b"mjchain"  # `mjchain.log.PROFILE`
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+ROBOTS_GAP_HEADER = "robot,task,controller,gap_position_rms,"  # `mjchain.studies.robots`'
+BOARD_ID = "mjchain-leaderboard:"  # a leaderboard's submission.json: its benchmark.id
+# a sweep's runs.csv header (`mjchain.sweep.RUN_COLUMNS`, the grid's axes after "point")
+SWEEP_ROWS_HEADER = ("run,point,", ",seed,mode,status,end_time,")
 
 
 class OutputError(MjchainError):
@@ -144,6 +167,97 @@ def check_output_folder(path: Path | str) -> Path:
         )
     _probe_write(probe, path)
     return path
+
+
+def _mjchain_log(path: Path) -> bool:
+    """Whether ``path`` is a regular file that starts as an mjchain MCAP log does: the MCAP
+    magic, then a header record whose profile is ``mjchain`` (`mjchain.log.PROFILE`)."""
+    if not path.is_file() or path.is_symlink():
+        return False
+    try:
+        with open(path, "rb") as f:
+            head = f.read(8 + 1 + 8 + 4 + len(LOG_PROFILE))
+    except OSError:
+        return False
+    profile = len(LOG_PROFILE).to_bytes(4, "little") + LOG_PROFILE
+    return head[:9] == MCAP_MAGIC + b"\x01" and head[17:] == profile
+
+
+def _json_object(path: Path) -> dict:
+    """The JSON object in regular file ``path`` ({} if none, or not one)."""
+    if not path.is_file() or path.is_symlink():
+        return {}
+    try:
+        with open(path, "rb") as f:
+            data = json.loads(f.read(64 * 1024 * 1024))
+    except (OSError, ValueError, RecursionError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _integer(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _first_line(path: Path) -> str:
+    if not path.is_file() or path.is_symlink():
+        return ""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            return f.readline(4096)
+    except OSError:
+        return ""
+
+
+def made_by_mjchain(folder: Path | str) -> bool:
+    """Whether ``folder`` is one mjchain made, by what it holds (each a regular file):
+
+    - `LOCK_NAME`, left by every command that writes a folder of runs or rows;
+    - a run folder's ``summary.json`` (a JSON object with an integer ``format`` and a ``modes``
+      object) or ``run.mcap`` (an mjchain log, `_mjchain_log`: a run whose summary was lost);
+    - a suite's (peaking's, leaderboard's) ``versions.json`` (a JSON object with ``mjchain``);
+    - a leaderboard's ``submission.json`` (its ``benchmark.id``, `BOARD_ID`...);
+    - a sweep's ``sweep.json`` (a JSON object with an integer ``format``, ``sha256`` and
+      ``base_sha256``);
+    - a sweep's ``runs.csv`` (its header, `SWEEP_ROWS_HEADER`: a sweep killed before its
+      ``sweep.json``, by an older version);
+    - the robots study's ``gap.csv`` (its header, `ROBOTS_GAP_HEADER`)."""
+    folder = Path(folder)
+    lock = folder / LOCK_NAME
+    if (lock.is_file() and not lock.is_symlink()) or _mjchain_log(folder / LOG_FILE):
+        return True
+    run = _json_object(folder / SUMMARY_NAME)
+    if _integer(run.get("format")) and isinstance(run.get("modes"), dict):
+        return True
+    if isinstance(_json_object(folder / "versions.json").get("mjchain"), str):
+        return True
+    board = _json_object(folder / "submission.json").get("benchmark")
+    if isinstance(board, dict) and str(board.get("id", "")).startswith(BOARD_ID):
+        return True
+    sweep = _json_object(folder / "sweep.json")
+    if _integer(sweep.get("format")) and {"sha256", "base_sha256"} <= set(sweep):
+        return True
+    head, middle = SWEEP_ROWS_HEADER
+    rows = _first_line(folder / "runs.csv")
+    if rows.startswith(head) and middle in rows:
+        return True
+    return _first_line(folder / "gap.csv").startswith(ROBOTS_GAP_HEADER)
+
+
+def check_replaceable(folder: Path | str) -> Path:
+    """``folder`` if replacing it (or adding to it) loses nothing mjchain did not make: it does
+    not exist, is empty (`LOCK_NAME` aside), or `made_by_mjchain`. Else `OutputError`
+    (`MSG_NOT_OURS`, exit code 2), naming it and one file it holds."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return folder
+    try:
+        held = sorted(p.name for p in folder.iterdir() if p.name != LOCK_NAME)
+    except OSError as exc:
+        raise OutputError(MSG_UNWRITABLE.format(path=folder, reason=_reason(exc))) from None
+    if held and not made_by_mjchain(folder):
+        raise OutputError(MSG_NOT_OURS.format(path=folder, example=held[0]))
+    return folder
 
 
 def check_output_file(path: Path | str) -> Path:

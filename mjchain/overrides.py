@@ -131,7 +131,15 @@ def with_overrides(
             _set_path(data, keys, value, label)
     if not (sets and "name" in sets):  # its own name: its run folder is not the base run's
         data["name"] = overridden_name(scenario.name, robot, controller, sets)
-    return Scenario.from_data(data, scenario.path, label)
+    allowed = scenario.allow_import
+    if controller is not None and allowed is not None:  # the user's own choice: allowed
+        from .registry import RegistryError, parse
+
+        try:
+            allowed = (*allowed, parse(controller).module)
+        except RegistryError:
+            pass  # from_data says why, naming controller.kind
+    return Scenario.from_data(data, scenario.path, label, allowed)
 
 
 def overridden_name(name: str, robot, controller, sets) -> str:

@@ -25,7 +25,7 @@ from .limits import DEFAULT_RUN_TIMEOUT, check_run_memory, run_limit
 from .log import LOG_NAME, RunLog
 from .metrics import initial_error, runaway, runaway_message
 from .modes import STREAMING_MODES, get_mode
-from .outputs import OutputError, clean_stale, write_json
+from .outputs import OutputError, check_replaceable, clean_stale, write_json
 from .result import ModeResult, TimeSeries, empty_series, series_of
 from .run_result import RunResult
 from .scenario import Scenario
@@ -159,11 +159,14 @@ def run_scenario(
     finished mode keeps that mode's result and ends the run after it (the next mode, if any,
     is recorded ``interrupted`` with no tick); a mode's ``wall_time`` excludes the time its
     view took (`mjchain.live.LiveView.unshown`). The `RunResult` holds the modes' results and
-    the summary (`build_summary`; nothing is written: its ``path`` is None).
+    the summary (`build_summary`; nothing is written: its ``path`` is None). A scenario whose
+    controller is not loaded yet is bound first (`Scenario.bind`, nothing allowed beyond the
+    rule: bind it to allow more).
     """
     modes = tuple(modes if modes is not None else scenario.modes)
     label = str(scenario.path) if scenario.path is not None else scenario.name
     check_run_memory(label, scenario.n_ticks + 1, len(modes))  # before anything is built
+    scenario = scenario.bind()
     results: dict[str, ModeResult] = {}
     names = modes
     for i, name in enumerate(names):
@@ -249,6 +252,7 @@ def prepare_out_dir(out_dir: Path, force: bool) -> Path:
         raise OutputError(f"{out_dir}: output folder exists; pass --force to replace it")
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(f"{out_dir}: expected a folder, got a file")
+    check_replaceable(out_dir)  # --force replaces only a folder mjchain made
     tmp = out_dir.with_name(f".{out_dir.name}.tmp-{os.getpid()}-{time.monotonic_ns()}")
     try:
         tmp.mkdir(parents=True)
@@ -296,6 +300,7 @@ def execute(
     """
     out_dir = Path(out_dir)
     modes = tuple(modes)
+    scenario = scenario.bind()  # a refused controller: before the folder is touched
     tmp = prepare_out_dir(out_dir, force)
     writer: RunLog | None = None
     try:

@@ -15,9 +15,11 @@ turns it into exit code 2 with no traceback.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -42,6 +44,7 @@ from .yamlsafe import MSG_FIELD, MSG_FILE, ScenarioError, compose, construct, re
 __all__ = [
     "MAX_TICKS",
     "MODE_NAMES",
+    "MSG_PENDING",
     "Scenario",
     "find_scenarios",
     "load_scenario",
@@ -66,7 +69,9 @@ class Scenario:
         text: the file's text; ``sha256`` its hash.
         reference: the closed-form reference.
         entry: the controller ``controller.kind`` names (`mjchain.registry.Entry`: its class
-            and origin); ``params`` its validated parameters (its ``Params``, or a dict).
+            and origin); ``params`` its validated parameters (its ``Params``, or a dict). Both
+            None until `bind` for a kind that is not mjchain's own (`pending`): reading a file
+            imports no module; its parameters are checked when a run binds it.
         warnings: messages the summary records (e.g. unproven gains allowed).
     """
 
@@ -75,9 +80,39 @@ class Scenario:
     text: str
     sha256: str
     reference: Reference
-    entry: registry.Entry
+    entry: registry.Entry | None
     params: Any
     warnings: tuple[str, ...]
+    from_file: bool = True  # ``text`` is the file's (errors give its lines), not a mapping's
+    # the modules the rule lets this scenario's controller come from besides its own (None:
+    # the rule was not applied: a log's scenario, read only; `bind` applies it)
+    allow_import: tuple[str, ...] | None = ()
+
+    @property
+    def pending(self) -> bool:
+        """Whether the controller is not loaded yet (a kind not of mjchain: `bind` loads it)."""
+        return self.entry is None
+
+    def bind(self, allow_import: Iterable[str] | None = None) -> Scenario:
+        """This scenario with its controller loaded and its parameters validated (itself if
+        they are already): what a run does before it starts. The kind's module is imported
+        only under `mjchain.registry.check_import` (``allow_import``: the modules the run
+        allows besides, default the scenario's own `allow_import`). Raises `ScenarioError`
+        naming ``controller.kind`` (refused, or not found) or the parameter at fault."""
+        if self.entry is not None:
+            return self
+        if allow_import is None:
+            allow_import = self.allow_import or ()
+        label = str(self.path) if self.path is not None else "<scenario>"
+        node = compose(self.text, label) if self.from_file else None
+        fail = _failing(label, node)
+        folders = (self.path.parent,) if self.path is not None else ()
+        allowed = tuple(allow_import)
+        entry, params, problems = _controller(self.spec, fail, label, node, allowed, folders, True)
+        warnings = _gain_warnings(self.spec, entry, problems, fail)
+        return dataclasses.replace(
+            self, entry=entry, params=params, warnings=(*self.warnings, *warnings)
+        )
 
     def robot(self):
         """The `mjchain.plugin.Robot` a controller of this scenario drives (the geometry of
@@ -93,7 +128,7 @@ class Scenario:
         Raises `mjchain.plugin.ControllerFailure` if the class raises."""
         from .plugin import Controller, ControllerFailure
 
-        cls = self.entry.cls
+        cls = self.bind().entry.cls if self.entry is None else self.entry.cls
         try:
             instance = cls(
                 self.params if params is None else params,
@@ -126,8 +161,18 @@ class Scenario:
         return self.spec.modes if self.spec.modes is not None else MODE_NAMES
 
     @classmethod
-    def from_text(cls, text: str, path: Path | str | None = None) -> Scenario:
-        """Parse and validate YAML ``text``; ``path`` names it in errors and resolves models."""
+    def from_text(
+        cls,
+        text: str,
+        path: Path | str | None = None,
+        allow_import: Iterable[str] | None = (),
+    ) -> Scenario:
+        """Parse and validate YAML ``text``; ``path`` names it in errors and resolves models.
+
+        ``controller.kind`` is checked against the rule of `mjchain.registry.check_import`
+        (``allow_import``: the modules allowed besides; None: not checked, for a log's scenario
+        read only) without importing anything; only mjchain's own controllers are loaded (the
+        others' parameters are validated by `bind`, when a run starts)."""
         label = str(path) if path is not None else "<scenario>"
         node = compose(text, label)
         data = construct(node, label)
@@ -136,15 +181,22 @@ class Scenario:
         except ValidationError as exc:
             raise ScenarioError(format_validation(exc, label, node)) from None
         path = Path(path) if path is not None else None
-        return cls._build(spec, path, text, label, node)
+        allowed = tuple(allow_import) if allow_import is not None else None
+        return cls._build(spec, path, text, label, node, allowed)
 
     @classmethod
-    def from_data(cls, data: dict[str, Any], path: Path | str | None, label: str) -> Scenario:
+    def from_data(
+        cls,
+        data: dict[str, Any],
+        path: Path | str | None,
+        label: str,
+        allow_import: Iterable[str] | None = (),
+    ) -> Scenario:
         """Validate a scenario given as a mapping (e.g. a sweep's base with its overrides).
 
         ``path`` resolves relative model paths as the file's would; errors name ``label`` and
         the field path (no line: there is no file); ``text`` is the mapping as JSON (which is
-        YAML: `from_text` reads it back).
+        YAML: `from_text` reads it back). ``allow_import`` as `from_text`'s.
         """
         try:
             spec = ScenarioFile.model_validate(data)
@@ -152,20 +204,13 @@ class Scenario:
             raise ScenarioError(format_validation(exc, label, None)) from None
         text = json.dumps(data, ensure_ascii=False)
         path = Path(path) if path is not None else None
-        return cls._build(spec, path, text, label, None)
+        allowed = tuple(allow_import) if allow_import is not None else None
+        s = cls._build(spec, path, text, label, None, allowed)
+        return dataclasses.replace(s, from_file=False)
 
     @classmethod
-    def _build(cls, spec: ScenarioFile, path, text, label, node) -> Scenario:
-        def fail(field: str, expected: str, got: Any) -> ScenarioError:
-            return ScenarioError(
-                MSG_FIELD.format(
-                    file=label,
-                    field=field,
-                    where=where(node, field.split(".")),
-                    expected=expected,
-                    got=got,
-                )
-            )
+    def _build(cls, spec: ScenarioFile, path, text, label, node, allowed):
+        fail = _failing(label, node)
 
         ticks = spec.duration * spec.control_rate
         if ticks > MAX_TICKS:
@@ -177,17 +222,9 @@ class Scenario:
         if ticks < 1:
             raise fail("duration", "at least one control period", f"{ticks:g} ticks")
 
-        entry, params, problems = _controller(spec, fail, label, node)
-        warnings: list[str] = []
-        if problems:
-            if not spec.allow_unproven_gains:
-                meeting = getattr(entry.cls, "conditions", f"the {entry.kind} law's conditions")
-                raise fail(
-                    "controller",
-                    f"gains meeting {meeting} (or allow_unproven_gains: true)",
-                    "; ".join(problems),
-                )
-            warnings += [f"unproven gains allowed: {p}" for p in problems]
+        folders = (path.parent,) if path is not None else ()
+        entry, params, problems = _controller(spec, fail, label, node, allowed, folders)
+        warnings = _gain_warnings(spec, entry, problems, fail)
 
         s = spec.reference.start
         ref: Reference
@@ -201,7 +238,17 @@ class Scenario:
             case SegmentsSpec(segments=pieces):
                 ref = _segments(s, pieces, fail)
         digest = hashlib.sha256(text.encode()).hexdigest()
-        return cls(spec, path, text, digest, ref, entry, params, tuple(warnings))
+        return cls(
+            spec,
+            path,
+            text,
+            digest,
+            ref,
+            entry,
+            params,
+            tuple(warnings),
+            allow_import=allowed,
+        )
 
     def check_mujoco(self, modes: tuple[str, ...] | None = None, *, light: bool = False) -> None:
         """Check what the ``mujoco`` mode needs before anything runs (if it is in ``modes``).
@@ -327,18 +374,68 @@ def _segments(start: Pose, pieces, fail) -> Segments:
         raise fail("reference.segments", "finite times and poses", str(exc)) from None
 
 
-def _controller(spec: ScenarioFile, fail, label, node) -> tuple[registry.Entry, Any, list[str]]:
-    """The controller ``spec.controller`` names (`mjchain.registry.resolve`), its parameters
-    validated into its ``Params``, and the conditions they break (its ``violations`` hook)."""
+def _failing(label: str, node):
+    """The `ScenarioError` maker of a scenario's checks: ``fail(field, expected, got)``."""
+
+    def fail(field: str, expected: str, got: Any) -> ScenarioError:
+        return ScenarioError(
+            MSG_FIELD.format(
+                file=label,
+                field=field,
+                where=where(node, field.split(".")),
+                expected=expected,
+                got=got,
+            )
+        )
+
+    return fail
+
+
+def _gain_warnings(spec: ScenarioFile, entry, problems: list[str], fail) -> list[str]:
+    """The summary's warnings for gains that break the law's conditions, allowed by
+    ``allow_unproven_gains`` (else `ScenarioError` naming ``controller``)."""
+    if not problems:
+        return []
+    if not spec.allow_unproven_gains:
+        meeting = getattr(entry.cls, "conditions", f"the {entry.kind} law's conditions")
+        raise fail(
+            "controller",
+            f"gains meeting {meeting} (or allow_unproven_gains: true)",
+            "; ".join(problems),
+        )
+    return [f"unproven gains allowed: {p}" for p in problems]
+
+
+KIND_EXPECTED = "a registered controller (`mjchain controllers`) or 'package.module:ClassName'"
+# `mjchain validate`'s note for a kind whose module is imported only by a run
+MSG_PENDING = (
+    "controller '{kind}' is not mjchain's own: its module is imported, and its parameters "
+    "checked, only when a run starts (docs/controllers.md)"
+)
+
+
+def _controller(
+    spec: ScenarioFile, fail, label, node, allow_import, folders=(), load: bool = False
+) -> tuple[registry.Entry | None, Any, list[str]]:
+    """The controller ``spec.controller`` names, its parameters validated into its
+    ``Params``, and the conditions they break (its ``violations`` hook).
+
+    The kind is parsed and checked against the rule (`mjchain.registry.check_import`, with
+    ``allow_import`` and ``folders``; None: not checked), which imports nothing; then loaded
+    if ``load`` (a run) or mjchain's own (`mjchain.registry.builtin`), else ``(None, None,
+    [])``: its parameters wait for a run."""
     c = spec.controller
     try:
-        entry = registry.resolve(c.kind)
+        ref = registry.parse(c.kind)
+        if allow_import is not None:
+            registry.check_import(ref, tuple(allow_import), tuple(folders))
+        if not (load or registry.builtin(ref)):
+            return None, None, []
+        entry = registry.resolve(c.kind, allow_import or (), folders)
+    except registry.ImportRefused as exc:
+        raise fail("controller.kind", registry.EXPECTED_IMPORT, str(exc)) from None
     except registry.RegistryError as exc:
-        raise fail(
-            "controller.kind",
-            "a registered controller (`mjchain controllers`) or 'package.module:ClassName'",
-            str(exc),
-        ) from None
+        raise fail("controller.kind", KIND_EXPECTED, str(exc)) from None
     try:
         params = registry.validate_params(entry, c.block)
     except ValidationError as exc:
@@ -415,14 +512,17 @@ def _check_timestep(
         )
 
 
-def load_scenario(path: Path | str) -> Scenario:
+def load_scenario(path: Path | str, allow_import: Iterable[str] = ()) -> Scenario:
     """Read and validate one scenario file. Raises `ScenarioError` for any user mistake.
 
     What running it needs beyond the file (the MJCF model, the physics timestep) is checked by
     `Scenario.check_mujoco` once the modes to run are known (the CLI does, before any run).
+    Reading imports no module: ``controller.kind`` is checked against the rule of
+    docs/controllers.md (``allow_import``: modules allowed besides), its class loaded by
+    `Scenario.bind` when a run starts (mjchain's own controllers at once).
     """
     path = check_path("path", path)
-    return Scenario.from_text(read_text(path), path)
+    return Scenario.from_text(read_text(path), path, allow_import)
 
 
 def find_scenarios(paths: list[Path | str]) -> list[Path]:

@@ -21,11 +21,12 @@ import json
 import math
 import os
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import MSG_ARGUMENT, ArgumentError, check_int, check_path
+from .errors import MSG_ARGUMENT, ArgumentError, check_int, check_modules, check_path
 from .jobs import (
     CHUNK_RUNS,
     MAX_WORKERS,
@@ -179,6 +180,7 @@ def run_sweep(
     chunk_runs: dict[str, int] | None = None,
     log_runs: int = 0,
     run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
+    allow_import: Iterable[str] = (),
 ) -> SweepResult:
     """Run ``sweep`` into ``out_dir`` (see the module docstring). ``jobs``: threads of the mujoco
     physics and processes of the single runs (default: cores); ``dask``: a scheduler address or
@@ -188,8 +190,11 @@ def run_sweep(
 
     The folder is locked while the sweep runs (`mjchain.outputs.output_lock`); ``runs.csv``
     gets each chunk's rows appended as they finish and is sorted once at the end; a sweep
-    killed at any point resumes (``resume=True``) from the rows on disk."""
+    killed at any point resumes (``resume=True``) from the rows on disk. ``allow_import``: the
+    modules whose controllers the runs may import beyond the rule of docs/controllers.md
+    (`mjchain.sweepfile.Sweep.bind`, before the folder is touched)."""
     out_dir = check_path("out_dir", out_dir)
+    sweep = sweep.bind(check_modules("allow_import", allow_import) or None)
     if jobs is not None:
         check_int("jobs", jobs, minimum=1)
     check_int("log_runs", log_runs, minimum=0)

@@ -120,6 +120,7 @@ def run_study(
     full_setting: Path | None = None,
     progress: bool = True,
     run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
+    allow_import: tuple[str, ...] = (),
 ) -> dict[str, Path]:
     """Run the study into ``out`` (``robot``: a name, a file or ``"all"``, as
     `mjchain.studies.leaderboard.robot_scales`; ``seeds`` per robot for the peaking onset) and write
@@ -155,6 +156,7 @@ def run_study(
             resume=resume,
             strict=True,
             run_timeout=run_timeout,
+            allow_import=allow_import,
         )
         if result.interrupted or result.failed:
             raise StudyError(
@@ -162,12 +164,13 @@ def run_study(
             )
         for name, f in sweeps.items():
             r = run_sweep(
-                load_sweep(f),
+                load_sweep(f, allow_import),
                 work / "peaking" / name,
                 jobs=jobs,
                 resume=resume,
                 progress=progress,
                 run_timeout=run_timeout,
+                allow_import=allow_import,
             )
             if r.interrupted:
                 raise StudyError(f"{work / 'peaking' / name}: interrupted; --resume runs the rest")
