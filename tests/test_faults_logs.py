@@ -199,8 +199,10 @@ def test_an_odd_summary_is_one_line_in_diff_and_reproduce(case, results, tmp_pat
     r = cli(FAMILY, f"reproduce --against: {case}", "reproduce", "--against", b, "--out",
             tmp_path / "rerun")  # fmt: skip
     assert str(f) in r.err, r.err
+    # a file that is no JSON object (or too deep to read) is no summary: exit 2, one line
+    # (mjchain.verify); a summary whose figures differ from the log's: exit 1
     r = cli(FAMILY, f"verify --summary: {case}", "verify", results / "runs" / "line",
-            "--summary", f, code=2 if "deep" in case else 1)  # fmt: skip
+            "--summary", f, code=1 if case == "modes a number" else 2)  # fmt: skip
 
 
 @pytest.mark.parametrize(
