@@ -357,7 +357,9 @@ def _board(args, board, robots) -> int:
         runs = board_runs(
             board, robots, seed, instances, args.task, modes, tuple(args.allow_import)
         )
-        result = run_board(board, runs, jobs=jobs, progress=not args.quiet)
+        result = run_board(
+            board, runs, jobs=jobs, progress=not args.quiet, run_timeout=args.run_timeout
+        )
         tasks = list(dict.fromkeys(r.task for r in runs))
         used = [m for m in ("ideal", "sampled", "mujoco") if any(m in r.modes for r in runs)]
         wall = None if result.interrupted else result.wall_time

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from ..assets import DEFAULT_ROBOT
+from ..limits import DEFAULT_RUN_TIMEOUT
 from ..score import SCORE_VERSION, run_score, run_success
 from ..stats import BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED
 from ..summary import FLAT_FIGURES
@@ -163,10 +164,16 @@ class BoardResult:
 
 
 def run_board(
-    board: Leaderboard, runs: list[BoardRun], *, jobs: int, progress: bool = True
+    board: Leaderboard,
+    runs: list[BoardRun],
+    *,
+    jobs: int,
+    progress: bool = True,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
 ) -> BoardResult:
-    """Run ``runs`` in their modes (`mjchain.jobs.run_chunks`); a signal stops it (the runs not
-    done are ``interrupted`` rows). Returns the rows, in the board's order."""
+    """Run ``runs`` in their modes (`mjchain.jobs.run_chunks`, each run within ``run_timeout``
+    s); a signal stops it (the runs not done are ``interrupted`` rows). Returns the rows, in
+    the board's order."""
     from ..jobs import Progress, not_run, plan_chunks, run_chunks, stopping
 
     bound = [run.scenario.bind() for run in runs]  # the controllers loaded, before any run
@@ -196,7 +203,15 @@ def run_board(
     t0 = time.perf_counter()
     with stopping() as stop:
         try:
-            run_chunks(chunks, record, jobs=jobs, stop=stop, bar=bar, finished=finished)
+            run_chunks(
+                chunks,
+                record,
+                jobs=jobs,
+                stop=stop,
+                bar=bar,
+                finished=finished,
+                run_timeout=run_timeout,
+            )
         except KeyboardInterrupt:
             pass
         finally:
