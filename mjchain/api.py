@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .errors import MSG_ARGUMENT, ArgumentError, check_modules, check_path
+from .limits import DEFAULT_RUN_TIMEOUT, check_run_timeout
 from .run_result import RunResult
 from .scenario import MODE_NAMES, Scenario, load_scenario
 
@@ -57,6 +58,7 @@ def run(
     log_dir: Path | str | None = None,
     *,
     force: bool = False,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
     robot: str | Path | None = None,
     controller: str | None = None,
     sets: Mapping[str, Any] | None = None,
@@ -73,6 +75,8 @@ def run(
         log_dir: if given, the run folder to write (``summary.json`` and ``run.mcap``, as
             ``mjchain run --out log_dir``); otherwise nothing is written.
         force: replace an existing ``log_dir`` (only a folder mjchain made, or an empty one).
+        run_timeout: s, each mode's wall-clock limit (`mjchain.limits`; None: none): a mode
+            past it ends ``timeout`` (in the main thread only: the limit is an alarm signal).
         robot, controller, sets: the scenario changed for this run, as ``mjchain run``'s
             ``--robot``, ``--controller`` and ``--set`` (`mjchain.overrides.with_overrides`):
             a robot's name or MJCF file, a controller kind, dotted field paths to values
@@ -106,6 +110,7 @@ def run(
     if not isinstance(force, bool):
         raise ArgumentError(MSG_ARGUMENT.format(name="force", expected="a bool", got=repr(force)))
     log_dir = check_path("log_dir", log_dir) if log_dir is not None else None
+    run_timeout = check_run_timeout(run_timeout)
     shown = None
     if live is not None and live is not False:  # foxglove's server imported only then
         from .live import Live
@@ -121,10 +126,11 @@ def run(
     # the runner's two entry points: in memory, or the run folder (the CLI's `run`)
     from .runner import execute, run_scenario
 
+    limit = {"run_timeout": run_timeout}
     if shown is None:
         if log_dir is None:
-            return run_scenario(scenario, names)
-        return execute(scenario, names, Path(log_dir), force=force)
+            return run_scenario(scenario, names, **limit)
+        return execute(scenario, names, Path(log_dir), force=force, **limit)
     from .live import LiveView
 
     with LiveView(scenario, shown) as view:
@@ -132,8 +138,8 @@ def run(
             from .signals import InterruptGate
 
             with InterruptGate() as gate:
-                return run_scenario(scenario, names, live=view, gate=gate)
-        return execute(scenario, names, Path(log_dir), force=force, live=view)
+                return run_scenario(scenario, names, live=view, gate=gate, **limit)
+        return execute(scenario, names, Path(log_dir), force=force, live=view, **limit)
 
 
 def load_run(path: Path | str) -> RunResult:
@@ -146,10 +152,14 @@ def load_run(path: Path | str) -> RunResult:
         LogError: the file is missing, or not an mjchain run log.
         ArgumentError: ``path`` is not a path.
     """
-    from .log import LOG_NAME, read_run
+    from .log import LOG_NAME, read_run, scenario_error
+    from .yamlsafe import ScenarioError
 
     path = check_path("path", path)
     logged = read_run(path / LOG_NAME if path.is_dir() else path)
     # reading imports no module (the rule is a run's: `Scenario.bind` applies it)
-    scenario = Scenario.from_text(logged.scenario_text, allow_import=None)
+    try:
+        scenario = Scenario.from_text(logged.scenario_text, allow_import=None)
+    except ScenarioError as exc:
+        raise scenario_error(logged.path, exc) from None
     return RunResult(scenario, logged.results(), logged.summary, logged.path)

@@ -20,10 +20,20 @@ import json
 import sys
 from pathlib import Path
 
-from .cli_run import _allow_option, _real, add_run_parsers, log_path, print_summary
+from .cli_run import (
+    FAILED,
+    _allow_option,
+    _real,
+    _run_timeout,
+    add_run_parsers,
+    log_path,
+    print_summary,
+)
 from .errors import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, MjchainError
 from .scenario import MODE_NAMES
 from .yamlsafe import ScenarioError
+
+DISK_ERRNOS = (28, 36, 27, 122)  # ENOSPC, ENAMETOOLONG, EFBIG, EDQUOT (Linux numbers)
 
 
 def cmd_validate(args) -> int:
@@ -66,6 +76,7 @@ def cmd_reproduce(args) -> int:
         args.out,
         jobs=args.jobs,
         peaking=args.peaking or None,
+        run_timeout=args.run_timeout,
         allow_import=tuple(args.allow_import),
     )
     print(verdict.report())
@@ -101,7 +112,7 @@ def cmd_check_controller(args) -> int:
     """The conformance check of a controller (`mjchain.check.check_controller`)."""
     from .check import check_controller
 
-    findings = check_controller(args.kind, args.leaderboard)
+    findings = check_controller(args.kind, args.leaderboard, run_timeout=args.run_timeout)
     failed = [f for f in findings if not f.passed]
     for f in findings:
         mark = "ok  " if f.passed else "FAIL"
@@ -208,6 +219,7 @@ def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
             progress=not quiet,
             resume=args.resume,
             strict=True,
+            run_timeout=args.run_timeout,
             allow_import=tuple(args.allow_import),
         )
         if not quiet:
@@ -218,7 +230,17 @@ def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
             and not result.interrupted
             and any(o.summary is not None for o in result.outcomes)
         ):
-            after(out)
+            from .signals import InterruptGate
+
+            with InterruptGate(escape=False) as gate:  # the tables are written whole
+                after(out)
+            if gate.received is not None:
+                print(
+                    f"mjchain: interrupted (signal {gate.received}) while the tables were "
+                    "written; the same command with --resume writes them again",
+                    file=sys.stderr,
+                )
+                return EXIT_INTERRUPTED
     for o in result.figure_failed:
         print(
             f"mjchain: {o.file}: the run finished, its figure failed: {o.figure_error}",
@@ -335,7 +357,9 @@ def _board(args, board, robots) -> int:
         runs = board_runs(
             board, robots, seed, instances, args.task, modes, tuple(args.allow_import)
         )
-        result = run_board(board, runs, jobs=jobs, progress=not args.quiet)
+        result = run_board(
+            board, runs, jobs=jobs, progress=not args.quiet, run_timeout=args.run_timeout
+        )
         tasks = list(dict.fromkeys(r.task for r in runs))
         used = [m for m in ("ideal", "sampled", "mujoco") if any(m in r.modes for r in runs)]
         wall = None if result.interrupted else result.wall_time
@@ -406,7 +430,10 @@ def cmd_plot(args) -> int:
         peak_threshold=a["peak_threshold"],
         rate_threshold=a.get("rate_threshold", RATE_THRESHOLD),
     )
-    save_run_figure(fig, out)
+    try:
+        save_run_figure(fig, out)
+    except OSError as exc:  # (matplotlib's writer does not say which file)
+        raise OSError(exc.errno, exc.strerror, exc.filename or str(out)) from None
     print(f"wrote {out}")
     return EXIT_OK
 
@@ -447,6 +474,7 @@ def cmd_sweep(args) -> int:
             dask=args.dask,
             resume=args.resume,
             log_runs=args.log,
+            run_timeout=args.run_timeout,
             allow_import=tuple(args.allow_import),
         )
     info = result.info
@@ -468,6 +496,10 @@ def cmd_sweep(args) -> int:
             file=sys.stderr,
         )
         return EXIT_INTERRUPTED
+    statuses = {r["status"] for r in result.rows}
+    if statuses and statuses <= set(FAILED):
+        print(f"mjchain: {out}: every run ended {'/'.join(sorted(statuses))}", file=sys.stderr)
+        return EXIT_ERROR
     return EXIT_OK
 
 
@@ -503,6 +535,7 @@ def cmd_robots_study(args) -> int:
         jobs=args.jobs,
         resume=args.resume,
         leaderboard=Path(args.leaderboard) if args.leaderboard else None,
+        run_timeout=args.run_timeout,
         allow_import=tuple(args.allow_import),
     )
     print(written["table"].read_text(), end="")
@@ -611,10 +644,11 @@ def _quiet_option(p: argparse.ArgumentParser) -> None:
 
 
 def _suite_options(p: argparse.ArgumentParser) -> None:
-    """``--jobs``, ``--force | --resume`` and ``--allow-import``, shared by the commands that
-    run a suite."""
+    """``--jobs``, ``--run-timeout``, ``--force | --resume`` and ``--allow-import``, shared by
+    the commands that run a suite."""
     _allow_option(p)
     p.add_argument("--jobs", type=_count(1), default=None, help="worker processes (default: cores)")
+    _run_timeout(p)
     again = p.add_mutually_exclusive_group()
     again.add_argument("--force", action="store_true", help="replace runs in an existing folder")
     again.add_argument(
@@ -804,6 +838,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--peaking", default="results/peaking", help="peaking study the claims table reads"
     )
     rp.add_argument("--jobs", type=_count(1), help="worker processes (default: cores)")
+    _run_timeout(rp)
     _allow_option(rp)
     rp.set_defaults(func=cmd_reproduce)
 
@@ -913,6 +948,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--leaderboard",
         "leaderboard file (default: the bundled scenarios/leaderboard/leaderboard.yaml)",
     )
+    _run_timeout(cc)
     cc.set_defaults(func=cmd_check_controller)
 
     rpt = sub.add_parser(
@@ -954,12 +990,44 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line (``argv``: default ``sys.argv[1:]``); its exit code. As the program
+    itself (``argv`` None) it returns once its work is done, whatever threads a plugin left
+    running (`_leave`)."""
+    code = _main(argv)
+    if argv is None:
+        _leave(code)
+    return code
+
+
+def _leave(code: int) -> None:
+    """End the process with ``code`` now if a thread that is not a daemon (a plugin's) would
+    keep it alive after its work is done: output flushed, then ``os._exit``."""
+    import os
+    import threading
+
+    main_thread = threading.main_thread()
+    if any(t is not main_thread and not t.daemon and t.is_alive() for t in threading.enumerate()):
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(code)
+
+
+def _main(argv: list[str] | None) -> int:
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:  # --help (0), or a usage mistake (2, its one line printed)
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    from .signals import RaiseInterrupt
+
     try:
-        return args.func(args)
+        _check_mplbackend()
+        with RaiseInterrupt():  # SIGTERM, SIGHUP as SIGINT, outside the gates of the work
+            code = args.func(args)
+        sys.stdout.flush()  # (a full disk behind stdout: here, not at the interpreter's exit)
+        return code
     except KeyboardInterrupt:
         print("mjchain: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -968,12 +1036,60 @@ def main(argv: list[str] | None = None) -> int:
     except MjchainError as exc:  # a user's mistake: one line, its exit code, no traceback
         print(f"mjchain: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except OSError as exc:  # a full disk, a name too long for the file system
+        if exc.errno not in DISK_ERRNOS:
+            raise
+        return _disk_error(exc)
     except (RuntimeError, ImportError) as exc:
         gl = _bad_gl_setting(exc)
         if gl is None:
             raise
         print(f"mjchain: error: {gl}", file=sys.stderr)
         return EXIT_USAGE
+
+
+def _disk_error(exc: OSError) -> int:
+    """One line for an output the system would not take; exit 2 (stdout, or a name the file
+    system refuses: nothing was done for it), else 1 (the disk filled up during the work)."""
+    import errno
+    import os
+    import traceback
+
+    frames = traceback.extract_tb(exc.__traceback__) if exc.__traceback__ else []
+    line = frames[-1].line or "" if frames else ""
+    printing = exc.filename is None and (line.startswith("print(") or "sys.stdout" in line)
+    try:
+        if printing:
+            raise exc
+        sys.stdout.flush()
+        where, code = exc.filename, EXIT_USAGE if exc.errno == errno.ENAMETOOLONG else EXIT_ERROR
+    except OSError:  # stdout itself: what it could not hold is dropped (not at exit again)
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, sys.stdout.fileno())
+        os.close(fd)
+        where, code = "standard output", EXIT_USAGE
+    what = where if where else "an output"
+    if exc.errno == errno.ENAMETOOLONG and where:
+        what = f"{str(where)[:60]}... ({len(str(where))} characters)"
+    print(f"mjchain: error: {what}: cannot be written: {exc.strerror}", file=sys.stderr)
+    return code
+
+
+def _check_mplbackend() -> None:
+    """An ``MPLBACKEND`` matplotlib refuses: one line before any work (`MjchainError`)."""
+    import os
+
+    given = os.environ.get("MPLBACKEND")
+    if not given:
+        return
+    try:
+        import matplotlib
+    except ValueError as exc:
+        raise MjchainError(
+            f"MPLBACKEND={given!r}: matplotlib refuses it ({str(exc).split(';')[0]}); expected "
+            "a matplotlib backend, e.g. Agg (mjchain's figures are files), or unset it"
+        ) from None
+    del matplotlib
 
 
 def _bad_gl_setting(exc: BaseException) -> str | None:

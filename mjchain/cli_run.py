@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import EXIT_INTERRUPTED, EXIT_OK, ArgumentError
+from .errors import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, ArgumentError
 from .scenario import MODE_NAMES
 
 __all__ = [
@@ -22,6 +22,8 @@ __all__ = [
     "port_number",
     "print_summary",
 ]
+
+FAILED = ("error", "timeout", "crashed")  # a mode's statuses that are no result at all
 
 
 def add_run_parsers(sub) -> None:
@@ -36,6 +38,7 @@ def add_run_parsers(sub) -> None:
     )
     r.add_argument("--out", help="run folder (default results/runs/<name>/)")
     r.add_argument("--force", action="store_true", help="replace an existing run folder")
+    _run_timeout(r)
     r.add_argument(
         "--robot",
         metavar="NAME|FILE.xml",
@@ -111,30 +114,74 @@ def cmd_run(args) -> int:
     scenario = scenario.bind([*args.allow_import, *typed])  # before anything is written
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else scenario.modes
     scenario.check_mujoco(modes)
-    if live is None:
-        out = Path(args.out) if args.out else default_out_dir(scenario)
-        run = execute(scenario, modes, out, force=args.force)
-    else:  # the server first: a port in use is refused before any work
-        from .live import LiveView
+    out = Path(args.out) if args.out else default_out_dir(scenario)
+    timeout = args.run_timeout
+    try:
+        if live is None:
+            run = execute(scenario, modes, out, force=args.force, run_timeout=timeout)
+        else:  # the server first: a port in use is refused before any work
+            from .live import LiveView
 
-        with LiveView(scenario, live) as view:
-            print(
-                f"mjchain: live on ws://{live.host}:{view.port} at {live.speed:g}x "
-                "(Foxglove: Open connection)",
-                file=sys.stderr,
-                flush=True,
-            )
-            if args.out:
-                run = execute(scenario, modes, Path(args.out), force=args.force, live=view)
-            else:  # SIGINT and SIGTERM stop the run as they stop one with --out
-                from .signals import InterruptGate
+            with LiveView(scenario, live) as view:
+                print(
+                    f"mjchain: live on ws://{live.host}:{view.port} at {live.speed:g}x "
+                    "(Foxglove: Open connection)",
+                    file=sys.stderr,
+                    flush=True,
+                )
+                if args.out:
+                    run = execute(
+                        scenario, modes, out, force=args.force, live=view, run_timeout=timeout
+                    )
+                else:  # SIGINT and SIGTERM stop the run as they stop one with --out
+                    from .signals import InterruptGate
 
-                with InterruptGate() as gate:
-                    run = run_scenario(scenario, modes, live=view, gate=gate)
+                    with InterruptGate() as gate:
+                        run = run_scenario(
+                            scenario, modes, live=view, gate=gate, run_timeout=timeout
+                        )
+    except OSError as exc:  # (the log's writer does not say which file)
+        if exc.filename is not None:
+            raise
+        raise OSError(exc.errno, exc.strerror, str(out)) from None
     print_summary(run.summary)
     if run.path is not None:
         print(f"  wrote {run.path}/")
-    return EXIT_INTERRUPTED if run.interrupted else EXIT_OK
+    if run.interrupted:
+        return EXIT_INTERRUPTED
+    statuses = [m["status"] for m in run.summary["modes"].values()]
+    if statuses and all(s in FAILED for s in statuses):
+        where = run.path if run.path is not None else scenario.name
+        print(
+            f"mjchain: {where}: every mode ended {'/'.join(sorted(set(statuses)))}", file=sys.stderr
+        )
+        return EXIT_ERROR
+    return EXIT_OK
+
+
+def _run_timeout(p: argparse.ArgumentParser) -> None:
+    """``--run-timeout SECONDS``: every command that runs scenarios has it."""
+    from .limits import DEFAULT_RUN_TIMEOUT
+
+    p.add_argument(
+        "--run-timeout",
+        type=_positive,
+        default=DEFAULT_RUN_TIMEOUT,
+        metavar="SECONDS",
+        help=f"wall-clock limit of each mode of a run; past it the run ends `timeout` and the "
+        f"others go on (default {DEFAULT_RUN_TIMEOUT:g})",
+    )
+
+
+def _positive(text: str) -> float:
+    """An argparse type: a number of seconds > 0 (``inf``: no limit)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds > 0, got {text!r}")
+    return value
 
 
 def _live_option(args):

@@ -4,16 +4,20 @@ A suite (`mjchain.suite`; a leaderboard runs as one) and a sweep (`mjchain.sweep
 what a piece of work is (a scenario's run folder, a chunk of a sweep's rows) and share how the
 work is done:
 
-- `stopping` is the one signal path: SIGINT/SIGTERM in the orchestrating process are held by an
-  `mjchain.signals.InterruptGate` for the whole of the work. Work done in this process runs
-  inside ``interruptible()`` (a sweep's batches) or inside a gate of its own (a run), which
-  hands the signal on when it ends; nothing already finished is lost, the tables are written.
+- `stopping` is the one signal path: SIGINT/SIGTERM/SIGHUP in the orchestrating process are
+  held by an `mjchain.signals.InterruptGate` for the whole of the work. Work done in this
+  process runs inside ``interruptible()`` (a sweep's batches) or inside a gate of its own (a
+  run), which hands the signal on when it ends; nothing already finished is lost, the tables
+  are written.
 - `run_pool` is the one pool: the calls in this process (``jobs=1``) or in ``jobs`` worker
   processes, forked when that is safe (`pool_context`). Each worker (`_worker_init`) dies with
   its parent (`mjchain.processes.die_with_parent`: no orphan after ``kill -9``), ignores SIGINT
   (a terminal's Ctrl-C reaches the whole process group: the parent decides), and turns the
   parent's stop into a SIGTERM to itself, so that the run it is doing ends ``interrupted``
-  (its own gate) and a queued one does not start (`stop_requested`).
+  (its own gate) and a queued one does not start (`stop_requested`). A worker runs one call at
+  a time: one that dies (``os._exit``, a segfault; `WorkerLost`, ``crashed``) or outlives its
+  call's wall-clock limit (killed: ``timeout``) fails that call only, the next calls go to a
+  new worker; there are never more workers than calls or `MAX_WORKERS`.
 - `Progress` is the one display: a bar with the work done and an ETA on a terminal, a line
   per finished piece (or per tenth of the work) elsewhere.
 - `plan_chunks` and `run_chunks` are the one way many runs are done: the runs a batched engine
@@ -36,21 +40,30 @@ import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
-from .processes import die_with_parent
+from .limits import DEFAULT_RUN_TIMEOUT, batch_runs
+from .processes import (
+    MAX_WORKERS,
+    RemoteError,
+    WorkerLost,
+    die_with_parent,
+    run_workers,
+    status_of,
+)
 from .signals import InterruptGate
 
 __all__ = [
     "CHUNK_RUNS",
     "FINISHED",
+    "MAX_WORKERS",
     "MSG_NOT_RUN",
     "Chunk",
     "Progress",
+    "WorkerLost",
+    "call_in_worker",
     "describe_error",
     "fork_is_safe",
     "keeps",
@@ -60,6 +73,7 @@ __all__ = [
     "run_chunk",
     "run_chunks",
     "run_pool",
+    "status_of",
     "stop_requested",
     "stopping",
     "with_seed",
@@ -154,6 +168,8 @@ def _worker_init(stop, parent: int) -> None:
     ends ``interrupted`` through its own gate, a queued call does not start."""
     die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "SIGHUP"):  # (a closed terminal's: the parent's to handle, as SIGINT)
+        signal.signal(signal.SIGHUP, signal.SIG_IGN)
     gate = InterruptGate(escape=False).__enter__()  # for the worker's life
     _STOP.append(gate)
 
@@ -183,6 +199,7 @@ def run_pool(
     stop: InterruptGate,
     warm: Iterable[str] = (),
     progress: Progress | None = None,
+    limit: float | None = None,
 ) -> None:
     """Run ``calls`` (``(key, fn, args)``; ``fn`` and ``args`` picklable) until all are done
     or ``stop`` receives a signal; ``on_done`` is called in this process, in the order the
@@ -190,12 +207,16 @@ def run_pool(
 
     - a call that returned: its ``value`` and its wall time (s);
     - a call that raised: ``error``, the exception (the others go on);
+    - a call whose worker process died, or was killed past ``limit`` (s, a call's own
+      wall-clock limit) + `mjchain.limits.GRACE`: ``error`` a `WorkerLost` (`status_of`:
+      ``crashed`` or ``timeout``); the calls after it run in a new worker;
     - a call a stop kept from starting: ``value`` and ``error`` None.
 
-    ``jobs=1`` runs the calls in this process, one after the other; else ``jobs`` worker
-    processes (`pool_context`, with ``warm`` imported first) do. On a stop, running calls end
-    early (a worker is sent SIGTERM, which its run's gate turns into ``interrupted``) and
-    queued ones are not started (``progress`` notes it). An exception of ``on_done`` stops the
+    ``jobs=1`` runs the calls in this process, one after the other; else ``min(jobs, calls,
+    MAX_WORKERS)`` worker processes (`pool_context`, with ``warm`` imported first) do, each
+    one call at a time. On a stop, running calls end early (a worker is sent SIGTERM, which
+    its run's gate turns into ``interrupted``; one that has not answered within `STOP_GRACE`
+    s is killed) and queued ones are not started. An exception of ``on_done`` kills the
     workers and propagates.
     """
     calls = list(calls)
@@ -207,56 +228,44 @@ def run_pool(
             t0 = time.perf_counter()
             try:
                 value = fn(*args)
-            except Exception as exc:
+            except KeyboardInterrupt:
+                raise
+            except BaseException as exc:  # a plugin's SystemExit too: its call's error only
                 on_done(key, None, exc, time.perf_counter() - t0)
                 continue
             on_done(key, value, None, time.perf_counter() - t0)
         return
-    ctx = pool_context(warm)
-    event = ctx.Event()
-    pool = ProcessPoolExecutor(
-        max_workers=jobs, mp_context=ctx, initializer=_worker_init, initargs=(event, os.getpid())
-    )
-    futures: dict[Future, tuple[Any, float]] = {}
-    try:
-        for key, fn, args in calls:
-            futures[pool.submit(_call, fn, args)] = (key, time.perf_counter())
-        pending = set(futures)
-        stopping_ = False
-        while pending:
-            done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
-            if stop.received is not None and not stopping_:
-                stopping_ = True
-                event.set()  # workers: a running call stops, a queued one does not start
-                if progress is not None:
-                    progress.note(f"mjchain: signal {stop.received}: stopping the workers")
-                for fut in list(pending):
-                    if fut.cancel():  # not started yet
-                        pending.discard(fut)
-                        on_done(futures[fut][0], None, None, 0.0)
-            for fut in done:
-                key, t0 = futures[fut]
-                try:
-                    ran, value = fut.result()
-                except BrokenProcessPool as exc:  # a worker killed: by the stop, or not
-                    on_done(key, None, None if stopping_ else exc, time.perf_counter() - t0)
-                except Exception as exc:
-                    on_done(key, None, exc, time.perf_counter() - t0)
-                else:
-                    on_done(key, value if ran else None, None, time.perf_counter() - t0)
-    except BaseException:
-        event.set()
-        pool.shutdown(wait=True, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
+    if calls:
+        workers = min(jobs, len(calls), MAX_WORKERS)
+        run_workers(pool_context(warm), calls, on_done, workers, stop, limit)
+
+
+def call_in_worker(fn: Callable, args: tuple, *, limit: float | None) -> Any:
+    """``fn(*args)`` in a worker process of its own: its value, or what it raised (a
+    `RemoteError` for anything but an `mjchain.MjchainError`); a `WorkerLost` if the process
+    died or was still running after ``limit`` s (+ `mjchain.limits.GRACE`). A signal here
+    stops it and raises `KeyboardInterrupt`."""
+    got: dict[str, Any] = {}
+
+    def done(key, value, error, wall) -> None:
+        got.update(value=value, error=error)
+
+    with stopping() as stop:
+        run_workers(pool_context(), [(0, fn, args)], done, 1, stop, limit)
+    if stop.received is not None or not got:
+        raise KeyboardInterrupt(f"signal {stop.received}")
+    if got["error"] is not None:
+        raise got["error"]
+    return got["value"]
 
 
 def describe_error(exc: BaseException) -> str:
     """One line for an error a run raised: a user's mistake (an `mjchain.MjchainError`) by its
     message, anything else by its type, message and where it was raised."""
     from .errors import MjchainError
+    from .limits import RunTimeout
 
-    if isinstance(exc, MjchainError):
+    if isinstance(exc, MjchainError | WorkerLost | RemoteError | RunTimeout):
         return str(exc)
     last = traceback.extract_tb(exc.__traceback__)[-1:] if exc.__traceback__ else []
     where = f" ({last[0].filename}:{last[0].lineno})" if last else ""
@@ -367,7 +376,8 @@ def plan_chunks(
     chunks: list[Chunk] = []
     for (mode, key), members in groups.items():
         batched = not key.startswith("single ") and len(members) >= min_batch
-        size = sizes[mode] if batched else 1
+        s = members[0][1]  # a batch as large as fits in memory (`mjchain.limits.batch_runs`)
+        size = batch_runs(s.name, s.n_ticks, sizes[mode]) if batched else 1
         for i in range(0, len(members), size):
             part = members[i : i + size]
             chunks.append(Chunk(mode, [m[0] for m in part], [(m[1], m[2]) for m in part], batched))
@@ -392,18 +402,57 @@ def with_seed(scenario, seed: int):
     )
 
 
-def run_chunk(mode: str, runs: list[tuple[Any, int]], nthread: int = 1, single: bool = False):
+def run_chunk(
+    mode: str,
+    runs: list[tuple[Any, int]],
+    nthread: int = 1,
+    single: bool = False,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
+    progress=None,
+):
     """Run one chunk (runs of one batch key, or, ``single`` or not batched, single runs): the
     outcomes (``status``, ``end_time``, ``message`` and `mjchain.summary.FLAT_FIGURES`) and
-    the chunk's own wall time (s). Picklable: what a process or a Dask worker executes."""
+    the chunk's own wall time (s). Picklable: what a process or a Dask worker executes.
+
+    ``run_timeout`` (s): a single run's wall-clock limit, a batch's that many times its runs
+    (`mjchain.limits.run_limit`); past it the chunk's runs end ``timeout``. What a plugin
+    raises out of a batch (``SystemExit`` included) and the arithmetic its numbers break end
+    the batch's runs ``error``; ``progress(done, total)``: a batch's ticks so far."""
     from .batch import not_batched, run_batch
+    from .limits import RunTimeout, run_limit
 
     if single or any(not_batched(s, mode) for s, _ in runs):
-        return _run_single(mode, runs)
-    return run_batch(mode, runs, nthread=nthread)
+        return _run_single(mode, runs, run_timeout)
+    t0 = time.perf_counter()
+    try:
+        with run_limit(None if run_timeout is None else run_timeout * len(runs)):
+            return run_batch(mode, runs, nthread=nthread, progress=progress)
+    except KeyboardInterrupt:
+        raise
+    except RunTimeout:
+        why = (
+            f"timeout: its batch of {len(runs)} run(s) still running after {len(runs)} × "
+            f"{run_timeout:g} s (--run-timeout)"
+        )
+        return failed_rows(len(runs), "timeout", why), time.perf_counter() - t0
+    except Exception as exc:
+        if not isinstance(exc, ArithmeticError | ValueError):  # mjchain's own error
+            raise
+        return failed_rows(len(runs), "error", describe_error(exc)), time.perf_counter() - t0
+    except BaseException as exc:  # a plugin's: the chunk's rows say it, the others go on
+        rows = failed_rows(len(runs), status_of(exc), describe_error(exc))
+        return rows, time.perf_counter() - t0
 
 
-def _run_single(mode: str, runs) -> tuple[list[dict[str, Any]], float]:
+def failed_rows(n: int, status: str, message: str) -> list[dict[str, Any]]:
+    """The outcomes of ``n`` runs that ended ``status`` before any figure (None each)."""
+    from .summary import flat_figures
+
+    row = {"status": status, "end_time": 0.0, "message": message, **flat_figures({})}
+    return [dict(row) for _ in range(n)]
+
+
+def _run_single(mode: str, runs, run_timeout=None) -> tuple[list[dict[str, Any]], float]:
     """``runs`` one by one as single runs (`run_scenario`) in ``mode``: their rows. A signal
     (or a stop of the orchestration, `stop_requested`) ends the run going and the rest
     ``interrupted``."""
@@ -417,7 +466,9 @@ def _run_single(mode: str, runs) -> tuple[list[dict[str, Any]], float]:
         for scenario, seed in runs:
             s = with_seed(scenario, seed)
             stop = lambda: gate.received is not None or stop_requested()  # noqa: E731
-            results.append(run_scenario(s, (mode,), gate=gate, should_stop=stop))
+            results.append(
+                run_scenario(s, (mode,), gate=gate, should_stop=stop, run_timeout=run_timeout)
+            )
     for res in results:
         m = res.summary["modes"][mode]
         out.append(
@@ -439,13 +490,15 @@ def run_chunks(
     stop: InterruptGate,
     bar: Progress | None = None,
     finished: list[int] | None = None,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
 ) -> None:
     """The batched chunks in this process (the mujoco physics on ``jobs`` threads), then the
     single runs (ideal, and what no batched engine implements) in a pool of ``jobs`` processes
     (`run_pool`), until done or ``stop`` receives a signal; ``record(chunk, outcomes, wall)``
     is called in this process as each chunk finishes. ``finished[0]`` counts the runs recorded
-    (the bar's progress within a batch is drawn from it)."""
-    from .batch import run_batch
+    (the bar's progress within a batch is drawn from it). ``run_timeout``: a run's wall-clock
+    limit (`run_chunk`); a single run whose worker dies or is killed past it ends ``crashed``
+    or ``timeout`` (`WorkerLost`), the others go on."""
 
     finished = finished if finished is not None else [0]
     for chunk in (c for c in chunks if not c.single):
@@ -459,17 +512,23 @@ def run_chunks(
 
         try:
             with stop.interruptible():  # a signal ends the batch's runs going interrupted
-                outcomes, wall = run_batch(chunk.mode, chunk.payload(), nthread=jobs, progress=tick)
+                outcomes, wall = run_chunk(
+                    chunk.mode, chunk.payload(), jobs, False, run_timeout, progress=tick
+                )
         except KeyboardInterrupt:  # received while the last rows were written
             return
         record(chunk, outcomes, wall)
 
     def done(chunk: Chunk, value, error, wall: float) -> None:
-        if error is not None:
+        if isinstance(error, WorkerLost):  # its worker died, or was killed past its limit
+            value = (failed_rows(len(chunk.items), error.status, str(error)), wall)
+        elif error is not None:
             raise error
         if value is not None:  # (None: not started)
             record(chunk, *value)
 
-    single = [(c, run_chunk, (c.mode, c.payload(), 1, True)) for c in chunks if c.single]
+    single = [
+        (c, run_chunk, (c.mode, c.payload(), 1, True, run_timeout)) for c in chunks if c.single
+    ]
     if single and stop.received is None:
-        run_pool(single, done, jobs=jobs, stop=stop, progress=bar)
+        run_pool(single, done, jobs=jobs, stop=stop, progress=bar, limit=run_timeout)

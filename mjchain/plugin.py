@@ -150,6 +150,8 @@ class Controller:
         a vectorized controller returns."""
         if self.chained:
             return self._chained(t, pose, ref)
+        if self.vectorized and type(pose.x) is not float:
+            pose = _readonly(pose)
         try:
             out = self.method(t, pose, ref)
         except Exception as exc:
@@ -359,6 +361,20 @@ def _t(t) -> str:
 def _short(v: Any) -> str:
     text = repr(v)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _readonly(p: Pose) -> Pose:
+    """``p`` with read-only views of its arrays: a vectorized controller that writes into them
+    raises (it would change the runs' state)."""
+    import numpy as np
+
+    out = []
+    for a in p:
+        if type(a) is np.ndarray and a.flags.writeable:
+            a = a.view()
+            a.flags.writeable = False
+        out.append(a)
+    return _new(Pose, tuple(out))
 
 
 def pose(x, y, theta) -> Pose:

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .diff import Diff, ResultsError, diff_folders, summary_paths
+from .limits import DEFAULT_RUN_TIMEOUT
 from .studies.claims import MODES, claims_table
 
 __all__ = [
@@ -204,6 +205,7 @@ def reproduce(
     jobs: int | None = None,
     peaking: Path | str | None = None,
     progress: bool = True,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
     allow_import: tuple[str, ...] = (),
 ) -> Verdict:
     """Rerun the scenarios of results folder ``against`` into ``out`` (replaced if it is a
@@ -214,6 +216,9 @@ def reproduce(
 
     against, out = Path(against), Path(out)
     files, changed = scenario_files(against)
+    from .diff import load_folder
+
+    load_folder(against)  # its summaries read as the diff reads them: before any rerun
     _check_loads(files, against, tuple(allow_import))
     if out.resolve() == against.resolve():
         raise OutputError(f"{out}: expected a folder other than the results it reproduces")
@@ -237,6 +242,7 @@ def reproduce(
             plot=False,
             progress=progress,
             strict=True,
+            run_timeout=run_timeout,
             allow_import=allow_import,
         )
         if result.interrupted:

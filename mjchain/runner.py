@@ -21,10 +21,11 @@ from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .limits import DEFAULT_RUN_TIMEOUT, check_run_memory, run_limit
 from .log import LOG_NAME, RunLog
 from .metrics import initial_error, runaway, runaway_message
 from .modes import STREAMING_MODES, get_mode
-from .outputs import OutputError, check_replaceable, write_json
+from .outputs import OutputError, check_replaceable, clean_stale, write_json
 from .result import ModeResult, TimeSeries, empty_series, series_of
 from .run_result import RunResult
 from .scenario import Scenario
@@ -140,6 +141,7 @@ def run_scenario(
     log: RunLog | None = None,
     gate: InterruptGate | None = None,
     should_stop: Callable[[], bool] | None = None,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
     live: LiveView | None = None,
 ) -> RunResult:
     """Run ``scenario`` in ``modes`` (default: the scenario's own list), in order.
@@ -147,34 +149,56 @@ def run_scenario(
     Each mode's result passes `bound_runaway` and goes to ``log`` as soon as the mode ends. A
     `KeyboardInterrupt` (inside ``gate.interruptible()`` when a gate is given: a signal) ends the
     mode ``interrupted`` and the run after it; so does ``should_stop()``, checked before each
-    mode. With ``live`` (`mjchain.live.LiveView`) each mode is shown as it records its ticks,
-    and what it did not show while running (the ideal mode's ticks) when it ends; an interrupt
-    while it shows a finished mode keeps that mode's result and ends the run after it (the next
-    mode, if any, is recorded ``interrupted`` with no tick); a mode's ``wall_time`` excludes the
-    time its view took (`mjchain.live.LiveView.unshown`). The
-    `RunResult` holds the modes' results and the summary (`build_summary`; nothing is written:
-    its ``path`` is None). A scenario whose controller is not loaded yet is bound first
-    (`Scenario.bind`, nothing allowed beyond the rule: bind it to allow more).
+    mode. A mode running longer than ``run_timeout`` s (`mjchain.limits.run_limit`) ends
+    ``timeout``; what a plugin raises past the adapter (``SystemExit``, ``GeneratorExit``, a
+    ``KeyboardInterrupt`` no signal caused, …) and the arithmetic its numbers break
+    (``OverflowError``, ``math domain error``) end its mode ``error``; the next modes run.
+    Any other exception is mjchain's own and propagates. With ``live``
+    (`mjchain.live.LiveView`) each mode is shown as it records its ticks, and what it did not
+    show while running (the ideal mode's ticks) when it ends; an interrupt while it shows a
+    finished mode keeps that mode's result and ends the run after it (the next mode, if any,
+    is recorded ``interrupted`` with no tick); a mode's ``wall_time`` excludes the time its
+    view took (`mjchain.live.LiveView.unshown`). The `RunResult` holds the modes' results and
+    the summary (`build_summary`; nothing is written: its ``path`` is None). A scenario whose
+    controller is not loaded yet is bound first (`Scenario.bind`, nothing allowed beyond the
+    rule: bind it to allow more).
     """
+    modes = tuple(modes if modes is not None else scenario.modes)
+    label = str(scenario.path) if scenario.path is not None else scenario.name
+    check_run_memory(label, scenario.n_ticks + 1, len(modes))  # before anything is built
     scenario = scenario.bind()
     results: dict[str, ModeResult] = {}
-    names = tuple(modes if modes is not None else scenario.modes)
+    names = modes
     for i, name in enumerate(names):
         check = RunawayCheck(scenario, partial(live.block, name) if live is not None else None)
         ran, stop = None, False
+        t0 = time.perf_counter()
         try:
             with gate.interruptible() if gate is not None else nullcontext():
                 if should_stop is not None and should_stop():
                     raise KeyboardInterrupt("stop requested")
                 mode = get_mode(name)
-                ran = mode(scenario, sink=check) if name in STREAMING_MODES else mode(scenario)
+                with run_limit(run_timeout):
+                    ran = mode(scenario, sink=check) if name in STREAMING_MODES else mode(scenario)
                 if live is not None:
                     ran = live.unshown(ran)
                     live.end_mode(bound_runaway(scenario, ran))
-        except KeyboardInterrupt:
-            stop = True
+        except KeyboardInterrupt as exc:
+            if _stopped(gate, should_stop):
+                stop = True
+            elif ran is None:  # the plugin's own
+                ran = _failed(name, "error", check, exc, t0)
+        except (ArithmeticError, ValueError) as exc:  # a plugin's numbers (10**400, cos(inf))
+            ran = _failed(name, "error", check, exc, t0)
+        except Exception:  # mjchain's own error: the run folder is not written
+            raise
+        except BaseException as exc:  # a plugin's SystemExit, GeneratorExit, …: this mode's
+            ran = _failed(name, getattr(exc, "status", "error"), check, exc, t0)
         if ran is None:
             ran = ModeResult(name, "interrupted", 0.0, check.series(), message="interrupted")
+        elif ran.status == "interrupted" and not _stopped(gate, should_stop):
+            why = "KeyboardInterrupt raised with no signal received (by the controller?)"
+            ran = dataclasses.replace(ran, status="error", message=why)
         result = bound_runaway(scenario, ran)
         results[name] = result
         if log is not None:
@@ -193,6 +217,28 @@ def run_scenario(
     return RunResult(scenario, results, build_summary(scenario, results))
 
 
+def _stopped(gate: InterruptGate | None, should_stop) -> bool:
+    """Whether a `KeyboardInterrupt` is a stop (a signal, or a stop request): without a gate
+    (a caller's own Ctrl-C) it is."""
+    if gate is None or gate.received is not None:
+        return True
+    return should_stop is not None and bool(should_stop())
+
+
+def _failed(name: str, status: str, check: RunawayCheck, exc: BaseException, t0: float):
+    """The result of mode ``name`` that ended by ``exc`` (a signal: ``interrupted``; its
+    `mjchain.limits.RunTimeout`: ``timeout``; anything else a plugin raised past the adapter,
+    ``error``): the ticks recorded before it, and its message."""
+    from .jobs import describe_error
+
+    series = check.series()
+    end = float(series["t"][-1]) if len(series["t"]) else 0.0
+    message = "interrupted" if status == "interrupted" else describe_error(exc)
+    return ModeResult(
+        name, status, end, series, message=message, wall_time=time.perf_counter() - t0
+    )
+
+
 def default_out_dir(scenario: Scenario) -> Path:
     """``results/runs/<name>/`` under the current folder."""
     return Path("results") / "runs" / scenario.name
@@ -201,6 +247,7 @@ def default_out_dir(scenario: Scenario) -> Path:
 def prepare_out_dir(out_dir: Path, force: bool) -> Path:
     """Check ``out_dir`` can be (re)placed and return a fresh temporary sibling to fill."""
     out_dir = Path(out_dir)
+    clean_stale(out_dir)  # what a killed run of it left (its PID dead)
     if out_dir.exists() and not force:
         raise OutputError(f"{out_dir}: output folder exists; pass --force to replace it")
     if out_dir.exists() and not out_dir.is_dir():
@@ -233,6 +280,7 @@ def execute(
     force: bool = False,
     log: bool = True,
     should_stop: Callable[[], bool] | None = None,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
     live: LiveView | None = None,
 ) -> RunResult:
     """Run ``scenario`` (`run_scenario`) and write its run folder ``out_dir`` atomically; the
@@ -246,8 +294,9 @@ def execute(
     series; one arriving while a mode's log is written stops the run before the next mode.
     Either way the run folder is completed (summary and finalized log of what ran). A real
     error removes the temporary folder (its log is finalized first) and propagates.
-    ``should_stop()`` (a suite's stop request) ends the run the same way. ``live``: the run is
-    shown as it runs (`run_scenario`), the log written all the same.
+    ``should_stop()`` (a suite's stop request) ends the run the same way; ``run_timeout``:
+    each mode's wall-clock limit (s, `run_scenario`). ``live``: the run is shown as it runs
+    (`run_scenario`), the log written all the same.
     """
     out_dir = Path(out_dir)
     modes = tuple(modes)
@@ -262,7 +311,13 @@ def execute(
             if log:
                 writer = RunLog(tmp / LOG_NAME, scenario, vers, modes)
             run = run_scenario(
-                scenario, modes, log=writer, gate=gate, should_stop=should_stop, live=live
+                scenario,
+                modes,
+                log=writer,
+                gate=gate,
+                should_stop=should_stop,
+                run_timeout=run_timeout,
+                live=live,
             )
             summary = {**run.summary, "versions": vers}
             write_json(tmp / "summary.json", summary)

@@ -29,6 +29,7 @@ from typing import Any
 from .errors import MSG_ARGUMENT, ArgumentError, check_int, check_modules, check_path
 from .jobs import (
     CHUNK_RUNS,
+    MAX_WORKERS,
     Chunk,
     Progress,
     keeps,
@@ -39,6 +40,7 @@ from .jobs import (
     with_seed,
 )
 from .jobs import plan_chunks as plan_jobs
+from .limits import DEFAULT_RUN_TIMEOUT, check_run_timeout
 from .outputs import append_csv, csv_cell, write_csv, write_json
 from .scenario import Scenario
 from .summary import FLAT_FIGURES
@@ -177,12 +179,14 @@ def run_sweep(
     progress: bool = True,
     chunk_runs: dict[str, int] | None = None,
     log_runs: int = 0,
+    run_timeout: float | None = DEFAULT_RUN_TIMEOUT,
     allow_import: Iterable[str] = (),
 ) -> SweepResult:
     """Run ``sweep`` into ``out_dir`` (see the module docstring). ``jobs``: threads of the mujoco
     physics and processes of the single runs (default: cores); ``dask``: a scheduler address or
     ``"local"`` (a `LocalCluster` of ``jobs`` single-threaded workers); ``log_runs``: keep the
-    full logs (``logs/``) of that many runs per mode, the worst by final position error.
+    full logs (``logs/``) of that many runs per mode, the worst by final position error;
+    ``run_timeout`` (s): a run's wall-clock limit (`mjchain.jobs.run_chunk`).
 
     The folder is locked while the sweep runs (`mjchain.outputs.output_lock`); ``runs.csv``
     gets each chunk's rows appended as they finish and is sorted once at the end; a sweep
@@ -194,6 +198,7 @@ def run_sweep(
     if jobs is not None:
         check_int("jobs", jobs, minimum=1)
     check_int("log_runs", log_runs, minimum=0)
+    run_timeout = check_run_timeout(run_timeout)
     if dask is not None and not isinstance(dask, str):
         raise ArgumentError(
             MSG_ARGUMENT.format(
@@ -209,7 +214,16 @@ def run_sweep(
         client = _dask_client(dask, jobs or os.cpu_count() or 1) if dask is not None else None
         try:
             return _run_sweep(
-                sweep, out_dir, jobs, dask, client, resume, progress, chunk_runs, log_runs
+                sweep,
+                out_dir,
+                jobs,
+                dask,
+                client,
+                resume,
+                progress,
+                chunk_runs,
+                log_runs,
+                run_timeout,
             )
         finally:
             if client is not None:
@@ -219,7 +233,7 @@ def run_sweep(
 
 
 def _run_sweep(
-    sweep, out_dir, jobs, dask, client, resume, progress, chunk_runs, log_runs
+    sweep, out_dir, jobs, dask, client, resume, progress, chunk_runs, log_runs, run_timeout
 ) -> SweepResult:
     """`run_sweep`, its folder locked (and its Dask client connected, if any)."""
     from .runner import versions
@@ -231,7 +245,7 @@ def _run_sweep(
         for old in ("runs.csv", "sweep.json", "figure.png"):
             (out_dir / old).unlink(missing_ok=True)
         shutil.rmtree(out_dir / "logs", ignore_errors=True)
-    jobs = jobs or os.cpu_count() or 1
+    jobs = min(jobs or os.cpu_count() or 1, MAX_WORKERS)  # (threads and processes)
     columns = _columns(sweep)
     runs = sweep.runs()
     kept = _read_rows(out_dir, sweep) if resume else {}
@@ -269,9 +283,9 @@ def _run_sweep(
     with stopping() as stop:  # SIGINT/SIGTERM: the runs going end interrupted, rows are kept
         try:
             if client is not None:
-                _run_dask(client, chunks, record, result, stop)
+                _run_dask(client, chunks, record, result, stop, run_timeout)
             else:
-                _run_local(chunks, jobs, record, bar, finished, stop)
+                _run_local(chunks, jobs, record, bar, finished, stop, run_timeout)
         except KeyboardInterrupt:  # a run's escape hatch: a second signal while it was written
             pass
         finally:
@@ -351,9 +365,11 @@ def _ordered(sweep: Sweep, rows: dict, final: bool) -> list[dict[str, Any]]:
     return out
 
 
-def _run_local(chunks, jobs, record, bar, finished, stop) -> None:
+def _run_local(chunks, jobs, record, bar, finished, stop, run_timeout) -> None:
     """The chunks here and in a pool of ``jobs`` processes (`mjchain.jobs.run_chunks`)."""
-    run_chunks(chunks, record, jobs=jobs, stop=stop, bar=bar, finished=finished)
+    run_chunks(
+        chunks, record, jobs=jobs, stop=stop, bar=bar, finished=finished, run_timeout=run_timeout
+    )
 
 
 def _split_for_dask(chunks: list[Chunk], parts: int = 8) -> list[Chunk]:
@@ -427,7 +443,7 @@ def _dask_client(address: str, jobs: int):
         ) from None
 
 
-def _run_dask(client, chunks, record, result, stop) -> None:
+def _run_dask(client, chunks, record, result, stop, run_timeout) -> None:
     """Send the chunks to a connected dask.distributed ``client``, until done or ``stop``
     receives a signal (the chunks sent are cancelled)."""
     from dask.distributed import as_completed
@@ -437,7 +453,10 @@ def _run_dask(client, chunks, record, result, stop) -> None:
     futures = []
     t0 = time.perf_counter()
     try:
-        futures = [client.submit(run_chunk, c.mode, c.payload(), 1, pure=False) for c in chunks]
+        futures = [
+            client.submit(run_chunk, c.mode, c.payload(), 1, False, run_timeout, pure=False)
+            for c in chunks
+        ]
         index = {f.key: c for f, c in zip(futures, chunks, strict=True)}
         finished = as_completed(futures)
         while True:
