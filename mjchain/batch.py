@@ -119,13 +119,18 @@ def not_batched(scenario: Scenario, mode: str) -> str | None:
 
 
 def batch_key(scenario: Scenario, mode: str) -> str:
-    """What runs of one batch share: the scenario without its controller, start pose, noise,
-    seed, runaway bound, name and description (JSON text; equal keys batch together)."""
+    """What runs of one batch share: the scenario without its controller, start pose,
+    reference, disturbances, noise, latency, robot parameters, seed, runaway bound, name and
+    description (JSON text; equal keys batch together): the control period, the duration, the
+    analysis settings, the mode and (mujoco) the model file."""
     d = scenario.spec.model_dump(mode="json")
     for k in ("name", "description", "seed", "controller", "robot", "modes", "ideal"):
         d.pop(k, None)
     d.pop("leaderboard", None)  # (a leaderboard cell's name: its task and controller)
+    d.pop("reference")  # each run its own (`_ReferenceTable`)
+    d.pop("disturbances")  # each run its own schedule
     d["mujoco"].pop("pose_noise")
+    d["mujoco"].pop("latency_ticks")  # each run its own delay (`mjchain.physics.CommandDelay`)
     for k in ROBOT_PARAMETERS:  # each run steps its own model
         d["mujoco"].pop(k)
     d["analysis"].pop("diverge_error")  # a per-run bound
@@ -144,7 +149,7 @@ def batch_key(scenario: Scenario, mode: str) -> str:
 class _Figures:
     """What a batch keeps of ``n`` runs (original indices) to make their figures at the end."""
 
-    def __init__(self, n: int, ticks: int) -> None:
+    def __init__(self, n: int, ticks: int, shared: bool) -> None:
         # per tick, up to each run's last: the quantities of `mjchain.metrics.Ticks` (V, the
         # oscillator rate |k3 z / W|, the control deviation, the command, the position error)
         self.V = np.empty((ticks, n))
@@ -153,7 +158,8 @@ class _Figures:
         self.v = np.empty((ticks, n))
         self.omega = np.empty((ticks, n))
         self.err = np.empty((ticks, n))
-        self.vr = np.empty(ticks)  # the batch's one reference speed
+        # the reference speed: the batch's one, or each run's (ticks × runs)
+        self.vr = np.empty(ticks) if shared else np.empty((ticks, n))
         self.sat = np.zeros(n, np.int64)
         self.last_sat = np.full(n, -1, np.int64)
         self.end = np.full(n, -1, np.int64)  # the last recorded tick
@@ -164,7 +170,7 @@ class _Figures:
         self.trace: np.ndarray | None = None  # the true pose per tick (3, ticks, n)
         self.traced = False  # the outcomes hold it (``run_batch(trace=True)``)
         self.seen: np.ndarray | None = None  # the pose the controllers saw (mujoco: measured)
-        self.schedule: Schedule | None = None  # the batch's disturbances (what it applied)
+        self.schedules: list[Schedule | None] = []  # each run's disturbances (what it applied)
 
     def saturated(self, rows: np.ndarray, k: int) -> None:
         """Runs ``rows`` (original indices) had their wheel commands saturated at tick ``k``."""
@@ -237,11 +243,10 @@ def _lanes(mode, runs, lanes, progress, trace) -> list[dict[str, Any]]:
 def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
     s0 = runs[0][0]
     dt, n = s0.dt, s0.n_ticks
-    ref = s0.reference
     a = s0.spec.analysis
     settle, rate_thr, peak_thr = a.settle_time, a.rate_threshold, a.peak_threshold
     N = len(runs)
-    fig = _Figures(N, n + 1)
+    fig = _Figures(N, n + 1, len({s.reference for s, _ in runs}) == 1)
     # the poses kept: to compare with a single run (``trace``), for a controller's own figures
     # (`mjchain.summary.controller_figures`: the series it reads holds them)
     hooks = any(getattr(s.entry.cls, "figures", None) is not None for s, _ in runs)
@@ -250,11 +255,20 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
     fig.trace = np.full((3, n + 1, N), np.nan) if trace else None
     if hooks:  # (sampled: the true pose)
         fig.seen = np.full((3, n + 1, N), np.nan) if mode == "mujoco" else fig.trace
-    schedule = fig.schedule = Schedule(s0, mode) if s0.spec.disturbances else None
-    events = schedule.events if schedule is not None else {}
-    r0 = ref.at(0.0)
-    theta0 = np.array([nearest_angle(s.spec.robot.start.theta, r0.theta) for s, _ in runs])
-    plant = make_plant(mode, runs, theta0, r0.theta, nthread)
+    # each run's own disturbances (`mjchain.disturbances.Schedule`), fired on the runs whose
+    # event is due at a tick: tick → the runs (original indices)
+    schedules = [Schedule(s, mode) if s.spec.disturbances else None for s, _ in runs]
+    fig.schedules = schedules
+    events: dict[int, list[int]] = {}
+    for i, schedule in enumerate(schedules):
+        for tick in schedule.events if schedule is not None else ():
+            events.setdefault(tick, []).append(i)
+    table = _ReferenceTable([s.reference for s, _ in runs])
+    r0 = table.first()
+    theta0 = np.array(
+        [nearest_angle(s.spec.robot.start.theta, r0[i]) for i, (s, _) in enumerate(runs)]
+    )
+    plant = make_plant(mode, runs, theta0, np.array(r0), nthread)
     control = BatchControl(groups(runs, plant.geometry), N)
     live = np.arange(N)  # original indices of the runs still going
     cols: slice | np.ndarray = slice(None)  # the same, as a slice while no run has stopped
@@ -269,28 +283,26 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
             t = k * dt
             if k >= k1:
                 k0, k1 = k, k + BLOCK
-                times = np.arange(k0, k1, dtype=np.int64) * dt  # = k * dt exactly
-                # the block's samples (floats: the doubles of `Reference.at`, as the single
-                # modes' `DigitalController.tick` reads them)
-                columns = (np.broadcast_to(a, (BLOCK,)).tolist() for a in ref.at(times))
-                refs = [_new(ReferenceSample, row) for row in zip(*columns, strict=True)]
+                refs = table.block(k0, BLOCK, dt)
                 plant.block(live, BLOCK)
-            sample = refs[k - k0]
-            xr, yr, thetar, vr, _omegar, _x1r, _x2r, _x3r, u1r, u2r = sample
-            if k in events:  # kidnap, push, slip on every run going, before the pose is read
-                plant.fire(schedule, k)
+            sample = refs[k - k0]  # (floats, or arrays over the runs as made)
+            if k in events:  # kidnap, push, slip on the runs due, before the pose is read
+                due = [(j, schedules[i]) for i in events[k] for j in _position(live, i)]
+                plant.fire(due, k)
             x, y, th, xm, ym, theta_m = plant.read(k - k0)
             # every controller's command at the pose it sees (`mjchain.instances.BatchControl`)
             v, omega, x2d, V, rate, u1, u2, failed = control(t, xm, ym, theta_m, sample, cols)
             if u1 is None:  # the chained inputs of the command (no controller records them)
                 u1, u2 = chained_inputs(v, omega, to_chained(xm, ym, theta_m)[2])
+            going = sample if table.shared else _new(ReferenceSample, [a[cols] for a in sample])
+            xr, yr, _thetar, vr, _omegar, _x1r, _x2r, _x3r, u1r, u2r = going
             err = np.hypot(x - xr, y - yr)
             if bound is None:
                 e0 = np.where(np.isfinite(err), err, 0.0)
                 de = np.array([s.spec.analysis.diverge_error for s, _ in runs], dtype=float)
                 bound = np.where(np.isnan(de), np.inf, divergence_bound(e0, de))
             fig.V[k, cols], fig.v[k, cols], fig.omega[k, cols], fig.err[k, cols] = V, v, omega, err
-            fig.vr[k] = vr
+            fig.vr[k] = vr if table.shared else sample.v
             if trace:
                 fig.trace[0, k, cols], fig.trace[1, k, cols], fig.trace[2, k, cols] = x, y, th
                 if fig.seen is not None and fig.seen is not fig.trace:
@@ -308,8 +320,9 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
                 for j in done.tolist():
                     i = int(live[j])
                     fig.end[i] = k
-                    fig.final[i] = (x[j], y[j], th[j], xr, yr, thetar)
-                    fig.chained[i] = _chained_error(xm[j], ym[j], theta_m[j], sample)
+                    ref_i = sample if table.shared else _new(ReferenceSample, [a[j] for a in going])
+                    fig.final[i] = (x[j], y[j], th[j], ref_i.x, ref_i.y, ref_i.theta)
+                    fig.chained[i] = _chained_error(xm[j], ym[j], theta_m[j], ref_i)
                     if runaway[j]:
                         fig.status[i] = "diverged"
                         fig.message[i] = runaway_message(
@@ -350,6 +363,48 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
 _new = tuple.__new__
 
 
+def _position(live: np.ndarray, i: int) -> list[int]:
+    """Run ``i``'s position among the runs going ``live`` (sorted), ``[]`` if it stopped."""
+    j = int(np.searchsorted(live, i))
+    return [j] if j < len(live) and live[j] == i else []
+
+
+class _ReferenceTable:
+    """The reference samples of a batch's runs by blocks of ticks: each distinct reference
+    evaluated by its own `Reference.at` on the block's tick times (the doubles a single run's
+    `DigitalController.tick` reads). ``shared`` (one reference for every run): each tick's
+    sample holds floats; else arrays over the runs as made (each run's own reference)."""
+
+    def __init__(self, references: list) -> None:
+        rows: dict[Any, list[int]] = {}
+        for i, r in enumerate(references):
+            rows.setdefault(r, []).append(i)
+        self.refs = [(r, np.array(idx)) for r, idx in rows.items()]
+        self.n = len(references)
+        self.shared = len(self.refs) == 1
+
+    def first(self) -> list[float]:
+        """Each run's ``θr(0)`` (rad)."""
+        out = [0.0] * self.n
+        for r, idx in self.refs:
+            theta = r.at(0.0).theta
+            for i in idx.tolist():
+                out[i] = theta
+        return out
+
+    def block(self, k0: int, ticks: int, dt: float) -> list[ReferenceSample]:
+        """The samples of ticks ``k0 … k0 + ticks − 1`` (``dt`` s apart)."""
+        times = np.arange(k0, k0 + ticks, dtype=np.int64) * dt  # = k * dt exactly
+        if self.shared:
+            columns = (np.broadcast_to(a, (ticks,)).tolist() for a in self.refs[0][0].at(times))
+            return [_new(ReferenceSample, row) for row in zip(*columns, strict=True)]
+        table = np.empty((len(ReferenceSample._fields), ticks, self.n))
+        for r, idx in self.refs:
+            for f, a in enumerate(r.at(times)):
+                table[f][:, idx] = np.broadcast_to(a, (ticks,))[:, None]
+        return [_new(ReferenceSample, list(table[:, j])) for j in range(ticks)]
+
+
 def _chained_error(x, y, theta, ref: ReferenceSample) -> list[float | None]:
     """The chained error ``(x1e, x2e, x3e)`` of the pose a controller saw (m, rad: the
     channels a single run records, `mjchain.digital.DigitalController.tick`), None where not
@@ -367,10 +422,11 @@ def _run_figures(scenario: Scenario, fig: _Figures, i: int, e: int, mode: str) -
     out: dict[str, Any] = {"final_chained_error": fig.chained[i]}
     if fig.seen is not None and getattr(scenario.entry.cls, "figures", None) is not None:
         out.update(controller_figures(scenario, _series(scenario, fig, i, e, mode)))
-    if fig.schedule is not None:
+    schedule = fig.schedules[i]
+    if schedule is not None:
         t = np.arange(e + 1, dtype=np.int64) * fig.dt
         rows = (a[: e + 1, i] for a in (fig.err, fig.rate, fig.v, fig.omega))
-        out["disturbances"] = disturbance_figures(scenario, fig.schedule.info(e), t, *rows)
+        out["disturbances"] = disturbance_figures(scenario, schedule.info(e), t, *rows)
     return out
 
 
@@ -408,7 +464,7 @@ def _outcomes(runs, fig: _Figures, mode: str) -> list[dict[str, Any]]:
         cut = (slice(None, e + 1), idx)
         block = Ticks(
             t[: e + 1], *(a[cut].T for a in (fig.V, fig.rate, fig.dev, fig.v, fig.omega)),
-            fig.vr[: e + 1], fig.err[cut].T,
+            fig.vr[: e + 1] if fig.vr.ndim == 1 else fig.vr[cut].T, fig.err[cut].T,
         )  # fmt: skip
         saturated = [
             float(t[j]) if mode == "mujoco" and j >= 0 else None for j in fig.last_sat[idx]

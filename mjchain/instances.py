@@ -72,7 +72,10 @@ def groups(runs, geometry: Robot | None) -> list[tuple[np.ndarray, Controller]]:
         robot = geometry or Robot(*wheel_geometry(s))
         if getattr(s.entry.cls, "vectorized", False):
             shape = _float_leaves(dump_params(s.params))
-            key = json.dumps([s.spec.controller.kind, str(robot), shape], sort_keys=True)
+            key = [s.spec.controller.kind, str(robot), shape]
+            if not s.entry.cls.__module__.startswith("mjchain."):  # (it may read its reference)
+                key.append(repr(s.reference))
+            key = json.dumps(key, sort_keys=True)
         else:
             key = f"run {i}"
         keyed.setdefault(key, []).append(i)
@@ -137,6 +140,7 @@ class BatchControl:
         return nan, nan.copy(), np.zeros(m), nan.copy(), nan.copy(), None, None, np.ones(m, bool)
 
     def _grouped(self, t, x, y, theta, ref, cols):
+        shared = type(ref.x) is float  # (one reference: floats; else arrays over the runs)
         pose = self.pose
         pose[0, cols], pose[1, cols], pose[2, cols] = x, y, theta
         n = self.n
@@ -154,7 +158,8 @@ class BatchControl:
                     raise ctrl
                 p = np.where(np.isfinite(pose[:, rows]), pose[:, rows], 0.0)
                 if ctrl.vectorized:
-                    gv, gw = ctrl.command(t, _new(Pose, (p[0], p[1], p[2])), ref)
+                    gref = ref if shared else _new(ReferenceSample, [a[rows] for a in ref])
+                    gv, gw = ctrl.command(t, _new(Pose, (p[0], p[1], p[2])), gref)
                     inner = ctrl.internals()
                     v[rows], w[rows] = gv, gw
                     x2d[rows] = _zero_nan(inner[0], len(rows))
@@ -165,7 +170,7 @@ class BatchControl:
                 i = int(rows[0])
                 if not live[i]:
                     continue
-                fref = _new(ReferenceSample, tuple(float(a) for a in ref))
+                fref = _new(ReferenceSample, [float(a if shared else a[i]) for a in ref])
                 gv, gw = ctrl.command(t, _new(Pose, tuple(p[:, 0].tolist())), fref)
                 inner = ctrl.internals()
                 v[i], w[i] = gv, gw

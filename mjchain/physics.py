@@ -41,24 +41,35 @@ INSTABILITY_WARNINGS = (
 class CommandDelay:
     """The wheel commands delayed by ``ticks`` control ticks (``latency_ticks``; zero until
     the first arrives): ``delay(command)`` returns the command sent ``ticks`` ticks before. A
-    command is a pair of floats (a single run) or an (n, 2) array over the runs of a batch,
-    whose `keep` drops the rows of the runs that stopped. The one queue of both."""
+    command is a pair of floats (a single run, ``ticks`` an int) or an (n, 2) array over the
+    runs of a batch, ``ticks`` then an int or each run's own (an int array), whose `keep`
+    drops the rows of the runs that stopped. The one queue of both."""
 
-    __slots__ = ("queue",)
+    __slots__ = ("depth", "queue")
 
-    def __init__(self, ticks: int, zero) -> None:
-        self.queue = deque([zero] * ticks)
+    def __init__(self, ticks, zero) -> None:
+        depth = np.asarray(ticks, dtype=np.int64)
+        most = int(depth.max()) if depth.size else 0
+        # one depth for every run: the plain queue; else each run's row from its own depth
+        self.depth = None if depth.ndim == 0 or (depth == most).all() else most - depth
+        self.queue = deque([zero] * most)
 
     def __call__(self, command):
         queue = self.queue
         if not queue:
             return command
         queue.append(command)
-        return queue.popleft()
+        if self.depth is None:
+            return queue.popleft()
+        out = np.stack(queue)[self.depth, np.arange(len(self.depth))]
+        queue.popleft()
+        return out
 
     def keep(self, rows) -> None:
         """Keep the runs ``rows`` (an index array) of each queued batch command."""
         self.queue = deque(c[rows] for c in self.queue)
+        if self.depth is not None:
+            self.depth = self.depth[rows]
 
 
 @contextmanager
@@ -95,19 +106,11 @@ class Physics:
     def close(self) -> None:
         pass
 
-    # the plant events of the disturbances (`mjchain.disturbances.Schedule.fire`), on every
-    # run still going, as `mjchain.robot.DiffDriveRobot` has them for one
-    def displace(self, dx: float, dy: float, dtheta: float = 0.0) -> None:
-        raise NotImplementedError
-
-    def push(self, fx: float, fy: float) -> None:
-        raise NotImplementedError
-
-    @property
-    def wheel_friction(self):
-        raise NotImplementedError
-
-    def set_wheel_friction(self, left, right) -> None:
+    def run(self, i: int):
+        """Run ``i``'s robot (an index into the runs as made) as the disturbances' plant
+        events act on one (`mjchain.disturbances.Schedule.fire_mujoco`): ``displace``,
+        ``push``, ``wheel_friction``, ``set_wheel_friction``, as `mjchain.robot.DiffDriveRobot`
+        has them."""
         raise NotImplementedError
 
 
@@ -172,33 +175,37 @@ class BatchPhysics(Physics):
         self.ids = rows if self.ids is None else self.ids[rows]
         self._read()
 
-    def _going(self) -> list[int]:
-        return list(range(len(self.models))) if self.ids is None else self.ids.tolist()
+    def run(self, i: int) -> _Run:
+        return _Run(self, i)
+
+
+class _Run:
+    """One run of a `BatchPhysics` as a disturbance's plant (`Physics.run`): its state rows
+    moved as `DiffDriveRobot.displace` moves one, its chassis force, its model's wheels'
+    friction (a run with a slip has a model of its own: `mjchain.plants`)."""
+
+    __slots__ = ("i", "phys", "robot")
+
+    def __init__(self, phys: BatchPhysics, i: int) -> None:
+        self.phys, self.i = phys, i
+        self.robot = phys.robots[phys.of[i]]
 
     def displace(self, dx: float, dy: float, dtheta: float = 0.0) -> None:
-        going = self._going()
-        for i in going:  # (each run's state rows, as `DiffDriveRobot.displace` moves one)
-            self.robots[self.of[i]].displace_state(self._qpos[i], self._qvel[i], dx, dy, dtheta)
-        self.batch.forward(None if self.ids is None else self.ids)
-        self._read()
+        p, i = self.phys, self.i
+        self.robot.displace_state(p._qpos[i], p._qvel[i], dx, dy, dtheta)
+        p.batch.forward(np.array([i]))
+        p._read()
 
     def push(self, fx: float, fy: float) -> None:
-        xfrc = self.batch.bind("xfrc_applied")
-        for i in self._going():
-            xfrc[i, self.robots[self.of[i]].chassis, 0:3] = (fx, fy, 0.0)
+        self.phys.batch.bind("xfrc_applied")[self.i, self.robot.chassis, 0:3] = (fx, fy, 0.0)
 
     @property
-    def wheel_friction(self) -> tuple[list[float], list[float]]:
-        """Per robot (`robots`), its (left, right) wheels' sliding friction."""
-        pairs = [r.wheel_friction for r in self.robots]
-        return [p[0] for p in pairs], [p[1] for p in pairs]
+    def wheel_friction(self) -> tuple[float, float]:
+        return self.robot.wheel_friction
 
-    def set_wheel_friction(self, left, right) -> None:
-        """Each robot's wheels' friction: floats for all, or lists per robot (`wheel_friction`);
-        the batch then reads the edited models (``set_models``)."""
-        for j, r in enumerate(self.robots):
-            r.set_wheel_friction(*(v[j] if isinstance(v, list) else v for v in (left, right)))
-        self.batch.set_models(self.models)
+    def set_wheel_friction(self, left: float, right: float) -> None:
+        self.robot.set_wheel_friction(left, right)
+        self.phys.batch.set_models(self.phys.models)
 
 
 def make_physics(

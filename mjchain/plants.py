@@ -14,7 +14,9 @@ The interface (what `mjchain.batch` calls each tick, in this order):
 
 - ``block(live, ticks)``: the next block of ticks starts (the noise of ``ticks`` ticks drawn
   for the runs ``live``, original indices);
-- ``fire(schedule, k)``: the disturbances of tick ``k`` (`mjchain.disturbances.Schedule`);
+- ``fire(due, k)``: the disturbances of tick ``k``, ``due`` the ``(j, schedule)`` pairs of the
+  runs going whose `mjchain.disturbances.Schedule` has an event at ``k`` (``j`` the run's
+  position among those going, ``schedule`` its own);
 - ``read(j)`` → ``(x, y, theta, xm, ym, theta_m)``: the true pose and the one the controllers
   see, at the block's tick ``j``;
 - ``check(v, omega, x2d, live, k, sat)`` → which runs' command or state is not usable (bool
@@ -70,8 +72,11 @@ class ArcPlant:
     def block(self, live, ticks: int) -> None:
         pass
 
-    def fire(self, schedule, k: int) -> None:
-        self.x, self.y, self.theta = schedule.kidnap(k, self.x, self.y, self.theta)
+    def fire(self, due, k: int) -> None:
+        x, y, theta = self.x.copy(), self.y.copy(), self.theta.copy()
+        self.x, self.y, self.theta = x, y, theta
+        for j, schedule in due:
+            x[j], y[j], theta[j] = schedule.kidnap(k, x[j], y[j], theta[j])
 
     def read(self, j: int):
         x, y, theta = self.x, self.y, self.theta
@@ -101,14 +106,14 @@ class MujocoPlant:
     """The MJCF robots of the runs (each its own model where its `ROBOT_PARAMETERS` differ),
     stepped together by `mjchain.physics.Physics` on ``nthread`` threads."""
 
-    def __init__(self, runs, theta0: np.ndarray, theta_r0: float, nthread: int) -> None:
+    def __init__(self, runs, theta0: np.ndarray, theta_r0: np.ndarray, nthread: int) -> None:
         self.phys, self.robot = _physics(runs, nthread)
         geo = self.robot.geometry
         self.r, self.b, self.limit = geo.wheel_radius, geo.track_width, geo.wheel_speed_limit
         self.geometry = Robot(self.r, self.b, self.limit)
         n = len(runs)
         self.true_theta = theta0.copy()
-        self.theta_m = np.full(n, theta_r0)
+        self.theta_m = np.array(np.broadcast_to(theta_r0, (n,)), dtype=float)  # each θr(0)
         self.sp = np.array([s.spec.mujoco.pose_noise.position for s, _ in runs])
         self.sh = np.array([s.spec.mujoco.pose_noise.heading for s, _ in runs])
         noisy = (self.sp > 0) | (self.sh > 0)
@@ -116,7 +121,9 @@ class MujocoPlant:
             np.random.default_rng([seed, NOISE_STREAM]) if noisy[i] else None
             for i, (_, seed) in enumerate(runs)
         ]
-        self.delay = CommandDelay(runs[0][0].spec.mujoco.latency_ticks, np.zeros((n, 2)))
+        latency = np.array([s.spec.mujoco.latency_ticks for s, _ in runs], dtype=np.int64)
+        self.delay = CommandDelay(latency, np.zeros((n, 2)))  # (each run its own)
+        self.going = np.arange(n)  # the runs going (indices as made: `Physics.run`)
         self.noise = np.zeros((n, 0, 3))
 
     def block(self, live, ticks: int) -> None:
@@ -125,8 +132,9 @@ class MujocoPlant:
             if self.rngs[i] is not None:
                 self.noise[j] = self.rngs[i].standard_normal((ticks, 3))
 
-    def fire(self, schedule, k: int) -> None:
-        schedule.fire_mujoco(k, self.phys)
+    def fire(self, due, k: int) -> None:
+        for j, schedule in due:
+            schedule.fire_mujoco(k, self.phys.run(int(self.going[j])))
 
     def read(self, j: int):
         self.q = q = self.phys.qpos
@@ -161,6 +169,7 @@ class MujocoPlant:
         self.sp, self.sh, self.noise = self.sp[rows], self.sh[rows], self.noise[rows]
         self.wl, self.wr = self.wl[rows], self.wr[rows]
         self.delay.keep(rows)
+        self.going = self.going[rows]
         self.phys.keep(rows)
 
     def step(self, v, omega) -> None:
@@ -170,8 +179,9 @@ class MujocoPlant:
         self.phys.close()
 
 
-def make_plant(mode: str, runs, theta0: np.ndarray, theta_r0: float, nthread: int):
-    """The plant of ``runs`` (``(scenario, seed)`` pairs of one batch) in ``mode``."""
+def make_plant(mode: str, runs, theta0: np.ndarray, theta_r0: np.ndarray, nthread: int):
+    """The plant of ``runs`` (``(scenario, seed)`` pairs of one batch) in ``mode``; ``theta0``
+    each run's start heading, ``theta_r0`` its reference's at t = 0 (rad)."""
     if mode == "mujoco":
         return MujocoPlant(runs, theta0, theta_r0, nthread)
     return ArcPlant(runs, theta0, runs[0][0].dt)
@@ -193,11 +203,12 @@ def _physics(runs, nthread):
         raise ValueError(f"{s0.dt:g} s is not a whole number of {robot.timestep:g} s steps")
     spec = state_spec()
     states = np.empty((len(runs), mujoco.mj_stateSize(model, spec)))
-    # each run's robot, its parameters (ROBOT_PARAMETERS) its own; one per set
-    robots = {_robot_parameters(s0): robot}
+    # each run's robot, its parameters (ROBOT_PARAMETERS) its own; one per set, and one of
+    # its own for a run with a slip (its wheels' friction changes in its own model)
+    robots = {_robot_parameters(s0, 0): robot}
     models, of = [], []
     for i, (s, _) in enumerate(runs):
-        key = _robot_parameters(s)
+        key = _robot_parameters(s, i)
         if key not in robots:
             robots[key] = load_robot(s)
         r = robots[key]
@@ -213,6 +224,7 @@ def _physics(runs, nthread):
     return make_physics(models, states, nstep, nthread, list(robots.values()), of), robot
 
 
-def _robot_parameters(scenario) -> tuple:
+def _robot_parameters(scenario, i: int) -> tuple:
     cfg = scenario.spec.mujoco
-    return tuple(getattr(cfg, k) for k in ROBOT_PARAMETERS)
+    slips = any(d.kind == "slip" for d in scenario.spec.disturbances)
+    return (*(getattr(cfg, k) for k in ROBOT_PARAMETERS), i if slips else None)
