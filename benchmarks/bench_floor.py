@@ -9,8 +9,9 @@
 - sampled: `mjchain.batch.run_batch` of those ``--runs`` runs (the sweep's batch) and the whole
   `mjchain.sweep.run_sweep` call, each against the floor per run and tick (targets ≤ 1.5× and
   ≤ 2.5×);
-- tasks: ``--instances`` instances (starts spread around the task's) of the leaderboard's
-  kidnap and stop-and-go tasks (sampled) and push and slip (mujoco), K-exponential controller,
+- tasks: ``--instances`` family instances (drawn from the board's seed: distinct parameters)
+  of the leaderboard's kidnap and stop-and-go tasks (sampled) and push and slip (mujoco),
+  K-exponential controller, one batch each,
   batched against their single runs (`mjchain.runner.run_scenario`, summary included): the
   per-run throughput ratio (targets ≥ 10× sampled, ≥ 1.5× mujoco; ``--threads``: the mujoco
   batch's threads, the single runs on one).
@@ -136,24 +137,16 @@ def floor_and_sampled(reps: int, runs: int) -> None:
         )
 
 
-def instances(task: str, count: int, robot=None):
-    """``count`` instances of a leaderboard task with the K-exponential controller: the
-    task's start moved on a ring of radius 0.3 m, headings turned (deterministic)."""
-    from mjchain.scenario import Scenario
-    from mjchain.studies.tasks import load_leaderboard
+def instances(task: str, count: int, mode: str) -> list:
+    """The first ``count`` family instances of a leaderboard task (drawn from the board's
+    public seed: each its own start, reference, disturbance, latency, friction, mass, noise and
+    seed) with the K-exponential controller."""
+    from mjchain.studies.board import board_runs
+    from mjchain.studies.tasks import load_leaderboard, robot_scales
 
     board = load_leaderboard()
-    base = board.scenario_data(task, "k_exponential")
-    out = []
-    for i in range(count):
-        d = {**base, "robot": {**base["robot"], "start": dict(base["robot"]["start"])}}
-        a = 2 * np.pi * i / count
-        d["robot"]["start"]["x"] += 0.3 * float(np.cos(a))
-        d["robot"]["start"]["y"] += 0.3 * float(np.sin(a))
-        d["robot"]["start"]["theta"] += 0.5 * float(np.sin(3 * a))
-        d["name"] = f"{base['name']}-{i}"
-        out.append(Scenario.from_data(d, board.path, f"{board.path}#{task}/{i}"))
-    return out
+    runs = board_runs(board, robot_scales(None), board.seed, count, [task], (mode,))
+    return [r.scenario for r in runs if r.controller == "k_exponential"]
 
 
 def tasks(reps: int, count: int, threads: int = 1) -> None:
@@ -166,7 +159,7 @@ def tasks(reps: int, count: int, threads: int = 1) -> None:
         ("push", "mujoco", 3),
         ("slip", "mujoco", 3),
     ):
-        scen = instances(task, count)
+        scen = instances(task, count, mode)
         one, many = [], []
         for _ in range(reps):
             t0 = time.perf_counter()

@@ -5,9 +5,12 @@ The batch's one loop (`_loop`), over a plant (`mjchain.plants`: exact arcs, or M
 and how its outcomes are made; every figure is `mjchain.metrics`'.
 
 A batch is a list of runs ``(scenario, seed)`` that share the control period, the horizon, the
-reference, the analysis settings and (``mujoco``) the physics model, latency included
-(`batch_key`); they may differ in the controller (kind and gains), the start pose, the pose
-noise and the seed. Each tick the state of every live run is a numpy array over the runs, and
+analysis settings and (``mujoco``) the model file (`batch_key`); they may differ in the
+controller (kind and gains), the start pose, the reference (each distinct one tabulated by its
+own `Reference.at`, `_ReferenceTable`: floats when all runs share one, else arrays over the
+runs), the disturbances (each run its own `mjchain.disturbances.Schedule`), the latency
+(a `mjchain.physics.CommandDelay` of per-run depth), the robot's parameters, the pose noise and the
+seed. Each tick the state of every live run is a numpy array over the runs, and
 the one `mjchain.controllers.control_law` is evaluated on those arrays: the same law, the same
 reference (`Reference.at` on a block of tick times, as `DigitalController.tick` reads it), the
 same wheel mapping and curvature-preserving saturation (`mjchain.wheels.wheel_speeds`,
@@ -17,10 +20,11 @@ same wheel mapping and curvature-preserving saturation (`mjchain.wheels.wheel_sp
 
 The engines implement the ``sampled`` and ``mujoco`` modes of any controller of the plugin API
 (`mjchain.plugin`) on every reference kind (``segments`` included), with the scenario's
-disturbances: the runs of a batch share them (`batch_key`), and kidnap, push and slip are
-events on every run still going (`mjchain.disturbances.Schedule.fire_mujoco` on the batch's
-`mjchain.physics.Physics`). The runs of one controller class (and one value of each parameter
-that is not a float) share one instance of a vectorized controller, which gets arrays over
+disturbances: kidnap, push and slip are events on the runs whose own schedule has one at that
+tick (`mjchain.disturbances.Schedule.kidnap`, or `Schedule.fire_mujoco` on that run of the
+batch's `mjchain.physics.Physics`, `Physics.run`). The runs of one controller class (and one
+value of each parameter that is not a float) share one instance of a vectorized controller,
+which gets arrays over
 them for the pose and for every float parameter that differs (floats where they agree); a
 controller that is not vectorized gets one instance per run, called with floats. `not_batched`
 says why any other run (the ``ideal`` mode) cannot go through them (`run_batch` refuses it; a

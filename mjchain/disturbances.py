@@ -110,9 +110,9 @@ class Schedule:
 
     def fire_mujoco(self, k: int, robot) -> None:
         """Apply the events of tick ``k`` to a plant, before its state is read: a
-        `mjchain.robot.DiffDriveRobot`, or the runs of a batch (`mjchain.physics.Physics`: the
-        same events on each run still going). Kidnap: ``displace``; push: ``push``, the sum of
-        the active pushes; slip: ``set_wheel_friction``."""
+        `mjchain.robot.DiffDriveRobot`, or one run of a batch (`mjchain.physics.Physics.run`).
+        Kidnap: ``displace``; push: ``push``, the sum of the active pushes; slip:
+        ``set_wheel_friction``."""
         for i, action in self.events.get(k, ()):
             d = self.specs[i]
             if action == "kidnap":

@@ -4,7 +4,10 @@ the call of them all at a tick (`BatchControl`).
 The runs of one controller class (and one value of each parameter that is not a float) share
 one instance of a vectorized controller, which gets arrays over them for the pose (m, m, rad)
 and for every float parameter that differs (floats where they agree: `_merge`); a controller
-that is not vectorized gets one instance per run, called with floats. Each is called through
+that is not vectorized gets one instance per run, called with floats. The reference sample is
+each run's own (arrays over the runs where they differ, sliced to each instance's runs); a
+vectorized plugin from outside mjchain (which may read the ``reference`` it was made with)
+shares an instance only with runs of the same reference. Each is called through
 the plugin adapter, `mjchain.plugin.Controller` (its ``command`` and ``internals``), as a
 single run's is.
 """

@@ -44,10 +44,6 @@ __all__ = [
 ]
 
 MODE_ORDER = ("ideal", "sampled", "mujoco")
-# a batch key shared by fewer runs goes as single runs: the batch of today's engine pays its
-# per-tick Python per controller class, and five controllers on one instance (a key of their
-# own: the instance's reference and disturbances) ran 10x slower batched than as single runs
-MIN_BATCH = 16
 HOLDOUT = "holdout"  # submission.json's instance seed of a board drawn with --holdout
 FILES = ("instances.csv", "scores.csv", "leaderboard.md", "submission.json")
 HEAD = ("task", "controller", "mode", "robot", "instance", "seed")
@@ -172,7 +168,8 @@ def run_board(
         for n, run in enumerate(runs)
         if mode in run.modes
     ]
-    chunks = plan_chunks(entries, min_batch=MIN_BATCH)
+    # (every instance of a task × mode, all controllers, is one batch key: `batch_key`)
+    chunks = plan_chunks(entries)
     bar = Progress(len(entries), "runs") if progress else None
     if bar:
         batched = sum(len(c.items) for c in chunks if not c.single)
