@@ -23,7 +23,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .errors import MSG_ARGUMENT, ArgumentError, check_path
+from .errors import MSG_ARGUMENT, ArgumentError, check_modules, check_path
 from .run_result import RunResult
 from .scenario import MODE_NAMES, Scenario, load_scenario
 
@@ -61,6 +61,7 @@ def run(
     controller: str | None = None,
     sets: Mapping[str, Any] | None = None,
     live: Live | bool | None = None,
+    allow_import: Iterable[str] = (),
 ) -> RunResult:
     """Run a scenario in its modes and return its `RunResult`: the arrays (``run["mujoco"]``),
     the modes' results and the summary.
@@ -71,7 +72,7 @@ def run(
             the scenario's own list).
         log_dir: if given, the run folder to write (``summary.json`` and ``run.mcap``, as
             ``mjchain run --out log_dir``); otherwise nothing is written.
-        force: replace an existing ``log_dir``.
+        force: replace an existing ``log_dir`` (only a folder mjchain made, or an empty one).
         robot, controller, sets: the scenario changed for this run, as ``mjchain run``'s
             ``--robot``, ``--controller`` and ``--set`` (`mjchain.overrides.with_overrides`):
             a robot's name or MJCF file, a controller kind, dotted field paths to values
@@ -80,6 +81,9 @@ def run(
             ``ws://127.0.0.1:8765``, at real time) or a `mjchain.live.Live` (``host``, ``port``,
             ``speed``: simulated seconds per real second, 0 as fast as it runs). The server is
             started before any work and stopped when the call returns.
+        allow_import: modules whose controllers this run may import although the rule of
+            docs/controllers.md refuses them ("What a scenario file can make mjchain do":
+            a module of the working folder or the scenario's, say), as ``--allow-import``.
 
     Raises:
         ScenarioError: a bad scenario file (or a mujoco model it names).
@@ -93,7 +97,7 @@ def run(
     if isinstance(scenario_or_path, Scenario):
         scenario = scenario_or_path
     elif isinstance(scenario_or_path, str | Path):
-        scenario = load_scenario(scenario_or_path)
+        scenario = load_scenario(scenario_or_path, check_modules("allow_import", allow_import))
     else:
         raise ArgumentError(
             "scenario_or_path: expected a Scenario or a scenario file path, got "
@@ -112,6 +116,7 @@ def run(
 
         scenario = with_overrides(scenario, robot=robot, controller=controller, sets=sets)
     names = _modes(modes, scenario)
+    scenario = scenario.bind(check_modules("allow_import", allow_import) or None)
     scenario.check_mujoco(names)
     # the runner's two entry points: in memory, or the run folder (the CLI's `run`)
     from .runner import execute, run_scenario
@@ -123,8 +128,11 @@ def run(
     from .live import LiveView
 
     with LiveView(scenario, shown) as view:
-        if log_dir is None:
-            return run_scenario(scenario, names, live=view)
+        if log_dir is None:  # a signal stops the run as it stops one with log_dir
+            from .signals import InterruptGate
+
+            with InterruptGate() as gate:
+                return run_scenario(scenario, names, live=view, gate=gate)
         return execute(scenario, names, Path(log_dir), force=force, live=view)
 
 
@@ -142,5 +150,6 @@ def load_run(path: Path | str) -> RunResult:
 
     path = check_path("path", path)
     logged = read_run(path / LOG_NAME if path.is_dir() else path)
-    scenario = Scenario.from_text(logged.scenario_text)
+    # reading imports no module (the rule is a run's: `Scenario.bind` applies it)
+    scenario = Scenario.from_text(logged.scenario_text, allow_import=None)
     return RunResult(scenario, logged.results(), logged.summary, logged.path)

@@ -1,8 +1,9 @@
 """The ``mjchain`` command line. Thin: parse, call the library, print.
 
-One module on purpose: a subcommand is its ``cmd_*`` function (a few lines: call the library,
-print) and its block of `build_parser`; a separate parser module would make every new command
-an edit of two files, and no other module imports either half.
+A subcommand is its ``cmd_*`` function (a few lines: call the library, print) and its block
+of `build_parser`, side by side, so a new command is an edit of one place. A family of
+commands with options of its own lives with them in a module of its own: ``run`` and
+``serve`` (a scenario changed for one run, the live view, the replay) in `mjchain.cli_run`.
 
 Exit codes: 0 done; 1 internal error (``suite``: a scenario that raised while running, or a
 figure that failed; ``verify``: the log's recomputed figures differ); 2 bad input (an option,
@@ -19,65 +20,28 @@ import json
 import sys
 from pathlib import Path
 
-from .errors import ArgumentError, MjchainError
+from .cli_run import _allow_option, _real, add_run_parsers, log_path, print_summary
+from .errors import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, MjchainError
 from .scenario import MODE_NAMES
 from .yamlsafe import ScenarioError
 
-EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
-
-
-def _fmt(value, unit: str = "", spec: str = ".4g") -> str:
-    if value is None:
-        return "none"
-    return f"{value:{spec}}{(' ' + unit) if unit else ''}"
-
-
-def print_summary(summary: dict) -> None:
-    """A short human summary of one run."""
-    c = summary["controller"]
-    print(f"{summary['scenario']['name']}  ({c['kind']}, {summary['reference']['kind']})")
-    for w in summary["warnings"]:
-        print(f"  warning: {w}")
-    header = f"  {'mode':<8} {'status':<11} {'end':>7} {'pos err':>11} {'head err':>11} "
-    header += f"{'peak onset':>10} {'max|u-ur|':>10} {'wall':>7}"
-    print(header)
-    for name, m in summary["modes"].items():
-        print(
-            f"  {name:<8} {m['status']:<11} {m['end_time']:>6.2f}s "
-            f"{_fmt(m.get('final_position_error'), 'm', '.3e'):>11} "
-            f"{_fmt(m.get('final_heading_error'), 'rad', '.1e'):>11} "
-            f"{_fmt(m.get('peaking_onset'), 's', '.2f'):>10} "
-            f"{_fmt(m.get('max_control_deviation'), '', '.3g'):>10} "
-            f"{m['wall_time']:>6.2f}s"
-        )
-        if m.get("message"):
-            print(f"           {m['message']}")
-    for name, cmp in summary.get("comparison", {}).items():
-        if not cmp:
-            continue
-        print(
-            f"  {name}: position rms {_fmt(cmp['position_rms'], 'm', '.3e')}, "
-            f"max {_fmt(cmp['position_max'], 'm', '.3e')}, "
-            f"heading rms {_fmt(cmp['heading_rms'], 'rad', '.3e')}, > 1 cm at "
-            f"{_fmt(cmp['first_exceeds_1cm'], 's', '.2f')}, > 10 cm at "
-            f"{_fmt(cmp['first_exceeds_10cm'], 's', '.2f')}"
-        )
-
 
 def cmd_validate(args) -> int:
-    from .scenario import find_scenarios, load_scenario
+    from .scenario import MSG_PENDING, find_scenarios, load_scenario
 
     failed = 0
     for path in find_scenarios(args.files):
         try:
-            s = load_scenario(path)
-            s.check_mujoco()
+            s = load_scenario(path, args.allow_import)
+            s.check_mujoco(light=True)  # no mujoco import for the default robot's limits
         except ScenarioError as exc:
             print(exc, file=sys.stderr)
             failed += 1
             continue
         warn = f" ({len(s.warnings)} warning(s))" if s.warnings else ""
         print(f"{path}: ok: {s.name}, {s.spec.controller.kind} on {s.reference.kind}{warn}")
+        if s.pending:
+            print(f"mjchain: {path}: note: {MSG_PENDING.format(kind=s.spec.controller.kind)}")
     return EXIT_USAGE if failed else EXIT_OK
 
 
@@ -97,7 +61,13 @@ def cmd_reproduce(args) -> int:
 
     check_output_folder(args.out)  # before anything is removed or run
 
-    verdict = reproduce(args.against, args.out, jobs=args.jobs, peaking=args.peaking or None)
+    verdict = reproduce(
+        args.against,
+        args.out,
+        jobs=args.jobs,
+        peaking=args.peaking or None,
+        allow_import=tuple(args.allow_import),
+    )
     print(verdict.report())
     print(f"wrote {Path(args.out)}/ (the rerun, untracked) and its reproduce.md")
     return EXIT_OK if verdict.reproduced else EXIT_ERROR
@@ -168,121 +138,32 @@ def cmd_schema(args) -> int:
     return EXIT_OK
 
 
-def cmd_run(args) -> int:
-    from .runner import default_out_dir, execute, run_scenario
-    from .scenario import load_scenario
-
-    live = _live_option(args)
-    scenario = load_scenario(args.file)
-    if args.robot or args.controller or args.set:
-        from .overrides import parse_sets, with_overrides
-
-        sets = parse_sets(args.set or ())
-        scenario = with_overrides(scenario, robot=args.robot, controller=args.controller, sets=sets)
-    modes = tuple(dict.fromkeys(args.mode)) if args.mode else scenario.modes
-    scenario.check_mujoco(modes)
-    if live is None:
-        out = Path(args.out) if args.out else default_out_dir(scenario)
-        run = execute(scenario, modes, out, force=args.force)
-    else:  # the server first: a port in use is refused before any work
-        from .live import LiveView
-
-        with LiveView(scenario, live) as view:
-            print(
-                f"mjchain: live on ws://{live.host}:{view.port} at {live.speed:g}x "
-                "(Foxglove: Open connection)",
-                file=sys.stderr,
-                flush=True,
-            )
-            if args.out:
-                run = execute(scenario, modes, Path(args.out), force=args.force, live=view)
-            else:
-                run = run_scenario(scenario, modes, live=view)
-    print_summary(run.summary)
-    if run.path is not None:
-        print(f"  wrote {run.path}/")
-    return EXIT_INTERRUPTED if run.interrupted else EXIT_OK
-
-
-def _live_option(args):
-    """The `mjchain.live.Live` that ``--live`` (with ``--host``, ``--port``, ``--speed``) asks
-    for, or None."""
-    given = [o for o, v in (("--host", args.host), ("--port", args.port), ("--speed", args.speed))
-             if v is not None]  # fmt: skip
-    if not args.live:
-        if given:
-            raise ArgumentError(f"{given[0]}: expected with --live, got it without")
-        return None
-    from .live import DEFAULT_HOST, DEFAULT_PORT, Live
-
-    return Live(
-        host=args.host if args.host is not None else DEFAULT_HOST,
-        port=args.port if args.port is not None else DEFAULT_PORT,
-        speed=args.speed if args.speed is not None else 1.0,
-    )
-
-
-def cmd_serve(args) -> int:
-    """Replay a logged run to Foxglove with playback control, until Ctrl-C."""
-    from .live import serve
-
-    path = log_path(args.log)
-
-    def ready(port: int) -> None:
-        print(
-            f"mjchain: serving {path} on ws://{args.host}:{port} (Foxglove: Open connection; "
-            "Ctrl-C ends)",
-            file=sys.stderr,
-            flush=True,
-        )
-
-    serve(path, args.host, args.port, ready=ready)
-    return EXIT_OK
-
-
-def log_path(arg: Path | str) -> Path:
-    """The MCAP log a command names: ``RUN.mcap`` itself, or a run folder's ``run.mcap``."""
-    from .log import LOG_NAME
-
-    path = Path(arg)
-    return path / LOG_NAME if path.is_dir() else path
-
-
 def cmd_verify(args) -> int:
-    """Recompute a run's summary from its MCAP log alone and check it against the stored one."""
-    from .log import LogError, diff_summaries, read_run
+    """Recompute a run's summary from its MCAP log alone and check every figure of the
+    summaries that stand for it (`mjchain.verify.verify_run`)."""
+    from .verify import verify_run
 
-    path = log_path(args.log)
-    try:
-        run = read_run(path)
-        recomputed = run.recompute_summary()
-    except LogError as exc:
-        print(f"mjchain: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    print_summary(recomputed)
-    if not run.complete:
-        print(f"  {path}: the log was cut off ({run.error}); read what it holds")
-    if args.summary is not None:
-        try:
-            expected = json.loads(Path(args.summary).read_text())
-        except (OSError, ValueError) as exc:
-            print(f"mjchain: error: {args.summary}: cannot be read: {exc}", file=sys.stderr)
-            return EXIT_USAGE
-        against = str(args.summary)
-    elif run.summary is not None:
-        expected, against = run.summary, "the summary stored in the log"
-    else:
-        print(f"  {path}: no stored summary to verify against (the run did not finish)")
+    # LogError, ScenarioError (a refused controller kind): exit 2, one line
+    v = verify_run(log_path(args.log), args.summary, tuple(args.allow_import))
+    print_summary(v.recomputed)
+    if not v.complete:
+        print(f"  {v.path}: the log was cut off ({v.error}); read what it holds")
+    for note in v.unchecked:
+        print(f"  {note}")
+    if not v.checks:
+        print(f"  {v.path}: no stored summary to verify against (the run did not finish)")
         return EXIT_ERROR
-    # checked as JSON (tuples become lists), wall times aside
-    diff = diff_summaries(expected, json.loads(json.dumps(recomputed)))
-    if diff:
-        print(f"  differs from {against} ({len(diff)} field(s); stored != recomputed):")
-        for line in diff:
-            print(f"    {line}")
-        return EXIT_ERROR
-    print(f"  matches {against} (wall times aside)")
-    return EXIT_OK
+    for c in v.checks:
+        if c.differences:
+            print(
+                f"  differs from {c.against} ({len(c.differences)} figure(s); "
+                "name: summary != recomputed):"
+            )
+            for line in c.differences:
+                print(f"    {line}")
+        else:
+            print(f"  matches {c.against} (wall times aside)")
+    return EXIT_OK if v.matches else EXIT_ERROR
 
 
 def cmd_suite(args) -> int:
@@ -291,8 +172,9 @@ def cmd_suite(args) -> int:
 
 def _check_out(out: Path, args, what: str) -> None:
     """An output folder that holds something needs ``--force`` (replacing its ``what``) or
-    ``--resume`` (raises `OutputError`)."""
-    from .outputs import LOCK_NAME, OutputError
+    ``--resume``, and either only in a folder mjchain made (`mjchain.outputs.check_replaceable`;
+    raises `OutputError`). Checked before the folder's lock is taken (which leaves its file)."""
+    from .outputs import LOCK_NAME, OutputError, check_replaceable
 
     try:
         used = out.is_dir() and any(p.name != LOCK_NAME for p in out.iterdir())
@@ -303,6 +185,7 @@ def _check_out(out: Path, args, what: str) -> None:
             f"{out}: output folder exists; pass --force to replace its {what} or "
             "--resume to run only what is missing"
         )
+    check_replaceable(out)
 
 
 def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
@@ -313,9 +196,9 @@ def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
 
     out = Path(args.out)
     quiet = getattr(args, "quiet", False)  # --quiet: no progress, no tables; what was written
+    if not checked:
+        _check_out(out, args, "runs")
     with output_lock(out):  # one process at a time in a folder
-        if not checked:
-            _check_out(out, args, "runs")
         result = run_suite(
             paths,
             out,
@@ -325,6 +208,7 @@ def _suite(args, paths: list[Path], after=None, checked: bool = False) -> int:
             progress=not quiet,
             resume=args.resume,
             strict=True,
+            allow_import=tuple(args.allow_import),
         )
         if not quiet:
             print((out / "summary.md").read_text(), end="")
@@ -401,12 +285,16 @@ def cmd_leaderboard(args) -> int:
             if given:
                 raise LeaderboardError(f"{flag} applies to a leaderboard file, not to --scenarios")
         paths = [Path(args.scenarios)]
-        robots.update(check_entries(paths))
+        robots.update(check_entries(paths, tuple(args.allow_import)))
         return _suite(args, paths, report)
     board = load_leaderboard(Path(args.leaderboard) if args.leaderboard else LEADERBOARD_FILE)
     if args.check:
         return _check_board(args, board)
-    board = board.with_controllers(list(dict.fromkeys(args.controller or [])))
+    typed = list(dict.fromkeys(args.controller or []))
+    board = board.with_controllers(typed)
+    from .registry import typed_modules
+
+    args.allow_import = [*args.allow_import, *typed_modules(typed)]  # the user's own choice
     return _board(args, board, robot_scales(args.robot))
 
 
@@ -429,7 +317,9 @@ def _board(args, board, robots) -> int:
     instances = board.instances if args.instances is None else args.instances
     modes = tuple(dict.fromkeys(args.mode)) if args.mode else None
     if args.write_instances:
-        runs = board_runs(board, robots, seed, instances, args.task, modes)
+        runs = board_runs(
+            board, robots, seed, instances, args.task, modes, tuple(args.allow_import)
+        )
         files = write_instances(runs, Path(args.write_instances))
         print(f"wrote {len(files)} scenario file(s) under {args.write_instances}")
         return EXIT_OK
@@ -440,9 +330,11 @@ def _board(args, board, robots) -> int:
         )
     out = Path(args.out)
     jobs = args.jobs or os.cpu_count() or 1
+    _check_out(out, args, "files")  # before the lock, which leaves its file
     with output_lock(out):
-        _check_out(out, args, "files")
-        runs = board_runs(board, robots, seed, instances, args.task, modes)
+        runs = board_runs(
+            board, robots, seed, instances, args.task, modes, tuple(args.allow_import)
+        )
         result = run_board(board, runs, jobs=jobs, progress=not args.quiet)
         tasks = list(dict.fromkeys(r.task for r in runs))
         used = [m for m in ("ideal", "sampled", "mujoco") if any(m in r.modes for r in runs)]
@@ -544,10 +436,10 @@ def cmd_sweep(args) -> int:
 
     if args.dask is not None:
         check_dask_address(args.dask)
-    sweep = load_sweep(args.file)
+    sweep = load_sweep(args.file, args.allow_import)
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep.spec.name
+    _check_out(out, args, "rows")
     with output_lock(out):  # one process at a time in a folder
-        _check_out(out, args, "rows")
         result = run_sweep(
             sweep,
             out,
@@ -555,6 +447,7 @@ def cmd_sweep(args) -> int:
             dask=args.dask,
             resume=args.resume,
             log_runs=args.log,
+            allow_import=tuple(args.allow_import),
         )
     info = result.info
     for mode, counts in info["counts"].items():
@@ -599,15 +492,10 @@ def cmd_sweep_study(args) -> int:
 
 def cmd_robots_study(args) -> int:
     """The robots study (mjchain.studies.robots): the gap, peaking and saturation per robot."""
-    from .outputs import OutputError
     from .studies.robots import run_study
 
     out = Path(args.out)
-    if out.is_dir() and any(out.iterdir()) and not (args.force or args.resume):
-        raise OutputError(
-            f"{out}: output folder exists; pass --force to replace its work/ and tables or "
-            "--resume to run only what is missing"
-        )
+    _check_out(out, args, "work/ and tables")
     written = run_study(
         out,
         robot=args.robot,
@@ -615,6 +503,7 @@ def cmd_robots_study(args) -> int:
         jobs=args.jobs,
         resume=args.resume,
         leaderboard=Path(args.leaderboard) if args.leaderboard else None,
+        allow_import=tuple(args.allow_import),
     )
     print(written["table"].read_text(), end="")
     print(f"wrote {', '.join(str(p) for p in written.values())}")
@@ -712,25 +601,6 @@ def _count(minimum: int):
     return parse
 
 
-def _real(nonneg: bool = False):
-    """An argparse type: a finite number (≥ 0 with ``nonneg``)."""
-    import math
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            value = math.nan
-        ok = math.isfinite(value) and (not nonneg or value >= 0)
-        if not ok:
-            bound = " ≥ 0" if nonneg else ""
-            raise argparse.ArgumentTypeError(f"expected a finite number{bound}, got {text!r}")
-        return value
-
-    parse.__name__ = "number"
-    return parse
-
-
 def _quiet_option(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--quiet",
@@ -741,7 +611,9 @@ def _quiet_option(p: argparse.ArgumentParser) -> None:
 
 
 def _suite_options(p: argparse.ArgumentParser) -> None:
-    """``--jobs`` and ``--force | --resume``, shared by the commands that run a suite."""
+    """``--jobs``, ``--force | --resume`` and ``--allow-import``, shared by the commands that
+    run a suite."""
+    _allow_option(p)
     p.add_argument("--jobs", type=_count(1), default=None, help="worker processes (default: cores)")
     again = p.add_mutually_exclusive_group()
     again.add_argument("--force", action="store_true", help="replace runs in an existing folder")
@@ -758,6 +630,7 @@ def _leaderboard_file(p: argparse.ArgumentParser, name: str, what: str) -> None:
 
 
 def _verify_options(p: argparse.ArgumentParser) -> None:
+    _allow_option(p)
     p.add_argument("log", type=Path, help="RUN.mcap, or a run folder holding run.mcap")
     p.add_argument(
         "--summary",
@@ -785,59 +658,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     v = sub.add_parser("validate", help="check scenario files (or folders of them)")
     v.add_argument("files", nargs="+", type=Path)
+    _allow_option(v)
     v.set_defaults(func=cmd_validate)
 
-    r = sub.add_parser("run", help="run one scenario and write its run folder")
-    r.add_argument("file", type=Path)
-    r.add_argument(
-        "--mode",
-        action="append",
-        choices=MODE_NAMES,
-        help="mode to run (repeatable; default: the scenario's modes)",
-    )
-    r.add_argument("--out", help="run folder (default results/runs/<name>/)")
-    r.add_argument("--force", action="store_true", help="replace an existing run folder")
-    r.add_argument(
-        "--robot",
-        metavar="NAME|FILE.xml",
-        help="run on this robot instead (a bundled robot's name, `mjchain robots`, or an MJCF "
-        "file): the scenario's mujoco.model",
-    )
-    r.add_argument(
-        "--controller",
-        metavar="KIND",
-        help="run this controller instead, with its default parameters (set others with "
-        "--set controller.NAME=VALUE)",
-    )
-    r.add_argument(
-        "--set",
-        action="append",
-        metavar="KEY=VALUE",
-        help="set a field of the scenario by its dotted path, e.g. duration=10 or "
-        "controller.k1=0.3 (repeatable; validated as the file is)",
-    )
-    r.add_argument(
-        "--live",
-        action="store_true",
-        help="serve the run to Foxglove as it runs (ws://HOST:PORT); the run folder is "
-        "written only with --out",
-    )
-    r.add_argument("--host", help="--live: address to listen on (default 127.0.0.1)")
-    r.add_argument("--port", type=_count(0), help="--live: TCP port (default 8765; 0: any)")
-    r.add_argument(
-        "--speed",
-        type=_real(nonneg=True),
-        help="--live: simulated seconds per real second (default 1; 0: as fast as it runs)",
-    )
-    r.set_defaults(func=cmd_run)
-
-    sv = sub.add_parser(
-        "serve", help="replay a logged run to Foxglove with playback control (until Ctrl-C)"
-    )
-    sv.add_argument("log", type=Path, help="RUN.mcap, or a run folder holding run.mcap")
-    sv.add_argument("--host", default="127.0.0.1", help="address to listen on (127.0.0.1)")
-    sv.add_argument("--port", type=_count(0), default=8765, help="TCP port (8765; 0: any)")
-    sv.set_defaults(func=cmd_serve)
+    add_run_parsers(sub)
 
     ve = sub.add_parser(
         "verify",
@@ -980,6 +804,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--peaking", default="results/peaking", help="peaking study the claims table reads"
     )
     rp.add_argument("--jobs", type=_count(1), help="worker processes (default: cores)")
+    _allow_option(rp)
     rp.set_defaults(func=cmd_reproduce)
 
     rd = sub.add_parser(

@@ -27,6 +27,7 @@ work is done:
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import os
 import signal
@@ -382,7 +383,13 @@ def with_seed(scenario, seed: int):
 
     data = load_yaml(scenario.text, str(scenario.path))
     data["seed"] = seed
-    return Scenario.from_data(data, scenario.path, str(scenario.path))
+    new = Scenario.from_data(data, scenario.path, str(scenario.path), scenario.allow_import)
+    if scenario.pending:
+        return new
+    # the same controller block: the controller already bound, not loaded again
+    return dataclasses.replace(
+        new, entry=scenario.entry, params=scenario.params, warnings=scenario.warnings
+    )
 
 
 def run_chunk(mode: str, runs: list[tuple[Any, int]], nthread: int = 1, single: bool = False):

@@ -92,10 +92,13 @@ def board_runs(
     instances: int,
     tasks: list[str] | None = None,
     modes: tuple[str, ...] | None = None,
+    allow_import: tuple[str, ...] = (),
 ) -> list[BoardRun]:
     """Every robot × task × instance × controller of the board under ``seed`` (the first
     ``instances`` instances), each with the modes it runs in: ``modes`` (default all three)
-    within the task's own ``modes``."""
+    within the task's own ``modes``. ``allow_import``: the modules the controllers may come
+    from beyond the rule of docs/controllers.md (nothing is imported here: `run_board`
+    loads them)."""
     from ..scenario import Scenario
 
     out = []
@@ -105,7 +108,7 @@ def board_runs(
                 for c in board.controllers:
                     data, _ = board.instance_data(task, c, seed, i, robot)
                     label = f"{board.path}#{task}/{c}/{i}"
-                    s = Scenario.from_data(data, board.path, label)
+                    s = Scenario.from_data(data, board.path, label, allow_import)
                     own = s.spec.modes or MODE_ORDER
                     ms = tuple(m for m in MODE_ORDER if m in own and (not modes or m in modes))
                     if ms:  # (a mujoco-only task under --mode sampled: nothing to run)
@@ -162,8 +165,9 @@ def run_board(
     done are ``interrupted`` rows). Returns the rows, in the board's order."""
     from ..jobs import Progress, not_run, plan_chunks, run_chunks, stopping
 
+    bound = [run.scenario.bind() for run in runs]  # the controllers loaded, before any run
     entries = [
-        ((n, mode), mode, run.scenario, run.scenario.spec.seed)
+        ((n, mode), mode, bound[n], run.scenario.spec.seed)
         for mode in MODE_ORDER
         for n, run in enumerate(runs)
         if mode in run.modes

@@ -98,12 +98,12 @@ class Leaderboard:
     def with_controllers(self, kinds: list[str]) -> Leaderboard:
         """The leaderboard with a roster column per kind (its default parameters), named by
         `mjchain.registry.label`."""
-        from ..registry import RegistryError, label, resolve
+        from ..registry import RegistryError, label, resolve, typed_modules
 
         roster = dict(self.controllers)
         for kind in kinds:
-            try:
-                resolve(kind)
+            try:  # the user's own choice (a command's argument): its module may be imported
+                resolve(kind, typed_modules([kind]))
             except RegistryError as exc:
                 raise LeaderboardError(f"--controller {kind}: {exc}") from None
             name = label(kind)
@@ -266,7 +266,11 @@ def write_scenarios(
 
 
 def leaderboard_scenario(
-    task: str, controller: str, path: Path | str = LEADERBOARD_FILE, robot: str | None = None
+    task: str,
+    controller: str,
+    path: Path | str = LEADERBOARD_FILE,
+    robot: str | None = None,
+    allow_import: tuple[str, ...] = (),
 ):
     """The `mjchain.scenario.Scenario` of ``task`` with ``controller`` of the leaderboard file
     ``path`` on ``robot`` (a bundled name or an MJCF file; default the default robot; in
@@ -276,7 +280,8 @@ def leaderboard_scenario(
     board = load_leaderboard(path)
     label = f"{board.path}#{task}/{controller}"
     scale = robot_scale(robot) if robot is not None else None
-    return Scenario.from_data(board.scenario_data(task, controller, scale), board.path, label)
+    data = board.scenario_data(task, controller, scale)
+    return Scenario.from_data(data, board.path, label, allow_import)
 
 
 # --------------------------------------------------------------------------- robots
