@@ -298,7 +298,9 @@ def _loop(mode, runs, nthread, progress, trace=False, halt=None) -> _Figures:
             v, omega, x2d, V, rate, u1, u2, failed = control(t, xm, ym, theta_m, sample, cols)
             if u1 is None:  # the chained inputs of the command (no controller records them)
                 u1, u2 = chained_inputs(v, omega, to_chained(xm, ym, theta_m)[2])
-            going = sample if table.shared else _new(ReferenceSample, [a[cols] for a in sample])
+            going = sample  # (floats, or arrays over the runs going)
+            if not (table.shared or isinstance(cols, slice)):
+                going = _new(ReferenceSample, [a[cols] for a in sample])
             xr, yr, _thetar, vr, _omegar, _x1r, _x2r, _x3r, u1r, u2r = going
             err = np.hypot(x - xr, y - yr)
             if bound is None:
@@ -384,6 +386,9 @@ class _ReferenceTable:
         for i, r in enumerate(references):
             rows.setdefault(r, []).append(i)
         self.refs = [(r, np.array(idx)) for r, idx in rows.items()]
+        self.of = np.empty(len(references), np.int64)  # each run's reference (index)
+        for g, (_, idx) in enumerate(self.refs):
+            self.of[idx] = g
         self.n = len(references)
         self.shared = len(self.refs) == 1
 
@@ -402,10 +407,11 @@ class _ReferenceTable:
         if self.shared:
             columns = (np.broadcast_to(a, (ticks,)).tolist() for a in self.refs[0][0].at(times))
             return [_new(ReferenceSample, row) for row in zip(*columns, strict=True)]
-        table = np.empty((len(ReferenceSample._fields), ticks, self.n))
-        for r, idx in self.refs:
+        each = np.empty((len(self.refs), len(ReferenceSample._fields), ticks))
+        for g, (r, _) in enumerate(self.refs):
             for f, a in enumerate(r.at(times)):
-                table[f][:, idx] = np.broadcast_to(a, (ticks,))[:, None]
+                each[g, f] = a  # (a float fills the row)
+        table = np.ascontiguousarray(each[self.of].transpose(1, 2, 0))  # fields × ticks × runs
         return [_new(ReferenceSample, list(table[:, j])) for j in range(ticks)]
 
 
