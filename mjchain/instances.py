@@ -4,7 +4,10 @@ the call of them all at a tick (`BatchControl`).
 The runs of one controller class (and one value of each parameter that is not a float) share
 one instance of a vectorized controller, which gets arrays over them for the pose (m, m, rad)
 and for every float parameter that differs (floats where they agree: `_merge`); a controller
-that is not vectorized gets one instance per run, called with floats. Each is called through
+that is not vectorized gets one instance per run, called with floats. The reference sample is
+each run's own (arrays over the runs where they differ, sliced to each instance's runs); a
+vectorized plugin from outside mjchain (which may read the ``reference`` it was made with)
+shares an instance only with runs of the same reference. Each is called through
 the plugin adapter, `mjchain.plugin.Controller` (its ``command`` and ``internals``), as a
 single run's is.
 """
@@ -72,7 +75,10 @@ def groups(runs, geometry: Robot | None) -> list[tuple[np.ndarray, Controller]]:
         robot = geometry or Robot(*wheel_geometry(s))
         if getattr(s.entry.cls, "vectorized", False):
             shape = _float_leaves(dump_params(s.params))
-            key = json.dumps([s.spec.controller.kind, str(robot), shape], sort_keys=True)
+            key = [s.spec.controller.kind, str(robot), shape]
+            if not s.entry.cls.__module__.startswith("mjchain."):  # (it may read its reference)
+                key.append(repr(s.reference))
+            key = json.dumps(key, sort_keys=True)
         else:
             key = f"run {i}"
         keyed.setdefault(key, []).append(i)
@@ -137,6 +143,7 @@ class BatchControl:
         return nan, nan.copy(), np.zeros(m), nan.copy(), nan.copy(), None, None, np.ones(m, bool)
 
     def _grouped(self, t, x, y, theta, ref, cols):
+        shared = type(ref.x) is float  # (one reference: floats; else arrays over the runs)
         pose = self.pose
         pose[0, cols], pose[1, cols], pose[2, cols] = x, y, theta
         n = self.n
@@ -154,7 +161,8 @@ class BatchControl:
                     raise ctrl
                 p = np.where(np.isfinite(pose[:, rows]), pose[:, rows], 0.0)
                 if ctrl.vectorized:
-                    gv, gw = ctrl.command(t, _new(Pose, (p[0], p[1], p[2])), ref)
+                    gref = ref if shared else _new(ReferenceSample, [a[rows] for a in ref])
+                    gv, gw = ctrl.command(t, _new(Pose, (p[0], p[1], p[2])), gref)
                     inner = ctrl.internals()
                     v[rows], w[rows] = gv, gw
                     x2d[rows] = _zero_nan(inner[0], len(rows))
@@ -165,7 +173,7 @@ class BatchControl:
                 i = int(rows[0])
                 if not live[i]:
                     continue
-                fref = _new(ReferenceSample, tuple(float(a) for a in ref))
+                fref = _new(ReferenceSample, [float(a if shared else a[i]) for a in ref])
                 gv, gw = ctrl.command(t, _new(Pose, tuple(p[:, 0].tolist())), fref)
                 inner = ctrl.internals()
                 v[i], w[i] = gv, gw
