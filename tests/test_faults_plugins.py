@@ -185,6 +185,7 @@ RAISES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", sorted(RAISES))
 def test_what_a_plugin_raises_ends_its_modes_error_never_the_command(plugins, tmp_path, kind):
     """Each mode ends ``error`` with the plugin's message in a complete run folder; the
@@ -199,6 +200,7 @@ def test_what_a_plugin_raises_ends_its_modes_error_never_the_command(plugins, tm
     record(f"run: {kind}", ok, r)
 
 
+@pytest.mark.slow
 def test_a_huge_command_ends_the_run_not_the_command(plugins, tmp_path):
     """(1e308, -1e308): cos(inf) in the ideal mode is that mode's error; no mode is ok."""
     path = scenario(tmp_path, "Huge", "p")
@@ -210,6 +212,7 @@ def test_a_huge_command_ends_the_run_not_the_command(plugins, tmp_path):
     record("run: (1e308, -1e308)", ok, r)
 
 
+@pytest.mark.slow
 def test_a_plugin_that_never_returns_ends_timeout(plugins, tmp_path):
     path = scenario(tmp_path, "Forever", "p")
     t0 = time.monotonic()
@@ -222,6 +225,7 @@ def test_a_plugin_that_never_returns_ends_timeout(plugins, tmp_path):
     record("run: never returns (--run-timeout 1)", ok, r)
 
 
+@pytest.mark.slow
 def test_a_plugin_thread_does_not_keep_the_command_alive(plugins, tmp_path):
     path = scenario(tmp_path, "Thread", "p")
     t0 = time.monotonic()
@@ -231,6 +235,7 @@ def test_a_plugin_thread_does_not_keep_the_command_alive(plugins, tmp_path):
     record("run: a non-daemon thread left running", ok, r)
 
 
+@pytest.mark.slow
 def test_the_run_timeout_option_is_checked_at_the_door(plugins, tmp_path):
     path = scenario(tmp_path, "Good", "p")
     for bad in ("0", "-1", "nan", "soon"):
@@ -243,6 +248,7 @@ def test_the_run_timeout_option_is_checked_at_the_door(plugins, tmp_path):
 # --------------------------------------------------------------------------- a suite
 
 
+@pytest.mark.slow
 def test_a_dead_worker_fails_its_own_run_only_and_resume_reruns_it(plugins, tmp_path):
     """--jobs 2: one plugin calls os._exit, one segfaults; four innocent scenarios end ok; the
     two are ``crashed`` with the exit code and the signal; --resume reruns just those two."""
@@ -275,6 +281,7 @@ def test_a_dead_worker_fails_its_own_run_only_and_resume_reruns_it(plugins, tmp_
     record("suite --resume reruns the crashed", ok, r)
 
 
+@pytest.mark.slow
 def test_a_suite_run_that_never_returns_ends_timeout_the_others_go_on(plugins, tmp_path):
     folder = tmp_path / "s"
     scenario(folder, "Forever", "forever")
@@ -291,6 +298,7 @@ def test_a_suite_run_that_never_returns_ends_timeout_the_others_go_on(plugins, t
     record("suite: never returns, SystemExit", ok, r)
 
 
+@pytest.mark.slow
 def test_jobs_never_start_more_workers_than_runs(tmp_path, monkeypatch):
     """--jobs 1000 for a 3-scenario suite: 3 worker processes."""
     from mjchain import processes
@@ -329,6 +337,7 @@ def _sweep(folder: Path, kind: str, modes: str = "[ideal, sampled]") -> Path:
     return path
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("kind", "status", "says"),
     [
@@ -351,6 +360,7 @@ def test_a_sweep_keeps_its_rows_whatever_a_plugin_does(plugins, tmp_path, kind, 
     record(f"sweep: {kind}", ok, r)
 
 
+@pytest.mark.slow
 def test_a_vectorized_plugin_writing_into_its_input_fails_naming_itself(plugins, tmp_path):
     """Before: 4/4 rows corrupted silently (status ok). The pose arrays are read-only."""
     path = _sweep(tmp_path, "Writes", "[sampled, mujoco]")
@@ -390,6 +400,7 @@ CHECKS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", sorted(CHECKS))
 def test_check_controller_fails_what_would_fail_a_suite(plugins, one_task, kind):
     r = mj(plugins, "check-controller", f"hostile:{kind}", "--leaderboard", one_task)

@@ -83,6 +83,7 @@ def model_with(folder: Path, name: str, *, timestep: str | None = None, extra: s
 # --------------------------------------------------------------------------- work bounded
 
 
+@pytest.mark.slow
 def test_a_tiny_timestep_is_refused_before_stepping(tmp_path, line):
     """timestep 1e-7 hung check-robot and run (10⁷ settling steps, 10⁵ a tick)."""
     tiny = model_with(tmp_path, "tiny.xml", timestep="1e-7")
@@ -96,6 +97,7 @@ def test_a_tiny_timestep_is_refused_before_stepping(tmp_path, line):
     record("run: a model of timestep 1e-7", ok and time.monotonic() - t0 < 60, r)
 
 
+@pytest.mark.slow
 def test_a_run_of_too_many_physics_steps_is_refused_with_the_count(tmp_path, line):
     """A timestep the settling takes (1e-6 s) on a 2000 s run: 2·10⁹ physics steps."""
     small = model_with(tmp_path, "small.xml", timestep="1e-5")
@@ -109,11 +111,13 @@ def test_a_run_of_too_many_physics_steps_is_refused_with_the_count(tmp_path, lin
     record("run: 2e8 physics steps", ok, r)
 
 
+@pytest.mark.slow
 def test_check_robot_refuses_a_validation_of_too_many_steps(tmp_path):
     r = mj("check-robot", model_with(tmp_path, "t.xml", timestep="2e-6"), timeout=60)
     record("check-robot: timestep 2e-6", one_line(r, 2, "at most 4e+06", "1e+07 steps"), r)
 
 
+@pytest.mark.slow
 def test_ten_thousand_extra_bodies_are_one_line(tmp_path, line):
     bodies = "".join(
         f'<body name="x{i}" pos="{10 + i * 0.01} 5 0.1"><geom type="sphere" size="0.001" '
@@ -128,6 +132,7 @@ def test_ten_thousand_extra_bodies_are_one_line(tmp_path, line):
 # --------------------------------------------------------------------------- memory bounded
 
 
+@pytest.mark.slow
 def test_a_run_too_large_for_memory_is_refused_with_the_estimate(tmp_path, line):
     """10⁷ ticks grew to 9.5 GB; refused now with the estimate, before anything is built."""
     scenario = tmp_path / "s.yaml"
@@ -137,6 +142,7 @@ def test_a_run_too_large_for_memory_is_refused_with_the_estimate(tmp_path, line)
     record("run: 10^7 ticks", ok and not (tmp_path / "out").exists(), r)
 
 
+@pytest.mark.slow
 def test_a_sweep_grid_too_large_for_memory_is_refused_before_a_point_is_built(tmp_path, line):
     """10⁶ grid points grew to 5.3 GB; refused in about a second now."""
     axis = ", ".join(f"{i + 1}.0" for i in range(100))
@@ -170,6 +176,7 @@ def test_a_batch_shrinks_to_what_fits():
 # --------------------------------------------------------------------------- outputs
 
 
+@pytest.mark.slow
 def test_stdout_on_a_full_device_is_one_line(tmp_path):
     with open("/dev/full", "w") as full:
         for args in (("schema",), ("controllers",)):
@@ -177,12 +184,14 @@ def test_stdout_on_a_full_device_is_one_line(tmp_path):
             record(f"{args[0]} > /dev/full", one_line(r, 2, "standard output", "No space"), r)
 
 
+@pytest.mark.slow
 def test_an_output_name_too_long_is_one_line(tmp_path, line):
     long = tmp_path / ("a" * 300)
     r = mj("run", line, "--mode", "sampled", "--out", long)
     record("run --out NAME(300)", one_line(r, 2, "(", "characters)", "File name too long"), r)
 
 
+@pytest.mark.slow
 def test_an_mplbackend_matplotlib_refuses_is_one_line_before_work(tmp_path, line):
     for args in (("plot", tmp_path / "nothing"), ("suite", line, "--out", tmp_path / "s")):
         r = mj(*args, env={"MPLBACKEND": "bogus"})
@@ -213,6 +222,7 @@ def _fill(disk: Path) -> None:
             pass
 
 
+@pytest.mark.slow
 def test_a_full_disk_keeps_the_old_run_and_leaves_nothing_partial(small_disk, line, tmp_path):
     old = small_disk / "run"
     r = mj("run", line, "--mode", "sampled", "--out", old)
@@ -244,6 +254,7 @@ def test_a_full_disk_keeps_the_old_run_and_leaves_nothing_partial(small_disk, li
 # --------------------------------------------------------------------------- what a kill leaves
 
 
+@pytest.mark.slow
 def test_the_temporaries_of_a_dead_process_are_cleaned_by_the_next_command(tmp_path, line):
     """kill -9 left .NAME.tmp-PID-N (a folder being built) and .NAME.old-PID-N (one being
     replaced): the next command on that output removes them (PID dead), or puts the old one
@@ -284,6 +295,7 @@ def test_a_killed_renders_temporary_is_cleaned(tmp_path):
     assert ok, removed
 
 
+@pytest.mark.slow
 def test_mujoco_never_writes_its_log_file_in_the_working_folder(tmp_path):
     code = (
         "from mjchain.robot import DiffDriveRobot\n"
@@ -309,6 +321,7 @@ def _start(args, cwd=None) -> subprocess.Popen:
     )  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGTERM])
 def test_a_signal_ends_a_run_as_sigint_does(tmp_path, sig):
     """SIGHUP was fatal (exit -1): it ends the mode interrupted, the folder complete, 130."""
@@ -334,6 +347,7 @@ def test_a_signal_ends_a_run_as_sigint_does(tmp_path, sig):
     record(f"run: {sig.name}", ok, r)
 
 
+@pytest.mark.slow
 def test_a_signal_in_the_leaderboards_last_phase_ends_130_and_resume_is_identical(tmp_path):
     """SIGTERM while the leaderboard's tables were written exited -15; now the tables are
     written whole, the command exits 130, and --resume writes the same tables."""
