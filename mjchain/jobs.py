@@ -10,7 +10,7 @@ work is done:
   run), which hands the signal on when it ends; nothing already finished is lost, the tables
   are written.
 - `run_pool` is the one pool: the calls in this process (``jobs=1``) or in ``jobs`` worker
-  processes, forked when that is safe (`pool_context`). Each worker (`_worker_init`) dies with
+  processes, forked when that is safe (`pool_context`). Each worker dies with
   its parent (`mjchain.processes.die_with_parent`: no orphan after ``kill -9``), ignores SIGINT
   (a terminal's Ctrl-C reaches the whole process group: the parent decides), and turns the
   parent's stop into a SIGTERM to itself, so that the run it is doing ends ``interrupted``
@@ -34,24 +34,22 @@ from __future__ import annotations
 import dataclasses
 import multiprocessing
 import os
-import signal
 import sys
 import threading
 import time
-import traceback
-from collections.abc import Callable, Iterable, Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from .limits import DEFAULT_RUN_TIMEOUT, batch_runs
 from .processes import (
     MAX_WORKERS,
-    RemoteError,
     WorkerLost,
-    die_with_parent,
+    describe_error,
     run_workers,
     status_of,
+    stop_requested,
+    stopping,
 )
 from .signals import InterruptGate
 
@@ -105,29 +103,6 @@ def keeps(on_disk: Mapping[str, Any], identity: Mapping[str, Any], statuses: Ite
     )
 
 
-# --------------------------------------------------------------------------- signals
-
-_STOP: list[InterruptGate] = []  # this process's orchestration gate (a worker's: for life)
-
-
-@contextmanager
-def stopping() -> Iterator[InterruptGate]:
-    """Within the block, SIGINT and SIGTERM request a stop (``gate.received``) and never raise
-    outside ``gate.interruptible()``; `stop_requested` reads it."""
-    with InterruptGate(escape=False) as gate:
-        _STOP.append(gate)
-        try:
-            yield gate
-        finally:
-            _STOP.remove(gate)
-
-
-def stop_requested() -> bool:
-    """Whether this process's orchestration was asked to stop (a signal, or, in a worker, its
-    parent's stop)."""
-    return bool(_STOP) and _STOP[-1].received is not None
-
-
 # --------------------------------------------------------------------------- the pool
 
 
@@ -160,32 +135,6 @@ def pool_context(warm: Iterable[str] = ()):
     for name in (*RUN_MODULES, *warm):
         importlib.import_module(name)
     return multiprocessing.get_context("fork")
-
-
-def _worker_init(stop, parent: int) -> None:
-    """Worker start-up: it dies with ``parent``, SIGINT is the parent's to handle, SIGTERM
-    (sent by the watcher below when the parent sets ``stop``) requests a stop: a run going
-    ends ``interrupted`` through its own gate, a queued call does not start."""
-    die_with_parent(parent)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if hasattr(signal, "SIGHUP"):  # (a closed terminal's: the parent's to handle, as SIGINT)
-        signal.signal(signal.SIGHUP, signal.SIG_IGN)
-    gate = InterruptGate(escape=False).__enter__()  # for the worker's life
-    _STOP.append(gate)
-
-    def watch() -> None:
-        stop.wait()
-        os.kill(os.getpid(), signal.SIGTERM)
-
-    threading.Thread(target=watch, name="mjchain-stop", daemon=True).start()
-
-
-def _call(fn: Callable, args: tuple) -> tuple[bool, Any]:
-    """In a worker: ``(False, None)`` if a stop came before the call started, else
-    ``(True, fn(*args))``."""
-    if stop_requested():
-        return False, None
-    return True, fn(*args)
 
 
 Done = Callable[..., None]  # on_done(key, value, error, wall): see `run_pool`
@@ -257,19 +206,6 @@ def call_in_worker(fn: Callable, args: tuple, *, limit: float | None) -> Any:
     if got["error"] is not None:
         raise got["error"]
     return got["value"]
-
-
-def describe_error(exc: BaseException) -> str:
-    """One line for an error a run raised: a user's mistake (an `mjchain.MjchainError`) by its
-    message, anything else by its type, message and where it was raised."""
-    from .errors import MjchainError
-    from .limits import RunTimeout
-
-    if isinstance(exc, MjchainError | WorkerLost | RemoteError | RunTimeout):
-        return str(exc)
-    last = traceback.extract_tb(exc.__traceback__)[-1:] if exc.__traceback__ else []
-    where = f" ({last[0].filename}:{last[0].lineno})" if last else ""
-    return f"{type(exc).__name__}: {exc}{where}"
 
 
 # --------------------------------------------------------------------------- progress

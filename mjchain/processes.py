@@ -21,8 +21,12 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+import traceback
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
+
+from .signals import InterruptGate
 
 __all__ = [
     "MAX_WORKERS",
@@ -114,7 +118,6 @@ def _described(exc: BaseException) -> BaseException:
     """``exc`` to send to the parent: itself for a user's mistake (an `MjchainError`: the
     parent raises or reports it as is), else a `RemoteError` describing it."""
     from .errors import MjchainError
-    from .jobs import describe_error
 
     if isinstance(exc, MjchainError):
         try:
@@ -133,12 +136,72 @@ def status_of(error: BaseException) -> str:
     return getattr(error, "status", None) or "error"
 
 
+# --------------------------------------------------------------------------- stops
+
+_STOP: list[InterruptGate] = []  # this process's orchestration gate (a worker's: for life)
+
+
+@contextmanager
+def stopping() -> Iterator[InterruptGate]:
+    """Within the block, SIGINT and SIGTERM request a stop (``gate.received``) and never raise
+    outside ``gate.interruptible()``; `stop_requested` reads it."""
+    with InterruptGate(escape=False) as gate:
+        _STOP.append(gate)
+        try:
+            yield gate
+        finally:
+            _STOP.remove(gate)
+
+
+def stop_requested() -> bool:
+    """Whether this process's orchestration was asked to stop (a signal, or, in a worker, its
+    parent's stop)."""
+    return bool(_STOP) and _STOP[-1].received is not None
+
+
+def _worker_init(stop, parent: int) -> None:
+    """Worker start-up: it dies with ``parent``, SIGINT is the parent's to handle, SIGTERM
+    (sent by the watcher below when the parent sets ``stop``) requests a stop: a run going
+    ends ``interrupted`` through its own gate, a queued call does not start."""
+    die_with_parent(parent)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "SIGHUP"):  # (a closed terminal's: the parent's to handle, as SIGINT)
+        signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    gate = InterruptGate(escape=False).__enter__()  # for the worker's life
+    _STOP.append(gate)
+
+    def watch() -> None:
+        stop.wait()
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=watch, name="mjchain-stop", daemon=True).start()
+
+
+def _call(fn: Callable, args: tuple) -> tuple[bool, Any]:
+    """In a worker: ``(False, None)`` if a stop came before the call started, else
+    ``(True, fn(*args))``."""
+    if stop_requested():
+        return False, None
+    return True, fn(*args)
+
+
+def describe_error(exc: BaseException) -> str:
+    """One line for an error a run raised: a user's mistake (an `mjchain.MjchainError`) by its
+    message, anything else by its type, message and where it was raised."""
+    from .errors import MjchainError
+    from .limits import RunTimeout
+
+    if isinstance(exc, MjchainError | WorkerLost | RemoteError | RunTimeout):
+        return str(exc)
+    last = traceback.extract_tb(exc.__traceback__)[-1:] if exc.__traceback__ else []
+    where = f" ({last[0].filename}:{last[0].lineno})" if last else ""
+    return f"{type(exc).__name__}: {exc}{where}"
+
+
 def _worker_main(conn, stop, parent: int) -> None:
     """A worker's life: calls ``(fn, args)`` received on ``conn`` one at a time, each answered
     by ``(True, (ran, value))`` or ``(False, error)``, until None or the parent's end. It ends
     by ``os._exit``: threads a plugin left running do not keep it alive."""
-    from .jobs import _call, _worker_init
-
     _worker_init(stop, parent)
     code = 0
     try:

@@ -229,7 +229,7 @@ def _failed(name: str, status: str, check: RunawayCheck, exc: BaseException, t0:
     """The result of mode ``name`` that ended by ``exc`` (a signal: ``interrupted``; its
     `mjchain.limits.RunTimeout`: ``timeout``; anything else a plugin raised past the adapter,
     ``error``): the ticks recorded before it, and its message."""
-    from .jobs import describe_error
+    from .processes import describe_error
 
     series = check.series()
     end = float(series["t"][-1]) if len(series["t"]) else 0.0
